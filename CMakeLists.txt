@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(smartbeam VERSION 0.1.0 LANGUAGES C CXX)
+
+# Active vibration control of a smart sandwich beam: offline generator (tools/),
+# controller (controller/), plant (plant/), wire format (lcmtypes/).
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(SMARTBEAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SMARTBEAM_WERROR "Treat warnings as errors" ON)
+
+add_compile_options(-Wall -Wextra)
+if(SMARTBEAM_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(SMARTBEAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(GNUInstallDirs)
+find_package(PkgConfig REQUIRED)
+
+# Linear algebra and numerics (generator)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_path(SPECTRA_INCLUDE_DIR Spectra/SymGEigsShiftSolver.h REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus>=3.2)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+
+# Runtime (controller, plant, wire): found here so that a missing package fails at configure time.
+find_package(SUNDIALS 6 REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm>=1.3)
+find_program(LCM_GEN lcm-gen REQUIRED)
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
+
+enable_testing()
+
+add_subdirectory(tools)
+add_subdirectory(tests)

@@ -1,0 +1,16 @@
+configure_file(paths.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp @ONLY)
+
+add_library(beamcore STATIC fe.cpp model.cpp mrof.cpp config.cpp output.cpp)
+target_include_directories(beamcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_include_directories(beamcore SYSTEM PUBLIC ${SPECTRA_INCLUDE_DIR})
+target_link_libraries(beamcore PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::TOMLPP
+                      PRIVATE OpenSSL::Crypto)
+
+add_executable(beamgen main.cpp)
+target_compile_definitions(beamgen PRIVATE BEAMGEN_VERSION="${PROJECT_VERSION}")
+target_link_libraries(beamgen PRIVATE beamcore CLI11::CLI11)
+
+add_executable(beamgen_bench bench.cpp)
+target_link_libraries(beamgen_bench PRIVATE beamcore CLI11::CLI11)
+
+install(TARGETS beamgen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

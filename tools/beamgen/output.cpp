@@ -1,0 +1,348 @@
+#include "output.hpp"
+
+#include <openssl/evp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+namespace beam {
+using nlohmann::json;
+
+std::string sha256_hex(const std::string &data) {
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (EVP_Digest(data.data(), data.size(), md, &len, EVP_sha256(), nullptr) != 1)
+    throw std::runtime_error("EVP_Digest(sha256) failed");
+  std::ostringstream os;
+  for (unsigned i = 0; i < len; ++i) os << std::hex << std::setw(2) << std::setfill('0') << int(md[i]);
+  return os.str();
+}
+
+static json mat(const Eigen::MatrixXd &X) {
+  json a = json::array();
+  for (int i = 0; i < X.rows(); ++i) {
+    json row = json::array();
+    for (int j = 0; j < X.cols(); ++j) row.push_back(X(i, j));
+    a.push_back(row);
+  }
+  return a;
+}
+static json vec(const Eigen::VectorXd &v) {
+  json a = json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v(i));
+  return a;
+}
+static json cplx(const std::vector<std::complex<double>> &z) {
+  json a = json::array();
+  for (const auto &x : z) a.push_back({x.real(), x.imag()});
+  return a;
+}
+static void hash_matrix(std::string &s, const char *name, const Eigen::MatrixXd &X) {
+  char buf[40];
+  s += name;
+  s += ":" + std::to_string(X.rows()) + "x" + std::to_string(X.cols()) + ":";
+  for (int i = 0; i < X.rows(); ++i)
+    for (int j = 0; j < X.cols(); ++j) {
+      std::snprintf(buf, sizeof buf, "%.17g,", X(i, j));
+      s += buf;
+    }
+  s += ";";
+}
+
+Result generate(const Config &cfg, std::ostream *progress) {
+  using clk = std::chrono::steady_clock;
+  const auto t0 = clk::now();
+  auto stage = [&](const std::string &what) {
+    if (progress)
+      *progress << "beamgen: [" << std::fixed << std::setprecision(3)
+                << std::chrono::duration<double>(clk::now() - t0).count() << " s] " << what << std::endl;
+  };
+  Result r;
+  r.cfg = cfg;
+  stage("assembling " + std::to_string(cfg.elements) + " elements");
+  r.beam = build_beam(cfg);
+  const int ndof = r.beam.mesh.ndof();
+  const bool dense = cfg.eigensolver == "dense" || (cfg.eigensolver == "auto" && ndof <= cfg.dense_max_dof);
+  if (cfg.eigensolver == "sparse" && cfg.modes >= ndof)
+    throw ConfigError(cfg.file + ": model.eigensolver = \"sparse\": needs fewer modes than the " +
+                      std::to_string(ndof) + " DOF");
+  stage(std::string(dense ? "dense" : "sparse (Spectra shift-invert)") + " eigensolve, " + std::to_string(ndof) + " DOF");
+  solve_modes(r.beam, dense ? ndof : std::min(ndof - 1, std::max(cfg.modes, 10)), dense);
+  stage("reduction, discretisation and surface design");
+  r.ss = reduce(r.beam, cfg);
+  const Eigen::VectorXd scale = state_scaling(r.ss);
+  r.d = discretise(r.ss, cfg.tau, cfg.N);
+  const int n = static_cast<int>(r.ss.A.rows());
+  r.nu = observability_index(r.d.Phi, r.ss.C, scale, cfg.rank_tol, n);
+  if (r.nu < 0)
+    throw ConfigError(cfg.file + ": sensors: (Phi, C) is not observable with the selected sensors "
+                      "(rank of the observability matrix < " + std::to_string(n) + ")");
+  if (cfg.N < r.nu)
+    throw ConfigError(cfg.file + ": sampling.samples_per_period = " + std::to_string(cfg.N) +
+                      ": below the observability index nu = " + std::to_string(r.nu) +
+                      " of (Phi, C); the multirate output stack cannot reconstruct the state");
+  r.mr = multirate(r.d, r.ss.C, scale);
+  r.des = design(cfg, r.ss, r.d, r.mr, scale);
+
+  // Sampling warnings: omega_d tau or omega_d Delta near a multiple of pi (SPEC.md section 6).
+  for (int i = 0; i < r.ss.omega.size(); ++i) {
+    const double wd = r.ss.omega(i) * std::sqrt(std::max(0.0, 1 - r.ss.zeta(i) * r.ss.zeta(i)));
+    for (const auto &[T, name] : {std::pair{cfg.tau, "tau"}, std::pair{r.d.delta, "Delta"}}) {
+      const double x = wd * T / M_PI;
+      const double k = std::round(x);
+      if (k >= 1 && std::fabs(x - k) < cfg.pathological_margin) {
+        std::ostringstream os;
+        os << "mode " << i + 1 << ": omega_d*" << name << " = " << x << " pi is within "
+           << cfg.pathological_margin << " pi of " << k << " pi (pathological sampling)";
+        r.warnings.push_back(os.str());
+      }
+    }
+  }
+  const double nyq = 0.5 / r.d.delta;
+  int above = 0;
+  for (int i = 0; i < r.beam.omega2.size(); ++i)
+    if (std::sqrt(r.beam.omega2(i)) / (2 * M_PI) > nyq) ++above;
+  if (r.ss.omega.maxCoeff() / (2 * M_PI) > nyq) {
+    r.warnings.push_back("a retained mode is above the output Nyquist frequency " + std::to_string(nyq) + " Hz");
+  }
+  if (above > 0 && r.beam.all_frequencies)
+    r.warnings.push_back(std::to_string(above) + " unretained mode(s) above the output Nyquist frequency " +
+                         std::to_string(nyq) + " Hz would alias if excited (the plant's full model shows them)");
+
+  for (const Eigen::MatrixXd *X : {&r.d.Phi_tau, &r.d.Gamma_tau, &r.mr.Ly, &r.mr.Lu, &r.des.F_y, &r.des.F_u,
+                                   &r.des.P, &r.des.PGamma_inv})
+    if (!X->allFinite()) throw std::runtime_error("non-finite value in the computed gains");
+  if (!r.des.delta_zeta.allFinite() || !r.des.delta_o.allFinite())
+    throw std::runtime_error("non-finite disturbance bound");
+  r.config_sha256 = sha256_hex(cfg.canonical);
+  std::string h;
+  hash_matrix(h, "A", r.ss.A);
+  hash_matrix(h, "B", r.ss.B);
+  hash_matrix(h, "C", r.ss.C);
+  hash_matrix(h, "E", r.ss.E);
+  r.model_sha256 = sha256_hex(h);
+  stage("done");
+  return r;
+}
+
+json gains_json(const Result &r) {
+  const auto &d = r.d;
+  const auto &g = r.des;
+  const auto &c = r.cfg;
+  json j;
+  j["format"] = "smartbeam-mrof-gains";
+  j["version"] = kGainsFormatVersion;
+  j["generator"] = kGeneratorName;
+  j["model_sha256"] = r.model_sha256;
+  j["config_sha256"] = r.config_sha256;
+  j["structure"] = c.siso ? "siso" : "mimo";
+  const int n = static_cast<int>(d.Phi.rows()), m = static_cast<int>(d.Gamma.cols()),
+            p = static_cast<int>(r.ss.C.rows());
+  j["dims"] = {{"n", n}, {"m", m}, {"p", p}, {"N", d.N}, {"Np", d.N * p}};
+  json acts = json::array(), sens = json::array();
+  for (int i : r.ss.act_idx) acts.push_back(c.actuators[i].name);
+  for (int i : r.ss.sens_idx) sens.push_back(c.sensors[i].name);
+  j["actuators"] = acts;
+  j["sensors"] = sens;
+  j["units"] = {{"u", "V (actuator volts)"}, {"y", "V (conditioned sensor volts)"}, {"tau", "s"},
+                {"x", "[modal displacement; modal velocity]"}, {"r", "N (tip force)"}};
+  j["law"] = "u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1); "
+             "u(0) = F_x x0 + f0_first + PGamma_inv Sd(1); S(k) = S_y y_k + S_u u(k-1); "
+             "y_k stacks the N samples of period k-1 oldest first, each sample p values";
+  j["tau_s"] = d.tau;
+  j["N"] = d.N;
+  j["delta_s"] = d.delta;
+  j["observability_index"] = r.nu;
+  j["Phi_tau"] = mat(d.Phi_tau);
+  j["Gamma_tau"] = mat(d.Gamma_tau);
+  j["GammaE_tau"] = mat(d.GammaE_tau);
+  j["C0"] = mat(r.mr.C0);
+  j["D0"] = mat(r.mr.D0);
+  j["Ly"] = mat(r.mr.Ly);
+  j["Lu"] = mat(r.mr.Lu);
+  j["P"] = mat(g.P);
+  j["PGamma_inv"] = mat(g.PGamma_inv);
+  j["F_y"] = mat(g.F_y);
+  j["F_u"] = mat(g.F_u);
+  j["F_x"] = mat(g.F_x);
+  j["f0"] = vec(g.f0);
+  j["f0_first"] = vec(g.f0_first);
+  j["S_y"] = mat(g.S_y);
+  j["S_u"] = mat(g.S_u);
+  j["zeta0"] = vec(g.zeta0);
+  j["o0"] = vec(g.o0);
+  j["delta_zeta"] = vec(g.delta_zeta);
+  j["delta_o"] = vec(g.delta_o);
+  j["n_star"] = c.n_star;
+  j["rearm"] = c.rearm;
+  if (std::isinf(c.voltage_limit))
+    j["voltage_limit_v"] = nullptr;
+  else
+    j["voltage_limit_v"] = c.voltage_limit;
+  j["disturbance_bound"] = {{"r_min_n", c.r_min}, {"r_max_n", c.r_max}, {"rate", c.rate_sample ? "sample" : "period"}};
+  j["surface_design"] = g.method_note;
+  j["sliding_poles"] = cplx(g.sliding_poles);
+  j["equivalent_control_poles"] = cplx(g.equivalent_poles);
+  j["mrof_closed_loop_poles"] = cplx(g.mrof_poles);
+  j["cond_C0"] = r.mr.cond_C0;
+  j["cond_PGamma"] = g.cond_PGamma;
+  return j;
+}
+
+json model_json(const Result &r) {
+  const auto &c = r.cfg;
+  const auto &b = r.beam;
+  json j;
+  j["format"] = "smartbeam-model";
+  j["version"] = kModelFormatVersion;
+  j["generator"] = kGeneratorName;
+  j["config_file"] = c.file;
+  j["config_sha256"] = r.config_sha256;
+  j["model_sha256"] = r.model_sha256;
+  j["units"] = "SI: m, kg, s, N, V; frequencies in Hz; x = [a; da/dt] with a the mass-normalised modal coordinates";
+  json layout = json::array();
+  for (int e = 0; e < b.mesh.ne; ++e) layout.push_back(b.section_names[b.mesh.section_of[e]]);
+  j["beam"] = {{"length_m", c.length}, {"width_m", c.width}, {"elements", b.mesh.ne},
+               {"element_length_m", b.mesh.l}, {"face_thickness_m", c.t_face},
+               {"core_thickness_m", c.t_core}, {"shear_correction", c.kappa},
+               {"element_core", layout},
+               {"actuator_form", c.act_form == ActuatorForm::PaperEq85 ? "paper-eq85" : "shear-resultant"},
+               {"signal_gain", c.signal_gain}};
+  json secs = json::object();
+  for (size_t i = 0; i < b.sections.size(); ++i) {
+    const Section &s = b.sections[i];
+    secs[b.section_names[i]] = {{"A11_n", s.A11}, {"B11_nm", s.B11}, {"D11_nm2", s.D11}, {"A55_n", s.A55},
+                                {"I1_kg_per_m", s.I1}, {"I2_kg", s.I2}, {"I3_kg_m", s.I3},
+                                {"phi", b.elements[i].phi}};
+  }
+  j["sections"] = secs;
+  auto patches = [](const std::vector<Patch> &v) {
+    json a = json::array();
+    for (const auto &p : v) {
+      json el = json::array();
+      for (int e = p.first; e <= p.last; ++e) el.push_back(e + 1);
+      a.push_back({{"name", p.name}, {"from_m", p.from_m}, {"to_m", p.to_m}, {"elements", el}});
+    }
+    return a;
+  };
+  j["actuators"] = patches(c.actuators);
+  j["sensors"] = patches(c.sensors);
+  json f = json::array();
+  for (int i = 0; i < b.omega2.size(); ++i) f.push_back(std::sqrt(b.omega2(i)) / (2 * M_PI));
+  j["natural_frequencies_hz"] = f;
+  j["natural_frequencies_complete"] = b.all_frequencies;
+  j["retained_modes"] = c.modes;
+  j["damping_ratios"] = vec(r.ss.zeta);
+  j["mode_shapes"] = mat(b.T.leftCols(c.modes));
+  j["dof_order"] = "node 2..ne+1, (w [m], theta [rad]) per node; node 1 is clamped";
+  const auto &s = r.ss;
+  json in = json::array(), out = json::array();
+  for (int i : s.act_idx) in.push_back(c.actuators[i].name);
+  for (int i : s.sens_idx) out.push_back(c.sensors[i].name);
+  j["state_space"] = {{"n", s.A.rows()}, {"m", s.B.cols()}, {"p", s.C.rows()},
+                      {"inputs", in}, {"outputs", out}, {"disturbance", "tip force r [N]"},
+                      {"A", mat(s.A)}, {"B", mat(s.B)}, {"C", mat(s.C)}, {"E", mat(s.E)},
+                      {"D", mat(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()))}};
+  const int ndof = b.mesh.ndof();
+  json full = {{"ndof", ndof}, {"rayleigh_alpha", c.alpha}, {"rayleigh_beta", c.beta},
+               {"tip_dof", b.mesh.tip_w()}};
+  if (ndof <= c.full_matrices_max_dof) {
+    Eigen::MatrixXd gsel(ndof, s.act_idx.size()), bsel(s.sens_idx.size(), ndof);
+    for (size_t i = 0; i < s.act_idx.size(); ++i) gsel.col(i) = b.g.col(s.act_idx[i]);
+    for (size_t i = 0; i < s.sens_idx.size(); ++i) bsel.row(i) = b.bs.row(s.sens_idx[i]);
+    full["M"] = mat(Eigen::MatrixXd(b.M));
+    full["K"] = mat(Eigen::MatrixXd(b.K));
+    full["g"] = mat(gsel);
+    full["b"] = mat(bsel);
+    full["f"] = vec(b.f);
+    full["written"] = true;
+  } else {
+    full["written"] = false;
+    full["reason"] = "ndof " + std::to_string(ndof) + " > model.full_matrices_max_dof " +
+                     std::to_string(c.full_matrices_max_dof);
+  }
+  j["full"] = full;
+  j["sampling"] = {{"tau_s", r.d.tau}, {"N", r.d.N}, {"delta_s", r.d.delta}, {"warnings", r.warnings}};
+  j["controller"] = gains_json(r);
+  return j;
+}
+
+static std::string fmt_c(const std::complex<double> &z) {
+  std::ostringstream os;
+  os << std::setprecision(6);
+  if (std::fabs(z.imag()) < 1e-300)
+    os << z.real();
+  else
+    os << z.real() << (z.imag() < 0 ? " - " : " + ") << std::fabs(z.imag()) << "j";
+  os << " (|z| " << std::setprecision(6) << std::abs(z) << ")";
+  return os.str();
+}
+
+void print_summary(const Result &r, std::ostream &os) {
+  const auto &c = r.cfg;
+  const auto &b = r.beam;
+  os << std::setprecision(6);
+  os << "beamgen: " << c.file << "\n";
+  os << "  beam " << c.length << " m x " << c.width << " m, " << b.mesh.ne << " elements, "
+     << b.mesh.ndof() << " DOF; actuators:";
+  for (const auto &p : c.actuators) os << " " << p.name << "[" << p.from_m << "-" << p.to_m << " m]";
+  os << "; sensors:";
+  for (const auto &p : c.sensors) os << " " << p.name << "[" << p.from_m << "-" << p.to_m << " m]";
+  os << "\n  natural frequencies [Hz]" << (b.all_frequencies ? "" : " (lowest only, sparse solver)") << ":";
+  for (int i = 0; i < std::min<int>(b.omega2.size(), 8); ++i) os << " " << std::sqrt(b.omega2(i)) / (2 * M_PI);
+  if (b.omega2.size() > 8) os << " ...";
+  os << "\n  retained " << c.modes << " modes, damping ratios:";
+  for (int i = 0; i < r.ss.zeta.size(); ++i) os << " " << r.ss.zeta(i);
+  os << "\n  structure " << (c.siso ? "SISO" : "MIMO") << ": n = " << r.ss.A.rows() << ", m = " << r.ss.B.cols()
+     << ", p = " << r.ss.C.rows() << "; tau = " << c.tau * 1e3 << " ms, N = " << c.N << ", Delta = "
+     << r.d.delta * 1e6 << " us; observability index nu = " << r.nu << "\n";
+  for (const auto &w : r.warnings) os << "  warning: " << w << "\n";
+  os << "  surface: " << r.des.method_note << "\n  sliding-mode poles (z):";
+  for (const auto &z : r.des.sliding_poles) os << "\n    " << fmt_c(z);
+  os << "\n  equivalent-control closed-loop poles (z):";
+  for (const auto &z : r.des.equivalent_poles) os << "\n    " << fmt_c(z);
+  os << "\n  MROF closed-loop poles, state [x(k-1); u(k-1)] (z):";
+  for (const auto &z : r.des.mrof_poles) os << "\n    " << fmt_c(z);
+  os << "\n  open-loop poles of Phi_tau (|z|):";
+  for (const auto &z : r.des.open_loop_poles) os << " " << std::abs(z);
+  os << "\n  bounds for r in [" << c.r_min << ", " << c.r_max << "] N held over "
+     << (c.rate_sample ? "Delta" : "tau") << ":\n    delta_zeta:";
+  for (int i = 0; i < r.des.delta_zeta.size(); ++i) os << " " << r.des.delta_zeta(i);
+  os << "\n    delta_o:   ";
+  for (int i = 0; i < r.des.delta_o.size(); ++i) os << " " << r.des.delta_o(i);
+  os << "\n    zeta0, o0: ";
+  for (int i = 0; i < r.des.zeta0.size(); ++i) os << " " << r.des.zeta0(i) << ", " << r.des.o0(i) << ";";
+  os << "\n  n* = " << c.n_star << " periods; voltage limit "
+     << (std::isinf(c.voltage_limit) ? std::string("none") : std::to_string(c.voltage_limit) + " V") << "\n";
+  os << "  cond(C0) = " << r.mr.cond_C0 << ", cond(P^T Gamma_tau) = " << r.des.cond_PGamma << "\n";
+  os << "  model sha256 " << r.model_sha256 << "\n";
+}
+
+static void write_atomic(const std::filesystem::path &path, const std::string &text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("write failed: " + tmp.string());
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+void write_outputs(const Result &r, const std::string &dir) {
+  namespace fs = std::filesystem;
+  const std::string model = model_json(r).dump(1) + "\n";
+  const std::string gains = gains_json(r).dump(1) + "\n";
+  fs::create_directories(dir);
+  write_atomic(fs::path(dir) / "gains.json", gains);
+  write_atomic(fs::path(dir) / "model.json", model);
+}
+
+}  // namespace beam
