@@ -1,1 +1,6 @@
 add_subdirectory(beamgen)
+foreach(part IN ITEMS controller plant wire)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

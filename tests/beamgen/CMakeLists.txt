@@ -7,3 +7,7 @@ foreach(t IN LISTS _beamgen_tests)
     add_test(NAME beamgen.${t} COMMAND ${t})
   endif()
 endforeach()
+
+add_test(NAME beamgen.bad_configurations
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_badconfig.sh $<TARGET_FILE:beamgen>
+                 ${PROJECT_SOURCE_DIR}/tools/config/beam.toml)

@@ -1,53 +1,82 @@
-// Generator benchmark: wall time of the whole pipeline (assembly, eigensolve, reduction,
-// discretisation, design, JSON serialisation) for several element counts. Prints medians.
+// Generator benchmark. For each element count it times, as medians over repeated runs:
+//   model: assembly, eigensolve (dense or Spectra shift-invert) and reduction to `--modes` modes;
+//   full:  the whole beamgen pipeline with the configuration's retained modes (3 by default:
+//          with 2 sensors, 10 modes are not numerically observable, and beamgen refuses them),
+//          including multirate matrices, surface design, bounds and JSON serialisation.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <iostream>
-#include <sstream>
 #include <vector>
 
 #include "config.hpp"
 #include "output.hpp"
 
+static double median_time(int repeats, const std::function<void()> &fn, double &lo, double &hi) {
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  lo = t.front();
+  hi = t.back();
+  return t[t.size() / 2];
+}
+
 int main(int argc, char **argv) {
-  CLI::App app{"beamgen_bench: median wall time of the generator pipeline per element count"};
+  CLI::App app{"beamgen_bench: median wall time of the generator per element count"};
   std::string config;
   std::vector<int> counts = {10, 1000, 10000};
   int repeats = 5, modes = 10;
   app.add_option("-c,--config", config, "base configuration (default: the shipped beam.toml)");
-  app.add_option("-e,--elements", counts, "element counts to time")->expected(1, -1);
-  app.add_option("-r,--repeats", repeats, "repetitions per count (median reported)")->check(CLI::Range(1, 1000));
-  app.add_option("-m,--modes", modes, "retained modes for counts above 10")->check(CLI::Range(1, 50));
+  app.add_option("-e,--elements", counts, "element counts (multiples of 10: patch edges)")->expected(1, -1);
+  app.add_option("-r,--repeats", repeats, "repetitions per figure (median reported)")->check(CLI::Range(1, 1000));
+  app.add_option("-m,--modes", modes, "modes for the model-stage figure")->check(CLI::Range(1, 50));
   CLI11_PARSE(app, argc, argv);
   if (config.empty()) config = beam::default_config_path(argv[0]);
-
-  std::printf("%-10s %-7s %-7s %-8s %12s %12s %12s\n", "elements", "DOF", "modes", "solver",
-              "median_s", "min_s", "max_s");
-  for (int ne : counts) {
-    if (ne % 10 != 0 && ne != 10) {
-      std::cerr << "beamgen_bench: element counts must be multiples of 10 (patch edges)\n";
-      return 2;
+  try {
+    std::printf("%-9s %-6s %-7s %-24s %11s %11s %11s\n", "elements", "DOF", "solver", "stage", "median_s", "min_s",
+                "max_s");
+    for (int ne : counts) {
+      if (ne % 10 != 0) throw std::runtime_error("element counts must be multiples of 10");
+      const beam::Config cm = beam::load_config(config, {"beam.elements=" + std::to_string(ne),
+                                                         "model.modes=" + std::to_string(std::min(modes, 2 * ne - 1))});
+      const beam::Config cf = beam::load_config(config, {"beam.elements=" + std::to_string(ne)});
+      const int ndof = 2 * ne;
+      const bool dense = ndof <= cm.dense_max_dof;
+      double lo, hi;
+      const double tm = median_time(repeats, [&] {
+        beam::BeamModel m = beam::build_beam(cm);
+        beam::solve_modes(m, dense ? ndof : std::max(cm.modes, 10), dense);
+        const beam::StateSpace ss = beam::reduce(m, cm);
+        if (ss.A.rows() != 2 * cm.modes) throw std::runtime_error("reduction");
+      }, lo, hi);
+      std::printf("%-9d %-6d %-7s model, %2d modes          %11.6f %11.6f %11.6f\n", ne, ndof, dense ? "dense" : "sparse",
+                  cm.modes, tm, lo, hi);
+      if (!dense && ndof <= 2000) {  // anchor: the dense solver on the same mesh
+        const double td = median_time(repeats, [&] {
+          beam::BeamModel m = beam::build_beam(cm);
+          beam::solve_modes(m, ndof, true);
+        }, lo, hi);
+        std::printf("%-9d %-6d %-7s model, all modes (anchor)  %11.6f %11.6f %11.6f   dense/sparse = %.1f\n", ne, ndof,
+                    "dense", td, lo, hi, td / tm);
+      }
+      const double tf = median_time(repeats, [&] {
+        const beam::Result r = beam::generate(cf);
+        if (beam::model_json(r).dump(1).empty()) throw std::runtime_error("json");
+      }, lo, hi);
+      std::printf("%-9d %-6d %-7s full pipeline, %d modes   %11.6f %11.6f %11.6f\n", ne, ndof, dense ? "dense" : "sparse",
+                  cf.modes, tf, lo, hi);
+      std::fflush(stdout);
     }
-    const int r = ne == 10 ? 3 : modes;
-    std::vector<std::string> sets = {"beam.elements=" + std::to_string(ne), "model.modes=" + std::to_string(r)};
-    const beam::Config cfg = beam::load_config(config, sets);
-    std::vector<double> t;
-    std::string solver;
-    for (int i = 0; i < repeats; ++i) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const beam::Result res = beam::generate(cfg);
-      const std::string s = beam::model_json(res).dump(1);
-      t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      solver = res.beam.all_frequencies ? "dense" : "sparse";
-      if (s.empty()) return 3;
-    }
-    std::sort(t.begin(), t.end());
-    std::printf("%-10d %-7d %-7d %-8s %12.6f %12.6f %12.6f\n", ne, 2 * ne, r, solver.c_str(),
-                t[t.size() / 2], t.front(), t.back());
-    std::fflush(stdout);
+    std::printf("(%d repetitions per figure, median reported; one process, one core)\n", repeats);
+  } catch (const std::exception &e) {
+    std::cerr << "beamgen_bench: " << e.what() << "\n";
+    return 1;
   }
-  std::printf("(%d repetitions each, median reported)\n", repeats);
   return 0;
 }

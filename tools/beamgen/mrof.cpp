@@ -280,9 +280,10 @@ Design design(const Config &c, const StateSpace &ss, const Discrete &d, const Mu
   const double cond_G = condition(Gs);
   if (!(cond_G < 1e12)) {
     std::ostringstream os;
-    os << c.file << ": materials.piezo.d15_m_per_v = " << c.piezo.d15
+    os << c.file << ": actuators (" << m << " used) with model.modes = " << c.modes
        << ": P^T Gamma_tau is singular (Gamma_tau has condition number " << cond_G
-       << "): the actuators have no independent authority over the retained modes";
+       << "): the actuators have no independent authority over the retained modes"
+       << (c.piezo.d15 == 0 ? " (materials.piezo.d15_m_per_v = 0)" : "");
     throw ConfigError(os.str());
   }
   Eigen::HouseholderQR<Eigen::MatrixXd> qr(Gs);

@@ -82,7 +82,10 @@ Result generate(const Config &cfg, std::ostream *progress) {
   r.nu = observability_index(r.d.Phi, r.ss.C, scale, cfg.rank_tol, n);
   if (r.nu < 0)
     throw ConfigError(cfg.file + ": sensors: (Phi, C) is not observable with the selected sensors "
-                      "(rank of the observability matrix < " + std::to_string(n) + ")");
+                      "(rank of the observability matrix < " + std::to_string(n) + ")" +
+                      (r.ss.C.isZero(0.0) ? std::string(": the sensors give no output (materials.piezo.d15_m_per_v = ") +
+                                                std::to_string(cfg.piezo.d15) + ")"
+                                          : std::string()));
   if (cfg.N < r.nu)
     throw ConfigError(cfg.file + ": sampling.samples_per_period = " + std::to_string(cfg.N) +
                       ": below the observability index nu = " + std::to_string(r.nu) +
