@@ -2,6 +2,7 @@
 // modal oscillator; Phi_tau = Phi^N; exact state reconstruction from the output stack; the
 // equivalent-control closed loop; the observability index; DARE and pole placement.
 #include <random>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "mrof.hpp"
 #include "output.hpp"
@@ -207,6 +208,40 @@ static void test_place(void **) {
   }
 }
 
+static Eigen::MatrixXd from_json(const nlohmann::json &j) {
+  Eigen::MatrixXd X(j.size(), j[0].size());
+  for (size_t i = 0; i < j.size(); ++i)
+    for (size_t k = 0; k < j[i].size(); ++k) X(i, k) = j[i][k].get<double>();
+  return X;
+}
+
+static void test_full_model_zoh(void **) {
+  // model.json's exact ZOH of the full 20-DOF model (through all modes) against a direct matrix
+  // exponential of the nodal system [[A B]; 0] Delta (a second method, no modal transformation).
+  const Result r = generate(default_config());
+  const nlohmann::json j = model_json(r);
+  const auto &f = j["full"];
+  const int n = f["ndof"];
+  const Eigen::MatrixXd M = from_json(f["M"]), K = from_json(f["K"]), g = from_json(f["g"]);
+  const Eigen::MatrixXd Cd = r.cfg.alpha * M + r.cfg.beta * K;
+  Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(2 * n + g.cols(), 2 * n + g.cols());
+  Z.block(0, n, n, n).setIdentity();
+  Z.block(n, 0, n, n) = -M.ldlt().solve(K);
+  Z.block(n, n, n, n) = -M.ldlt().solve(Cd);
+  Z.block(n, 2 * n, n, g.cols()) = M.ldlt().solve(g);
+  // Diagonal similarity scaling sqrt(K_ii / M_ii) on the displacements keeps Pade accurate on
+  // this stiff system (unscaled, the 1e10 entries of M^-1 K cost about 1e-3 of accuracy).
+  Eigen::VectorXd sc = Eigen::VectorXd::Ones(2 * n + g.cols());
+  for (int i = 0; i < n; ++i) sc(i) = std::sqrt(K(i, i) / M(i, i));
+  const Eigen::MatrixXd Xs = (sc.asDiagonal() * Z * sc.cwiseInverse().asDiagonal() * r.d.delta).exp();
+  const Eigen::MatrixXd X = sc.cwiseInverse().asDiagonal() * Xs * sc.asDiagonal();
+  const double ep = rel_err(from_json(f["zoh"]["Phi"]), X.topLeftCorner(2 * n, 2 * n));
+  const double eg = rel_err(from_json(f["zoh"]["Gamma"]), X.topRightCorner(2 * n, g.cols()));
+  std::printf("  full-model ZOH vs direct expm: Phi %.2e, Gamma %.2e\n", ep, eg);
+  ASSERT_LE(ep, 1e-9, "full Phi");
+  ASSERT_LE(eg, 1e-9, "full Gamma");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_phi_gamma_closed_form),
@@ -215,6 +250,7 @@ int main(void) {
       cmocka_unit_test(test_observability_index),
       cmocka_unit_test(test_dare_and_lqr),
       cmocka_unit_test(test_place),
+      cmocka_unit_test(test_full_model_zoh),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

@@ -97,8 +97,8 @@ void solve_modes(BeamModel &m, int nev, bool dense) {
   normalise_signs(m.T, m.mesh.tip_w());
 }
 
-StateSpace reduce(const BeamModel &m, const Config &c) {
-  const int r = c.modes;
+StateSpace reduce(const BeamModel &m, const Config &c, int modes) {
+  const int r = modes > 0 ? modes : c.modes;
   StateSpace ss;
   if (c.siso) {
     ss.act_idx = {c.siso_actuator};

@@ -43,8 +43,9 @@ BeamModel build_beam(const Config &c);
 // nev is the number of modes to compute (>= retained modes).
 void solve_modes(BeamModel &m, int nev, bool dense);
 
-// Reduction to r retained modes, inputs/outputs selected by the configuration.
-StateSpace reduce(const BeamModel &m, const Config &c);
+// Reduction to the retained modes (or to `modes` modes when > 0), inputs/outputs selected by
+// the configuration.
+StateSpace reduce(const BeamModel &m, const Config &c, int modes = 0);
 
 // Natural frequencies of a homogeneous or layered cantilever mesh (for tests and tools).
 Eigen::VectorXd cantilever_frequencies_hz(const Section &s, double length, int ne, int nmodes);

@@ -251,7 +251,9 @@ json model_json(const Result &r) {
   j["state_space"] = {{"n", s.A.rows()}, {"m", s.B.cols()}, {"p", s.C.rows()},
                       {"inputs", in}, {"outputs", out}, {"disturbance", "tip force r [N]"},
                       {"A", mat(s.A)}, {"B", mat(s.B)}, {"C", mat(s.C)}, {"E", mat(s.E)},
-                      {"D", mat(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()))}};
+                      {"D", mat(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()))},
+                      {"zoh", {{"delta_s", r.d.delta}, {"Phi", mat(r.d.Phi)}, {"Gamma", mat(r.d.Gamma)},
+                               {"GammaE", mat(r.d.GammaE)}}}};
   const int ndof = b.mesh.ndof();
   json full = {{"ndof", ndof}, {"rayleigh_alpha", c.alpha}, {"rayleigh_beta", c.beta},
                {"tip_dof", b.mesh.tip_w()}};
@@ -265,6 +267,20 @@ json model_json(const Result &r) {
     full["b"] = mat(bsel);
     full["f"] = vec(b.f);
     full["written"] = true;
+    if (b.all_frequencies) {
+      // Exact zero-order hold over Delta of the full model, state [d; d_dot]: through all
+      // modes (Rayleigh damping is diagonal there), then back to nodal coordinates.
+      const StateSpace fs = reduce(b, c, ndof);
+      const Discrete fd = discretise(fs, r.d.tau, r.d.N);
+      Eigen::MatrixXd Tb = Eigen::MatrixXd::Zero(2 * ndof, 2 * ndof), Tbi = Tb;
+      const Eigen::MatrixXd TtM = b.T.transpose() * Eigen::MatrixXd(b.M);
+      Tb.topLeftCorner(ndof, ndof) = b.T;
+      Tb.bottomRightCorner(ndof, ndof) = b.T;
+      Tbi.topLeftCorner(ndof, ndof) = TtM;
+      Tbi.bottomRightCorner(ndof, ndof) = TtM;
+      full["zoh"] = {{"delta_s", r.d.delta}, {"state", "[d; d_dot]"}, {"Phi", mat(Tb * fd.Phi * Tbi)},
+                     {"Gamma", mat(Tb * fd.Gamma)}, {"GammaE", mat(Tb * fd.GammaE)}};
+    }
   } else {
     full["written"] = false;
     full["reason"] = "ndof " + std::to_string(ndof) + " > model.full_matrices_max_dof " +

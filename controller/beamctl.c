@@ -1,0 +1,442 @@
+/*
+ * beamctl - the MROF-DSMC controller service. Loads a gain table written by beamgen, then runs
+ * the control law once per period: it reads the sensor samples of the previous period and
+ * publishes the actuator voltages for the next one (LCM), plus a status message.
+ *
+ * Clocks:
+ *   lockstep  each period is triggered by the arrival of that period's sensor data (simulation
+ *             and replay; deterministic). A start request (sensor_batch_t with period -1) asks
+ *             for u(0).
+ *   realtime  wakes at absolute times t0 + k tau (+ offset) with clock_nanosleep on
+ *             CLOCK_MONOTONIC and uses the period that arrived since the last wake.
+ * In both, a period with missing, stale or rejected data is answered with the safe output;
+ * after --fault-after such periods in a row the state is FAULT, and when data returns the law
+ * restarts from the reconstructed state with a fresh reaching phase.
+ *
+ * Exit status: 0 clean shutdown (SIGINT, SIGTERM or --periods reached; the safe output is the
+ * last command published), 1 refused to start (bad gain table or option values), 2 bad command
+ * line, 3 run-time failure (LCM or thread creation).
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ctl_io.h"
+#include "mrof_gains_load.h"
+#include "mrof_law.h"
+#include "rt_util.h"
+#include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
+#include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
+
+#define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
+
+static volatile int g_stop = 0;
+static void on_signal(int sig) {
+  (void)sig;
+  g_stop = 1;
+}
+
+typedef struct options {
+  const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
+  bool per_sample, realtime, mlock;
+  double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
+  int fault_after, rt_priority, cpu;
+  long periods;
+  bool quiet;
+} options_t;
+
+static void usage(FILE *f) {
+  fprintf(f,
+          "usage: beamctl --gains FILE [options]\n"
+          "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
+          "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
+          "      --expect-model HEX    refuse a table whose model_sha256 differs\n"
+          "  -u, --url URL             LCM URL (default " DEFAULT_URL ")\n"
+          "      --input batch|sample  sensor input: one message per period (default) or per sample\n"
+          "      --sensor-channel CH   default BEAM_SENSORS (batch) or BEAM_SAMPLES (sample)\n"
+          "      --cmd-channel CH      default BEAM_CMD\n"
+          "      --status-channel CH   default BEAM_CTRL_STATUS; \"\" for none\n"
+          "      --clock lockstep|realtime   default lockstep\n"
+          "      --timeout S           lockstep: wait for data this long before answering with the\n"
+          "                            safe output [s] (default 1.0)\n"
+          "      --offset S            realtime: wake this long after each period boundary [s]\n"
+          "                            (default 0.0002)\n"
+          "      --fault-after N       missing or rejected periods in a row before FAULT (default 3)\n"
+          "      --out-gain G          DAQ volts per actuator volt on the command channel (default 1)\n"
+          "      --in-scale G          conditioned sensor volts per received volt (default 1)\n"
+          "      --limit V             actuator limit [V]; may only lower the table's limit\n"
+          "      --safe-volts V        safe output per actuator [V] (default 0)\n"
+          "      --max-abs-y V         reject a period with any |y| above V (default 1e4)\n"
+          "      --rt-priority P       SCHED_FIFO priority of the control loop (1..99)\n"
+          "      --mlock               lock all memory (mlockall)\n"
+          "      --cpu N               pin the control loop to CPU N\n"
+          "      --periods N           stop after N commands (default 0: run until a signal)\n"
+          "  -q, --quiet               no start-up and exit report on stderr\n"
+          "  -h, --help                this text\n\n"
+          "Exit status: 0 clean shutdown, 1 refused to start (bad gains or values), 2 bad command\n"
+          "line, 3 run-time failure (LCM, threads).\n");
+}
+
+static int parse_double(const char *s, double *out) {
+  char *end;
+  errno = 0;
+  const double v = strtod(s, &end);
+  if (errno || end == s || *end) return -1;
+  *out = v;
+  return 0;
+}
+static int parse_long(const char *s, long *out) {
+  char *end;
+  errno = 0;
+  const long v = strtol(s, &end, 10);
+  if (errno || end == s || *end) return -1;
+  *out = v;
+  return 0;
+}
+
+static int parse_options(int argc, char **argv, options_t *o) {
+  *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
+                   .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
+                   .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
+                   .rt_priority = 0, .cpu = -1};
+  enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS };
+  static const struct option lo[] = {
+      {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
+      {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
+      {"sensor-channel", required_argument, 0, O_SENS}, {"cmd-channel", required_argument, 0, O_CMD},
+      {"status-channel", required_argument, 0, O_STAT}, {"clock", required_argument, 0, O_CLOCK},
+      {"timeout", required_argument, 0, O_TIMEOUT}, {"offset", required_argument, 0, O_OFFSET},
+      {"fault-after", required_argument, 0, O_FAULT}, {"out-gain", required_argument, 0, O_OUTG},
+      {"in-scale", required_argument, 0, O_INS}, {"limit", required_argument, 0, O_LIMIT},
+      {"safe-volts", required_argument, 0, O_SAFE}, {"max-abs-y", required_argument, 0, O_MAXY},
+      {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
+      {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
+      {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+  int c;
+  long l;
+  double d;
+#define NEED_D(name, cond)                                                                  \
+  do {                                                                                      \
+    if (parse_double(optarg, &d) || !(cond)) {                                              \
+      fprintf(stderr, "beamctl: --%s %s: expected %s\n", name, optarg, #cond);              \
+      return 2;                                                                             \
+    }                                                                                       \
+  } while (0)
+  while ((c = getopt_long(argc, argv, "g:u:qh", lo, NULL)) != -1) {
+    switch (c) {
+      case 'g': o->gains = optarg; break;
+      case O_EXPECT: o->expect_hash = optarg; break;
+      case 'u': o->url = optarg; break;
+      case O_INPUT:
+        if (!strcmp(optarg, "batch")) o->per_sample = false;
+        else if (!strcmp(optarg, "sample")) o->per_sample = true;
+        else { fprintf(stderr, "beamctl: --input %s: expected batch or sample\n", optarg); return 2; }
+        break;
+      case O_SENS: o->sensor_ch = optarg; break;
+      case O_CMD: o->cmd_ch = optarg; break;
+      case O_STAT: o->status_ch = optarg; break;
+      case O_CLOCK:
+        if (!strcmp(optarg, "lockstep")) o->realtime = false;
+        else if (!strcmp(optarg, "realtime")) o->realtime = true;
+        else { fprintf(stderr, "beamctl: --clock %s: expected lockstep or realtime\n", optarg); return 2; }
+        break;
+      case O_TIMEOUT: NEED_D("timeout", d > 0 && d <= 3600); o->timeout_s = d; break;
+      case O_OFFSET: NEED_D("offset", d >= 0 && d < 1); o->offset_s = d; break;
+      case O_FAULT:
+        if (parse_long(optarg, &l) || l < 1 || l > 1000000) { fprintf(stderr, "beamctl: --fault-after %s: expected 1..1000000\n", optarg); return 2; }
+        o->fault_after = (int)l; break;
+      case O_OUTG: NEED_D("out-gain", isfinite(d) && d != 0); o->out_gain = d; break;
+      case O_INS: NEED_D("in-scale", isfinite(d) && d != 0); o->in_scale = d; break;
+      case O_LIMIT: NEED_D("limit", d > 0); o->limit_v = d; break;
+      case O_SAFE: NEED_D("safe-volts", isfinite(d)); o->safe_v = d; break;
+      case O_MAXY: NEED_D("max-abs-y", d > 0); o->max_abs_y = d; break;
+      case O_PRIO:
+        if (parse_long(optarg, &l) || l < 1 || l > 99) { fprintf(stderr, "beamctl: --rt-priority %s: expected 1..99\n", optarg); return 2; }
+        o->rt_priority = (int)l; break;
+      case O_MLOCK: o->mlock = true; break;
+      case O_CPU:
+        if (parse_long(optarg, &l) || l < 0 || l > 1023) { fprintf(stderr, "beamctl: --cpu %s: expected 0..1023\n", optarg); return 2; }
+        o->cpu = (int)l; break;
+      case O_PERIODS:
+        if (parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
+        o->periods = l; break;
+      case 'q': o->quiet = true; break;
+      case 'h': usage(stdout); exit(0);
+      default: usage(stderr); return 2;
+    }
+  }
+#undef NEED_D
+  if (optind < argc) { fprintf(stderr, "beamctl: unexpected argument %s\n", argv[optind]); return 2; }
+  if (!o->gains) { fprintf(stderr, "beamctl: --gains FILE is required (see --help)\n"); return 2; }
+  if (!o->sensor_ch) o->sensor_ch = o->per_sample ? "BEAM_SAMPLES" : "BEAM_SENSORS";
+  return 0;
+}
+
+static int valid_channel(const char *s, bool allow_empty) {
+  const size_t n = strlen(s);
+  if (n == 0) return allow_empty;
+  if (n > 63) return 0;
+  for (size_t i = 0; i < n; ++i)
+    if (!((s[i] >= 'A' && s[i] <= 'Z') || (s[i] >= 'a' && s[i] <= 'z') || (s[i] >= '0' && s[i] <= '9') ||
+          s[i] == '_' || s[i] == '-' || s[i] == '.' || s[i] == '/'))
+      return 0;
+  return 1;
+}
+
+/* Everything the loop touches lives here, statically: no allocation after start-up. */
+static mrof_gains_t g_gains;
+static mrof_law_t g_law;
+static struct {
+  options_t opt;
+  ctl_io_t *io;
+  int8_t state;
+  int64_t expect;        /* next sensor period expected */
+  int64_t misses_in_row, missed, faults, periods;
+  double safe_u[MROF_MAX_M];
+  ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
+  bool have_last;
+} S;
+
+static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int64_t answers, int32_t extra_flags,
+                     int32_t latency, int32_t compute) {
+  const int m = g_gains.m;
+  o->period = period;
+  o->answers = answers;
+  o->state = S.state;
+  o->m = (int16_t)m;
+  int32_t f = extra_flags;
+  if (st) {
+    if (st->flags & MROF_ST_SATURATED) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_SATURATED;
+    if (st->flags & MROF_ST_REACHING) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_REACHING;
+    if (st->flags & MROF_ST_REJECTED) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_REJECTED | SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
+  }
+  if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT;
+  o->flags = f;
+  for (int i = 0; i < m; ++i) {
+    const bool law = st && !(f & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE);
+    o->u[i] = law ? st->u[i] : S.safe_u[i];
+    o->demanded[i] = st ? st->u_demand[i] : S.safe_u[i];
+    o->S[i] = st ? st->S[i] : 0;
+    o->Sd[i] = st ? st->Sd_next[i] : 0;
+    o->band[i] = g_gains.delta_zeta[i] + g_gains.delta_o[i];
+    o->n_star[i] = st ? st->n_star[i] : 0;
+    o->out_volts[i] = S.opt.out_gain * o->u[i];
+  }
+  o->periods = S.periods;
+  o->rejected = (int64_t)g_law.rejected_count;
+  o->missed = S.missed;
+  o->saturated = (int64_t)g_law.saturated_count;
+  o->faults = S.faults;
+  o->wake_latency_ns = latency;
+  o->compute_ns = compute;
+}
+
+static void emit(const ctl_out_t *o) {
+  S.last = *o;
+  S.have_last = true;
+  ctl_io_push_output(S.io, o);
+}
+
+static void note_missing(void) {
+  S.missed++;
+  if (++S.misses_in_row >= S.opt.fault_after && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
+    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT;
+    S.faults++;
+  }
+}
+
+/* Fresh start from the state reconstructed from y and the safe output the plant held. */
+static int restart_from(const ctl_in_t *in, mrof_status_t *st) {
+  double x0[MROF_MAX_N];
+  for (int r = 0; r < g_gains.n; ++r) {
+    double acc = 0;
+    for (int j = 0; j < g_gains.Np; ++j) acc += g_gains.Ly[r][j] * in->y[j];
+    for (int j = 0; j < g_gains.m; ++j) acc += g_gains.Lu[r][j] * S.safe_u[j];
+    x0[r] = acc;
+  }
+  return mrof_law_start(&g_law, x0, (size_t)g_gains.n, st);
+}
+
+/* One input period: computes and emits the command it calls for. */
+static void handle_input(const ctl_in_t *in, int32_t latency) {
+  mrof_status_t st;
+  const int64_t t0 = rt_now_ns();
+  if (in->period == -1) {  /* start request: u(0) with the beam at rest */
+    mrof_law_start(&g_law, NULL, 0, &st);
+    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
+    S.misses_in_row = 0;
+    S.expect = 0;
+    S.periods++;
+    ctl_out_t o;
+    fill_out(&o, &st, 0, -1, 0, latency, (int32_t)(rt_now_ns() - t0));
+    emit(&o);
+    return;
+  }
+  if (S.have_last && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
+    ctl_io_push_output(S.io, &S.last);  /* the same period asked again: same answer */
+    return;
+  }
+  if (in->period < S.expect - 1) return;  /* stale: already answered */
+  int rc;
+  const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect;
+  if (fresh) {
+    if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING && in->period > S.expect)
+      S.missed += in->period - S.expect;  /* periods lost in between */
+    rc = restart_from(in, &st);
+  } else {
+    rc = mrof_law_step(&g_law, in->y, (size_t)in->nvalues, &st);
+  }
+  const int32_t compute = (int32_t)(rt_now_ns() - t0);
+  S.periods++;
+  S.expect = in->period + 1;
+  if (rc == 0) {
+    S.misses_in_row = 0;
+    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
+  } else {
+    note_missing();
+  }
+  ctl_out_t o;
+  fill_out(&o, &st, in->period + 1, in->period, 0, latency, compute);
+  emit(&o);
+}
+
+static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
+  ctl_out_t o;
+  fill_out(&o, NULL, period, -1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE | extra_flags, latency, 0);
+  emit(&o);
+}
+
+static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
+
+static void run_lockstep(void) {
+  const int64_t timeout = (int64_t)(S.opt.timeout_s * 1e9);
+  ctl_in_t in;
+  while (!done()) {
+    const int w = ctl_io_wait_input(S.io, timeout);
+    if (w == 0) {  /* nothing arrived: answer with the safe output for the period we wait on */
+      if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
+        note_missing();
+        emit_safe(S.expect + 1, 0, 0);
+      }
+      continue;
+    }
+    while (!done() && ctl_io_pop_input(S.io, &in)) handle_input(&in, (int32_t)(rt_now_ns() - in.arrival_ns));
+  }
+}
+
+static void run_realtime(void) {
+  const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9), off = (int64_t)llround(S.opt.offset_s * 1e9);
+  const int64_t t0 = (rt_now_ns() / tau + 2) * tau;
+  ctl_in_t in, newest;
+  for (int64_t k = 0; !done(); ++k) {
+    const int64_t target = t0 + k * tau + off;
+    rt_sleep_until(target, &g_stop);
+    if (g_stop) break;
+    const int32_t latency = (int32_t)(rt_now_ns() - target);
+    bool have = false;
+    while (ctl_io_pop_input(S.io, &in)) {  /* keep the newest period that arrived */
+      if (in.period >= 0) {
+        newest = in;
+        have = true;
+      }
+    }
+    if (have && newest.period >= S.expect - 1 && !(S.have_last && newest.period == S.expect - 1)) {
+      handle_input(&newest, latency);
+    } else if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
+      note_missing();  /* missing or stale: the previous period's data did not arrive in time */
+      S.periods++;
+      emit_safe(S.expect + S.misses_in_row, 0, latency);
+    }
+  }
+}
+
+int main(int argc, char **argv) {
+  int rc = parse_options(argc, argv, &S.opt);
+  if (rc) return rc;
+  const options_t *o = &S.opt;
+  if (!valid_channel(o->sensor_ch, false) || !valid_channel(o->cmd_ch, false) || !valid_channel(o->status_ch, true)) {
+    fprintf(stderr, "beamctl: channel names must be 1..63 characters of [A-Za-z0-9_.-/]\n");
+    return 2;
+  }
+  if (strncmp(o->url, "udpm://", 7) && strncmp(o->url, "memq://", 7) && strncmp(o->url, "file://", 7) &&
+      strncmp(o->url, "tcpq://", 7)) {
+    fprintf(stderr, "beamctl: --url %s: expected an LCM provider URL (udpm://, tcpq://, file://, memq://)\n", o->url);
+    return 2;
+  }
+  char err[512];
+  if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
+    fprintf(stderr, "beamctl: refusing to start: %s\n", err);
+    return 1;
+  }
+  if (o->limit_v < g_gains.voltage_limit_v) g_gains.voltage_limit_v = o->limit_v;
+  else if (isfinite(o->limit_v) && o->limit_v > g_gains.voltage_limit_v) {
+    fprintf(stderr, "beamctl: refusing to start: --limit %g V is above the table's limit %g V\n", o->limit_v,
+            g_gains.voltage_limit_v);
+    return 1;
+  }
+  mrof_law_options_t lo;
+  mrof_law_options_default(&lo);
+  lo.max_abs_y_v = o->max_abs_y;
+  for (int i = 0; i < g_gains.m; ++i) lo.safe_u_v[i] = S.safe_u[i] = o->safe_v;
+  if (mrof_law_init(&g_law, &g_gains, &lo, err, sizeof err) != 0) {
+    fprintf(stderr, "beamctl: refusing to start: %s: %s\n", o->gains, err);
+    return 1;
+  }
+  char msg[160];
+  if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+  else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
+
+  ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
+                         .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
+                         .p = g_gains.p, .in_scale = o->in_scale};
+  S.io = ctl_io_create(&ioc, err, sizeof err);
+  if (!S.io) {
+    fprintf(stderr, "beamctl: %s\n", err);
+    return 3;
+  }
+  /* the I/O thread keeps the default policy; only this (control) thread is made real-time */
+  if (o->rt_priority > 0) {
+    if (rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+    else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
+  }
+  if (o->cpu >= 0) {
+    if (rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+    else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
+  }
+  struct sigaction sa = {0};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, NULL);
+  sigaction(SIGTERM, &sa, NULL);
+  if (!o->quiet)
+    fprintf(stderr, "beamctl: %s: %s, n=%d m=%d p=%d N=%d tau=%g s, limit %g V; %s clock, %s input on %s, commands on %s\n",
+            o->gains, g_gains.structure == MROF_STRUCTURE_SISO ? "SISO" : "MIMO", g_gains.n, g_gains.m, g_gains.p,
+            g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v, o->realtime ? "realtime" : "lockstep",
+            o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
+
+  S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
+  if (o->realtime) run_realtime();
+  else run_lockstep();
+
+  /* last word: the safe output */
+  S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_SHUTDOWN;
+  emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+  ctl_io_counters_t c;
+  ctl_io_get_counters(S.io, &c);
+  ctl_io_destroy(S.io);
+  if (!o->quiet)
+    fprintf(stderr,
+            "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
+            "messages rejected %lld, samples dropped %lld, duplicate %lld, stale %lld; overflow in %lld out %lld\n",
+            (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
+            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)c.rejected_msgs,
+            (long long)c.dropped_samples, (long long)c.duplicate_samples, (long long)c.stale_samples,
+            (long long)c.input_overflow, (long long)c.output_overflow);
+  return 0;
+}

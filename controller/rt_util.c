@@ -1,0 +1,69 @@
+#define _GNU_SOURCE
+#include "rt_util.h"
+
+#include <errno.h>
+#include <pthread.h>
+#include <sched.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/mman.h>
+
+int rt_lock_memory(size_t stack_bytes, char *msg, size_t len) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    snprintf(msg, len, "mlockall failed: %s", strerror(errno));
+    return -1;
+  }
+  /* Touch the stack now so that the first deep call in the loop does not page-fault. */
+  volatile unsigned char buf[64 * 1024];
+  size_t n = stack_bytes < sizeof buf ? stack_bytes : sizeof buf;
+  for (size_t i = 0; i < n; i += 4096) buf[i] = 0;
+  snprintf(msg, len, "mlockall: ok");
+  return 0;
+}
+
+int rt_set_fifo(int priority, char *msg, size_t len) {
+  struct sched_param sp = {.sched_priority = priority};
+  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  if (rc != 0) {
+    snprintf(msg, len, "SCHED_FIFO %d failed: %s", priority, strerror(rc));
+    return -1;
+  }
+  snprintf(msg, len, "SCHED_FIFO %d: ok", priority);
+  return 0;
+}
+
+int rt_set_affinity(int cpu, char *msg, size_t len) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  const int rc = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  if (rc != 0) {
+    snprintf(msg, len, "affinity to CPU %d failed: %s", cpu, strerror(rc));
+    return -1;
+  }
+  snprintf(msg, len, "affinity to CPU %d: ok", cpu);
+  return 0;
+}
+
+int64_t rt_now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+int64_t rt_utime(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+struct timespec rt_ts(int64_t ns) {
+  struct timespec ts = {.tv_sec = ns / 1000000000, .tv_nsec = ns % 1000000000};
+  return ts;
+}
+
+void rt_sleep_until(int64_t t_ns, const volatile int *stop) {
+  const struct timespec ts = rt_ts(t_ns);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+    if (stop && *stop) return;
+}

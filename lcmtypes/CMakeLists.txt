@@ -1,0 +1,28 @@
+# LCM message types, generated at build time with lcm-gen (C). Headers are included as
+# <smartbeam/lcmtypes/smartbeam_X_t.h>.
+file(GLOB LCM_DEFS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm)
+set(gen_h ${CMAKE_CURRENT_BINARY_DIR}/include/smartbeam/lcmtypes)
+set(gen_c ${CMAKE_CURRENT_BINARY_DIR}/src)
+set(headers "")
+set(sources "")
+foreach(def IN LISTS LCM_DEFS)
+  get_filename_component(name ${def} NAME_WE)
+  list(APPEND headers ${gen_h}/${name}.h)
+  list(APPEND sources ${gen_c}/${name}.c)
+endforeach()
+add_custom_command(
+  OUTPUT ${headers} ${sources}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_h} ${gen_c}
+  COMMAND ${LCM_GEN} -c --c-hpath ${gen_h} --c-cpath ${gen_c} --cinclude smartbeam/lcmtypes ${LCM_DEFS}
+  DEPENDS ${LCM_DEFS}
+  COMMENT "lcm-gen: C types from lcmtypes/*.lcm"
+  VERBATIM)
+add_library(smartbeam_lcmtypes STATIC ${sources} ${headers})
+set_target_properties(smartbeam_lcmtypes PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# generated code: not ours to warn about
+target_compile_options(smartbeam_lcmtypes PRIVATE -Wno-unused-parameter -Wno-error)
+target_include_directories(smartbeam_lcmtypes PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(smartbeam_lcmtypes PUBLIC PkgConfig::LCM)
+install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam/lcmtypes)
+install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtypes)

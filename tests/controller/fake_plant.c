@@ -1,0 +1,268 @@
+/*
+ * fake_plant - a lockstep test peer for beamctl. It simulates the sampled beam at the period
+ * level with the gain table's own exact matrices (x(k+1) = Phi_tau x(k) + Gamma_tau u(k),
+ * y_{k+1} = C0 x(k) + D0 u(k)), publishes each period's samples, waits for the command, and
+ * checks it bit for bit against an in-process copy of the law fed the same samples.
+ *
+ * usage: fake_plant GAINS URL SCENARIO CTL_PID
+ *   basic   300 periods from a displaced state: commands identical, the vibration decays
+ *   fault   as basic, but the plant goes silent for 10 periods' worth of controller timeouts:
+ *           the controller must answer with the safe output and FAULT, then restart
+ *   sample  per-sample input with one duplicated and one missing sample
+ * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
+ * Prints "N passed, M failed" and exits non-zero on any failure.
+ */
+#define _GNU_SOURCE
+#include <lcm/lcm.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "mrof_gains_load.h"
+#include "mrof_law.h"
+#include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
+#include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+
+static mrof_gains_t G;
+static mrof_law_t ref;
+static int passed, failed;
+#define CHECK(cond, ...)                     \
+  do {                                       \
+    if (cond) {                              \
+      passed++;                              \
+    } else {                                 \
+      failed++;                              \
+      printf("FAIL: " __VA_ARGS__);          \
+      printf("\n");                          \
+    }                                        \
+  } while (0)
+
+static smartbeam_actuator_cmd_t last_cmd;
+static double last_volts[MROF_MAX_M];
+static int have_cmd;
+static smartbeam_controller_status_t last_status;
+static int have_status;
+
+static void on_cmd(const lcm_recv_buf_t *rb, const char *ch, const smartbeam_actuator_cmd_t *m, void *u) {
+  (void)rb; (void)ch; (void)u;
+  last_cmd = *m;
+  for (int i = 0; i < m->nchannels && i < MROF_MAX_M; ++i) last_volts[i] = m->volts[i];
+  last_cmd.volts = last_volts;
+  have_cmd = 1;
+}
+static void on_status(const lcm_recv_buf_t *rb, const char *ch, const smartbeam_controller_status_t *m, void *u) {
+  (void)rb; (void)ch; (void)u;
+  last_status = *m;
+  last_status.sliding = last_status.sd = last_status.band = last_status.demanded_volts = NULL;
+  last_status.n_star = NULL;
+  have_status = 1;
+}
+
+/* Waits up to ms for a new command for `period` (any period when period < 0). */
+static int wait_cmd(lcm_t *l, int64_t period, int ms) {
+  struct timespec t0, t;
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  have_cmd = 0;
+  for (;;) {
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    const int el = (int)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
+    if (el >= ms) return 0;
+    lcm_handle_timeout(l, ms - el);
+    if (have_cmd && (period < 0 || last_cmd.period == period)) return 1;
+    have_cmd = 0;
+  }
+}
+
+static void publish_batch(lcm_t *l, int64_t period, const double *y, int nvalues) {
+  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = period,
+                                .first_sample = period * G.N, .dt_ns = (int32_t)llround(G.delta_s * 1e9),
+                                .nsamples = (int16_t)(nvalues ? G.N : 0), .nchannels = (int16_t)(nvalues ? G.p : 0),
+                                .nvalues = nvalues, .volts = (double *)y};
+  smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &b);
+}
+
+static void publish_samples(lcm_t *l, int64_t period, const double *y, int skip_j, int dup_j) {
+  for (int j = 0; j < G.N; ++j) {
+    if (j == skip_j) continue;
+    smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .sample = period * G.N + j,
+                                   .nchannels = (int16_t)G.p, .volts = (double *)(y + j * G.p)};
+    smartbeam_sensor_sample_t_publish(l, "BEAM_SAMPLES", &s);
+    if (j == dup_j) smartbeam_sensor_sample_t_publish(l, "BEAM_SAMPLES", &s);
+  }
+}
+
+static double norm(const double *x, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += x[i] * x[i];
+  return sqrt(s);
+}
+
+int main(int argc, char **argv) {
+  if (argc != 5) {
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample CTL_PID\n");
+    return 2;
+  }
+  const char *scenario = argv[3];
+  const pid_t ctl = (pid_t)atol(argv[4]);
+  const int per_sample = !strcmp(scenario, "sample"), fault = !strcmp(scenario, "fault");
+  char err[512];
+  if (mrof_gains_load_file(argv[1], NULL, &G, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
+  if (mrof_law_init(&ref, &G, NULL, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
+  lcm_t *l = lcm_create(argv[2]);
+  if (!l) { fprintf(stderr, "lcm_create failed\n"); return 2; }
+  smartbeam_actuator_cmd_t_subscribe(l, "BEAM_CMD", on_cmd, NULL);
+  smartbeam_controller_status_t_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
+
+  const int n = G.n, m = G.m, Np = G.Np;
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];
+  /* a displaced beam: modal displacements of a few micrometres */
+  for (int i = 0; i < n / 2; ++i) x[i] = 1e-6 / (1 + i);
+  const double x_start = norm(x, n);
+  mrof_status_t st;
+
+  int64_t k = 0;
+  if (!per_sample) {
+    /* start request; the controller may not be subscribed yet: repeat until answered */
+    int got = 0;
+    for (int tries = 0; tries < 50 && !got; ++tries) {
+      publish_batch(l, -1, NULL, 0);
+      got = wait_cmd(l, 0, 100);
+    }
+    CHECK(got, "no answer to the start request");
+    if (!got) goto out;
+    mrof_law_start(&ref, NULL, 0, &st);
+    CHECK(!memcmp(last_cmd.volts, st.u, sizeof(double) * m), "u(0) differs from the in-process law");
+    CHECK(last_cmd.answers == -1, "u(0) answers %lld", (long long)last_cmd.answers);
+    memcpy(u, last_cmd.volts, sizeof(double) * m);
+  }
+  int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1;
+  const int K = 300, pause_at = 100;
+  for (; k < K; ++k) {
+    /* samples of period k: y = C0 x(k) + D0 u(k) */
+    for (int r = 0; r < Np; ++r) {
+      double acc = 0;
+      for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
+      for (int c = 0; c < m; ++c) acc += G.D0[r][c] * u[c];
+      y[r] = acc;
+    }
+    if (fault && k == pause_at) {
+      /* go silent: the controller times out and must say so, with the safe output */
+      saw_fault = 0;
+      for (int w = 0; w < 40 && !saw_fault; ++w)
+        if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT) &&
+            (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE))
+          saw_fault = 1;
+      CHECK(saw_fault, "no safe FAULT command while the plant was silent");
+      for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "safe output is not 0 V");
+      /* the plant held 0 V for 5 periods, then resumes with period k + 5 */
+      for (int s = 0; s < 5; ++s) {
+        for (int i = 0; i < m; ++i) u[i] = 0;
+        for (int r = 0; r < n; ++r) {
+          double acc = 0;
+          for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
+          xn[r] = acc;
+        }
+        memcpy(x, xn, sizeof x);
+      }
+      k += 5;
+      for (int r = 0; r < Np; ++r) {
+        double acc = 0;
+        for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
+        y[r] = acc;
+      }
+    }
+    int got = 0;
+    for (int tries = 0; tries < 5 && !got; ++tries) {  /* UDP may drop: ask again */
+      if (per_sample) publish_samples(l, k, y, k == 50 ? 3 : -1, k == 60 ? 4 : -1);
+      else publish_batch(l, k, y, Np);
+      got = wait_cmd(l, k + 1, per_sample && k == 50 ? 50 : 500);
+      if (per_sample && k == 50) break;  /* the incomplete period gets no answer */
+    }
+    if (per_sample && k == 50) {
+      CHECK(!got, "a period with a missing sample was answered");
+      /* the plant holds the safe output (0 V) for period 51 */
+      for (int i = 0; i < m; ++i) u[i] = 0;
+    } else if (!got) {
+      timeouts++;
+      break;
+    } else {
+      if (fault && k == pause_at + 5) {
+        /* fresh start from the reconstructed state, as the controller must do */
+        double x0[MROF_MAX_N];
+        for (int r = 0; r < n; ++r) {
+          double acc = 0;
+          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j];
+          x0[r] = acc;  /* + Lu * 0 V held */
+        }
+        mrof_law_start(&ref, x0, (size_t)n, &st);
+        recovered_at = (int)k;
+        CHECK(!(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control right after the plant returned");
+      } else if (per_sample && k == 51) {
+        double x0[MROF_MAX_N];
+        for (int r = 0; r < n; ++r) {
+          double acc = 0;
+          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j];
+          x0[r] = acc;
+        }
+        mrof_law_start(&ref, x0, (size_t)n, &st);
+      } else if (per_sample && k == 0) {
+        double x0[MROF_MAX_N];  /* per-sample input has no start request: first period restarts */
+        for (int r = 0; r < n; ++r) {
+          double acc = 0;
+          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j] + 0.0;
+          x0[r] = acc;
+        }
+        mrof_law_start(&ref, x0, (size_t)n, &st);
+      } else {
+        mrof_law_step(&ref, y, (size_t)Np, &st);
+      }
+      if (memcmp(last_cmd.volts, st.u, sizeof(double) * m)) {
+        if (mismatches < 3) printf("  period %lld: controller %.17g, in-process %.17g\n", (long long)k + 1, last_cmd.volts[0], st.u[0]);
+        mismatches++;
+      }
+      memcpy(u, last_cmd.volts, sizeof(double) * m);
+    }
+    /* x(k+1) = Phi_tau x(k) + Gamma_tau u(k) */
+    for (int r = 0; r < n; ++r) {
+      double acc = 0;
+      for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
+      for (int c = 0; c < m; ++c) acc += G.Gamma_tau[r][c] * u[c];
+      xn[r] = acc;
+    }
+    memcpy(x, xn, sizeof x);
+  }
+  CHECK(timeouts == 0, "controller stopped answering at period %lld", (long long)k);
+  CHECK(mismatches == 0, "%d commands differ from the in-process law", mismatches);
+  const double decay = norm(x, n) / x_start;
+  printf("  %s: %lld periods, state norm %.3e of the start\n", scenario, (long long)k, decay);
+  CHECK(decay < 1e-3, "the vibration did not decay (%.3e)", decay);
+  if (fault) CHECK(recovered_at == pause_at + 5, "no recovery");
+  if (have_status) {
+    printf("  status: periods %lld, missed %lld, faults %lld, dropped %lld, duplicate %lld, compute %d ns\n",
+           (long long)last_status.periods, (long long)last_status.missed, (long long)last_status.faults,
+           (long long)last_status.dropped_samples, (long long)last_status.duplicate_samples, last_status.compute_ns);
+    if (fault) CHECK(last_status.faults >= 1, "fault not counted");
+    if (per_sample) {
+      CHECK(last_status.dropped_samples >= 1, "missing sample not counted");
+      CHECK(last_status.duplicate_samples == 1, "duplicate sample counted %lld times", (long long)last_status.duplicate_samples);
+    }
+  }
+  CHECK(have_status, "no status messages");
+  /* SIGTERM: the last command is the safe output, flagged SHUTDOWN */
+  kill(ctl, SIGTERM);
+  int shutdown = 0;
+  for (int w = 0; w < 30 && !shutdown; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  if (shutdown)
+    for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "shutdown output is not 0 V");
+out:
+  lcm_destroy(l);
+  printf("%d passed, %d failed\n", passed, failed);
+  return failed ? 1 : 0;
+}

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Starts beamctl and the fake plant on a private LCM port, runs one scenario, checks that
+# beamctl exits 0 after SIGTERM, and cleans up whatever happens.
+# usage: run_process_test.sh BEAMCTL FAKE_PLANT BEAMGEN SCENARIO
+set -u
+BEAMCTL=$1 FAKE=$2 BEAMGEN=$3 SCEN=$4
+work=$(mktemp -d)
+port=$((20000 + ($$ % 20000)))
+url="udpm://239.255.76.67:$port?ttl=0"
+ctl=""
+cleanup() { [ -n "$ctl" ] && kill -9 "$ctl" 2>/dev/null; rm -rf "$work"; }
+trap cleanup EXIT
+"$BEAMGEN" --out "$work/g" -q || exit 1
+args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
+[ "$SCEN" = sample ] && args+=(--input sample)
+"$BEAMCTL" "${args[@]}" 2> "$work/ctl.err" &
+ctl=$!
+timeout 60 "$FAKE" "$work/g/gains.json" "$url" "$SCEN" "$ctl"
+rc=$?
+for _ in $(seq 50); do kill -0 "$ctl" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$ctl" 2>/dev/null; then echo "FAIL: beamctl still running after SIGTERM"; rc=1
+else wait "$ctl"; crc=$?; ctl=""
+  if [ "$crc" -ne 0 ]; then echo "FAIL: beamctl exit status $crc"; rc=1; fi
+fi
+echo "--- beamctl stderr:"; cat "$work/ctl.err"
+exit $rc
