@@ -27,6 +27,7 @@ endif()
 
 include(GNUInstallDirs)
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
 
 # Linear algebra and numerics (generator)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

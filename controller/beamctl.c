@@ -20,6 +20,7 @@
 #define _GNU_SOURCE
 #include <errno.h>
 #include <getopt.h>
+#include <stdint.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -47,7 +48,7 @@ typedef struct options {
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
   int fault_after, rt_priority, cpu;
   long periods;
-  bool quiet;
+  bool quiet, latency_report;
 } options_t;
 
 static void usage(FILE *f) {
@@ -76,6 +77,7 @@ static void usage(FILE *f) {
           "      --mlock               lock all memory (mlockall)\n"
           "      --cpu N               pin the control loop to CPU N\n"
           "      --periods N           stop after N commands (default 0: run until a signal)\n"
+          "      --latency-report      realtime: print wake-up latency percentiles at exit (stdout)\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
           "  -h, --help                this text\n\n"
           "Exit status: 0 clean shutdown, 1 refused to start (bad gains or values), 2 bad command\n"
@@ -105,7 +107,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
                    .rt_priority = 0, .cpu = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
-         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS };
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -117,7 +119,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"safe-volts", required_argument, 0, O_SAFE}, {"max-abs-y", required_argument, 0, O_MAXY},
       {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
-      {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"latency-report", no_argument, 0, O_LATREP}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -166,6 +168,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_PERIODS:
         if (parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
         o->periods = l; break;
+      case O_LATREP: o->latency_report = true; break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(0);
       default: usage(stderr); return 2;
@@ -312,6 +315,27 @@ static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
   emit(&o);
 }
 
+/* Wake-up latency histogram (realtime clock): 1 us bins up to 20 ms, the last bin overflow. */
+#define LAT_BINS 20001
+static uint32_t g_lat_hist[LAT_BINS];
+static int64_t g_lat_count, g_lat_max_ns;
+static void lat_record(int64_t ns) {
+  if (ns < 0) ns = 0;
+  const int64_t b = ns / 1000;
+  g_lat_hist[b < LAT_BINS - 1 ? b : LAT_BINS - 1]++;
+  g_lat_count++;
+  if (ns > g_lat_max_ns) g_lat_max_ns = ns;
+}
+static double lat_percentile_us(double q) {
+  const int64_t want = (int64_t)ceil(q * (double)g_lat_count);
+  int64_t acc = 0;
+  for (int b = 0; b < LAT_BINS; ++b) {
+    acc += g_lat_hist[b];
+    if (acc >= want && acc > 0) return b + 0.5;
+  }
+  return NAN;
+}
+
 static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
 
 static void run_lockstep(void) {
@@ -334,11 +358,14 @@ static void run_realtime(void) {
   const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9), off = (int64_t)llround(S.opt.offset_s * 1e9);
   const int64_t t0 = (rt_now_ns() / tau + 2) * tau;
   ctl_in_t in, newest;
-  for (int64_t k = 0; !done(); ++k) {
+  /* --periods counts wakes here, so a controller with no data still stops */
+  for (int64_t k = 0; !g_stop && !(S.opt.periods > 0 && k >= S.opt.periods); ++k) {
     const int64_t target = t0 + k * tau + off;
     rt_sleep_until(target, &g_stop);
     if (g_stop) break;
-    const int32_t latency = (int32_t)(rt_now_ns() - target);
+    const int64_t lat = rt_now_ns() - target;
+    lat_record(lat);
+    const int32_t latency = (int32_t)(lat < INT32_MAX ? lat : INT32_MAX);
     bool have = false;
     while (ctl_io_pop_input(S.io, &in)) {  /* keep the newest period that arrived */
       if (in.period >= 0) {
@@ -429,6 +456,10 @@ int main(int argc, char **argv) {
   emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
   ctl_io_counters_t c;
   ctl_io_get_counters(S.io, &c);
+  if (o->latency_report && g_lat_count > 0)
+    printf("wake-up latency over %lld periods [us]: p50 %.1f p90 %.1f p99 %.1f p99.9 %.1f max %.1f\n",
+           (long long)g_lat_count, lat_percentile_us(0.5), lat_percentile_us(0.9), lat_percentile_us(0.99),
+           lat_percentile_us(0.999), g_lat_max_ns / 1e3);
   ctl_io_destroy(S.io);
   if (!o->quiet)
     fprintf(stderr,

@@ -1,2 +1,3 @@
 add_subdirectory(beamgen)
+add_subdirectory(beamlog)
 install(FILES config/beam.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam)

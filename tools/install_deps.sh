@@ -15,6 +15,10 @@ PACKAGES=(
   python3 python3-numpy python3-matplotlib # plots and report
 )
 
+# Benchmarks and load tests only (tools/bench_*.sh): --bench adds these.
+BENCH_PACKAGES=(rt-tests stress-ng)
+if [ "${1:-}" = "--bench" ]; then PACKAGES+=("${BENCH_PACKAGES[@]}"); fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

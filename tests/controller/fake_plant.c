@@ -9,6 +9,7 @@
  *   fault   as basic, but the plant goes silent for 10 periods' worth of controller timeouts:
  *           the controller must answer with the safe output and FAULT, then restart
  *   sample  per-sample input with one duplicated and one missing sample
+ *   realtime  beamctl on its realtime clock, batches paced at tau, a 40-period silence
  * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
@@ -102,9 +103,70 @@ static double norm(const double *x, int n) {
   return sqrt(s);
 }
 
+static int64_t mono_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
+}
+
+/* Realtime: publish one batch per tau of wall-clock time, go silent for 40 periods, resume.
+ * The controller must fall back to the safe output and FAULT while the data is missing, and
+ * control again soon after it returns. Limits are generous: this checks behaviour, not timing. */
+static int realtime_scenario(lcm_t *l, pid_t ctl) {
+  const int n = G.n, m = G.m, Np = G.Np, K = 1500, p0 = 600, p1 = 640;
+  const int64_t tau = (int64_t)llround(G.tau_s * 1e9), t0 = mono_ns() + 50 * tau;
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];
+  for (int i = 0; i < n / 2; ++i) x[i] = 1e-7 / (1 + i);
+  int law_cmds = 0, all_cmds = 0, k_fault = -1, k_back = -1;
+  for (int k = 0; k < K; ++k) {
+    const struct timespec ts = {.tv_sec = (t0 + (int64_t)(k + 1) * tau) / 1000000000,
+                                .tv_nsec = (t0 + (int64_t)(k + 1) * tau) % 1000000000};
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
+    const int silent = k >= p0 && k < p1;
+    if (!silent) {
+      for (int r = 0; r < Np; ++r) {
+        double acc = 0;
+        for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
+        for (int c = 0; c < m; ++c) acc += G.D0[r][c] * u[c];
+        y[r] = acc;
+      }
+      publish_batch(l, k, y, Np);
+    }
+    have_cmd = 0;
+    while (lcm_handle_timeout(l, 0) > 0) {
+      if (!have_cmd) continue;
+      have_cmd = 0;
+      all_cmds++;
+      const int safe = last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
+      if (!safe && k < p0) law_cmds++;
+      if (silent && k_fault < 0 && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT) && safe) k_fault = k;
+      if (k >= p1 && k_back < 0 && !safe) k_back = k;
+      memcpy(u, last_cmd.volts, sizeof(double) * m);  /* applied on arrival, like a DAQ */
+    }
+    for (int r = 0; r < n; ++r) {
+      double acc = 0;
+      for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
+      for (int c = 0; c < m; ++c) acc += G.Gamma_tau[r][c] * u[c];
+      xn[r] = acc;
+    }
+    memcpy(x, xn, sizeof x);
+  }
+  printf("  realtime: %d commands, %d of %d periods before the pause from the law; FAULT %d periods into the pause, "
+         "control %d periods after it\n", all_cmds, law_cmds, p0, k_fault - p0, k_back - p1);
+  CHECK(law_cmds > p0 / 2, "most periods before the pause should be controlled (%d of %d)", law_cmds, p0);
+  CHECK(k_fault >= 0 && k_fault - p0 <= 20, "safe FAULT output did not follow the missing data");
+  CHECK(k_back >= 0 && k_back - p1 <= 20, "control did not resume after the data returned");
+  kill(ctl, SIGTERM);
+  int shutdown = 0;
+  for (int w = 0; w < 30 && !shutdown; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  return 0;
+}
+
 int main(int argc, char **argv) {
   if (argc != 5) {
-    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample CTL_PID\n");
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime CTL_PID\n");
     return 2;
   }
   const char *scenario = argv[3];
@@ -117,6 +179,12 @@ int main(int argc, char **argv) {
   if (!l) { fprintf(stderr, "lcm_create failed\n"); return 2; }
   smartbeam_actuator_cmd_t_subscribe(l, "BEAM_CMD", on_cmd, NULL);
   smartbeam_controller_status_t_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
+  if (!strcmp(scenario, "realtime")) {
+    realtime_scenario(l, ctl);
+    lcm_destroy(l);
+    printf("%d passed, %d failed\n", passed, failed);
+    return failed ? 1 : 0;
+  }
 
   const int n = G.n, m = G.m, Np = G.Np;
   double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];

@@ -13,6 +13,7 @@ trap cleanup EXIT
 "$BEAMGEN" --out "$work/g" -q || exit 1
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
 [ "$SCEN" = sample ] && args+=(--input sample)
+[ "$SCEN" = realtime ] && args+=(--clock realtime)
 "$BEAMCTL" "${args[@]}" 2> "$work/ctl.err" &
 ctl=$!
 timeout 60 "$FAKE" "$work/g/gains.json" "$url" "$SCEN" "$ctl"

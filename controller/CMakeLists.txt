@@ -1,0 +1,23 @@
+# Controller: the MROF-DSMC law (real-time, no I/O) and the gain-table loader (runs once, before
+# the loop). See README.md in this folder.
+
+# The law links nothing but libm, so it can go wherever the loop runs.
+add_library(controller_law STATIC mrof_gains.c mrof_law.c)
+target_include_directories(controller_law PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(controller_law PUBLIC m)
+
+add_library(controller_gains_load STATIC mrof_gains_load.c)
+target_link_libraries(controller_gains_load PUBLIC controller_law PRIVATE PkgConfig::JANSSON)
+
+# Timing of one step on a real table: bench_step GAINS.JSON [CALLS]. Not a test (figures depend
+# on the machine); run it by hand on the target.
+add_executable(controller_bench_step bench_step.c)
+set_target_properties(controller_bench_step PROPERTIES OUTPUT_NAME bench_step)
+target_link_libraries(controller_bench_step PRIVATE controller_law controller_gains_load)
+
+# The service: control loop + I/O thread over LCM.
+add_executable(beamctl beamctl.c ctl_io.c rt_util.c)
+target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes PkgConfig::LCM
+                      Threads::Threads m)
+install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES beamctl.service DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

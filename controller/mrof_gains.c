@@ -1,0 +1,128 @@
+#include "mrof_gains.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+
+static int fail(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static int fail(char *err, size_t errlen, const char *fmt, ...) {
+  if (err && errlen > 0) {
+    va_list ap;
+    va_start(ap, fmt);
+    /* The message is advisory: a truncated one is still NUL-terminated by vsnprintf. */
+    (void)vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+  }
+  return -1;
+}
+
+/* The struct stores every matrix with its own row stride, so one walker serves all of them. */
+static int check_finite(const double *a, int rows, int cols, size_t stride, const char *name,
+                        char *err, size_t errlen) {
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) {
+      const double v = a[(size_t)i * stride + (size_t)j];
+      if (!isfinite(v)) return fail(err, errlen, "%s[%d][%d]: not finite (%g)", name, i, j, v);
+    }
+  return 0;
+}
+
+#define CHECK_MAT(field, rows, cols)                                                        \
+  do {                                                                                      \
+    if (check_finite(&g->field[0][0], (rows), (cols), sizeof g->field[0] / sizeof(double),  \
+                     #field, err, errlen) != 0)                                             \
+      return -1;                                                                            \
+  } while (0)
+#define CHECK_VEC(field, len)                                                               \
+  do {                                                                                      \
+    if (check_finite(g->field, 1, (len), 0, #field, err, errlen) != 0) return -1;           \
+  } while (0)
+
+static int check_dim(int v, int max, const char *name, const char *maxname, char *err, size_t errlen) {
+  if (v < 1) return fail(err, errlen, "dims.%s = %d: must be >= 1", name, v);
+  if (v > max) return fail(err, errlen, "dims.%s = %d exceeds the maximum %d (%s)", name, v, max, maxname);
+  return 0;
+}
+
+int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen) {
+  if (err && errlen > 0) err[0] = '\0';
+  if (!g) return fail(err, errlen, "no gain table (NULL)");
+  if (check_dim(g->n, MROF_MAX_N, "n", "MROF_MAX_N", err, errlen) ||
+      check_dim(g->m, MROF_MAX_M, "m", "MROF_MAX_M", err, errlen) ||
+      check_dim(g->p, MROF_MAX_P, "p", "MROF_MAX_P", err, errlen) ||
+      check_dim(g->N, MROF_MAX_SAMPLES, "N", "MROF_MAX_SAMPLES", err, errlen))
+    return -1;
+  const int n = g->n, m = g->m, p = g->p, N = g->N, Np = g->Np;
+  if (Np != N * p) return fail(err, errlen, "dims.Np = %d: expected N*p = %d*%d = %d", Np, N, p, N * p);
+  /* P Gamma_tau must be invertible (m <= n) and C0 must have full column rank (Np >= n). */
+  if (m > n) return fail(err, errlen, "dims: m = %d actuators exceed n = %d states", m, n);
+  if (Np < n)
+    return fail(err, errlen, "dims: N*p = %d stacked outputs cannot reconstruct n = %d states", Np, n);
+  if (g->structure != MROF_STRUCTURE_MIMO && g->structure != MROF_STRUCTURE_SISO)
+    return fail(err, errlen, "structure: unknown value %d", (int)g->structure);
+  if (g->structure == MROF_STRUCTURE_SISO && (m != 1 || p != 1))
+    return fail(err, errlen, "structure: \"siso\" needs m = p = 1, got m = %d, p = %d", m, p);
+
+  if (!(isfinite(g->tau_s) && g->tau_s > 0)) return fail(err, errlen, "tau_s = %g: must be finite and > 0", g->tau_s);
+  if (!(isfinite(g->delta_s) && fabs(g->delta_s * N - g->tau_s) <= 1e-9 * g->tau_s))
+    return fail(err, errlen, "delta_s = %.17g: expected tau_s/N = %.17g", g->delta_s, g->tau_s / N);
+  if (g->observability_index < 1 || g->observability_index > N)
+    return fail(err, errlen, "observability_index = %d: must be in 1..N = %d (N below nu cannot "
+                             "reconstruct the state)", g->observability_index, N);
+
+  CHECK_MAT(Phi_tau, n, n);
+  CHECK_MAT(Gamma_tau, n, m);
+  CHECK_MAT(C0, Np, n);
+  CHECK_MAT(D0, Np, m);
+  CHECK_MAT(Ly, n, Np);
+  CHECK_MAT(Lu, n, m);
+  CHECK_MAT(P, m, n);
+  CHECK_MAT(PGamma_inv, m, m);
+  CHECK_MAT(F_y, m, Np);
+  CHECK_MAT(F_u, m, m);
+  CHECK_MAT(F_x, m, n);
+  CHECK_MAT(S_y, m, Np);
+  CHECK_MAT(S_u, m, m);
+  CHECK_VEC(f0, m);
+  CHECK_VEC(f0_first, m);
+  CHECK_VEC(zeta0, m);
+  CHECK_VEC(o0, m);
+  CHECK_VEC(delta_zeta, m);
+  CHECK_VEC(delta_o, m);
+  for (int i = 0; i < m; ++i) {
+    if (g->delta_zeta[i] < 0) return fail(err, errlen, "delta_zeta[%d] = %g: must be >= 0", i, g->delta_zeta[i]);
+    if (g->delta_o[i] < 0) return fail(err, errlen, "delta_o[%d] = %g: must be >= 0", i, g->delta_o[i]);
+  }
+  if (g->n_star < 1) return fail(err, errlen, "n_star = %d: must be >= 1", g->n_star);
+  if (!(g->voltage_limit_v > 0)) /* also refuses NaN; +INFINITY means no limit */
+    return fail(err, errlen, "voltage_limit_v = %g: must be > 0 (or no limit)", g->voltage_limit_v);
+
+  /* PGamma_inv is applied to Sd blindly by the law: make sure it is the inverse the
+   * generator claims, since a stale or hand-edited table would silently mis-scale Sd. */
+  double worst = 0;
+  int wi = 0, wj = 0;
+  for (int i = 0; i < m; ++i) {
+    double pg[MROF_MAX_M];
+    for (int j = 0; j < m; ++j) {
+      double s = 0;
+      for (int l = 0; l < n; ++l) s += g->P[i][l] * g->Gamma_tau[l][j];
+      pg[j] = s;
+    }
+    for (int j = 0; j < m; ++j) {
+      double s = 0;
+      for (int l = 0; l < m; ++l) s += pg[l] * g->PGamma_inv[l][j];
+      double e = fabs(s - (i == j ? 1.0 : 0.0));
+      if (isnan(e)) e = INFINITY; /* overflow in the product: as bad as it gets */
+      if (e > worst) {
+        worst = e;
+        wi = i;
+        wj = j;
+      }
+    }
+  }
+  if (!(worst <= MROF_PGAMMA_TOL))
+    return fail(err, errlen,
+                "PGamma_inv: P*Gamma_tau*PGamma_inv differs from the identity by %.3g at [%d][%d] "
+                "(tolerance %g)", worst, wi, wj, MROF_PGAMMA_TOL);
+  return 0;
+}

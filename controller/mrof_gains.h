@@ -1,0 +1,127 @@
+/*
+ * mrof_gains.h - the MROF-DSMC gain table held in memory, and its validation.
+ *
+ * The table is what tools/beamgen writes to gains.json ("format": "smartbeam-mrof-gains",
+ * "version": 1; see tools/beamgen/output.cpp, gains_json). This header holds no I/O: the JSON
+ * loader lives in mrof_gains_load.h; this module only defines the fixed-size struct and the
+ * checks every table must pass before the control law (mrof_law.h) accepts it.
+ *
+ * Units (SPEC.md sections 4-5):
+ *   u   actuator voltage [V]                      (m values)
+ *   y   conditioned sensor voltage [V]            (p values per sample, N samples per period)
+ *   x   reduced state [modal displacement; modal velocity] (n values, mass-normalised modes)
+ *   S   sliding value S = P x [units of P x]      (m values)
+ *   tau_s, delta_s in seconds.
+ *
+ * Storage: every matrix is a fixed-size two-dimensional array sized by the compile-time maxima
+ * below; only the leading rows x cols block given by the dimensions is meaningful, the rest is
+ * ignored. The struct needs no heap, holds no pointers and can be copied with memcpy or
+ * assignment. It is large (about 270 kB with the default maxima): prefer static storage or the
+ * heap over the stack.
+ *
+ * Output stacking (SPEC.md section 4): y_k stacks the N samples of period k-1, oldest first,
+ * each sample p values (sample-major): y_k[j*p + s] is sensor s at time (k-1) tau + j delta.
+ */
+#ifndef SMARTBEAM_MROF_GAINS_H
+#define SMARTBEAM_MROF_GAINS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Compile-time maxima. Tables beyond them are refused at load (and by mrof_gains_check). */
+#define MROF_MAX_N 20        /* states n */
+#define MROF_MAX_M 8         /* actuators m (also the number of sliding components) */
+#define MROF_MAX_P 8         /* sensors p */
+#define MROF_MAX_SAMPLES 64  /* output samples per control period N */
+#define MROF_MAX_NP (MROF_MAX_SAMPLES * MROF_MAX_P) /* stacked outputs per period N*p */
+#define MROF_NAME_MAX 32     /* actuator/sensor name buffer, including the terminating NUL */
+#define MROF_SHA256_HEX 64   /* characters of a hex SHA-256 digest */
+
+#define MROF_GAINS_FORMAT "smartbeam-mrof-gains"
+#define MROF_GAINS_VERSION 1
+
+/* Tolerance of the check max |(P Gamma_tau PGamma_inv) - I| <= tol (absolute, entrywise). */
+#define MROF_PGAMMA_TOL 1e-8
+
+typedef enum mrof_structure {
+  MROF_STRUCTURE_MIMO = 0, /* all actuator and sensor patches */
+  MROF_STRUCTURE_SISO = 1  /* one actuator, one sensor: requires m == 1 and p == 1 */
+} mrof_structure_t;
+
+/*
+ * The gain table. Field names follow gains.json. The control law uses
+ *   u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1)      for k >= 1,
+ *   u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)                  (eq. 19),
+ *   S(k) = S_y y_k + S_u u(k-1)                                  (sliding value from outputs),
+ * the remaining matrices are kept so that tests and tools can check consistency and simulate.
+ */
+typedef struct mrof_gains {
+  char model_sha256[MROF_SHA256_HEX + 1];  /* hex digest of the model the table was made for */
+  char config_sha256[MROF_SHA256_HEX + 1]; /* hex digest of the generator configuration */
+  mrof_structure_t structure;
+
+  int n;  /* states, 1..MROF_MAX_N */
+  int m;  /* actuators, 1..MROF_MAX_M, m <= n */
+  int p;  /* sensors, 1..MROF_MAX_P */
+  int N;  /* samples per period, 1..MROF_MAX_SAMPLES */
+  int Np; /* N * p, must be >= n */
+
+  char actuators[MROF_MAX_M][MROF_NAME_MAX]; /* names, m entries */
+  char sensors[MROF_MAX_P][MROF_NAME_MAX];   /* names, p entries */
+
+  double tau_s;            /* control period [s], > 0 */
+  double delta_s;          /* output sampling interval tau/N [s] */
+  int observability_index; /* nu of (Phi, C), 1..N */
+
+  double Phi_tau[MROF_MAX_N][MROF_MAX_N];    /* n x n  state transition over tau */
+  double Gamma_tau[MROF_MAX_N][MROF_MAX_M];  /* n x m  input map over tau [state/V] */
+  double C0[MROF_MAX_NP][MROF_MAX_N];        /* Np x n output stack from x(k-1) */
+  double D0[MROF_MAX_NP][MROF_MAX_M];        /* Np x m output stack from u(k-1) */
+  double Ly[MROF_MAX_N][MROF_MAX_NP];        /* n x Np state reconstruction from y_k */
+  double Lu[MROF_MAX_N][MROF_MAX_M];         /* n x m  state reconstruction from u(k-1) */
+  double P[MROF_MAX_M][MROF_MAX_N];          /* m x n  surface, S = P x */
+  double PGamma_inv[MROF_MAX_M][MROF_MAX_M]; /* m x m  (P Gamma_tau)^-1 */
+  double F_y[MROF_MAX_M][MROF_MAX_NP];       /* m x Np [V/V] */
+  double F_u[MROF_MAX_M][MROF_MAX_M];        /* m x m  [V/V] */
+  double F_x[MROF_MAX_M][MROF_MAX_N];        /* m x n  (k = 0 only) */
+  double S_y[MROF_MAX_M][MROF_MAX_NP];       /* m x Np */
+  double S_u[MROF_MAX_M][MROF_MAX_M];        /* m x m */
+
+  double f0[MROF_MAX_M];         /* offset for k >= 1 [V]: -PGamma_inv (zeta0 + o0) */
+  double f0_first[MROF_MAX_M];   /* offset for k = 0 [V]: -PGamma_inv zeta0 */
+  double zeta0[MROF_MAX_M];      /* centre of the disturbance term zeta [units of S] */
+  double o0[MROF_MAX_M];         /* centre of the reconstruction-error term o [units of S] */
+  double delta_zeta[MROF_MAX_M]; /* half-width of zeta, >= 0 [units of S] */
+  double delta_o[MROF_MAX_M];    /* half-width of o, >= 0 [units of S] */
+
+  int n_star;             /* reaching-phase length n* [periods], >= 1 (clamped per component) */
+  bool rearm;             /* re-arm the reaching phase after a new large disturbance */
+  double voltage_limit_v; /* |u_i| limit [V], > 0; INFINITY = no limit (JSON null) */
+} mrof_gains_t;
+
+/*
+ * Checks a table held in memory: dimensions within the maxima and mutually consistent
+ * (Np == N*p, Np >= n, m <= n, SISO implies m == p == 1), every used entry finite, tau_s > 0,
+ * delta_s * N == tau_s (relative 1e-9), 1 <= observability_index <= N, n_star >= 1,
+ * delta_zeta, delta_o >= 0, voltage_limit_v > 0 or +INFINITY, and
+ * max |P Gamma_tau PGamma_inv - I| <= MROF_PGAMMA_TOL.
+ * It does not look at the hash strings (the loader does).
+ *
+ * g       table to check (borrowed, not modified).
+ * err     caller buffer for a one-line message naming the field and the problem, e.g.
+ *         "F_y[1][3]: not finite (inf)"; may be NULL when errlen is 0. Always NUL-terminated
+ *         when errlen > 0; truncated to errlen - 1 characters.
+ * Returns 0 when the table is valid, -1 otherwise (message in err).
+ * No allocation, no I/O; safe to call from any thread.
+ */
+int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SMARTBEAM_MROF_GAINS_H */

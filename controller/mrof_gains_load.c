@@ -1,0 +1,292 @@
+#include "mrof_gains_load.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct ctx {
+  const char *name; /* file or buffer label, first word of every message */
+  char *err;
+  size_t errlen;
+} ctx_t;
+
+static int fail(const ctx_t *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static int fail(const ctx_t *c, const char *fmt, ...) {
+  if (!c->err || c->errlen == 0) return -1;
+  const int head = snprintf(c->err, c->errlen, "%s: ", c->name);
+  if (head < 0 || (size_t)head >= c->errlen) return -1; /* the name alone filled the buffer */
+  va_list ap;
+  va_start(ap, fmt);
+  (void)vsnprintf(c->err + head, c->errlen - (size_t)head, fmt, ap); /* truncation is fine */
+  va_end(ap);
+  return -1;
+}
+
+static const char *type_name(const json_t *v) {
+  switch (json_typeof(v)) {
+    case JSON_OBJECT: return "an object";
+    case JSON_ARRAY: return "an array";
+    case JSON_STRING: return "a string";
+    case JSON_INTEGER: return "an integer";
+    case JSON_REAL: return "a real";
+    case JSON_TRUE: return "true";
+    case JSON_FALSE: return "false";
+    case JSON_NULL: return "null";
+  }
+  return "an unknown value";
+}
+
+/* `label` is the dotted path used in messages ("dims.n"), `key` the member looked up. */
+static json_t *field(const ctx_t *c, const json_t *obj, const char *key, const char *label) {
+  json_t *v = json_object_get(obj, key);
+  if (!v) fail(c, "missing field \"%s\"", label);
+  return v;
+}
+
+static int read_int(const ctx_t *c, const json_t *obj, const char *key, const char *label, int *out) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_integer(v)) return fail(c, "%s: expected an integer, got %s", label, type_name(v));
+  const json_int_t x = json_integer_value(v);
+  /* Range-check before narrowing: a wrapped value could pass the dimension checks. */
+  if (x < -1000000000 || x > 1000000000) return fail(c, "%s: %lld is out of range", label, (long long)x);
+  *out = (int)x;
+  return 0;
+}
+
+static int number(const ctx_t *c, const json_t *v, const char *what, double *out) {
+  if (!json_is_number(v)) return fail(c, "%s: expected a number, got %s", what, type_name(v));
+  const double x = json_number_value(v);
+  /* jansson refuses NaN, Infinity and overflowing literals; this guards other producers. */
+  if (!isfinite(x)) return fail(c, "%s: not finite", what);
+  *out = x;
+  return 0;
+}
+
+static int read_number(const ctx_t *c, const json_t *obj, const char *key, double *out) {
+  const json_t *v = field(c, obj, key, key);
+  return v ? number(c, v, key, out) : -1;
+}
+
+static int read_matrix(const ctx_t *c, const json_t *root, const char *key, int rows, int cols,
+                       double *dst, size_t stride) {
+  const json_t *v = field(c, root, key, key);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %dx%d matrix, got %s", key, rows, cols, type_name(v));
+  if (json_array_size(v) != (size_t)rows)
+    return fail(c, "%s: expected %dx%d matrix, got %zu rows", key, rows, cols, json_array_size(v));
+  for (size_t i = 0; i < (size_t)rows; ++i) {
+    const json_t *row = json_array_get(v, i);
+    if (!json_is_array(row))
+      return fail(c, "%s: expected %dx%d matrix, row %zu is %s", key, rows, cols, i, type_name(row));
+    if (json_array_size(row) != (size_t)cols)
+      return fail(c, "%s: expected %dx%d matrix, row %zu has %zu entries", key, rows, cols, i,
+                  json_array_size(row));
+    for (size_t j = 0; j < (size_t)cols; ++j) {
+      char what[96];
+      (void)snprintf(what, sizeof what, "%s: row %zu, column %zu", key, i, j);
+      if (number(c, json_array_get(row, j), what, dst + i * stride + j) != 0) return -1;
+    }
+  }
+  return 0;
+}
+#define READ_MATRIX(key, rows, cols) \
+  read_matrix(&c, root, #key, (rows), (cols), &t->key[0][0], sizeof t->key[0] / sizeof(double))
+
+static int read_vector(const ctx_t *c, const json_t *root, const char *key, int len, double *dst) {
+  const json_t *v = field(c, root, key, key);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %d entries, got %s", key, len, type_name(v));
+  if (json_array_size(v) != (size_t)len)
+    return fail(c, "%s: expected %d entries, got %zu", key, len, json_array_size(v));
+  for (size_t i = 0; i < (size_t)len; ++i) {
+    char what[64];
+    (void)snprintf(what, sizeof what, "%s: entry %zu", key, i);
+    if (number(c, json_array_get(v, i), what, dst + i) != 0) return -1;
+  }
+  return 0;
+}
+#define READ_VECTOR(key, len) read_vector(&c, root, #key, (len), t->key)
+
+static int read_names(const ctx_t *c, const json_t *root, const char *key, int len,
+                      char (*dst)[MROF_NAME_MAX]) {
+  const json_t *v = field(c, root, key, key);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %d names, got %s", key, len, type_name(v));
+  if (json_array_size(v) != (size_t)len)
+    return fail(c, "%s: expected %d names (dims), got %zu", key, len, json_array_size(v));
+  for (size_t i = 0; i < (size_t)len; ++i) {
+    const json_t *s = json_array_get(v, i);
+    if (!json_is_string(s)) return fail(c, "%s: entry %zu: expected a string, got %s", key, i, type_name(s));
+    const size_t l = json_string_length(s);
+    if (l >= MROF_NAME_MAX)
+      return fail(c, "%s: entry %zu: name of %zu characters, at most %d allowed", key, i, l, MROF_NAME_MAX - 1);
+    memcpy(dst[i], json_string_value(s), l + 1);
+  }
+  return 0;
+}
+
+static bool is_hex64(const char *s) {
+  size_t i = 0;
+  for (; s[i]; ++i) {
+    const char ch = s[i];
+    if (!((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f') || (ch >= 'A' && ch <= 'F'))) return false;
+  }
+  return i == MROF_SHA256_HEX;
+}
+
+static bool same_hex(const char *a, const char *b) {
+  for (; *a && *b; ++a, ++b) {
+    const char x = (char)(*a >= 'A' && *a <= 'F' ? *a - 'A' + 'a' : *a);
+    const char y = (char)(*b >= 'A' && *b <= 'F' ? *b - 'A' + 'a' : *b);
+    if (x != y) return false;
+  }
+  return *a == *b;
+}
+
+static int read_hash(const ctx_t *c, const json_t *root, const char *key, char *dst) {
+  const json_t *v = field(c, root, key, key);
+  if (!v) return -1;
+  if (!json_is_string(v)) return fail(c, "%s: expected 64 hex digits, got %s", key, type_name(v));
+  if (!is_hex64(json_string_value(v)))
+    return fail(c, "%s: expected 64 hex digits, got \"%.80s\"", key, json_string_value(v));
+  memcpy(dst, json_string_value(v), MROF_SHA256_HEX + 1);
+  return 0;
+}
+
+static int check_dim(const ctx_t *c, int v, int max, const char *label, const char *maxname) {
+  if (v < 1) return fail(c, "%s = %d: must be >= 1", label, v);
+  if (v > max) return fail(c, "%s = %d exceeds the maximum %d (%s)", label, v, max, maxname);
+  return 0;
+}
+
+/* Fills t from root; t was zeroed by the caller. */
+static int parse(const ctx_t c_in, const json_t *root, const char *expected_model_sha256, mrof_gains_t *t) {
+  const ctx_t c = c_in;
+  if (!json_is_object(root)) return fail(&c, "expected a JSON object at the top level, got %s", type_name(root));
+
+  const json_t *v = field(&c, root, "format", "format");
+  if (!v) return -1;
+  if (!json_is_string(v)) return fail(&c, "format: expected \"%s\", got %s", MROF_GAINS_FORMAT, type_name(v));
+  if (strcmp(json_string_value(v), MROF_GAINS_FORMAT) != 0)
+    return fail(&c, "format: expected \"%s\", got \"%.80s\"", MROF_GAINS_FORMAT, json_string_value(v));
+  v = field(&c, root, "version", "version");
+  if (!v) return -1;
+  if (!json_is_integer(v)) return fail(&c, "version: expected %d, got %s", MROF_GAINS_VERSION, type_name(v));
+  if (json_integer_value(v) != MROF_GAINS_VERSION)
+    return fail(&c, "version: expected %d, got %lld", MROF_GAINS_VERSION, (long long)json_integer_value(v));
+
+  if (read_hash(&c, root, "model_sha256", t->model_sha256) || read_hash(&c, root, "config_sha256", t->config_sha256))
+    return -1;
+  if (expected_model_sha256 && !same_hex(expected_model_sha256, t->model_sha256))
+    return fail(&c, "model_sha256: expected %.80s, got %s (the table was made for a different model)",
+                expected_model_sha256, t->model_sha256);
+
+  v = field(&c, root, "structure", "structure");
+  if (!v) return -1;
+  if (json_is_string(v) && strcmp(json_string_value(v), "mimo") == 0)
+    t->structure = MROF_STRUCTURE_MIMO;
+  else if (json_is_string(v) && strcmp(json_string_value(v), "siso") == 0)
+    t->structure = MROF_STRUCTURE_SISO;
+  else if (json_is_string(v))
+    return fail(&c, "structure: expected \"mimo\" or \"siso\", got \"%.80s\"", json_string_value(v));
+  else
+    return fail(&c, "structure: expected \"mimo\" or \"siso\", got %s", type_name(v));
+
+  const json_t *dims = field(&c, root, "dims", "dims");
+  if (!dims) return -1;
+  if (!json_is_object(dims)) return fail(&c, "dims: expected an object, got %s", type_name(dims));
+  if (read_int(&c, dims, "n", "dims.n", &t->n) || read_int(&c, dims, "m", "dims.m", &t->m) ||
+      read_int(&c, dims, "p", "dims.p", &t->p) || read_int(&c, dims, "N", "dims.N", &t->N) ||
+      read_int(&c, dims, "Np", "dims.Np", &t->Np))
+    return -1;
+  /* The dimensions size every array read below: they must be trusted before anything else. */
+  if (check_dim(&c, t->n, MROF_MAX_N, "dims.n", "MROF_MAX_N") || check_dim(&c, t->m, MROF_MAX_M, "dims.m", "MROF_MAX_M") ||
+      check_dim(&c, t->p, MROF_MAX_P, "dims.p", "MROF_MAX_P") ||
+      check_dim(&c, t->N, MROF_MAX_SAMPLES, "dims.N", "MROF_MAX_SAMPLES"))
+    return -1;
+  if (t->Np != t->N * t->p)
+    return fail(&c, "dims.Np: expected N*p = %d*%d = %d, got %d", t->N, t->p, t->N * t->p, t->Np);
+  int N_top = 0;
+  if (read_int(&c, root, "N", "N", &N_top)) return -1;
+  if (N_top != t->N) return fail(&c, "N: expected dims.N = %d, got %d", t->N, N_top);
+  const int n = t->n, m = t->m, Np = t->Np;
+
+  if (read_names(&c, root, "actuators", m, t->actuators) || read_names(&c, root, "sensors", t->p, t->sensors))
+    return -1;
+  if (read_number(&c, root, "tau_s", &t->tau_s) || read_number(&c, root, "delta_s", &t->delta_s) ||
+      read_int(&c, root, "observability_index", "observability_index", &t->observability_index))
+    return -1;
+
+  if (READ_MATRIX(Phi_tau, n, n) || READ_MATRIX(Gamma_tau, n, m) || READ_MATRIX(C0, Np, n) ||
+      READ_MATRIX(D0, Np, m) || READ_MATRIX(Ly, n, Np) || READ_MATRIX(Lu, n, m) || READ_MATRIX(P, m, n) ||
+      READ_MATRIX(PGamma_inv, m, m) || READ_MATRIX(F_y, m, Np) || READ_MATRIX(F_u, m, m) ||
+      READ_MATRIX(F_x, m, n) || READ_MATRIX(S_y, m, Np) || READ_MATRIX(S_u, m, m))
+    return -1;
+  if (READ_VECTOR(f0, m) || READ_VECTOR(f0_first, m) || READ_VECTOR(zeta0, m) || READ_VECTOR(o0, m) ||
+      READ_VECTOR(delta_zeta, m) || READ_VECTOR(delta_o, m))
+    return -1;
+
+  if (read_int(&c, root, "n_star", "n_star", &t->n_star)) return -1;
+  v = field(&c, root, "rearm", "rearm");
+  if (!v) return -1;
+  if (!json_is_boolean(v)) return fail(&c, "rearm: expected true or false, got %s", type_name(v));
+  t->rearm = json_is_true(v);
+  v = field(&c, root, "voltage_limit_v", "voltage_limit_v");
+  if (!v) return -1;
+  if (json_is_null(v))
+    t->voltage_limit_v = INFINITY;
+  else if (number(&c, v, "voltage_limit_v", &t->voltage_limit_v) != 0)
+    return fail(&c, "voltage_limit_v: expected a number of volts or null (no limit), got %s", type_name(v));
+
+  char why[256];
+  if (mrof_gains_check(t, why, sizeof why) != 0) return fail(&c, "%s", why);
+  return 0;
+}
+
+static int finish_load(const ctx_t *c, json_t *root, const json_error_t *jerr,
+                       const char *expected_model_sha256, mrof_gains_t *out) {
+  if (c->err && c->errlen > 0) c->err[0] = '\0';
+  if (!root) {
+    if (jerr->line > 0)
+      return fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
+    return fail(c, "%s", jerr->text);
+  }
+  int rc = -1;
+  /* Parse into scratch so that *out changes only when the whole table is good. */
+  mrof_gains_t *t = calloc(1, sizeof *t);
+  if (!t) {
+    fail(c, "out of memory (%zu bytes for the table)", sizeof *t);
+    goto done;
+  }
+  if (parse(*c, root, expected_model_sha256, t) != 0) goto done;
+  memcpy(out, t, sizeof *t);
+  rc = 0;
+done:
+  free(t);
+  json_decref(root);
+  return rc;
+}
+
+int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mrof_gains_t *out,
+                         char *err, size_t errlen) {
+  const ctx_t c = {path ? path : "<null path>", err, errlen};
+  if (!path || !out) return fail(&c, "mrof_gains_load_file: %s is NULL", !path ? "path" : "out");
+  json_error_t jerr;
+  json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+  return finish_load(&c, root, &jerr, expected_model_sha256, out);
+}
+
+int mrof_gains_load_buffer(const char *text, size_t len, const char *name,
+                           const char *expected_model_sha256, mrof_gains_t *out, char *err,
+                           size_t errlen) {
+  const ctx_t c = {name ? name : "<buffer>", err, errlen};
+  if (!text || !out) return fail(&c, "mrof_gains_load_buffer: %s is NULL", !text ? "text" : "out");
+  json_error_t jerr;
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  return finish_load(&c, root, &jerr, expected_model_sha256, out);
+}

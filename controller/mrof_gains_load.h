@@ -1,0 +1,66 @@
+/*
+ * mrof_gains_load.h - loads and validates a gain table written by tools/beamgen (gains.json).
+ *
+ * Not real-time: it allocates (jansson, a temporary table) and reads files. Call it once before
+ * the control loop, then hand the table to mrof_law_init.
+ *
+ * What is checked, in this order (the first problem found is reported):
+ *   JSON syntax (jansson; duplicate keys are refused, NaN / Infinity literals and numbers that
+ *   overflow a double such as 1e999 are syntax errors), the top level is an object,
+ *   "format" == MROF_GAINS_FORMAT, "version" == MROF_GAINS_VERSION, "model_sha256" and
+ *   "config_sha256" are 64 hex digits, model_sha256 equals the expected hash when one is given,
+ *   "structure" is "mimo" or "siso", "dims" {n, m, p, N, Np} are integers within the maxima of
+ *   mrof_gains.h with Np == N*p and the top-level "N" equal to dims.N, "actuators" / "sensors"
+ *   are arrays of m / p strings shorter than MROF_NAME_MAX, every matrix is a nested array of
+ *   exactly the declared shape and every vector has m entries, every entry is a number (integer
+ *   or real) and finite, the integers ("observability_index", "n_star") are JSON integers,
+ *   "rearm" is a boolean, "voltage_limit_v" is a number or null (null = no limit, stored as
+ *   INFINITY); then everything mrof_gains_check verifies (n_star >= 1, delta >= 0,
+ *   P Gamma_tau PGamma_inv == I to MROF_PGAMMA_TOL, ...). Fields not listed in mrof_gains_t
+ *   (units, poles, notes) are ignored.
+ *
+ * Messages are one line and start with the file (or buffer) name, then the field, then the
+ * problem with expected vs got, e.g.
+ *   "gains.json: F_y: expected 2x20 matrix, row 1 has 19 entries"
+ *   "gains.json: version: expected 1, got 2"
+ *   "gains.json: missing field \"S_u\""
+ */
+#ifndef SMARTBEAM_MROF_GAINS_LOAD_H
+#define SMARTBEAM_MROF_GAINS_LOAD_H
+
+#include <stddef.h>
+
+#include "mrof_gains.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/*
+ * Loads the gain table in the file at path.
+ * path                   file to read (borrowed); also names the file in messages.
+ * expected_model_sha256  hex digest the table's model_sha256 must equal (case-insensitive), or
+ *                        NULL to accept any model.
+ * out                    caller-owned destination; written only on success (on failure it is
+ *                        left exactly as it was, so a running table is never half-replaced).
+ * err, errlen            caller buffer for the message (may be NULL when errlen is 0); always
+ *                        NUL-terminated when errlen > 0, truncated to fit.
+ * Returns 0 on success, -1 on any problem (message in err). Allocates temporarily and frees
+ * everything before returning. Thread-safe (no global state).
+ */
+int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mrof_gains_t *out,
+                         char *err, size_t errlen);
+
+/*
+ * As mrof_gains_load_file, from len bytes of JSON text in memory (need not be NUL-terminated).
+ * name labels the text in messages (e.g. the file it came from); NULL gives "<buffer>".
+ */
+int mrof_gains_load_buffer(const char *text, size_t len, const char *name,
+                           const char *expected_model_sha256, mrof_gains_t *out, char *err,
+                           size_t errlen);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SMARTBEAM_MROF_GAINS_LOAD_H */

@@ -1,0 +1,52 @@
+# Controller tests (cmocka). Gain tables made by beamgen at test time (fixture controller_tables)
+# so that the tests always see what the current generator writes.
+
+set(CTL_TABLES ${CMAKE_CURRENT_BINARY_DIR}/tables)
+foreach(variant IN ITEMS default siso nolimit siso_nolimit)
+  set(_args)
+  if(variant MATCHES "siso")
+    list(APPEND _args --set control.structure=siso)
+  endif()
+  if(variant MATCHES "nolimit")
+    list(APPEND _args --set control.voltage_limit_v=inf)
+  endif()
+  add_test(NAME controller.tables.${variant}
+           COMMAND $<TARGET_FILE:beamgen> --quiet --out ${CTL_TABLES}/${variant} ${_args})
+  set_tests_properties(controller.tables.${variant} PROPERTIES FIXTURES_SETUP controller_tables)
+endforeach()
+
+function(controller_test name)
+  add_executable(test_controller_${name} test_controller_${name}.c)
+  target_link_libraries(test_controller_${name} PRIVATE controller_law controller_gains_load
+                        PkgConfig::CMOCKA PkgConfig::JANSSON m)
+  add_test(NAME controller.${name} COMMAND test_controller_${name} ${ARGN})
+endfunction()
+
+# Hand-computed values on a tiny in-test table: needs no generator output.
+controller_test(law)
+
+# Closed loop on the generated tables: bounds, reaching phase, saturation, re-arming.
+controller_test(closed_loop ${CTL_TABLES})
+set_tests_properties(controller.closed_loop PROPERTIES FIXTURES_REQUIRED controller_tables)
+
+# Every refusal of the loader.
+controller_test(gains_load ${CTL_TABLES} ${CMAKE_CURRENT_BINARY_DIR}/scratch)
+set_tests_properties(controller.gains_load PROPERTIES FIXTURES_REQUIRED controller_tables)
+
+# The step allocates nothing: the allocator is wrapped at link time and counted.
+controller_test(noalloc ${CTL_TABLES}/default/gains.json)
+target_link_options(test_controller_noalloc PRIVATE
+                    -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
+set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_tables)
+
+# The beamctl process against a lockstep test peer over LCM (private udpm port per run):
+# commands bit-identical to an in-process law, fault and recovery, per-sample input with a
+# duplicated and a missing sample, the realtime clock, and SIGTERM with the safe output last.
+add_executable(fake_plant fake_plant.c)
+target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes PkgConfig::LCM m)
+foreach(scenario IN ITEMS basic fault sample realtime)
+  add_test(NAME controller.process.${scenario}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
+                   $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})
+  set_tests_properties(controller.process.${scenario} PROPERTIES TIMEOUT 120)
+endforeach()

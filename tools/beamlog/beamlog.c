@@ -1,0 +1,262 @@
+/*
+ * beamlog - turns an LCM log (lcm-logger) into CSV files, one per channel, and a summary.json.
+ * Messages are recognised by their LCM type fingerprint, not by channel name, so logs of renamed
+ * channels (a DAQ's) decode too. Undecodable messages are counted, never fatal.
+ *
+ * usage: beamlog LOGFILE --out DIR
+ * Exit status: 0 converted, 1 unreadable log or output directory, 2 bad command line.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <lcm/eventlog.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
+#include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
+#include "smartbeam/lcmtypes/smartbeam_plant_truth_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+
+enum kind { K_UNKNOWN, K_BATCH, K_SAMPLE, K_CMD, K_STATUS, K_TRUTH };
+static const char *kind_name[] = {"unknown", "sensor_batch_t", "sensor_sample_t", "actuator_cmd_t",
+                                  "controller_status_t", "plant_truth_t"};
+
+#define MAX_CH 64
+typedef struct chan {
+  char name[128];
+  enum kind kind;
+  FILE *csv;
+  int64_t messages, undecodable, gaps, repeats;
+  int64_t last_period;
+  int have_period;
+} chan_t;
+static chan_t chans[MAX_CH];
+static int nchans;
+static const char *outdir;
+
+static enum kind kind_of(const void *data, int len) {
+  if (len < 8) return K_UNKNOWN;
+  const uint8_t *b = data;
+  int64_t h = 0;
+  for (int i = 0; i < 8; ++i) h = (int64_t)(((uint64_t)h << 8) | b[i]);
+  if (h == __smartbeam_sensor_batch_t_get_hash()) return K_BATCH;
+  if (h == __smartbeam_sensor_sample_t_get_hash()) return K_SAMPLE;
+  if (h == __smartbeam_actuator_cmd_t_get_hash()) return K_CMD;
+  if (h == __smartbeam_controller_status_t_get_hash()) return K_STATUS;
+  if (h == __smartbeam_plant_truth_t_get_hash()) return K_TRUTH;
+  return K_UNKNOWN;
+}
+
+static chan_t *channel(const char *name) {
+  for (int i = 0; i < nchans; ++i)
+    if (!strcmp(chans[i].name, name)) return &chans[i];
+  if (nchans == MAX_CH) return NULL;
+  chan_t *c = &chans[nchans++];
+  snprintf(c->name, sizeof c->name, "%s", name);
+  return c;
+}
+
+static FILE *open_csv(chan_t *c) {
+  char path[4096], safe[128];
+  snprintf(safe, sizeof safe, "%s", c->name);
+  for (char *p = safe; *p; ++p)
+    if (!((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '_' || *p == '-'))
+      *p = '_';
+  snprintf(path, sizeof path, "%s/%s.csv", outdir, safe);
+  FILE *f = fopen(path, "w");
+  if (!f) {
+    fprintf(stderr, "beamlog: %s: %s\n", path, strerror(errno));
+    exit(1);
+  }
+  return f;
+}
+
+static void cols(FILE *f, const char *prefix, int n) {
+  for (int i = 0; i < n; ++i) fprintf(f, ",%s%d", prefix, i);
+}
+static void vals(FILE *f, const double *v, int n) {
+  for (int i = 0; i < n; ++i) fprintf(f, ",%.17g", v[i]);
+}
+
+static void track_period(chan_t *c, int64_t period) {
+  if (c->have_period) {
+    if (period == c->last_period) c->repeats++;
+    else if (period != c->last_period + 1) c->gaps++;
+  }
+  c->last_period = period;
+  c->have_period = 1;
+}
+
+static void handle(const lcm_eventlog_event_t *ev) {
+  chan_t *c = channel(ev->channel);
+  if (!c) return;
+  c->messages++;
+  const enum kind k = kind_of(ev->data, ev->datalen);
+  if (k == K_UNKNOWN || (c->kind != K_UNKNOWN && c->kind != k)) {
+    c->undecodable++;
+    return;
+  }
+  const int64_t ts = ev->timestamp;
+  switch (k) {
+    case K_BATCH: {
+      smartbeam_sensor_batch_t m;
+      if (smartbeam_sensor_batch_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (!c->csv) {
+        c->kind = k;
+        c->csv = open_csv(c);
+        fprintf(c->csv, "log_utime,period,sample,t_s");
+        cols(c->csv, "y", m.nchannels);
+        fprintf(c->csv, "\n");
+      }
+      if (m.period >= 0) track_period(c, m.period);
+      for (int j = 0; j < m.nsamples && m.nchannels > 0 && (j + 1) * m.nchannels <= m.nvalues; ++j) {
+        fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%.9f", ts, m.period, m.first_sample + j,
+                (m.t0_ns + (int64_t)j * m.dt_ns) * 1e-9);
+        vals(c->csv, m.volts + j * m.nchannels, m.nchannels);
+        fprintf(c->csv, "\n");
+      }
+      smartbeam_sensor_batch_t_decode_cleanup(&m);
+      break;
+    }
+    case K_SAMPLE: {
+      smartbeam_sensor_sample_t m;
+      if (smartbeam_sensor_sample_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (!c->csv) {
+        c->kind = k;
+        c->csv = open_csv(c);
+        fprintf(c->csv, "log_utime,sample,t_s");
+        cols(c->csv, "y", m.nchannels);
+        fprintf(c->csv, "\n");
+      }
+      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%.9f", ts, m.sample, m.t_ns * 1e-9);
+      vals(c->csv, m.volts, m.nchannels);
+      fprintf(c->csv, "\n");
+      smartbeam_sensor_sample_t_decode_cleanup(&m);
+      break;
+    }
+    case K_CMD: {
+      smartbeam_actuator_cmd_t m;
+      if (smartbeam_actuator_cmd_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (!c->csv) {
+        c->kind = k;
+        c->csv = open_csv(c);
+        fprintf(c->csv, "log_utime,utime,period,answers,flags");
+        cols(c->csv, "u", m.nchannels);
+        fprintf(c->csv, "\n");
+      }
+      track_period(c, m.period);
+      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%d", ts, m.utime, m.period, m.answers, m.flags);
+      vals(c->csv, m.volts, m.nchannels);
+      fprintf(c->csv, "\n");
+      smartbeam_actuator_cmd_t_decode_cleanup(&m);
+      break;
+    }
+    case K_STATUS: {
+      smartbeam_controller_status_t m;
+      if (smartbeam_controller_status_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (!c->csv) {
+        c->kind = k;
+        c->csv = open_csv(c);
+        fprintf(c->csv, "log_utime,period,state,flags");
+        cols(c->csv, "S", m.m);
+        cols(c->csv, "Sd", m.m);
+        cols(c->csv, "band", m.m);
+        cols(c->csv, "demanded", m.m);
+        fprintf(c->csv, ",periods,rejected,missed,saturated,faults,dropped_samples,duplicate_samples,"
+                        "wake_latency_ns,compute_ns\n");
+      }
+      track_period(c, m.period);
+      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%d,%d", ts, m.period, m.state, m.flags);
+      vals(c->csv, m.sliding, m.m);
+      vals(c->csv, m.sd, m.m);
+      vals(c->csv, m.band, m.m);
+      vals(c->csv, m.demanded_volts, m.m);
+      fprintf(c->csv, ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%d,%d\n",
+              m.periods, m.rejected, m.missed, m.saturated, m.faults, m.dropped_samples, m.duplicate_samples,
+              m.wake_latency_ns, m.compute_ns);
+      smartbeam_controller_status_t_decode_cleanup(&m);
+      break;
+    }
+    case K_TRUTH: {
+      smartbeam_plant_truth_t m;
+      if (smartbeam_plant_truth_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (!c->csv) {
+        c->kind = k;
+        c->csv = open_csv(c);
+        fprintf(c->csv, "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags");
+        cols(c->csv, "u", m.m);
+        fprintf(c->csv, "\n");
+      }
+      track_period(c, m.period);
+      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%.9f,%.17g,%.17g,%.17g,%d", ts, m.period, m.t, m.tip_w, m.tip_v, m.force,
+              m.flags);
+      vals(c->csv, m.applied_volts, m.m);
+      fprintf(c->csv, "\n");
+      smartbeam_plant_truth_t_decode_cleanup(&m);
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+int main(int argc, char **argv) {
+  static const struct option lo[] = {{"out", required_argument, 0, 'o'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+  int c;
+  while ((c = getopt_long(argc, argv, "o:h", lo, NULL)) != -1) {
+    if (c == 'o') outdir = optarg;
+    else if (c == 'h') {
+      printf("usage: beamlog LOGFILE --out DIR\n"
+             "Writes DIR/<channel>.csv for every channel of a smartbeam LCM log (types recognised by\n"
+             "fingerprint) and DIR/summary.json (messages, undecodable, period gaps and repeats).\n"
+             "Exit status: 0 converted, 1 unreadable log or output directory, 2 bad command line.\n");
+      return 0;
+    } else return 2;
+  }
+  if (optind != argc - 1 || !outdir) {
+    fprintf(stderr, "usage: beamlog LOGFILE --out DIR (see --help)\n");
+    return 2;
+  }
+  const char *path = argv[optind];
+  lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+  if (!log) {
+    fprintf(stderr, "beamlog: %s: cannot open LCM log: %s\n", path, strerror(errno));
+    return 1;
+  }
+  if (mkdir(outdir, 0755) != 0 && errno != EEXIST) {
+    fprintf(stderr, "beamlog: %s: %s\n", outdir, strerror(errno));
+    return 1;
+  }
+  int64_t events = 0;
+  lcm_eventlog_event_t *ev;
+  while ((ev = lcm_eventlog_read_next_event(log))) {
+    handle(ev);
+    events++;
+    lcm_eventlog_free_event(ev);
+  }
+  lcm_eventlog_destroy(log);
+  char spath[4096];
+  snprintf(spath, sizeof spath, "%s/summary.json", outdir);
+  FILE *s = fopen(spath, "w");
+  if (!s) {
+    fprintf(stderr, "beamlog: %s: %s\n", spath, strerror(errno));
+    return 1;
+  }
+  fprintf(s, "{\n  \"log\": \"%s\",\n  \"events\": %" PRId64 ",\n  \"channels\": {", path, events);
+  for (int i = 0; i < nchans; ++i) {
+    chan_t *ch = &chans[i];
+    if (ch->csv) fclose(ch->csv);
+    fprintf(s, "%s\n    \"%s\": {\"type\": \"%s\", \"messages\": %" PRId64 ", \"undecodable\": %" PRId64
+               ", \"period_gaps\": %" PRId64 ", \"period_repeats\": %" PRId64 "}",
+            i ? "," : "", ch->name, kind_name[ch->kind], ch->messages, ch->undecodable, ch->gaps, ch->repeats);
+  }
+  fprintf(s, "\n  }\n}\n");
+  fclose(s);
+  printf("beamlog: %" PRId64 " events, %d channels -> %s\n", events, nchans, outdir);
+  return 0;
+}
