@@ -1,5 +1,5 @@
 add_subdirectory(beamgen)
-foreach(part IN ITEMS controller plant wire)
+foreach(part IN ITEMS controller plant wire report)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
