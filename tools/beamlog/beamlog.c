@@ -106,6 +106,10 @@ static void handle(const lcm_eventlog_event_t *ev) {
     case K_BATCH: {
       smartbeam_sensor_batch_t m;
       if (smartbeam_sensor_batch_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      if (m.nsamples == 0 || m.nchannels == 0) {  /* a start request carries no samples */
+        smartbeam_sensor_batch_t_decode_cleanup(&m);
+        break;
+      }
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);
