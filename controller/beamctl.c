@@ -46,7 +46,7 @@ typedef struct options {
   const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
   bool per_sample, realtime, mlock;
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
-  int fault_after, rt_priority, cpu;
+  int fault_after, rt_priority, cpu, dma_latency_us;
   long periods;
   bool quiet, latency_report;
 } options_t;
@@ -76,6 +76,7 @@ static void usage(FILE *f) {
           "      --rt-priority P       SCHED_FIFO priority of the control loop (1..99)\n"
           "      --mlock               lock all memory (mlockall)\n"
           "      --cpu N               pin the control loop to CPU N\n"
+          "      --cpu-dma-latency US  hold /dev/cpu_dma_latency at US (0: no deep idle states)\n"
           "      --periods N           stop after N commands (default 0: run until a signal)\n"
           "      --latency-report      realtime: print wake-up latency percentiles at exit (stdout)\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
@@ -105,9 +106,9 @@ static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
                    .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
-                   .rt_priority = 0, .cpu = -1};
+                   .rt_priority = 0, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
-         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP };
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -119,7 +120,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"safe-volts", required_argument, 0, O_SAFE}, {"max-abs-y", required_argument, 0, O_MAXY},
       {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
-      {"latency-report", no_argument, 0, O_LATREP}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -169,6 +170,9 @@ static int parse_options(int argc, char **argv, options_t *o) {
         if (parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
         o->periods = l; break;
       case O_LATREP: o->latency_report = true; break;
+      case O_DMA:
+        if (parse_long(optarg, &l) || l < 0 || l > 1000000) { fprintf(stderr, "beamctl: --cpu-dma-latency %s: expected 0..1000000\n", optarg); return 2; }
+        o->dma_latency_us = (int)l; break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(0);
       default: usage(stderr); return 2;
@@ -416,6 +420,10 @@ int main(int argc, char **argv) {
     return 1;
   }
   char msg[160];
+  if (o->dma_latency_us >= 0) {
+    if (rt_set_cpu_dma_latency(o->dma_latency_us, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+    else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
+  }
   if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
 

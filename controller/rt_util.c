@@ -2,6 +2,8 @@
 #include "rt_util.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <unistd.h>
 #include <pthread.h>
 #include <sched.h>
 #include <stdio.h>
@@ -42,6 +44,23 @@ int rt_set_affinity(int cpu, char *msg, size_t len) {
     return -1;
   }
   snprintf(msg, len, "affinity to CPU %d: ok", cpu);
+  return 0;
+}
+
+int rt_set_cpu_dma_latency(int us, char *msg, size_t len) {
+  const int fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    snprintf(msg, len, "/dev/cpu_dma_latency: %s", strerror(errno));
+    return -1;
+  }
+  const int32_t v = us;
+  if (write(fd, &v, sizeof v) != (ssize_t)sizeof v) {
+    snprintf(msg, len, "/dev/cpu_dma_latency: write: %s", strerror(errno));
+    close(fd);
+    return -1;
+  }
+  /* the request holds while the descriptor is open: deliberately kept until exit */
+  snprintf(msg, len, "cpu_dma_latency %d us: ok", us);
   return 0;
 }
 

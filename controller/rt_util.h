@@ -16,6 +16,10 @@ int rt_set_fifo(int priority, char *msg, size_t len);
 /* Pins the calling thread to `cpu`. */
 int rt_set_affinity(int cpu, char *msg, size_t len);
 
+/* Holds /dev/cpu_dma_latency at `us` microseconds (PM QoS: keeps CPUs out of deep idle
+ * states) for as long as the process lives, as cyclictest does. */
+int rt_set_cpu_dma_latency(int us, char *msg, size_t len);
+
 /* CLOCK_MONOTONIC in nanoseconds. */
 int64_t rt_now_ns(void);
 /* CLOCK_REALTIME in microseconds (LCM utime convention). */

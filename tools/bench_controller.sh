@@ -18,10 +18,10 @@ echo "== law step, default table"
 build-release/controller/bench_step "$work/gains.json"
 n=$((secs * 1000000 / period_us))
 port=$((20000 + ($$ % 20000)))
-echo "== beamctl --clock realtime: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1"
+echo "== beamctl --clock realtime: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1, cpu_dma_latency 0"
 build-release/controller/beamctl --gains "$work/gains.json" --clock realtime --periods "$n" --latency-report \
-  --rt-priority "$prio" --mlock --cpu 1 --url "udpm://239.255.76.67:$port?ttl=0" --quiet
-echo "== cyclictest: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1"
+  --rt-priority "$prio" --mlock --cpu 1 --cpu-dma-latency 0 --url "udpm://239.255.76.67:$port?ttl=0" --quiet
+echo "== cyclictest: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1, cpu_dma_latency 0 (its default)"
 cyclictest -q -m -a 1 -t 1 -p "$prio" -i "$period_us" -l "$n" -h 20000 > "$work/cyc.txt" 2>&1 || true
 awk '/^# Histogram/ {h=1; next} h && /^[0-9]/ {c[$1+0]=$2; tot+=$2} /^# Max Latencies/ {mx=$NF+0}
      END {acc=0; split("0.5 0.9 0.99 0.999", q, " "); for (i=0;i<=20000;i++) {acc+=c[i];

@@ -41,10 +41,11 @@ set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_
 
 # The beamctl process against a lockstep test peer over LCM (private udpm port per run):
 # commands bit-identical to an in-process law, fault and recovery, per-sample input with a
-# duplicated and a missing sample, the realtime clock, and SIGTERM with the safe output last.
+# duplicated and a missing sample, the realtime clock, garbage on the sensor channel, and SIGTERM
+# with the safe output last.
 add_executable(fake_plant fake_plant.c)
 target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes PkgConfig::LCM m)
-foreach(scenario IN ITEMS basic fault sample realtime)
+foreach(scenario IN ITEMS basic fault sample realtime garbage)
   add_test(NAME controller.process.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})

@@ -10,6 +10,7 @@
  *           the controller must answer with the safe output and FAULT, then restart
  *   sample  per-sample input with one duplicated and one missing sample
  *   realtime  beamctl on its realtime clock, batches paced at tau, a 40-period silence
+ *   garbage   random, truncated and wrong-sized messages, then a non-finite batch
  * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
@@ -164,9 +165,72 @@ static int realtime_scenario(lcm_t *l, pid_t ctl) {
   return 0;
 }
 
+/* Garbage: random bytes, truncated and wrong-sized messages on the sensor channel must be
+ * rejected and counted; a non-finite batch is answered with the safe output; the controller
+ * keeps working throughout. */
+static int garbage_scenario(lcm_t *l, pid_t ctl) {
+  uint8_t buf[4096];
+  unsigned seed = 12345;
+  int sent = 0;
+  for (int i = 0; i < 100; ++i, ++sent) {  /* random bytes, random length */
+    const int len = 1 + (int)(rand_r(&seed) % 400);
+    for (int j = 0; j < len; ++j) buf[j] = (uint8_t)rand_r(&seed);
+    lcm_publish(l, "BEAM_SENSORS", buf, len);
+  }
+  double y[MROF_MAX_NP] = {0};
+  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = 0, .nsamples = (int16_t)G.N,
+                                .nchannels = (int16_t)G.p, .nvalues = G.Np, .volts = y};
+  const int full = smartbeam_sensor_batch_t_encode(buf, 0, sizeof buf, &b);
+  for (int cut = 1; cut <= 20; ++cut, ++sent) lcm_publish(l, "BEAM_SENSORS", buf, full * cut / 21);  /* truncated */
+  smartbeam_sensor_batch_t bad = b;
+  bad.schema = 99;  /* another schema */
+  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  bad = b;
+  bad.nsamples = (int16_t)(G.N - 1);  /* wrong sample count, consistent nvalues */
+  bad.nvalues = (G.N - 1) * G.p;
+  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  bad = b;
+  bad.nchannels = (int16_t)(G.p + 1);  /* wrong channel count */
+  bad.nvalues = G.N * (G.p + 1);
+  double ybig[MROF_MAX_NP + MROF_MAX_SAMPLES] = {0};
+  bad.volts = ybig;
+  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  /* the controller still answers a start request */
+  int got = 0;
+  for (int tries = 0; tries < 20 && !got; ++tries) {
+    publish_batch(l, -1, NULL, 0);
+    got = wait_cmd(l, 0, 200);
+  }
+  CHECK(got, "no u(0) after the garbage");
+  /* a batch with NaN and Inf: rejected by the law, answered with the safe output */
+  y[0] = NAN;
+  y[3] = INFINITY;
+  publish_batch(l, 0, y, G.Np);
+  got = wait_cmd(l, 1, 1000);
+  CHECK(got && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_REJECTED) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE),
+        "a non-finite batch was not rejected with the safe output");
+  for (int i = 0; got && i < G.m; ++i) CHECK(last_cmd.volts[i] == 0.0, "safe output is not 0 V");
+  /* and controls again on the next clean period */
+  y[0] = y[3] = 0.001;
+  publish_batch(l, 1, y, G.Np);
+  got = wait_cmd(l, 2, 1000);
+  CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a clean period");
+  lcm_handle_timeout(l, 100);
+  printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law)\n", sent,
+         (long long)last_status.rejected);
+  CHECK(have_status && last_status.rejected == sent + 1, "rejected %lld, expected %d", (long long)last_status.rejected,
+        sent + 1);
+  kill(ctl, SIGTERM);
+  int shutdown = 0;
+  for (int w = 0; w < 30 && !shutdown; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  return 0;
+}
+
 int main(int argc, char **argv) {
   if (argc != 5) {
-    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime CTL_PID\n");
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime|garbage CTL_PID\n");
     return 2;
   }
   const char *scenario = argv[3];
@@ -179,8 +243,9 @@ int main(int argc, char **argv) {
   if (!l) { fprintf(stderr, "lcm_create failed\n"); return 2; }
   smartbeam_actuator_cmd_t_subscribe(l, "BEAM_CMD", on_cmd, NULL);
   smartbeam_controller_status_t_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
-  if (!strcmp(scenario, "realtime")) {
-    realtime_scenario(l, ctl);
+  if (!strcmp(scenario, "realtime") || !strcmp(scenario, "garbage")) {
+    if (!strcmp(scenario, "realtime")) realtime_scenario(l, ctl);
+    else garbage_scenario(l, ctl);
     lcm_destroy(l);
     printf("%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;

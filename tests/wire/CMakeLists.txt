@@ -1,0 +1,7 @@
+# The wire: logging with lcm-logger, replay with lcm-logplayer, determinism of lockstep runs.
+find_program(LCM_LOGGER lcm-logger REQUIRED)
+find_program(LCM_LOGPLAYER lcm-logplayer REQUIRED)
+add_test(NAME wire.replay
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_replay.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
+                 $<TARGET_FILE:beamgen> $<TARGET_FILE:beamlog>)
+set_tests_properties(wire.replay PROPERTIES TIMEOUT 180)

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Log and replay (issue 5):
+#  1. a lockstep closed loop (beamctl + the fake plant) recorded with lcm-logger, all channels;
+#  2. the same run again: the command stream is bit-identical (lockstep is deterministic);
+#  3. the recorded sensor channel replayed with lcm-logplayer into a controller started alone
+#     (no plant) with the same gains reproduces the recorded commands exactly.
+# Commands are compared as the CSV text beamlog writes (17 significant digits: exact), with
+# consecutive repeats (answers to re-sent batches) collapsed and the final SHUTDOWN row dropped.
+# usage: test_replay.sh BEAMCTL FAKE_PLANT BEAMGEN BEAMLOG
+set -u
+BEAMCTL=$1 FAKE=$2 BEAMGEN=$3 BEAMLOG=$4
+work=$(mktemp -d)
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; rm -rf "$work"; }
+trap cleanup EXIT
+base=$((20000 + ($$ % 15000)))
+fail=0 pass=0
+check() { if eval "$1"; then pass=$((pass + 1)); echo "ok   $2"; else fail=$((fail + 1)); echo "FAIL $2"; fi; }
+
+"$BEAMGEN" --out "$work/g" -q || exit 1
+G=$work/g/gains.json
+
+stop_logger() { kill -INT "$1" 2>/dev/null; for _ in $(seq 50); do kill -0 "$1" 2>/dev/null || return 0; sleep 0.1; done; kill -9 "$1"; }
+
+record_run() {  # record_run NAME PORT
+  local url="udpm://239.255.76.67:$2?ttl=0"
+  lcm-logger -q -f --lcm-url="$url" "$work/$1.lcmlog" & local lg=$!; pids+=($lg)
+  sleep 0.3
+  "$BEAMCTL" --gains "$G" --url "$url" --timeout 0.2 --quiet & local ctl=$!; pids+=($ctl)
+  timeout 60 "$FAKE" "$G" "$url" basic "$ctl" > "$work/$1.out" || { cat "$work/$1.out"; return 1; }
+  wait "$ctl"
+  sleep 0.3
+  stop_logger "$lg"
+  "$BEAMLOG" "$work/$1.lcmlog" --out "$work/$1" > /dev/null
+}
+
+commands() {  # commands CSV: period,answers,flags,u... without repeats and the SHUTDOWN row
+  cut -d, -f3- "$1" | awk -F, 'NR > 1 && $0 != prev && int($3 / 16) % 2 == 0 { print } { prev = $0 }'
+}
+
+record_run a $base || exit 1
+record_run b $((base + 1)) || exit 1
+na=$(commands "$work/a/BEAM_CMD.csv" | wc -l)
+check '[ "$na" -ge 300 ]' "recorded run has $na commands"
+check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/b/BEAM_CMD.csv")' \
+      "two lockstep runs give bit-identical command streams"
+
+# replay the sensor channel alone into a fresh controller
+url="udpm://239.255.76.67:$((base + 2))?ttl=0"
+lcm-logger -q -f --lcm-url="$url" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
+"$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
+sleep 0.5
+lcm-logplayer --lcm-url="$url" -e '^BEAM_SENSORS$' "$work/a.lcmlog"
+sleep 0.5
+kill -TERM "$ctl"; wait "$ctl"; crc=$?
+check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"
+sleep 0.3
+stop_logger "$lg"
+"$BEAMLOG" "$work/replay.lcmlog" --out "$work/replay" > /dev/null
+nr=$(commands "$work/replay/BEAM_CMD.csv" | wc -l)
+check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv")' \
+      "replayed sensors reproduce the recorded commands exactly ($nr of $na)"
+if [ "$fail" -ne 0 ]; then diff <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv") | head -5; fi
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
