@@ -17,7 +17,7 @@ target_link_libraries(controller_bench_step PRIVATE controller_law controller_ga
 
 # The service: control loop + I/O thread over LCM.
 add_executable(beamctl beamctl.c ctl_io.c rt_util.c)
-target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes PkgConfig::LCM
+target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

@@ -31,6 +31,7 @@
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
 #include "rt_util.h"
+#include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 
@@ -57,7 +58,8 @@ static void usage(FILE *f) {
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
           "      --expect-model HEX    refuse a table whose model_sha256 differs\n"
-          "  -u, --url URL             LCM URL (default " DEFAULT_URL ")\n"
+          "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
+          "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
           "      --input batch|sample  sensor input: one message per period (default) or per sample\n"
           "      --sensor-channel CH   default BEAM_SENSORS (batch) or BEAM_SAMPLES (sample)\n"
           "      --cmd-channel CH      default BEAM_CMD\n"
@@ -185,16 +187,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-static int valid_channel(const char *s, bool allow_empty) {
-  const size_t n = strlen(s);
-  if (n == 0) return allow_empty;
-  if (n > 63) return 0;
-  for (size_t i = 0; i < n; ++i)
-    if (!((s[i] >= 'A' && s[i] <= 'Z') || (s[i] >= 'a' && s[i] <= 'z') || (s[i] >= '0' && s[i] <= '9') ||
-          s[i] == '_' || s[i] == '-' || s[i] == '.' || s[i] == '/'))
-      return 0;
-  return 1;
-}
+static int valid_channel(const char *s, bool allow_empty) { return (allow_empty && !*s) || sb_tp_valid_channel(s); }
 
 /* Everything the loop touches lives here, statically: no allocation after start-up. */
 static mrof_gains_t g_gains;
@@ -395,12 +388,11 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamctl: channel names must be 1..63 characters of [A-Za-z0-9_.-/]\n");
     return 2;
   }
-  if (strncmp(o->url, "udpm://", 7) && strncmp(o->url, "memq://", 7) && strncmp(o->url, "file://", 7) &&
-      strncmp(o->url, "tcpq://", 7)) {
-    fprintf(stderr, "beamctl: --url %s: expected an LCM provider URL (udpm://, tcpq://, file://, memq://)\n", o->url);
+  char err[512];
+  if (!sb_tp_valid_url(o->url, err, sizeof err)) {
+    fprintf(stderr, "beamctl: --url: %s\n", err);
     return 2;
   }
-  char err[512];
   if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
     return 1;
@@ -472,9 +464,9 @@ int main(int argc, char **argv) {
   if (!o->quiet)
     fprintf(stderr,
             "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
-            "messages rejected %lld, samples dropped %lld, duplicate %lld, stale %lld; overflow in %lld out %lld\n",
+            "messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; overflow in %lld out %lld\n",
             (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
-            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)c.rejected_msgs,
+            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)c.rejected_msgs, (long long)c.lost_messages,
             (long long)c.dropped_samples, (long long)c.duplicate_samples, (long long)c.stale_samples,
             (long long)c.input_overflow, (long long)c.output_overflow);
   return 0;

@@ -2,7 +2,6 @@
 #include "ctl_io.h"
 
 #include <errno.h>
-#include <lcm/lcm.h>
 #include <math.h>
 #include <pthread.h>
 #include <semaphore.h>
@@ -10,25 +9,23 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/eventfd.h>
-#include <sys/select.h>
 #include <unistd.h>
 
 #include "rt_util.h"
+#include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
 #include "spsc.h"
 
-#define IN_CAP 16
+#define IN_CAP 64
 #define OUT_CAP 64
 
 struct ctl_io {
   ctl_io_config_t cfg;
   char url[256], sensor_ch[64], cmd_ch[64], status_ch[64];
-  lcm_t *lcm;
-  int wake_fd;
+  sb_tp_t *tp;
   pthread_t thread;
   bool thread_started;
   atomic_int stop;
@@ -53,11 +50,11 @@ static void deliver(ctl_io_t *io, const ctl_in_t *in) {
   sem_post(&io->in_ready);
 }
 
-static void on_batch(const lcm_recv_buf_t *rb, const char *channel, void *user) {
+static void on_batch(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
   smartbeam_sensor_batch_t msg;
-  if (smartbeam_sensor_batch_t_decode(rb->data, 0, (int)rb->data_size, &msg) < 0) {
+  if (smartbeam_sensor_batch_t_decode(data, 0, (int)len, &msg) < 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -79,11 +76,11 @@ static void on_batch(const lcm_recv_buf_t *rb, const char *channel, void *user) 
   smartbeam_sensor_batch_t_decode_cleanup(&msg);
 }
 
-static void on_sample(const lcm_recv_buf_t *rb, const char *channel, void *user) {
+static void on_sample(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
   smartbeam_sensor_sample_t msg;
-  if (smartbeam_sensor_sample_t_decode(rb->data, 0, (int)rb->data_size, &msg) < 0) {
+  if (smartbeam_sensor_sample_t_decode(data, 0, (int)len, &msg) < 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -128,12 +125,18 @@ static void on_sample(const lcm_recv_buf_t *rb, const char *channel, void *user)
   smartbeam_sensor_sample_t_decode_cleanup(&msg);
 }
 
+static int64_t lost(ctl_io_t *io) {
+  sb_tp_stats_t st;
+  sb_tp_get_stats(io->tp, &st);
+  return st.overruns + st.abandoned;
+}
+
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
   smartbeam_actuator_cmd_t cmd = {
       .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = o->period,
       .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
   int len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
-  if (len > 0) lcm_publish(io->lcm, io->cmd_ch, io->enc, len);
+  if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
   if (!io->status_ch[0]) return;
   smartbeam_controller_status_t st = {
       .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = cmd.utime, .period = o->period,
@@ -141,10 +144,11 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
       .band = (double *)o->band, .n_star = (int32_t *)o->n_star, .demanded_volts = (double *)o->demanded,
       .periods = o->periods, .rejected = o->rejected + atomic_load(&io->rejected_msgs), .missed = o->missed,
       .saturated = o->saturated, .faults = o->faults, .dropped_samples = atomic_load(&io->dropped_samples),
-      .duplicate_samples = atomic_load(&io->duplicate_samples), .wake_latency_ns = o->wake_latency_ns,
+      .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost(io),
+      .wake_latency_ns = o->wake_latency_ns,
       .compute_ns = o->compute_ns};
   len = smartbeam_controller_status_t_encode(io->enc, 0, sizeof io->enc, &st);
-  if (len > 0) lcm_publish(io->lcm, io->status_ch, io->enc, len);
+  if (len > 0) sb_tp_publish(io->tp, io->status_ch, io->enc, (size_t)len);
 }
 
 static void drain_outputs(ctl_io_t *io) {
@@ -154,22 +158,9 @@ static void drain_outputs(ctl_io_t *io) {
 
 static void *io_thread(void *arg) {
   ctl_io_t *io = arg;
-  const int lfd = lcm_get_fileno(io->lcm);
-  const int nfds = (lfd > io->wake_fd ? lfd : io->wake_fd) + 1;
   while (!atomic_load(&io->stop)) {
-    fd_set rd;
-    FD_ZERO(&rd);
-    FD_SET(lfd, &rd);
-    FD_SET(io->wake_fd, &rd);
-    struct timeval tv = {.tv_sec = 0, .tv_usec = 50000};
-    const int rc = select(nfds, &rd, NULL, NULL, &tv);
-    if (rc < 0 && errno != EINTR) break;
-    if (rc > 0 && FD_ISSET(io->wake_fd, &rd)) {
-      uint64_t v;
-      if (read(io->wake_fd, &v, sizeof v) < 0 && errno != EAGAIN) break;
-    }
+    if (sb_tp_handle(io->tp, 50) < 0) break;  /* returns on messages, sb_tp_wake or timeout */
     drain_outputs(io);
-    if (rc > 0 && FD_ISSET(lfd, &rd)) lcm_handle(io->lcm);
   }
   drain_outputs(io);
   return NULL;
@@ -188,7 +179,6 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   copy_str(io->sensor_ch, sizeof io->sensor_ch, cfg->sensor_channel);
   copy_str(io->cmd_ch, sizeof io->cmd_ch, cfg->cmd_channel);
   copy_str(io->status_ch, sizeof io->status_ch, cfg->status_channel);
-  io->wake_fd = -1;
   spsc_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
   spsc_init(&io->outq, io->out_slots, OUT_CAP, sizeof(ctl_out_t));
   if (sem_init(&io->in_ready, 0, 0) != 0) {
@@ -196,18 +186,10 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
     free(io);
     return NULL;
   }
-  io->lcm = lcm_create(io->url);
-  if (!io->lcm) {
-    snprintf(err, errlen, "lcm_create(\"%s\") failed (bad URL, or no multicast route: see README)", io->url);
-    goto fail;
-  }
-  if (!lcm_subscribe(io->lcm, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io)) {
-    snprintf(err, errlen, "lcm_subscribe(\"%s\") failed", io->sensor_ch);
-    goto fail;
-  }
-  io->wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  if (io->wake_fd < 0) {
-    snprintf(err, errlen, "eventfd: %s", strerror(errno));
+  io->tp = sb_tp_create(io->url, err, errlen);
+  if (!io->tp) goto fail;
+  if (sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
+    snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
     goto fail;
   }
   const int rc = pthread_create(&io->thread, NULL, io_thread, io);
@@ -218,8 +200,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   io->thread_started = true;
   return io;
 fail:
-  if (io->wake_fd >= 0) close(io->wake_fd);
-  if (io->lcm) lcm_destroy(io->lcm);
+  sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
   free(io);
   return NULL;
@@ -229,12 +210,10 @@ void ctl_io_destroy(ctl_io_t *io) {
   if (!io) return;
   if (io->thread_started) {
     atomic_store(&io->stop, 1);
-    const uint64_t one = 1;
-    if (write(io->wake_fd, &one, sizeof one) < 0) { /* the thread wakes on its select timeout */ }
+    sb_tp_wake(io->tp);
     pthread_join(io->thread, NULL);
   }
-  close(io->wake_fd);
-  lcm_destroy(io->lcm);
+  sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
   free(io);
 }
@@ -263,8 +242,7 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
     atomic_fetch_add(&io->output_overflow, 1);
     return false;
   }
-  const uint64_t one = 1;
-  if (write(io->wake_fd, &one, sizeof one) < 0) { /* counter saturated: the thread is awake anyway */ }
+  sb_tp_wake(io->tp);
   return true;
 }
 
@@ -275,4 +253,5 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->stale_samples = atomic_load(&io->stale_samples);
   c->input_overflow = atomic_load(&io->input_overflow);
   c->output_overflow = atomic_load(&io->output_overflow);
+  c->lost_messages = lost(io);
 }

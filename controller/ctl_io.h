@@ -58,6 +58,7 @@ typedef struct ctl_io_counters {
   int64_t stale_samples;       /* per-sample: samples of a period already closed */
   int64_t input_overflow;      /* periods dropped because the loop did not keep up */
   int64_t output_overflow;     /* commands or status dropped because this thread did not keep up */
+  int64_t lost_messages;       /* transport: lost before decoding (shm ring overrun, dead writer) */
 } ctl_io_counters_t;
 
 typedef struct ctl_io ctl_io_t;

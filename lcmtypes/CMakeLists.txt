@@ -26,3 +26,8 @@ target_include_directories(smartbeam_lcmtypes PUBLIC $<BUILD_INTERFACE:${CMAKE_C
 target_link_libraries(smartbeam_lcmtypes PUBLIC PkgConfig::LCM)
 install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam/lcmtypes)
 install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtypes)
+
+# The transport interface of the plant and the controller: LCM providers, or shm://NAME.
+add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c)
+target_include_directories(smartbeam_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)

@@ -1,6 +1,6 @@
 add_subdirectory(beamgen)
 foreach(part IN ITEMS controller plant wire report)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+  if((part IN_LIST SMARTBEAM_PARTS OR part MATCHES "wire|report") AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
 endforeach()

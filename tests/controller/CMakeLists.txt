@@ -44,10 +44,17 @@ set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_
 # duplicated and a missing sample, the realtime clock, garbage on the sensor channel, and SIGTERM
 # with the safe output last.
 add_executable(fake_plant fake_plant.c)
-target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes PkgConfig::LCM m)
+target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport m)
 foreach(scenario IN ITEMS basic fault sample realtime garbage)
   add_test(NAME controller.process.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})
   set_tests_properties(controller.process.${scenario} PROPERTIES TIMEOUT 120)
+endforeach()
+# the same over the shared-memory transport
+foreach(scenario IN ITEMS basic fault sample garbage)
+  add_test(NAME controller.process.${scenario}.shm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
+                   $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)
+  set_tests_properties(controller.process.${scenario}.shm PROPERTIES TIMEOUT 120)
 endforeach()

@@ -15,7 +15,6 @@
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
 #define _GNU_SOURCE
-#include <lcm/lcm.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -25,6 +24,7 @@
 
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
+#include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
@@ -44,29 +44,42 @@ static int passed, failed;
     }                                        \
   } while (0)
 
+static int64_t mono_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
+}
+
 static smartbeam_actuator_cmd_t last_cmd;
 static double last_volts[MROF_MAX_M];
 static int have_cmd;
 static smartbeam_controller_status_t last_status;
 static int have_status;
 
-static void on_cmd(const lcm_recv_buf_t *rb, const char *ch, const smartbeam_actuator_cmd_t *m, void *u) {
-  (void)rb; (void)ch; (void)u;
-  last_cmd = *m;
-  for (int i = 0; i < m->nchannels && i < MROF_MAX_M; ++i) last_volts[i] = m->volts[i];
+static void on_cmd(const char *ch, const void *data, size_t len, void *u) {
+  (void)ch; (void)u;
+  smartbeam_actuator_cmd_t m;
+  if (smartbeam_actuator_cmd_t_decode(data, 0, (int)len, &m) < 0) return;
+  last_cmd = m;
+  for (int i = 0; i < m.nchannels && i < MROF_MAX_M; ++i) last_volts[i] = m.volts[i];
   last_cmd.volts = last_volts;
+  smartbeam_actuator_cmd_t_decode_cleanup(&m);
   have_cmd = 1;
 }
-static void on_status(const lcm_recv_buf_t *rb, const char *ch, const smartbeam_controller_status_t *m, void *u) {
-  (void)rb; (void)ch; (void)u;
-  last_status = *m;
+static void on_status(const char *ch, const void *data, size_t len, void *u) {
+  (void)ch; (void)u;
+  smartbeam_controller_status_t m;
+  if (smartbeam_controller_status_t_decode(data, 0, (int)len, &m) < 0) return;
+  last_status = m;
+  smartbeam_controller_status_t_decode_cleanup(&m);
   last_status.sliding = last_status.sd = last_status.band = last_status.demanded_volts = NULL;
   last_status.n_star = NULL;
   have_status = 1;
 }
+static uint8_t enc[65536];
 
 /* Waits up to ms for a new command for `period` (any period when period < 0). */
-static int wait_cmd(lcm_t *l, int64_t period, int ms) {
+static int wait_cmd(sb_tp_t *l, int64_t period, int ms) {
   struct timespec t0, t;
   clock_gettime(CLOCK_MONOTONIC, &t0);
   have_cmd = 0;
@@ -74,27 +87,29 @@ static int wait_cmd(lcm_t *l, int64_t period, int ms) {
     clock_gettime(CLOCK_MONOTONIC, &t);
     const int el = (int)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
     if (el >= ms) return 0;
-    lcm_handle_timeout(l, ms - el);
+    sb_tp_handle(l, ms - el);
     if (have_cmd && (period < 0 || last_cmd.period == period)) return 1;
     have_cmd = 0;
   }
 }
 
-static void publish_batch(lcm_t *l, int64_t period, const double *y, int nvalues) {
+static void publish_batch(sb_tp_t *l, int64_t period, const double *y, int nvalues) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = period,
                                 .first_sample = period * G.N, .dt_ns = (int32_t)llround(G.delta_s * 1e9),
                                 .nsamples = (int16_t)(nvalues ? G.N : 0), .nchannels = (int16_t)(nvalues ? G.p : 0),
                                 .nvalues = nvalues, .volts = (double *)y};
-  smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &b);
+  const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &b);
+  if (n > 0) sb_tp_publish(l, "BEAM_SENSORS", enc, (size_t)n);
 }
 
-static void publish_samples(lcm_t *l, int64_t period, const double *y, int skip_j, int dup_j) {
+static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j) {
   for (int j = 0; j < G.N; ++j) {
     if (j == skip_j) continue;
     smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .sample = period * G.N + j,
                                    .nchannels = (int16_t)G.p, .volts = (double *)(y + j * G.p)};
-    smartbeam_sensor_sample_t_publish(l, "BEAM_SAMPLES", &s);
-    if (j == dup_j) smartbeam_sensor_sample_t_publish(l, "BEAM_SAMPLES", &s);
+    const int n = smartbeam_sensor_sample_t_encode(enc, 0, sizeof enc, &s);
+    if (n > 0) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
+    if (n > 0 && j == dup_j) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
   }
 }
 
@@ -104,16 +119,10 @@ static double norm(const double *x, int n) {
   return sqrt(s);
 }
 
-static int64_t mono_ns(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
-}
-
 /* Realtime: publish one batch per tau of wall-clock time, go silent for 40 periods, resume.
  * The controller must fall back to the safe output and FAULT while the data is missing, and
  * control again soon after it returns. Limits are generous: this checks behaviour, not timing. */
-static int realtime_scenario(lcm_t *l, pid_t ctl) {
+static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
   const int n = G.n, m = G.m, Np = G.Np, K = 1500, p0 = 600, p1 = 640;
   const int64_t tau = (int64_t)llround(G.tau_s * 1e9), t0 = mono_ns() + 50 * tau;
   double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];
@@ -134,7 +143,7 @@ static int realtime_scenario(lcm_t *l, pid_t ctl) {
       publish_batch(l, k, y, Np);
     }
     have_cmd = 0;
-    while (lcm_handle_timeout(l, 0) > 0) {
+    while (sb_tp_handle(l, 0) > 0) {
       if (!have_cmd) continue;
       have_cmd = 0;
       all_cmds++;
@@ -165,38 +174,102 @@ static int realtime_scenario(lcm_t *l, pid_t ctl) {
   return 0;
 }
 
+static int cmp_i64(const void *a, const void *b) {
+  const int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+  return x < y ? -1 : x > y;
+}
+
+/* Bench: a lockstep run of K periods; for each, the time from publishing the batch to receiving
+ * the command (the plant-controller round trip, through both of beamctl's threads), and the
+ * periods per second of the whole loop. Prints figures; fails only if the loop stops. */
+static int bench_scenario(sb_tp_t *l, pid_t ctl, int K) {
+  int64_t *rtt = calloc((size_t)K, sizeof *rtt);
+  double y[MROF_MAX_NP] = {0};
+  int got = 0;
+  for (int tries = 0; tries < 50 && !got; ++tries) {
+    publish_batch(l, -1, NULL, 0);
+    got = wait_cmd(l, 0, 100);
+  }
+  CHECK(got, "no answer to the start request");
+  const int64_t t_start = mono_ns();
+  int done = 0;
+  for (int k = 0; got && k < K; ++k) {
+    for (int i = 0; i < G.Np; ++i) y[i] = 1e-3 * sin(0.01 * (k * G.Np + i));
+    const int64_t t0 = mono_ns();
+    publish_batch(l, k, y, G.Np);
+    got = wait_cmd(l, k + 1, 1000);
+    rtt[k] = mono_ns() - t0;
+    done += got;
+  }
+  const double wall = (mono_ns() - t_start) * 1e-9;
+  qsort(rtt, (size_t)done, sizeof *rtt, cmp_i64);
+  if (done > 0)
+    printf("round trip over %d periods [us]: median %.1f p99 %.1f max %.1f; lockstep throughput %.0f periods/s "
+           "(%.1f simulated s per wall s at tau = %g s)\n",
+           done, rtt[done / 2] / 1e3, rtt[(int)(0.99 * (done - 1))] / 1e3, rtt[done - 1] / 1e3, done / wall,
+           done * G.tau_s / wall, G.tau_s);
+  CHECK(done == K, "the loop stopped after %d of %d periods", done, K);
+  free(rtt);
+  kill(ctl, SIGTERM);
+  return 0;
+}
+
 /* Garbage: random bytes, truncated and wrong-sized messages on the sensor channel must be
  * rejected and counted; a non-finite batch is answered with the safe output; the controller
  * keeps working throughout. */
-static int garbage_scenario(lcm_t *l, pid_t ctl) {
+/* Sends paced 200 us apart: a burst could overrun a socket buffer or a shm ring, which is not
+ * what this scenario tests (ring overrun has its own test). */
+static void gpublish(sb_tp_t *l, const void *data, size_t len) {
+  sb_tp_publish(l, "BEAM_SENSORS", data, len);
+  const struct timespec ts = {0, 200000};
+  nanosleep(&ts, NULL);
+}
+
+static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
+  /* the controller must be up before anything is sent: messages before it subscribes are lost */
+  int got = 0;
+  for (int tries = 0; tries < 50 && !got; ++tries) {
+    publish_batch(l, -1, NULL, 0);
+    got = wait_cmd(l, 0, 100);
+  }
+  CHECK(got, "no u(0)");
   uint8_t buf[4096];
   unsigned seed = 12345;
   int sent = 0;
   for (int i = 0; i < 100; ++i, ++sent) {  /* random bytes, random length */
     const int len = 1 + (int)(rand_r(&seed) % 400);
     for (int j = 0; j < len; ++j) buf[j] = (uint8_t)rand_r(&seed);
-    lcm_publish(l, "BEAM_SENSORS", buf, len);
+    gpublish(l, buf, (size_t)len);
   }
   double y[MROF_MAX_NP] = {0};
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = 0, .nsamples = (int16_t)G.N,
                                 .nchannels = (int16_t)G.p, .nvalues = G.Np, .volts = y};
   const int full = smartbeam_sensor_batch_t_encode(buf, 0, sizeof buf, &b);
-  for (int cut = 1; cut <= 20; ++cut, ++sent) lcm_publish(l, "BEAM_SENSORS", buf, full * cut / 21);  /* truncated */
+  for (int cut = 1; cut <= 20; ++cut, ++sent) gpublish(l, buf, (size_t)(full * cut / 21));  /* truncated */
   smartbeam_sensor_batch_t bad = b;
   bad.schema = 99;  /* another schema */
-  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  for (int i = 0; i < 5; ++i, ++sent) {
+    const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &bad);
+    gpublish(l, enc, (size_t)n);
+  }
   bad = b;
   bad.nsamples = (int16_t)(G.N - 1);  /* wrong sample count, consistent nvalues */
   bad.nvalues = (G.N - 1) * G.p;
-  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  for (int i = 0; i < 5; ++i, ++sent) {
+    const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &bad);
+    gpublish(l, enc, (size_t)n);
+  }
   bad = b;
   bad.nchannels = (int16_t)(G.p + 1);  /* wrong channel count */
   bad.nvalues = G.N * (G.p + 1);
   double ybig[MROF_MAX_NP + MROF_MAX_SAMPLES] = {0};
   bad.volts = ybig;
-  for (int i = 0; i < 5; ++i, ++sent) smartbeam_sensor_batch_t_publish(l, "BEAM_SENSORS", &bad);
+  for (int i = 0; i < 5; ++i, ++sent) {
+    const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &bad);
+    gpublish(l, enc, (size_t)n);
+  }
   /* the controller still answers a start request */
-  int got = 0;
+  got = 0;
   for (int tries = 0; tries < 20 && !got; ++tries) {
     publish_batch(l, -1, NULL, 0);
     got = wait_cmd(l, 0, 200);
@@ -215,11 +288,12 @@ static int garbage_scenario(lcm_t *l, pid_t ctl) {
   publish_batch(l, 1, y, G.Np);
   got = wait_cmd(l, 2, 1000);
   CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a clean period");
-  lcm_handle_timeout(l, 100);
-  printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law)\n", sent,
-         (long long)last_status.rejected);
-  CHECK(have_status && last_status.rejected == sent + 1, "rejected %lld, expected %d", (long long)last_status.rejected,
-        sent + 1);
+  sb_tp_handle(l, 100);
+  printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law), %lld lost in transport\n", sent,
+         (long long)last_status.rejected, (long long)last_status.lost_messages);
+  CHECK(have_status && last_status.lost_messages == 0 && last_status.rejected == sent + 1,
+        "rejected %lld + lost %lld, expected %d", (long long)last_status.rejected,
+        (long long)last_status.lost_messages, sent + 1);
   kill(ctl, SIGTERM);
   int shutdown = 0;
   for (int w = 0; w < 30 && !shutdown; ++w)
@@ -229,8 +303,8 @@ static int garbage_scenario(lcm_t *l, pid_t ctl) {
 }
 
 int main(int argc, char **argv) {
-  if (argc != 5) {
-    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime|garbage CTL_PID\n");
+  if (argc != 5 && argc != 6) {
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime|garbage|bench CTL_PID [PERIODS]\n");
     return 2;
   }
   const char *scenario = argv[3];
@@ -239,14 +313,20 @@ int main(int argc, char **argv) {
   char err[512];
   if (mrof_gains_load_file(argv[1], NULL, &G, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
   if (mrof_law_init(&ref, &G, NULL, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
-  lcm_t *l = lcm_create(argv[2]);
-  if (!l) { fprintf(stderr, "lcm_create failed\n"); return 2; }
-  smartbeam_actuator_cmd_t_subscribe(l, "BEAM_CMD", on_cmd, NULL);
-  smartbeam_controller_status_t_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
+  sb_tp_t *l = sb_tp_create(argv[2], err, sizeof err);
+  if (!l) { fprintf(stderr, "%s\n", err); return 2; }
+  sb_tp_subscribe(l, "BEAM_CMD", on_cmd, NULL);
+  sb_tp_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
+  if (!strcmp(scenario, "bench")) {
+    bench_scenario(l, ctl, argc > 5 ? atoi(argv[5]) : 5000);
+    sb_tp_destroy(l);
+    printf("%d passed, %d failed\n", passed, failed);
+    return failed ? 1 : 0;
+  }
   if (!strcmp(scenario, "realtime") || !strcmp(scenario, "garbage")) {
     if (!strcmp(scenario, "realtime")) realtime_scenario(l, ctl);
     else garbage_scenario(l, ctl);
-    lcm_destroy(l);
+    sb_tp_destroy(l);
     printf("%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
   }
@@ -395,7 +475,7 @@ int main(int argc, char **argv) {
   if (shutdown)
     for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "shutdown output is not 0 V");
 out:
-  lcm_destroy(l);
+  sb_tp_destroy(l);
   printf("%d passed, %d failed\n", passed, failed);
   return failed ? 1 : 0;
 }

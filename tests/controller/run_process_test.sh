@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Starts beamctl and the fake plant on a private LCM port, runs one scenario, checks that
 # beamctl exits 0 after SIGTERM, and cleans up whatever happens.
-# usage: run_process_test.sh BEAMCTL FAKE_PLANT BEAMGEN SCENARIO
+# usage: run_process_test.sh BEAMCTL FAKE_PLANT BEAMGEN SCENARIO [udpm|shm]
 set -u
-BEAMCTL=$1 FAKE=$2 BEAMGEN=$3 SCEN=$4
+BEAMCTL=$1 FAKE=$2 BEAMGEN=$3 SCEN=$4 TRANSPORT=${5:-udpm}
 work=$(mktemp -d)
 port=$((20000 + ($$ % 20000)))
-url="udpm://239.255.76.67:$port?ttl=0"
+if [ "$TRANSPORT" = shm ]; then url="shm://test$$"; else url="udpm://239.255.76.67:$port?ttl=0"; fi
 ctl=""
-cleanup() { [ -n "$ctl" ] && kill -9 "$ctl" 2>/dev/null; rm -rf "$work"; }
+cleanup() { [ -n "$ctl" ] && kill -9 "$ctl" 2>/dev/null; rm -rf "$work" "/dev/shm/smartbeam.test$$"; }
 trap cleanup EXIT
 "$BEAMGEN" --out "$work/g" -q || exit 1
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)

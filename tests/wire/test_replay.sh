@@ -50,7 +50,9 @@ url="udpm://239.255.76.67:$((base + 2))?ttl=0"
 lcm-logger -q -f --lcm-url="$url" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
 "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
 sleep 0.5
-lcm-logplayer --lcm-url="$url" -e '^BEAM_SENSORS$' "$work/a.lcmlog"
+# at a fifth of the recorded speed: the recorded loop ran much faster than real time, and a
+# burst could overflow a socket buffer on a loaded machine (UDP drops; nothing would notice)
+lcm-logplayer --lcm-url="$url" -s 0.2 -e '^BEAM_SENSORS$' "$work/a.lcmlog"
 sleep 0.5
 kill -TERM "$ctl"; wait "$ctl"; crc=$?
 check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"

@@ -172,7 +172,7 @@ static void handle(const lcm_eventlog_event_t *ev) {
         cols(c->csv, "band", m.m);
         cols(c->csv, "demanded", m.m);
         fprintf(c->csv, ",periods,rejected,missed,saturated,faults,dropped_samples,duplicate_samples,"
-                        "wake_latency_ns,compute_ns\n");
+                        "lost_messages,wake_latency_ns,compute_ns\n");
       }
       track_period(c, m.period);
       fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%d,%d", ts, m.period, m.state, m.flags);
@@ -180,9 +180,10 @@ static void handle(const lcm_eventlog_event_t *ev) {
       vals(c->csv, m.sd, m.m);
       vals(c->csv, m.band, m.m);
       vals(c->csv, m.demanded_volts, m.m);
-      fprintf(c->csv, ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%d,%d\n",
+      fprintf(c->csv, ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64
+                      ",%d,%d\n",
               m.periods, m.rejected, m.missed, m.saturated, m.faults, m.dropped_samples, m.duplicate_samples,
-              m.wake_latency_ns, m.compute_ns);
+              m.lost_messages, m.wake_latency_ns, m.compute_ns);
       smartbeam_controller_status_t_decode_cleanup(&m);
       break;
     }

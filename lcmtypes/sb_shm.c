@@ -1,0 +1,344 @@
+/*
+ * sb_shm.c - shared-memory transport: LCM-encoded messages through POSIX shared memory.
+ *
+ * Segment /dev/shm/smartbeam.NAME, created 0600 by whichever process comes first:
+ *   header: magic, version, the layout constants and total size (checked by every attacher),
+ *           a futex doorbell, and a table of SB_SHM_CHANNELS channels (name, state, head);
+ *   then per channel a ring of SB_SHM_SLOTS slots, each a sequence word, a length and
+ *   SB_SHM_SLOT_BYTES of data.
+ * Publish (lock-free, any number of writers): pos = head++ (atomic); the slot pos % SLOTS gets
+ * seq = 2 pos + 1 (being written), the data, then seq = 2 pos + 2 (complete, release order);
+ * then the doorbell is incremented and FUTEX_WAKE wakes every waiter.
+ * Receive: each subscriber keeps its own cursor per channel, starting at the head when it
+ * subscribes (no history). A slot is taken when its seq is 2 cursor + 2, copied, and accepted
+ * if seq is unchanged after the copy (seqlock); a larger seq means this reader fell a ring
+ * behind (overrun: it jumps forward and counts); a slot left odd by a writer that died is
+ * skipped once the next slot is complete (abandoned, counted). Waiting is FUTEX_WAIT on the
+ * doorbell with a timeout, after re-checking the rings, so no wake-up is lost.
+ * No locks anywhere: a process that dies at any point cannot block the others, and the
+ * segment left behind is simply attached again. An attacher refuses a segment of another
+ * owner, with group/other permissions, of another layout or size, naming the file; a segment
+ * whose creator died before finishing initialisation is recreated.
+ */
+#define _GNU_SOURCE
+#include "sb_shm.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <linux/futex.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+enum { CH_FREE = 0, CH_CLAIMING = 1, CH_READY = 2 };
+
+typedef struct shm_chan {
+  char name[64];
+  _Atomic uint32_t state;
+  uint32_t pad;
+  _Atomic uint64_t head; /* next position to reserve */
+} shm_chan_t;
+
+typedef struct shm_header {
+  uint64_t magic;
+  uint32_t version, header_bytes;
+  uint32_t channels, slots, slot_bytes, pad;
+  uint64_t total_bytes;
+  _Atomic uint32_t init_done;
+  _Atomic uint32_t doorbell; /* futex word */
+  shm_chan_t chan[SB_SHM_CHANNELS];
+} shm_header_t;
+
+typedef struct shm_slot {
+  _Atomic uint64_t seq;
+  uint32_t len, pad;
+  uint8_t data[SB_SHM_SLOT_BYTES];
+} shm_slot_t;
+
+#define HEADER_BYTES ((sizeof(shm_header_t) + 63) / 64 * 64)
+#define TOTAL_BYTES (HEADER_BYTES + (size_t)SB_SHM_CHANNELS * SB_SHM_SLOTS * sizeof(shm_slot_t))
+
+typedef struct sub {
+  int chan;
+  uint64_t cursor;
+  sb_tp_handler_t handler;
+  void *user;
+} sub_t;
+
+struct sb_shm {
+  char path[128];
+  shm_header_t *h;
+  sub_t subs[16];
+  int nsubs;
+  _Atomic int64_t published, received, overruns, abandoned, too_large;
+  uint8_t copy[SB_SHM_SLOT_BYTES];
+};
+
+static shm_slot_t *slot_at(shm_header_t *h, int chan, uint64_t pos) {
+  return (shm_slot_t *)((uint8_t *)h + HEADER_BYTES +
+                        ((size_t)chan * SB_SHM_SLOTS + (size_t)(pos % SB_SHM_SLOTS)) * sizeof(shm_slot_t));
+}
+
+static long futex(_Atomic uint32_t *addr, int op, uint32_t val, const struct timespec *ts) {
+  return syscall(SYS_futex, (uint32_t *)addr, op, val, ts, NULL, 0);
+}
+
+static int check_layout(const shm_header_t *h, const char *path, char *err, size_t errlen) {
+  if (h->magic != SB_SHM_MAGIC || h->version != SB_SHM_VERSION || h->header_bytes != HEADER_BYTES ||
+      h->channels != SB_SHM_CHANNELS || h->slots != SB_SHM_SLOTS || h->slot_bytes != SB_SHM_SLOT_BYTES ||
+      h->total_bytes != TOTAL_BYTES) {
+    snprintf(err, errlen,
+             "%s: another layout (magic %016llx version %u, %u channels x %u slots x %u bytes); "
+             "expected version %d, %d x %d x %d: remove it if no process uses it",
+             path, (unsigned long long)h->magic, h->version, h->channels, h->slots, h->slot_bytes, SB_SHM_VERSION,
+             SB_SHM_CHANNELS, SB_SHM_SLOTS, SB_SHM_SLOT_BYTES);
+    return -1;
+  }
+  return 0;
+}
+
+sb_shm_t *sb_shm_open(const char *name, char *err, size_t errlen) {
+  sb_shm_t *s = calloc(1, sizeof *s);
+  if (!s) {
+    snprintf(err, errlen, "out of memory");
+    return NULL;
+  }
+  char shmname[96];
+  snprintf(shmname, sizeof shmname, "/smartbeam.%s", name);
+  snprintf(s->path, sizeof s->path, "/dev/shm%s", shmname);
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    bool created = true;
+    int fd = shm_open(shmname, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0 && errno == EEXIST) {
+      created = false;
+      fd = shm_open(shmname, O_RDWR | O_CLOEXEC, 0);
+    }
+    if (fd < 0) {
+      snprintf(err, errlen, "%s: %s", s->path, strerror(errno));
+      free(s);
+      return NULL;
+    }
+    if (created) {
+      if (ftruncate(fd, (off_t)TOTAL_BYTES) != 0) {
+        snprintf(err, errlen, "%s: ftruncate: %s", s->path, strerror(errno));
+        close(fd);
+        shm_unlink(shmname);
+        free(s);
+        return NULL;
+      }
+    } else {
+      struct stat st;
+      if (fstat(fd, &st) != 0) {
+        snprintf(err, errlen, "%s: fstat: %s", s->path, strerror(errno));
+        close(fd);
+        free(s);
+        return NULL;
+      }
+      if (st.st_uid != geteuid()) {
+        snprintf(err, errlen, "%s: owned by uid %u, not by this user (uid %u): refused", s->path, (unsigned)st.st_uid,
+                 (unsigned)geteuid());
+        close(fd);
+        free(s);
+        return NULL;
+      }
+      if (st.st_mode & 077) {
+        snprintf(err, errlen, "%s: mode %03o gives access to other users: refused", s->path, (unsigned)(st.st_mode & 0777));
+        close(fd);
+        free(s);
+        return NULL;
+      }
+      if ((size_t)st.st_size != TOTAL_BYTES) {
+        if (st.st_size == 0) {  /* a creator died between shm_open and ftruncate */
+          close(fd);
+          shm_unlink(shmname);
+          continue;
+        }
+        snprintf(err, errlen, "%s: size %lld bytes, expected %zu (another layout): remove it if no process uses it",
+                 s->path, (long long)st.st_size, TOTAL_BYTES);
+        close(fd);
+        free(s);
+        return NULL;
+      }
+    }
+    void *p = mmap(NULL, TOTAL_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    close(fd);
+    if (p == MAP_FAILED) {
+      snprintf(err, errlen, "%s: mmap: %s", s->path, strerror(errno));
+      free(s);
+      return NULL;
+    }
+    s->h = p;
+    if (created) {
+      /* the file is zero-filled by ftruncate; the header is written, then published */
+      s->h->magic = SB_SHM_MAGIC;
+      s->h->version = SB_SHM_VERSION;
+      s->h->header_bytes = HEADER_BYTES;
+      s->h->channels = SB_SHM_CHANNELS;
+      s->h->slots = SB_SHM_SLOTS;
+      s->h->slot_bytes = SB_SHM_SLOT_BYTES;
+      s->h->total_bytes = TOTAL_BYTES;
+      atomic_store_explicit(&s->h->init_done, 1, memory_order_release);
+      return s;
+    }
+    for (int i = 0; i < 1000 && !atomic_load_explicit(&s->h->init_done, memory_order_acquire); ++i) usleep(1000);
+    if (!atomic_load_explicit(&s->h->init_done, memory_order_acquire)) {
+      /* its creator died before finishing: recreate */
+      munmap(p, TOTAL_BYTES);
+      s->h = NULL;
+      shm_unlink(shmname);
+      continue;
+    }
+    if (check_layout(s->h, s->path, err, errlen) != 0) {
+      munmap(p, TOTAL_BYTES);
+      free(s);
+      return NULL;
+    }
+    return s;
+  }
+  snprintf(err, errlen, "%s: could not create or attach (repeated races)", s->path);
+  free(s);
+  return NULL;
+}
+
+void sb_shm_close(sb_shm_t *s) {
+  if (!s) return;
+  if (s->h) munmap(s->h, TOTAL_BYTES);
+  free(s);
+}
+
+/* Finds the channel, claiming a free entry for it if needed. -1 when the table is full. */
+static int find_channel(shm_header_t *h, const char *name) {
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
+      uint32_t st = atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
+      for (int spin = 0; st == CH_CLAIMING && spin < 100000; ++spin)
+        st = atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
+      if (st == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name)) return i;
+    }
+    if (pass == 1) break;
+    for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
+      uint32_t expect = CH_FREE;
+      if (atomic_compare_exchange_strong(&h->chan[i].state, &expect, CH_CLAIMING)) {
+        snprintf(h->chan[i].name, sizeof h->chan[i].name, "%s", name);
+        atomic_store_explicit(&h->chan[i].state, CH_READY, memory_order_release);
+        break;
+      }
+    }
+  }
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i)
+    if (atomic_load(&h->chan[i].state) == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name))
+      return i;
+  return -1;
+}
+
+int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *user, char *err, size_t errlen) {
+  if (s->nsubs == (int)(sizeof s->subs / sizeof s->subs[0])) {
+    snprintf(err, errlen, "%s: too many subscriptions", s->path);
+    return -1;
+  }
+  const int c = find_channel(s->h, channel);
+  if (c < 0) {
+    snprintf(err, errlen, "%s: channel table full (%d channels)", s->path, SB_SHM_CHANNELS);
+    return -1;
+  }
+  s->subs[s->nsubs++] = (sub_t){.chan = c, .cursor = atomic_load(&s->h->chan[c].head), .handler = h, .user = user};
+  return 0;
+}
+
+int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t len) {
+  if (len > SB_SHM_SLOT_BYTES) {
+    atomic_fetch_add(&s->too_large, 1);
+    return -1;
+  }
+  const int c = find_channel(s->h, channel);
+  if (c < 0) return -1;
+  const uint64_t pos = atomic_fetch_add_explicit(&s->h->chan[c].head, 1, memory_order_acq_rel);
+  shm_slot_t *sl = slot_at(s->h, c, pos);
+  atomic_store_explicit(&sl->seq, 2 * pos + 1, memory_order_relaxed);
+  atomic_thread_fence(memory_order_release);
+  memcpy(sl->data, data, len);
+  sl->len = (uint32_t)len;
+  atomic_store_explicit(&sl->seq, 2 * pos + 2, memory_order_release);
+  atomic_fetch_add(&s->published, 1);
+  atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
+  futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
+  return 0;
+}
+
+/* Runs the handlers of everything complete on the subscribed rings. */
+static int poll_rings(sb_shm_t *s) {
+  int handled = 0;
+  for (int i = 0; i < s->nsubs; ++i) {
+    sub_t *sub = &s->subs[i];
+    for (int guard = 0; guard < 4 * SB_SHM_SLOTS; ++guard) {
+      shm_slot_t *sl = slot_at(s->h, sub->chan, sub->cursor);
+      const uint64_t want = 2 * sub->cursor + 2;
+      const uint64_t seq = atomic_load_explicit(&sl->seq, memory_order_acquire);
+      if (seq == want) {
+        const uint32_t len = sl->len;
+        if (len > SB_SHM_SLOT_BYTES) break;
+        memcpy(s->copy, sl->data, len);
+        atomic_thread_fence(memory_order_acquire);
+        if (atomic_load_explicit(&sl->seq, memory_order_relaxed) != want) {  /* overwritten meanwhile */
+          atomic_fetch_add(&s->overruns, 1);
+          sub->cursor = atomic_load(&s->h->chan[sub->chan].head) - 1;
+          continue;
+        }
+        sub->cursor++;
+        atomic_fetch_add(&s->received, 1);
+        sub->handler(s->h->chan[sub->chan].name, s->copy, len, sub->user);
+        handled++;
+      } else if (seq > want && (seq & 1) == 0) {  /* a ring behind: jump to the oldest still there */
+        const uint64_t head = atomic_load(&s->h->chan[sub->chan].head);
+        const uint64_t oldest = head > SB_SHM_SLOTS ? head - SB_SHM_SLOTS + 1 : 0;
+        atomic_fetch_add(&s->overruns, (int64_t)(oldest - sub->cursor));
+        sub->cursor = oldest;
+      } else {
+        /* not written yet, or being written: skip it only if its writer is gone, i.e. the next
+           slot is already complete while this one is still not */
+        const uint64_t head = atomic_load(&s->h->chan[sub->chan].head);
+        if (head > sub->cursor + 1) {
+          shm_slot_t *nx = slot_at(s->h, sub->chan, sub->cursor + 1);
+          if (atomic_load_explicit(&nx->seq, memory_order_acquire) == 2 * (sub->cursor + 1) + 2 &&
+              atomic_load_explicit(&sl->seq, memory_order_acquire) != want) {
+            atomic_fetch_add(&s->abandoned, 1);
+            sub->cursor++;
+            continue;
+          }
+        }
+        break;
+      }
+    }
+  }
+  return handled;
+}
+
+int sb_shm_handle(sb_shm_t *s, int timeout_ms) {
+  const uint32_t bell = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
+  int n = poll_rings(s);
+  if (n > 0 || timeout_ms == 0) return n;
+  struct timespec ts = {.tv_sec = timeout_ms / 1000, .tv_nsec = (long)(timeout_ms % 1000) * 1000000};
+  if (futex(&s->h->doorbell, FUTEX_WAIT, bell, &ts) != 0 && errno != EAGAIN && errno != ETIMEDOUT && errno != EINTR)
+    return -1;
+  return poll_rings(s);
+}
+
+void sb_shm_wake(sb_shm_t *s) {
+  atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
+  futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
+}
+
+void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st) {
+  st->published = atomic_load(&s->published);
+  st->received = atomic_load(&s->received);
+  st->overruns = atomic_load(&s->overruns);
+  st->abandoned = atomic_load(&s->abandoned);
+  st->too_large = atomic_load(&s->too_large);
+}

@@ -1,0 +1,70 @@
+/*
+ * sb_transport.h - the one small transport interface of the plant and the controller.
+ *
+ * Selected by URL:
+ *   udpm://..., tcpq://..., memq://, file://...  any LCM provider (LCM encodes nothing itself
+ *                 here: callers publish bytes already encoded with the generated lcmtypes)
+ *   shm://NAME    the same encoded messages through POSIX shared memory, same host only:
+ *                 segment /dev/shm/smartbeam.NAME, one ring of fixed-size slots per channel,
+ *                 a futex doorbell for wake-ups (see sb_shm.c for the layout and protocol).
+ *
+ * Threads: one thread calls sb_tp_handle (and runs the handlers); sb_tp_publish may be called
+ * from that thread or, for shm://, from any thread (it is lock-free and allocation-free there);
+ * sb_tp_wake may be called from any thread. Every wait has a timeout.
+ * Return codes: 0 / -1 (or NULL) with a one-line reason in the caller's buffer.
+ */
+#ifndef SMARTBEAM_SB_TRANSPORT_H
+#define SMARTBEAM_SB_TRANSPORT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sb_tp sb_tp_t;
+
+/* data is valid for the duration of the call only. */
+typedef void (*sb_tp_handler_t)(const char *channel, const void *data, size_t len, void *user);
+
+/* Counters of the transport (shm only; zero for LCM, which keeps its own). */
+typedef struct sb_tp_stats {
+  int64_t published, received;
+  int64_t overruns;      /* messages lost because this reader fell more than a ring behind */
+  int64_t abandoned;     /* slots skipped because their writer died mid-write */
+  int64_t too_large;     /* publishes refused: message larger than a slot */
+} sb_tp_stats_t;
+
+/* Creates a transport from url. NULL on failure, with the reason in err. */
+sb_tp_t *sb_tp_create(const char *url, char *err, size_t errlen);
+void sb_tp_destroy(sb_tp_t *t);
+
+/* Subscribes handler to the exact channel name. 0 / -1. At most 16 subscriptions. */
+int sb_tp_subscribe(sb_tp_t *t, const char *channel, sb_tp_handler_t handler, void *user);
+
+/* Publishes len bytes on channel. 0 / -1 (too large, or the provider failed). */
+int sb_tp_publish(sb_tp_t *t, const char *channel, const void *data, size_t len);
+
+/* Waits up to timeout_ms for messages (or sb_tp_wake), runs the handlers of everything that
+ * arrived. Returns the number of messages handled (0: timeout or woken), -1 on error. */
+int sb_tp_handle(sb_tp_t *t, int timeout_ms);
+
+/* Makes a concurrent or the next sb_tp_handle return promptly. Async-signal-safe. */
+void sb_tp_wake(sb_tp_t *t);
+
+/* "lcm" or "shm". */
+const char *sb_tp_kind(const sb_tp_t *t);
+void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s);
+
+/* Checks a channel name: 1..63 characters of [A-Za-z0-9_.-/]. 1 valid, 0 not. */
+int sb_tp_valid_channel(const char *name);
+/* Checks a URL: a known scheme, at most 255 characters, and for shm:// a NAME of 1..48
+ * characters of [A-Za-z0-9_-]. 1 valid, 0 not (reason in err). */
+int sb_tp_valid_url(const char *url, char *err, size_t errlen);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SMARTBEAM_SB_TRANSPORT_H */
