@@ -37,34 +37,6 @@
 #include <time.h>
 #include <unistd.h>
 
-enum { CH_FREE = 0, CH_CLAIMING = 1, CH_READY = 2 };
-
-typedef struct shm_chan {
-  char name[64];
-  _Atomic uint32_t state;
-  uint32_t pad;
-  _Atomic uint64_t head; /* next position to reserve */
-} shm_chan_t;
-
-typedef struct shm_header {
-  uint64_t magic;
-  uint32_t version, header_bytes;
-  uint32_t channels, slots, slot_bytes, pad;
-  uint64_t total_bytes;
-  _Atomic uint32_t init_done;
-  _Atomic uint32_t doorbell; /* futex word */
-  shm_chan_t chan[SB_SHM_CHANNELS];
-} shm_header_t;
-
-typedef struct shm_slot {
-  _Atomic uint64_t seq;
-  uint32_t len, pad;
-  uint8_t data[SB_SHM_SLOT_BYTES];
-} shm_slot_t;
-
-#define HEADER_BYTES ((sizeof(shm_header_t) + 63) / 64 * 64)
-#define TOTAL_BYTES (HEADER_BYTES + (size_t)SB_SHM_CHANNELS * SB_SHM_SLOTS * sizeof(shm_slot_t))
-
 typedef struct sub {
   int chan;
   uint64_t cursor;
@@ -78,6 +50,7 @@ struct sb_shm {
   sub_t subs[16];
   int nsubs;
   _Atomic int64_t published, received, overruns, abandoned, too_large;
+  _Atomic int woken;  /* a sb_shm_wake not yet seen by sb_shm_handle (kept like an eventfd) */
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
 
@@ -321,9 +294,12 @@ static int poll_rings(sb_shm_t *s) {
 }
 
 int sb_shm_handle(sb_shm_t *s, int timeout_ms) {
+  /* doorbell first, then the pending flag: a wake after this load changes the doorbell and
+     makes FUTEX_WAIT return at once; a wake before it is seen in the flag */
   const uint32_t bell = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
+  const int woken = atomic_exchange(&s->woken, 0);
   int n = poll_rings(s);
-  if (n > 0 || timeout_ms == 0) return n;
+  if (n > 0 || timeout_ms == 0 || woken) return n;
   struct timespec ts = {.tv_sec = timeout_ms / 1000, .tv_nsec = (long)(timeout_ms % 1000) * 1000000};
   if (futex(&s->h->doorbell, FUTEX_WAIT, bell, &ts) != 0 && errno != EAGAIN && errno != ETIMEDOUT && errno != EINTR)
     return -1;
@@ -331,6 +307,7 @@ int sb_shm_handle(sb_shm_t *s, int timeout_ms) {
 }
 
 void sb_shm_wake(sb_shm_t *s) {
+  atomic_store(&s->woken, 1);
   atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
   futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
 }

@@ -2,6 +2,9 @@
 #ifndef SMARTBEAM_SB_SHM_H
 #define SMARTBEAM_SB_SHM_H
 
+#include <stdatomic.h>
+#include <stdint.h>
+
 #include "sb_transport.h"
 
 typedef struct sb_shm sb_shm_t;
@@ -19,5 +22,35 @@ void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
 #define SB_SHM_CHANNELS 16
 #define SB_SHM_SLOTS 64
 #define SB_SHM_SLOT_BYTES 8192
+
+/* Segment layout (shared by every process; checked on attach). Exposed for the tests, which
+ * play a writer that dies mid-write. */
+enum { CH_FREE = 0, CH_CLAIMING = 1, CH_READY = 2 };
+
+typedef struct shm_chan {
+  char name[64];
+  _Atomic uint32_t state;
+  uint32_t pad;
+  _Atomic uint64_t head; /* next position to reserve */
+} shm_chan_t;
+
+typedef struct shm_header {
+  uint64_t magic;
+  uint32_t version, header_bytes;
+  uint32_t channels, slots, slot_bytes, pad;
+  uint64_t total_bytes;
+  _Atomic uint32_t init_done;
+  _Atomic uint32_t doorbell; /* futex word */
+  shm_chan_t chan[SB_SHM_CHANNELS];
+} shm_header_t;
+
+typedef struct shm_slot {
+  _Atomic uint64_t seq;
+  uint32_t len, pad;
+  uint8_t data[SB_SHM_SLOT_BYTES];
+} shm_slot_t;
+
+#define HEADER_BYTES ((sizeof(shm_header_t) + 63) / 64 * 64)
+#define TOTAL_BYTES (HEADER_BYTES + (size_t)SB_SHM_CHANNELS * SB_SHM_SLOTS * sizeof(shm_slot_t))
 
 #endif

@@ -5,3 +5,8 @@ add_test(NAME wire.replay
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_replay.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
                  $<TARGET_FILE:beamgen> $<TARGET_FILE:beamlog>)
 set_tests_properties(wire.replay PROPERTIES TIMEOUT 180)
+
+add_executable(test_transport test_transport.c)
+target_link_libraries(test_transport PRIVATE smartbeam_transport PkgConfig::CMOCKA)
+add_test(NAME wire.transport COMMAND test_transport)
+set_tests_properties(wire.transport PROPERTIES TIMEOUT 120)
