@@ -11,7 +11,7 @@ PACKAGES=(
   libsundials-dev                         # plant: CVODE
   liblcm-dev liblcm-bin libglib2.0-dev    # wire: LCM runtime, lcm-gen, lcm-logger/logplayer
   libjansson-dev                          # controller/plant: loading model and gain files
-  libcmocka-dev                           # tests
+  libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
   python3 python3-numpy python3-matplotlib # plots and report
 )
 

@@ -10,3 +10,8 @@ add_executable(test_transport test_transport.c)
 target_link_libraries(test_transport PRIVATE smartbeam_transport PkgConfig::CMOCKA)
 add_test(NAME wire.transport COMMAND test_transport)
 set_tests_properties(wire.transport PROPERTIES TIMEOUT 120)
+
+add_test(NAME wire.netns
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
+                 $<TARGET_FILE:beamgen>)
+set_tests_properties(wire.netns PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
