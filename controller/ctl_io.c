@@ -18,6 +18,7 @@
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
 #include "spsc.h"
+#include <lcm/lcm_coretypes.h>
 
 #define IN_CAP 64
 #define OUT_CAP 64
@@ -40,7 +41,49 @@ struct ctl_io {
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
       output_overflow;
   uint8_t enc[65536];         /* encode buffer for publishing (this thread only) */
+  bool direct;                /* shm:// + batches: the control thread reads and publishes itself */
+  sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path) */
+  ctl_in_t rt_in;             /* its decode buffer */
+  uint8_t rt_enc[4096];       /* its encode buffer */
 };
+
+/* Decodes a sensor_batch_t straight into a ctl_in_t, allocating nothing (the generated decoder
+ * mallocs the volts array): the same wire format, read with LCM's own coretypes primitives.
+ * Returns 0 for a valid batch or start request of the expected shape, -1 otherwise. */
+static int decode_batch(const void *buf, int len, int N, int p, double in_scale, ctl_in_t *in) {
+  int pos = 0, n;
+  int64_t hash, utime, period, first, t0;
+  int16_t schema, nsamples, nchannels;
+  int32_t dt, nvalues;
+#define GET(type, ptr, count)                                                      \
+  do {                                                                             \
+    if ((n = __##type##_decode_array(buf, pos, len - pos, ptr, count)) < 0) return -1; \
+    pos += n;                                                                      \
+  } while (0)
+  GET(int64_t, &hash, 1);
+  if (hash != __smartbeam_sensor_batch_t_get_hash()) return -1;
+  GET(int16_t, &schema, 1);
+  GET(int64_t, &utime, 1);
+  GET(int64_t, &period, 1);
+  GET(int64_t, &first, 1);
+  GET(int64_t, &t0, 1);
+  GET(int32_t, &dt, 1);
+  GET(int16_t, &nsamples, 1);
+  GET(int16_t, &nchannels, 1);
+  GET(int32_t, &nvalues, 1);
+  if (schema != SMARTBEAM_SENSOR_BATCH_T_SCHEMA) return -1;
+  const bool start = period == -1 && nsamples == 0 && nvalues == 0;
+  if (!start && !(period >= 0 && nsamples == N && nchannels == p && nvalues == N * p)) return -1;
+  if (nvalues > MROF_MAX_NP) return -1;
+  GET(double, in->y, nvalues);
+#undef GET
+  if (pos != len) return -1;  /* trailing bytes: not this type after all */
+  for (int i = 0; i < nvalues; ++i) in->y[i] *= in_scale;
+  in->period = period;
+  in->nvalues = nvalues;
+  (void)utime; (void)first; (void)t0; (void)dt;
+  return 0;
+}
 
 static void deliver(ctl_io_t *io, const ctl_in_t *in) {
   if (!spsc_push(&io->inq, in)) {
@@ -53,27 +96,25 @@ static void deliver(ctl_io_t *io, const ctl_in_t *in) {
 static void on_batch(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
-  smartbeam_sensor_batch_t msg;
-  if (smartbeam_sensor_batch_t_decode(data, 0, (int)len, &msg) < 0) {
+  ctl_in_t *in = &io->assembling; /* batch mode does not use the assembler: reuse its storage */
+  if (decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
-  const int Np = io->cfg.N * io->cfg.p;
-  const bool start = msg.period == -1 && msg.nsamples == 0 && msg.nvalues == 0;
-  const bool ok = msg.schema == SMARTBEAM_SENSOR_BATCH_T_SCHEMA &&
-                  (start || (msg.period >= 0 && msg.nsamples == io->cfg.N && msg.nchannels == io->cfg.p &&
-                             msg.nvalues == Np));
-  if (!ok) {
+  in->arrival_ns = rt_now_ns();
+  deliver(io, in);
+}
+
+/* Direct path: runs in the control thread, inside its sb_tp_handle; no semaphore needed. */
+static void on_batch_direct(const char *channel, const void *data, size_t len, void *user) {
+  (void)channel;
+  ctl_io_t *io = user;
+  if (decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, &io->rt_in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
-  } else {
-    ctl_in_t *in = &io->assembling; /* batch mode does not use the assembler: reuse its storage */
-    in->period = msg.period;
-    in->nvalues = start ? 0 : Np;
-    for (int i = 0; i < in->nvalues; ++i) in->y[i] = io->cfg.in_scale * msg.volts[i];
-    in->arrival_ns = rt_now_ns();
-    deliver(io, in);
+    return;
   }
-  smartbeam_sensor_batch_t_decode_cleanup(&msg);
+  io->rt_in.arrival_ns = rt_now_ns();
+  if (!spsc_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
 }
 
 static void on_sample(const char *channel, const void *data, size_t len, void *user) {
@@ -126,17 +167,21 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
 }
 
 static int64_t lost(ctl_io_t *io) {
-  sb_tp_stats_t st;
+  sb_tp_stats_t st, rt = {0};
   sb_tp_get_stats(io->tp, &st);
-  return st.overruns + st.abandoned;
+  if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
+  return st.overruns + st.abandoned + rt.overruns + rt.abandoned;
 }
 
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
   smartbeam_actuator_cmd_t cmd = {
       .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = o->period,
       .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
-  int len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
-  if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
+  int len;
+  if (!o->cmd_published) {
+    len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
+    if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
+  }
   if (!io->status_ch[0]) return;
   smartbeam_controller_status_t st = {
       .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = cmd.utime, .period = o->period,
@@ -186,9 +231,18 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
     free(io);
     return NULL;
   }
+  (void)__smartbeam_sensor_batch_t_get_hash();  /* computed once here, not in a handler */
   io->tp = sb_tp_create(io->url, err, errlen);
   if (!io->tp) goto fail;
-  if (sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
+  io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
+  if (io->direct) {
+    io->rt_tp = sb_tp_create(io->url, err, errlen);
+    if (!io->rt_tp) goto fail;
+    if (sb_tp_subscribe(io->rt_tp, io->sensor_ch, on_batch_direct, io) != 0) {
+      snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
+      goto fail;
+    }
+  } else if (sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
     snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
     goto fail;
   }
@@ -200,6 +254,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   io->thread_started = true;
   return io;
 fail:
+  sb_tp_destroy(io->rt_tp);
   sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
   free(io);
@@ -213,12 +268,24 @@ void ctl_io_destroy(ctl_io_t *io) {
     sb_tp_wake(io->tp);
     pthread_join(io->thread, NULL);
   }
+  sb_tp_destroy(io->rt_tp);
   sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
   free(io);
 }
 
 int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
+  if (io->direct) {
+    /* the doorbell rings for every message on the segment (status, truth, other channels):
+       wait again until input arrives or the deadline passes */
+    const int64_t deadline = rt_now_ns() + timeout_ns;
+    for (;;) {
+      if (atomic_load(&io->inq.head) != atomic_load(&io->inq.tail)) return 1;
+      const int64_t left = deadline - rt_now_ns();
+      if (left <= 0) return 0;
+      if (sb_tp_handle(io->rt_tp, (int)((left + 999999) / 1000000)) < 0) return -1;
+    }
+  }
   struct timespec ts;
   clock_gettime(CLOCK_REALTIME, &ts);  /* sem_timedwait takes CLOCK_REALTIME */
   const int64_t t = (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec + timeout_ns;
@@ -231,6 +298,10 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
 }
 
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
+  if (io->direct) {
+    if (atomic_load(&io->inq.head) == atomic_load(&io->inq.tail)) sb_tp_handle(io->rt_tp, 0);
+    return spsc_pop(&io->inq, in);
+  }
   if (!spsc_pop(&io->inq, in)) return false;
   while (sem_trywait(&io->in_ready) != 0 && errno == EINTR) {
   }
@@ -238,7 +309,17 @@ bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
 }
 
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
-  if (!spsc_push(&io->outq, out)) {
+  ctl_out_t copy = *out;
+  copy.cmd_published = false;
+  if (io->direct) {  /* the command goes out now, from this thread; the status follows via the ring */
+    smartbeam_actuator_cmd_t cmd = {
+        .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = out->period,
+        .answers = out->answers, .flags = out->flags, .nchannels = out->m, .volts = (double *)out->out_volts};
+    const int len = smartbeam_actuator_cmd_t_encode(io->rt_enc, 0, sizeof io->rt_enc, &cmd);
+    if (len > 0) sb_tp_publish(io->rt_tp, io->cmd_ch, io->rt_enc, (size_t)len);
+    copy.cmd_published = true;
+  }
+  if (!spsc_push(&io->outq, &copy)) {
     atomic_fetch_add(&io->output_overflow, 1);
     return false;
   }

@@ -9,6 +9,11 @@
  * never blocks); this thread encodes and publishes them in order.
  *
  * Start request: a sensor_batch_t with period = -1 and no samples asks for u(0) (lockstep).
+ *
+ * Direct path (shm:// with batched input): the control thread itself waits on the shared-memory
+ * ring (ctl_io_wait_input, with its timeout), decodes without allocating, and publishes each
+ * command from ctl_io_push_output (lock-free); only the status goes through this thread. It
+ * saves two thread hand-offs per period. LCM URLs and per-sample input always use this thread.
  */
 #ifndef SMARTBEAM_CTL_IO_H
 #define SMARTBEAM_CTL_IO_H
@@ -39,6 +44,7 @@ typedef struct ctl_out {
   int32_t n_star[MROF_MAX_M];
   int64_t periods, rejected, missed, saturated, faults;
   int32_t wake_latency_ns, compute_ns;
+  bool cmd_published;  /* set by ctl_io_push_output when the command already went out directly */
 } ctl_out_t;
 
 typedef struct ctl_io_config {

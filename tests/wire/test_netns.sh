@@ -16,6 +16,7 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
+trap 'exit 1' INT TERM
 if ! command -v ip > /dev/null; then echo "SKIP: iproute2 (ip) is not installed"; exit 77; fi
 if ! ip netns add "$A" 2> "$work/err"; then echo "SKIP: this machine forbids network namespaces: $(cat "$work/err")"; exit 77; fi
 set -e
@@ -38,6 +39,7 @@ ctl=$!
 ip netns exec "$B" timeout 60 "$FAKE" "$work/g/gains.json" "$url" basic "$ctl"
 rc=$?
 for _ in $(seq 50); do kill -0 "$ctl" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$ctl" 2>/dev/null; then echo "FAIL: beamctl still running"; kill -9 "$ctl"; rc=1; fi
 wait "$ctl"; crc=$?; ctl=""
 echo "--- beamctl (namespace $A) stderr:"; cat "$work/ctl.err"
 [ "$crc" -eq 0 ] || { echo "FAIL: beamctl exit status $crc"; rc=1; }
