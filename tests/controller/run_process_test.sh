@@ -10,6 +10,7 @@ if [ "$TRANSPORT" = shm ]; then url="shm://test$$"; else url="udpm://239.255.76.
 ctl=""
 cleanup() { [ -n "$ctl" ] && kill -9 "$ctl" 2>/dev/null; rm -rf "$work" "/dev/shm/smartbeam.test$$"; }
 trap cleanup EXIT
+trap 'exit 1' INT TERM
 "$BEAMGEN" --out "$work/g" -q || exit 1
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
 [ "$SCEN" = sample ] && args+=(--input sample)
