@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# One scenario of the main job, as real processes: beamgen -> lcm-logger + beamctl + beamsim
+# (lockstep over LCM) -> beamlog. Everything it starts is stopped when it ends, whatever happens.
+#
+# usage: tools/run_one.sh --out DIR [options] [-- extra beamsim options]
+#   --config FILE         beamgen configuration (default: the shipped tools/config/beam.toml)
+#   --structure mimo|siso (default mimo)
+#   --limit V|inf         actuator limit for the controller and the plant (default: the config's)
+#   --duration S          simulated seconds (default 1.0)
+#   --transport udpm|shm  udpm (default; logged with lcm-logger) or shm://, which lcm-logger
+#                         cannot record: then only the plant's CSV of the truth is kept
+#   --open-loop           no controller
+#   --model reduced|full  what the plant integrates (default full: shows spillover)
+#   --integrator cvode|zoh (default cvode)
+#   --build DIR           build folder with the programs (default build-release)
+# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release
+extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) out=$2; shift 2 ;;
+    --config) config=$2; shift 2 ;;
+    --structure) structure=$2; shift 2 ;;
+    --limit) limit=$2; shift 2 ;;
+    --duration) duration=$2; shift 2 ;;
+    --transport) transport=$2; shift 2 ;;
+    --open-loop) open=1; shift ;;
+    --model) model=$2; shift 2 ;;
+    --integrator) integ=$2; shift 2 ;;
+    --build) build=$2; shift 2 ;;
+    --) shift; extra=("$@"); break ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+[ -n "$out" ] || { echo "run_one.sh: --out DIR is required (see --help)" >&2; exit 2; }
+case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
+case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
+for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog; do
+  [ -x "$build/${p#*:}" ] || { echo "run_one.sh: $build/${p#*:} missing: build first (cmake --build $build)" >&2; exit 2; }
+done
+mkdir -p "$out"
+pids=()
+name=run$$
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  sleep 0.2
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  rm -f "/dev/shm/smartbeam.$name"
+}
+trap cleanup EXIT
+trap 'exit 1' INT TERM
+
+sets=(--set "control.structure=$structure")
+[ -n "$limit" ] && sets+=(--set "control.voltage_limit_v=$limit")
+gen=(--out "$out/gen" --quiet)
+[ -n "$config" ] && gen+=(--config "$config")
+"$build/tools/beamgen/beamgen" "${gen[@]}" "${sets[@]}"
+
+if [ "$transport" = shm ]; then
+  url="shm://$name"
+else
+  url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
+  lcm-logger -q -f --lcm-url="$url" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
+  logger=$!
+  sleep 0.3
+fi
+if [ "$open" -eq 0 ]; then
+  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 2> "$out/beamctl.log" &
+  ctl=$!; pids+=($ctl)
+fi
+sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" --duration "$duration" --url "$url")
+[ "$open" -eq 1 ] && sim+=(--open-loop)
+[ -n "$limit" ] && sim+=(--limit "$limit")
+if ! "$build/plant/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
+  echo "run_one.sh: beamsim failed:" >&2; tail -5 "$out/beamsim.log" >&2; exit 1
+fi
+if [ "$open" -eq 0 ]; then
+  kill -TERM "$ctl"
+  wait "$ctl" || { echo "run_one.sh: beamctl exit status $?" >&2; tail -3 "$out/beamctl.log" >&2; }
+fi
+if [ "$transport" = udpm ]; then
+  sleep 0.3
+  kill -INT "$logger"; wait "$logger" || true
+  "$build/tools/beamlog/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
+  cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
+fi
+tail -1 "$out/beamsim.log" | sed 's/^/  /'
