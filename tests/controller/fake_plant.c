@@ -56,10 +56,17 @@ static int have_cmd;
 static smartbeam_controller_status_t last_status;
 static int have_status;
 
+static FILE *dump;  /* FAKE_PLANT_DUMP=FILE: every command received, 17 digits (determinism tests) */
+
 static void on_cmd(const char *ch, const void *data, size_t len, void *u) {
   (void)ch; (void)u;
   smartbeam_actuator_cmd_t m;
   if (smartbeam_actuator_cmd_t_decode(data, 0, (int)len, &m) < 0) return;
+  if (dump) {
+    fprintf(dump, "%lld %lld %d", (long long)m.period, (long long)m.answers, m.flags);
+    for (int i = 0; i < m.nchannels; ++i) fprintf(dump, " %.17g", m.volts[i]);
+    fprintf(dump, "\n");
+  }
   last_cmd = m;
   for (int i = 0; i < m.nchannels && i < MROF_MAX_M; ++i) last_volts[i] = m.volts[i];
   last_cmd.volts = last_volts;
@@ -313,6 +320,7 @@ int main(int argc, char **argv) {
   char err[512];
   if (mrof_gains_load_file(argv[1], NULL, &G, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
   if (mrof_law_init(&ref, &G, NULL, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
+  if (getenv("FAKE_PLANT_DUMP")) dump = fopen(getenv("FAKE_PLANT_DUMP"), "w");
   sb_tp_t *l = sb_tp_create(argv[2], err, sizeof err);
   if (!l) { fprintf(stderr, "%s\n", err); return 2; }
   sb_tp_subscribe(l, "BEAM_CMD", on_cmd, NULL);
@@ -476,6 +484,7 @@ int main(int argc, char **argv) {
     for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "shutdown output is not 0 V");
 out:
   sb_tp_destroy(l);
+  if (dump) fclose(dump);
   printf("%d passed, %d failed\n", passed, failed);
   return failed ? 1 : 0;
 }

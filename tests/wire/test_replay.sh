@@ -35,8 +35,11 @@ record_run() {  # record_run NAME PORT
   "$BEAMLOG" "$work/$1.lcmlog" --out "$work/$1" > /dev/null
 }
 
-commands() {  # commands CSV: period,answers,flags,u... without repeats and the SHUTDOWN row
-  cut -d, -f3- "$1" | awk -F, 'NR > 1 && $0 != prev && int($3 / 16) % 2 == 0 { print } { prev = $0 }'
+# The closed-loop stream: commands that answer a sensor period, and u(0). Left out: repeats
+# (answers to re-sent batches), and what the controller says after the run, whose timing is not
+# part of the loop (a lockstep timeout's safe output before SIGTERM arrives, the SHUTDOWN row).
+commands() {  # commands CSV: period,answers,flags,u...
+  cut -d, -f3- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'
 }
 
 record_run a $base || exit 1
@@ -45,6 +48,19 @@ na=$(commands "$work/a/BEAM_CMD.csv" | wc -l)
 check '[ "$na" -ge 300 ]' "recorded run has $na commands"
 check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/b/BEAM_CMD.csv")' \
       "two lockstep runs give bit-identical command streams"
+
+# the same over shared memory (lcm-logger cannot record shm: the test plant dumps what it receives)
+for k in 1 2; do
+  url="shm://replay$$"
+  "$BEAMCTL" --gains "$G" --url "$url" --timeout 0.2 --quiet & ctl=$!; pids+=($ctl)
+  FAKE_PLANT_DUMP="$work/shm$k.txt" timeout 60 "$FAKE" "$G" "$url" basic "$ctl" > /dev/null
+  wait "$ctl"
+  rm -f "/dev/shm/smartbeam.replay$$"
+done
+loop() { uniq "$1" | awk '$2 != -1 || $1 == 0'; }
+nshm=$(loop "$work/shm1.txt" | wc -l)
+check 'cmp -s <(loop "$work/shm1.txt") <(loop "$work/shm2.txt") && [ "$nshm" -ge 300 ]' \
+      "two lockstep runs over shm give bit-identical command streams ($nshm commands)"
 
 # replay the sensor channel alone into a fresh controller
 url="udpm://239.255.76.67:$((base + 2))?ttl=0"
