@@ -1,0 +1,817 @@
+/*
+ * beamsim - plays the smart beam for the controller on the LCM bus (the paper's MATLAB
+ * simulation, as a process). Loads model.json from beamgen, simulates the reduced modal model or
+ * the full FE model with CVODE or the exact zero-order hold, applies the held actuator voltages
+ * and the tip-force disturbance, samples the sensors every Delta = tau / N and publishes them,
+ * with a truth message per period. Offline (--csv) it runs open loop without the bus and writes
+ * a CSV file. Protocol, options and choices: README.md in this folder; `beamsim --help`.
+ *
+ * Exit status: 0 done (duration reached, or SIGINT / SIGTERM: clean stop), 1 bad model file or
+ * option values, 2 bad command line, 3 run-time failure (LCM, integrator, no controller answered
+ * the start request, output file).
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/prctl.h>
+
+#include "plant_daq.h"
+#include "plant_dist.h"
+#include "plant_io.h"
+#include "plant_model.h"
+#include "plant_sim.h"
+#include "sb_transport.h"
+#include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
+#include "smartbeam/lcmtypes/smartbeam_plant_truth_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
+#include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+
+#define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
+enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
+#define START_REPEAT_NS 100000000LL /* start request every 100 ms */
+#define LOCKSTEP_PUBLISH_WAIT_NS 1000000000LL
+
+static volatile int g_stop = 0;
+static void on_signal(int sig) {
+  (void)sig;
+  g_stop = 1;
+}
+
+typedef struct options {
+  const char *model_file, *expect, *url, *sensor_ch, *cmd_ch, *truth_ch, *csv;
+  plant_sim_config_t sim;
+  double duration_s;
+  bool realtime, open_loop, per_sample, quiet;
+  double cmd_timeout_s, start_timeout_s;
+  int retries, gone_after, watchdog;
+  double pub_gap_us;
+  plant_dist_config_t dist;
+  bool dist_duration_given;
+  plant_daq_config_t daq;
+  double limit_v;
+  bool limit_given;
+  uint64_t seed;
+  long csv_every;
+} options_t;
+
+static void usage(FILE *f) {
+  fprintf(f,
+          "usage: beamsim --model-file MODEL.json [options]\n"
+          "Simulates the smart sandwich beam of a beamgen model.json and plays it on the LCM bus (or\n"
+          "offline with --csv). The sensors are sampled every Delta = tau/N, before each sub-interval.\n\n"
+          "Model and integrator:\n"
+          "  -f, --model-file FILE     model.json written by beamgen; required\n"
+          "      --expect-model HEX    refuse a model whose model_sha256 differs\n"
+          "      --model reduced|full  retained modes (A, B, C, E) or the full FE model (M, K, g, b, f)\n"
+          "                            that shows spillover into the modes the controller ignores\n"
+          "                            (default reduced)\n"
+          "      --integrator cvode|zoh  CVODE (BDF, dense, exact Jacobian, re-initialised at every input\n"
+          "                            change) or the exact zero-order hold of model.json (default cvode)\n"
+          "      --rtol R, --atol A    CVODE tolerances (default %g, %g; state in m, rad, m/s, rad/s)\n"
+          "      --hmax-div K          CVODE steps at most Delta/K (default %d)\n"
+          "      --duration S          simulated time [s], rounded up to whole periods (default 1)\n\n"
+          "Disturbance (tip force, held over each Delta; edges rounded to the Delta grid):\n"
+          "      --disturbance pulse|step|impulse|sine|noise|none   (default pulse: the paper's 10 N, 60 ms)\n"
+          "      --dist-amplitude N    force [N]; noise: RMS (default %g)\n"
+          "      --dist-start S        start time [s] (default 0)\n"
+          "      --dist-duration S     length [s] or inf (default %g for pulse, inf otherwise;\n"
+          "                            impulse: always one sub-interval, amplitude*Delta N s)\n"
+          "      --dist-frequency HZ   sine frequency (default %g)\n"
+          "      --dist-bandwidth HZ   noise bandwidth, at most 1/(2 Delta) (default %g)\n"
+          "      --seed N              random seed of noise and sensor noise (default 1)\n\n"
+          "Data acquisition:\n"
+          "      --sensor-noise V      Gaussian sensor noise, standard deviation [V] (default 0)\n"
+          "      --adc-bits B          ADC quantisation, 0 = off (default 0)\n"
+          "      --adc-range V         ADC full scale +-V (default %g)\n"
+          "      --limit V|inf         actuator limit enforced by the plant [V] (default: the gain\n"
+          "                            table's controller.voltage_limit_v in model.json)\n\n"
+          "Bus and clock:\n"
+          "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
+          "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
+          "      --clock lockstep|realtime  lockstep: advance when the command for the next period has\n"
+          "                            arrived; realtime: paced to the wall clock at tau (default lockstep)\n"
+          "      --open-loop           no controller: 0 V, no waiting\n"
+          "      --output batch|sample one sensor_batch_t per period (default) or one sensor_sample_t\n"
+          "                            per sample\n"
+          "      --sensor-channel CH   default BEAM_SENSORS (batch) or BEAM_SAMPLES (sample)\n"
+          "      --cmd-channel CH      default BEAM_CMD\n"
+          "      --truth-channel CH    default BEAM_TRUTH; \"\" for none\n"
+          "      --cmd-timeout S       lockstep: wait this long for a command before re-publishing the\n"
+          "                            period's samples [s] (default 0.25)\n"
+          "      --retries N           lockstep: re-publish up to N times, then hold 0 V for the period\n"
+          "                            and flag NO_COMMAND (default 3)\n"
+          "      --gone-after N        lockstep: after N periods in a row without a command, stop\n"
+          "                            waiting and finish at 0 V (default 5; 0 = always wait)\n"
+          "      --start-timeout S     give up when no controller answers the start request [s]\n"
+          "                            (default 10)\n"
+          "      --watchdog N          realtime: 0 V after N periods in a row without a new command\n"
+          "                            (default 2)\n"
+          "      --pub-gap US          lockstep: at least US microseconds between two published\n"
+          "                            messages, so that receivers keep up with a free-running plant\n"
+          "                            (default 50; 0 = none)\n\n"
+          "Offline:\n"
+          "      --csv FILE|-          run open loop without the bus and write CSV (t, tip_w, tip_v,\n"
+          "                            force, y...) to FILE or stdout\n"
+          "      --csv-every K         one row every K sub-intervals (default 1)\n\n"
+          "  -q, --quiet               no start-up line, progress or final report on stderr\n"
+          "  -h, --help                this text\n\n"
+          "Exit status: 0 done (or stopped by SIGINT/SIGTERM), 1 bad model file or option values,\n"
+          "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file).\n",
+          PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL, PLANT_DEFAULT_HMAX_DIV, PLANT_DIST_DEFAULT_AMPLITUDE_N,
+          PLANT_DIST_DEFAULT_PULSE_S, PLANT_DIST_DEFAULT_FREQUENCY_HZ, PLANT_DIST_DEFAULT_BANDWIDTH_HZ,
+          PLANT_ADC_DEFAULT_RANGE_V);
+}
+
+static int parse_double(const char *s, double *out) {
+  char *end;
+  errno = 0;
+  const double v = strtod(s, &end);
+  if (errno == ERANGE && isinf(v)) return -1;
+  if (end == s || *end || isnan(v)) return -1;
+  *out = v;
+  return 0;
+}
+static int parse_long(const char *s, long *out) {
+  char *end;
+  errno = 0;
+  const long v = strtol(s, &end, 10);
+  if (errno || end == s || *end) return -1;
+  *out = v;
+  return 0;
+}
+
+/* 0 ok, EXIT_USAGE on a malformed command line (message printed). */
+static int parse_options(int argc, char **argv, options_t *o) {
+  *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
+                   .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
+                   .pub_gap_us = 50,
+                   .limit_v = INFINITY, .seed = 1, .csv_every = 1};
+  plant_sim_config_default(&o->sim);
+  plant_dist_config_default(&o->dist);
+  o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
+  enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
+         O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE };
+  static const struct option lo[] = {
+      {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
+      {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
+      {"rtol", required_argument, 0, O_RTOL}, {"atol", required_argument, 0, O_ATOL},
+      {"hmax-div", required_argument, 0, O_HMAX}, {"duration", required_argument, 0, O_DUR},
+      {"disturbance", required_argument, 0, O_DIST}, {"dist-amplitude", required_argument, 0, O_DAMP},
+      {"dist-start", required_argument, 0, O_DSTART}, {"dist-duration", required_argument, 0, O_DDUR},
+      {"dist-frequency", required_argument, 0, O_DFREQ}, {"dist-bandwidth", required_argument, 0, O_DBW},
+      {"seed", required_argument, 0, O_SEED}, {"sensor-noise", required_argument, 0, O_NOISE},
+      {"adc-bits", required_argument, 0, O_BITS}, {"adc-range", required_argument, 0, O_RANGE},
+      {"limit", required_argument, 0, O_LIMIT}, {"url", required_argument, 0, 'u'},
+      {"clock", required_argument, 0, O_CLOCK}, {"open-loop", no_argument, 0, O_OPEN},
+      {"output", required_argument, 0, O_OUTPUT}, {"sensor-channel", required_argument, 0, O_SENS},
+      {"cmd-channel", required_argument, 0, O_CMD}, {"truth-channel", required_argument, 0, O_TRUTH},
+      {"cmd-timeout", required_argument, 0, O_CTO}, {"retries", required_argument, 0, O_RETRIES},
+      {"gone-after", required_argument, 0, O_GONE}, {"start-timeout", required_argument, 0, O_STO},
+      {"watchdog", required_argument, 0, O_WDOG}, {"pub-gap", required_argument, 0, O_GAP},
+      {"csv", required_argument, 0, O_CSV},
+      {"csv-every", required_argument, 0, O_CSVE}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+      {0, 0, 0, 0}};
+  int c, idx = 0;
+  double d;
+  long l;
+#define NUM(dst)                                                                                  \
+  do {                                                                                            \
+    if (parse_double(optarg, &d)) {                                                               \
+      fprintf(stderr, "beamsim: --%s %s: not a number\n", lo[idx].name, optarg);                  \
+      return EXIT_USAGE;                                                                          \
+    }                                                                                             \
+    dst = d;                                                                                      \
+  } while (0)
+#define INT(dst)                                                                                  \
+  do {                                                                                            \
+    if (parse_long(optarg, &l) || l < -1000000000L || l > 1000000000L) {                          \
+      fprintf(stderr, "beamsim: --%s %s: not an integer\n", lo[idx].name, optarg);                \
+      return EXIT_USAGE;                                                                          \
+    }                                                                                             \
+    dst = l;                                                                                      \
+  } while (0)
+#define WORD(a, va, b, vb, dst)                                                                   \
+  do {                                                                                            \
+    if (!strcmp(optarg, a)) dst = va;                                                             \
+    else if (!strcmp(optarg, b)) dst = vb;                                                        \
+    else {                                                                                        \
+      fprintf(stderr, "beamsim: --%s %s: expected %s or %s\n", lo[idx].name, optarg, a, b);        \
+      return EXIT_USAGE;                                                                          \
+    }                                                                                             \
+  } while (0)
+  while ((c = getopt_long(argc, argv, "f:u:qh", lo, &idx)) != -1) {
+    switch (c) {
+      case 'f': o->model_file = optarg; break;
+      case O_EXPECT: o->expect = optarg; break;
+      case O_MODEL: WORD("reduced", PLANT_REDUCED, "full", PLANT_FULL, o->sim.kind); break;
+      case O_INTEG: WORD("cvode", PLANT_CVODE, "zoh", PLANT_ZOH, o->sim.integrator); break;
+      case O_RTOL: NUM(o->sim.rtol); break;
+      case O_ATOL: NUM(o->sim.atol); break;
+      case O_HMAX: INT(o->sim.hmax_div); break;
+      case O_DUR: NUM(o->duration_s); break;
+      case O_DIST: {
+        const int k = plant_dist_kind_parse(optarg);
+        if (k < 0) {
+          fprintf(stderr, "beamsim: --disturbance %s: expected pulse, step, impulse, sine, noise or none\n", optarg);
+          return EXIT_USAGE;
+        }
+        o->dist.kind = (plant_dist_kind_t)k;
+        break;
+      }
+      case O_DAMP: NUM(o->dist.amplitude_n); break;
+      case O_DSTART: NUM(o->dist.start_s); break;
+      case O_DDUR: NUM(o->dist.duration_s); o->dist_duration_given = true; break;
+      case O_DFREQ: NUM(o->dist.frequency_hz); break;
+      case O_DBW: NUM(o->dist.bandwidth_hz); break;
+      case O_SEED: {
+        char *end;
+        errno = 0;
+        const unsigned long long s = strtoull(optarg, &end, 10);
+        if (errno || end == optarg || *end || optarg[0] == '-') {
+          fprintf(stderr, "beamsim: --seed %s: expected a non-negative integer\n", optarg);
+          return EXIT_USAGE;
+        }
+        o->seed = s;
+        break;
+      }
+      case O_NOISE: NUM(o->daq.noise_v); break;
+      case O_BITS: INT(o->daq.adc_bits); break;
+      case O_RANGE: NUM(o->daq.adc_range_v); break;
+      case O_LIMIT: NUM(o->limit_v); o->limit_given = true; break;
+      case 'u': o->url = optarg; break;
+      case O_CLOCK: WORD("lockstep", false, "realtime", true, o->realtime); break;
+      case O_OPEN: o->open_loop = true; break;
+      case O_OUTPUT: WORD("batch", false, "sample", true, o->per_sample); break;
+      case O_SENS: o->sensor_ch = optarg; break;
+      case O_CMD: o->cmd_ch = optarg; break;
+      case O_TRUTH: o->truth_ch = optarg; break;
+      case O_CTO: NUM(o->cmd_timeout_s); break;
+      case O_RETRIES: INT(o->retries); break;
+      case O_GONE: INT(o->gone_after); break;
+      case O_STO: NUM(o->start_timeout_s); break;
+      case O_WDOG: INT(o->watchdog); break;
+      case O_GAP: NUM(o->pub_gap_us); break;
+      case O_CSV: o->csv = optarg; break;
+      case O_CSVE: INT(o->csv_every); break;
+      case 'q': o->quiet = true; break;
+      case 'h': usage(stdout); exit(EXIT_DONE);
+      default: fprintf(stderr, "beamsim: see --help\n"); return EXIT_USAGE;
+    }
+  }
+#undef NUM
+#undef INT
+#undef WORD
+  if (optind < argc) {
+    fprintf(stderr, "beamsim: unexpected argument \"%s\" (the model is given with --model-file)\n", argv[optind]);
+    return EXIT_USAGE;
+  }
+  if (!o->model_file) {
+    fprintf(stderr, "beamsim: --model-file MODEL.json is required (see --help)\n");
+    return EXIT_USAGE;
+  }
+  if (!o->sensor_ch) o->sensor_ch = o->per_sample ? "BEAM_SAMPLES" : "BEAM_SENSORS";
+  if (!o->dist_duration_given) o->dist.duration_s = o->dist.kind == PLANT_DIST_PULSE ? PLANT_DIST_DEFAULT_PULSE_S : INFINITY;
+  o->dist.seed = o->daq.seed = o->seed;
+  return 0;
+}
+
+static int valid_channel(const char *s, bool allow_empty) { return (allow_empty && !s[0]) || sb_tp_valid_channel(s); }
+
+/* Values that do not need the model. 0 ok, EXIT_VALUE with a message. */
+static int check_values(const options_t *o) {
+#define BAD(...)                                 \
+  do {                                           \
+    fprintf(stderr, "beamsim: " __VA_ARGS__);    \
+    fputc('\n', stderr);                         \
+    return EXIT_VALUE;                           \
+  } while (0)
+  if (!(o->duration_s > 0 && o->duration_s <= 1e6)) BAD("--duration %g: expected 0 < duration <= 1e6 s", o->duration_s);
+  if (o->sim.integrator == PLANT_CVODE) {
+    if (!(o->sim.rtol >= 1e-15 && o->sim.rtol < 1)) BAD("--rtol %g: expected 1e-15 <= rtol < 1", o->sim.rtol);
+    if (!(o->sim.atol > 0 && isfinite(o->sim.atol))) BAD("--atol %g: expected a finite atol > 0", o->sim.atol);
+  }
+  if (o->sim.hmax_div < 1 || o->sim.hmax_div > 1000) BAD("--hmax-div %d: expected 1..1000", o->sim.hmax_div);
+  if (!(o->limit_v > 0)) BAD("--limit %g: expected > 0 V, or inf for no limit", o->limit_v);
+  if (!(o->cmd_timeout_s > 0 && o->cmd_timeout_s <= 3600)) BAD("--cmd-timeout %g: expected 0 < S <= 3600", o->cmd_timeout_s);
+  if (!(o->start_timeout_s > 0 && o->start_timeout_s <= 86400))
+    BAD("--start-timeout %g: expected 0 < S <= 86400", o->start_timeout_s);
+  if (o->retries < 0 || o->retries > 1000) BAD("--retries %d: expected 0..1000", o->retries);
+  if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
+  if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
+  if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
+  if (o->csv_every < 1) BAD("--csv-every %ld: expected >= 1", o->csv_every);
+  char err[256];
+  if (plant_daq_check(&o->daq, err, sizeof err)) BAD("%s", err);
+  if (!valid_channel(o->sensor_ch, false) || !valid_channel(o->cmd_ch, false) || !valid_channel(o->truth_ch, true))
+    BAD("channel names must be 1..63 characters of [A-Za-z0-9_.-/] (--truth-channel may be \"\")");
+  if (!sb_tp_valid_url(o->url, err, sizeof err)) BAD("--url: %s", err);
+  if (o->csv && o->realtime) BAD("--csv runs offline as fast as it can: it cannot be combined with --clock realtime");
+  return 0;
+#undef BAD
+}
+
+/* ---- the run ---- */
+
+typedef struct run {
+  const options_t *o;
+  plant_model_t *md;
+  plant_sim_t *sim;
+  plant_dist_t dist;
+  plant_io_t *io;
+  int m, p, N, nx;
+  double tau, delta, limit;
+  int64_t tau_ns, delta_ns, periods;
+  int ch_sensor, ch_truth;
+  double *y;   /* N x p samples of the period, sample-major */
+  unsigned char *enc;
+  size_t enc_cap;
+  int64_t wall_start;
+  bool per_sample;
+  /* counters (the progress tick reads them from the I/O thread) */
+  atomic_bool finished; /* no more progress lines */
+  _Atomic int64_t k_done, commands, no_command, stale, clamped, republished, late, overruns, adc_clipped;
+  int64_t publish_wait_ns;
+} run_t;
+
+static void progress_tick(void *user) {
+  run_t *R = user;
+  if (atomic_load(&R->finished)) return;
+  const int64_t k = atomic_load(&R->k_done);
+  const double wall = (plant_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
+  if (k == 0 && !R->o->open_loop && !R->o->csv && !R->o->realtime) {
+    fprintf(stderr, "beamsim: waiting for the controller: start request on %s, answer expected on %s (%.0f s of %g s)\n",
+            R->o->sensor_ch, R->o->cmd_ch, wall, R->o->start_timeout_s);
+    return;
+  }
+  fprintf(stderr,
+          "beamsim: t = %.3f s of %.3f s (%.0f%%), %.2f sim s per wall s; commands %" PRId64 ", no-command %" PRId64
+          ", stale %" PRId64 ", clamped %" PRId64 "%s",
+          t, (double)R->periods * R->tau, 100.0 * (double)k / (double)R->periods, wall > 0 ? t / wall : 0.0,
+          atomic_load(&R->commands), atomic_load(&R->no_command), atomic_load(&R->stale), atomic_load(&R->clamped),
+          R->o->realtime ? "" : "\n");
+  if (R->o->realtime) /* periods whose simulation ended more than tau/2 late: the plant cannot keep up */
+    fprintf(stderr, ", overruns %" PRId64 "\n", atomic_load(&R->overruns));
+}
+
+/* One sub-interval: sample (with DAQ effects) into row jj of the period, then advance. */
+static int sub_step(run_t *R, int64_t jg, int jj, const double *u) {
+  double *y = R->y + (size_t)jj * R->p;
+  if (plant_sim_step(R->sim, u, plant_dist_force(&R->dist, jg), y)) return -1;
+  const int clip = plant_daq_sample(&R->o->daq, jg, y, R->p);
+  if (clip) atomic_fetch_add(&R->adc_clipped, clip);
+  return 0;
+}
+
+static void publish(run_t *R, int ch, int len) {
+  if (len > 0) plant_io_publish(R->io, ch, R->enc, (size_t)len, R->publish_wait_ns);
+}
+
+static void publish_start_request(run_t *R) {
+  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = -1,
+                                .first_sample = 0, .t0_ns = 0, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
+                                .nchannels = 0, .nvalues = 0, .volts = R->y};
+  publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
+}
+
+static void publish_sensors(run_t *R, int64_t k) {
+  const int N = R->N, p = R->p;
+  if (!R->per_sample) {
+    smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = k,
+                                  .first_sample = k * N, .t0_ns = k * R->tau_ns, .dt_ns = (int32_t)R->delta_ns,
+                                  .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = R->y};
+    publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
+    return;
+  }
+  for (int j = 0; j < N; ++j) {
+    smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = plant_utime(),
+                                   .sample = k * N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
+                                   .nchannels = (int16_t)p, .volts = R->y + (size_t)j * p};
+    publish(R, R->ch_sensor, smartbeam_sensor_sample_t_encode(R->enc, 0, (int)R->enc_cap, &s));
+  }
+}
+
+static void publish_truth(run_t *R, int64_t k, int32_t flags, const double *u) {
+  if (R->ch_truth < 0) return;
+  double w, v;
+  plant_sim_tip(R->sim, &w, &v);
+  smartbeam_plant_truth_t t = {.schema = SMARTBEAM_PLANT_TRUTH_T_SCHEMA, .utime = plant_utime(), .period = k,
+                               .t = (double)(k + 1) * R->tau, .tip_w = w, .tip_v = v,
+                               .force = plant_dist_mean(&R->dist, k * R->N, R->N), .flags = flags,
+                               .m = (int16_t)R->m, .applied_volts = (double *)u, .nstates = (int16_t)R->nx,
+                               .state = (double *)plant_sim_state(R->sim)};
+  publish(R, R->ch_truth, smartbeam_plant_truth_t_encode(R->enc, 0, (int)R->enc_cap, &t));
+}
+
+static int sim_failed(run_t *R) {
+  fprintf(stderr, "beamsim: simulation failed at t = %.6f s: %s\n", plant_sim_time(R->sim), plant_sim_error(R->sim));
+  return EXIT_RUNTIME;
+}
+
+/* Applies a command: clamps to the plant's limit. Returns true when a channel was clamped. */
+static bool take_cmd(run_t *R, const plant_cmd_t *c, double *u) {
+  return plant_clamp_volts(c->volts, u, R->m, R->limit) > 0;
+}
+
+typedef void (*republish_fn)(run_t *R, int64_t k);
+static void republish_sensors(run_t *R, int64_t k) { publish_sensors(R, k); }
+static void republish_start(run_t *R, int64_t k) {
+  (void)k;
+  publish_start_request(R);
+}
+
+/* Waits for the command for period `want`: `attempts` slices of slice_ns, re-publishing between
+ * them. Commands for other periods are counted stale and dropped (a SHUTDOWN for a later period
+ * is taken: the controller is leaving). 1 found, 0 none, -1 stop requested. */
+static int await_cmd(run_t *R, int64_t want, int64_t slice_ns, int attempts, republish_fn again, int64_t k,
+                     plant_cmd_t *out) {
+  for (int a = 0; a < attempts; ++a) {
+    if (a > 0) {
+      again(R, k);
+      atomic_fetch_add(&R->republished, 1);
+    }
+    const int64_t deadline = plant_now_ns() + slice_ns;
+    for (;;) {
+      plant_cmd_t c;
+      while (plant_io_pop_cmd(R->io, &c)) {
+        if (c.period == want || ((c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) && c.period > want)) {
+          *out = c;
+          return 1;
+        }
+        atomic_fetch_add(&R->stale, 1);
+      }
+      if (g_stop) return -1;
+      const int64_t left = deadline - plant_now_ns();
+      if (left <= 0) break;
+      (void)plant_io_wait_cmd(R->io, left); /* -1 (signal): the loop re-checks g_stop */
+    }
+  }
+  return 0;
+}
+
+/* Lockstep: period k runs when the command for it has arrived (or was given up on). */
+static int run_lockstep(run_t *R) {
+  const options_t *o = R->o;
+  const int N = R->N;
+  double u[PLANT_MAX_M] = {0};
+  bool u_clamped = false, have_cmd = false, shutdown = false, gone = false;
+  int64_t misses = 0;
+  plant_cmd_t c;
+  const int64_t start_attempts = (int64_t)ceil(o->start_timeout_s * 1e9 / START_REPEAT_NS);
+  if (!o->open_loop && !R->per_sample) {
+    /* start request until the command for period 0 arrives */
+    publish_start_request(R);
+    const int rc = await_cmd(R, 0, START_REPEAT_NS, (int)start_attempts, republish_start, 0, &c);
+    if (rc < 0) return EXIT_DONE;
+    if (rc == 0) {
+      fprintf(stderr,
+              "beamsim: no controller answered the start request on %s within %g s (no command for period 0 on %s); "
+              "is beamctl running on %s? (--open-loop runs without one)\n",
+              o->sensor_ch, o->start_timeout_s, o->cmd_ch, o->url);
+      return EXIT_RUNTIME;
+    }
+    u_clamped = take_cmd(R, &c, u);
+    have_cmd = true;
+    shutdown = (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) != 0;
+    atomic_fetch_add(&R->commands, 1);
+  }
+  for (int64_t k = 0; k < R->periods && !g_stop; ++k) {
+    int32_t flags = 0;
+    /* per-sample output has no start request: period 0 runs at 0 V, unflagged */
+    if (!o->open_loop && !have_cmd && !shutdown && !(R->per_sample && k == 0)) flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
+    if (u_clamped) {
+      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
+      atomic_fetch_add(&R->clamped, 1);
+    }
+    for (int jj = 0; jj < N; ++jj)
+      if (sub_step(R, k * N + jj, jj, u)) return sim_failed(R);
+    publish_sensors(R, k);
+    publish_truth(R, k, flags, u);
+    atomic_store(&R->k_done, k + 1);
+    if (k + 1 == R->periods || o->open_loop || shutdown) continue;
+    int rc;
+    if (R->per_sample && k == 0) /* the first answer plays the start handshake */
+      rc = await_cmd(R, 1, START_REPEAT_NS, (int)start_attempts, republish_sensors, k, &c);
+    else if (gone)
+      rc = await_cmd(R, k + 1, 0, 1, republish_sensors, k, &c); /* poll only */
+    else
+      rc = await_cmd(R, k + 1, (int64_t)(o->cmd_timeout_s * 1e9), 1 + o->retries, republish_sensors, k, &c);
+    if (rc < 0) break;
+    if (rc == 0 && R->per_sample && k == 0) {
+      fprintf(stderr, "beamsim: no controller answered period 0's samples on %s within %g s; is beamctl running "
+                      "with --input sample on %s?\n", o->sensor_ch, o->start_timeout_s, o->url);
+      return EXIT_RUNTIME;
+    }
+    if (rc == 1) {
+      u_clamped = take_cmd(R, &c, u);
+      have_cmd = true;
+      misses = 0;
+      atomic_fetch_add(&R->commands, 1);
+      if (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) {
+        shutdown = true;
+        if (!o->quiet)
+          fprintf(stderr, "beamsim: the controller shut down (period %" PRId64 "): holding its %s output for the rest "
+                          "of the run\n", c.period, (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE) ? "safe" : "last");
+      }
+    } else {
+      for (int i = 0; i < R->m; ++i) u[i] = 0;
+      u_clamped = false;
+      have_cmd = false;
+      atomic_fetch_add(&R->no_command, 1);
+      if (!gone && o->gone_after > 0 && ++misses >= o->gone_after) {
+        gone = true;
+        if (!o->quiet)
+          fprintf(stderr, "beamsim: no command for %" PRId64 " periods in a row: the controller is gone; finishing "
+                          "at 0 V without waiting\n", misses);
+      }
+    }
+  }
+  return EXIT_DONE;
+}
+
+/* Realtime: period k is simulated at the wall time t0 + (k+1) tau and published at once; each
+ * command takes effect at the first Delta tick at or after its arrival. */
+static int run_realtime(run_t *R) {
+  const options_t *o = R->o;
+  const int N = R->N;
+  enum { PEND = 64 };
+  plant_cmd_t pend[PEND];
+  int npend = 0;
+  double u[PLANT_MAX_M] = {0};
+  bool u_clamped = false, shutdown = false;
+  int64_t last_period = -1, quiet_periods = 0;
+  /* wake within ~1 us of each period boundary rather than the default 50 us timer slack */
+  if (prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL) != 0 && !o->quiet)
+    fprintf(stderr, "beamsim: warning: prctl(PR_SET_TIMERSLACK) failed: %s\n", strerror(errno));
+  const int64_t t0 = plant_now_ns() + 20000000; /* 20 ms to settle */
+  for (int64_t k = 0; k < R->periods && !g_stop; ++k) {
+    const int64_t start_k = t0 + k * R->tau_ns, end_k = start_k + R->tau_ns;
+    plant_sleep_until(end_k, &g_stop);
+    if (g_stop) break;
+    if (plant_now_ns() - end_k > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
+    plant_cmd_t c;
+    while (plant_io_pop_cmd(R->io, &c)) {
+      if (npend == PEND) { /* the controller floods: keep the newest */
+        memmove(pend, pend + 1, sizeof pend[0] * (PEND - 1));
+        npend--;
+        atomic_fetch_add(&R->stale, 1);
+      }
+      pend[npend++] = c;
+    }
+    int32_t flags = 0;
+    bool applied = false, clamped = u_clamped;
+    for (int jj = 0; jj < N; ++jj) {
+      const int64_t tick = start_k + jj * R->delta_ns;
+      while (npend > 0 && pend[0].arrival_ns <= tick) {
+        c = pend[0];
+        memmove(pend, pend + 1, sizeof pend[0] * (size_t)(npend - 1));
+        npend--;
+        if (o->open_loop || shutdown || c.period <= last_period) {
+          atomic_fetch_add(&R->stale, 1);
+          continue;
+        }
+        if (c.period < k) atomic_fetch_add(&R->late, 1);
+        u_clamped = take_cmd(R, &c, u);
+        clamped |= u_clamped;
+        last_period = c.period;
+        applied = true;
+        atomic_fetch_add(&R->commands, 1);
+        if (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) shutdown = true;
+      }
+      if (sub_step(R, k * N + jj, jj, u)) return sim_failed(R);
+    }
+    if (clamped) {
+      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
+      atomic_fetch_add(&R->clamped, 1);
+    }
+    if (!o->open_loop && !shutdown && !applied) {
+      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
+      atomic_fetch_add(&R->no_command, 1);
+    }
+    publish_sensors(R, k);
+    publish_truth(R, k, flags, u);
+    atomic_store(&R->k_done, k + 1);
+    quiet_periods = applied || shutdown ? 0 : quiet_periods + 1;
+    if (!o->open_loop && quiet_periods >= o->watchdog) { /* the controller fell silent: 0 V */
+      for (int i = 0; i < R->m; ++i) u[i] = 0;
+      u_clamped = false;
+    }
+  }
+  return EXIT_DONE;
+}
+
+/* Offline: open loop, no bus, CSV rows of the state before each (K-th) sub-interval. */
+static int run_csv(run_t *R) {
+  const options_t *o = R->o;
+  const bool to_stdout = !strcmp(o->csv, "-");
+  FILE *f = to_stdout ? stdout : fopen(o->csv, "w");
+  if (!f) {
+    fprintf(stderr, "beamsim: cannot write %s: %s\n", o->csv, strerror(errno));
+    return EXIT_RUNTIME;
+  }
+  const plant_dist_config_t *d = &R->dist.cfg;
+  fprintf(f,
+          "# beamsim: %s (model_sha256 %s); %s model, %s", R->md->name, R->md->model_sha256,
+          plant_kind_name(o->sim.kind), plant_integrator_name(o->sim.integrator));
+  if (o->sim.integrator == PLANT_CVODE) fprintf(f, " rtol %g atol %g hmax Delta/%d", o->sim.rtol, o->sim.atol, o->sim.hmax_div);
+  fprintf(f, "; open loop, 0 V; disturbance %s %g N from %g s for %g s", plant_dist_kind_name(d->kind), d->amplitude_n,
+          d->start_s, d->duration_s);
+  if (d->kind == PLANT_DIST_SINE) fprintf(f, " at %g Hz", d->frequency_hz);
+  if (d->kind == PLANT_DIST_NOISE) fprintf(f, " bandwidth %g Hz", d->bandwidth_hz);
+  fprintf(f, "; sensor noise %g V, adc %d bits +-%g V; seed %" PRIu64 "; Delta %.17g s, one row every %ld\n",
+          o->daq.noise_v, o->daq.adc_bits, o->daq.adc_range_v, o->seed, R->delta, o->csv_every);
+  fprintf(f, "t_s,tip_w_m,tip_v_m_per_s,force_n");
+  for (int i = 0; i < R->p; ++i) fprintf(f, ",y_%s_v", R->md->outputs[i]);
+  fputc('\n', f);
+  const int64_t total = R->periods * R->N;
+  int64_t next_report = plant_now_ns() + 1000000000;
+  int rc = EXIT_DONE;
+  for (int64_t j = 0; j < total && !g_stop; ++j) {
+    double w, v;
+    plant_sim_tip(R->sim, &w, &v); /* the state at t_j, when y is sampled */
+    const double r = plant_dist_force(&R->dist, j);
+    if (sub_step(R, j, 0, NULL)) {
+      rc = sim_failed(R);
+      break;
+    }
+    if (j % o->csv_every == 0) {
+      fprintf(f, "%.17g,%.17g,%.17g,%.17g", (double)j * R->delta, w, v, r);
+      for (int i = 0; i < R->p; ++i) fprintf(f, ",%.17g", R->y[i]);
+      fputc('\n', f);
+    }
+    if ((j + 1) % R->N == 0) atomic_store(&R->k_done, (j + 1) / R->N);
+    if (!o->quiet && plant_now_ns() >= next_report) {
+      progress_tick(R);
+      next_report = plant_now_ns() + 1000000000;
+    }
+  }
+  const bool werr = ferror(f) != 0;
+  if ((!to_stdout && fclose(f) != 0) || werr || (to_stdout && fflush(f) != 0)) {
+    fprintf(stderr, "beamsim: writing %s failed: %s\n", o->csv, strerror(errno));
+    return EXIT_RUNTIME;
+  }
+  return rc;
+}
+
+int main(int argc, char **argv) {
+  static options_t opt;
+  int rc = parse_options(argc, argv, &opt);
+  if (rc) return rc;
+  const options_t *o = &opt;
+  if ((rc = check_values(o)) != 0) return rc;
+
+  char err[1024];
+  plant_model_t *md = NULL;
+  if (plant_model_load_file(o->model_file, o->expect, &md, err, sizeof err) != 0) {
+    fprintf(stderr, "beamsim: refusing to start: %s\n", err);
+    return EXIT_VALUE;
+  }
+  static run_t R;
+  R.o = o;
+  R.md = md;
+  R.sim = NULL;
+  R.io = NULL;
+  R.y = NULL;
+  R.enc = NULL;
+  R.ch_truth = -1;
+  R.m = md->m;
+  R.p = md->p;
+  R.N = md->N;
+  R.tau = md->tau_s;
+  R.delta = md->delta_s;
+  R.tau_ns = llround(md->tau_s * 1e9);
+  R.delta_ns = llround(md->delta_s * 1e9);
+  R.periods = (int64_t)ceil(o->duration_s / md->tau_s - 1e-9);
+  R.limit = o->limit_given ? o->limit_v : md->voltage_limit_v;
+  R.per_sample = o->per_sample;
+  R.publish_wait_ns = o->realtime ? 0 : LOCKSTEP_PUBLISH_WAIT_NS;
+  rc = EXIT_DONE;
+  if (plant_dist_init(&R.dist, &o->dist, md->delta_s, err, sizeof err) != 0) {
+    fprintf(stderr, "beamsim: refusing to start: %s\n", err);
+    rc = EXIT_VALUE;
+    goto out;
+  }
+  if (R.periods < 1) R.periods = 1;
+  if (o->sim.kind == PLANT_FULL && !md->full_written) {
+    fprintf(stderr, "beamsim: refusing to start: --model full: %s has no full matrices (%s); use --model reduced\n",
+            md->name, md->full_reason);
+    rc = EXIT_VALUE;
+    goto out;
+  }
+  if (o->sim.kind == PLANT_FULL && o->sim.integrator == PLANT_ZOH && !md->full_zoh) {
+    fprintf(stderr, "beamsim: refusing to start: --model full --integrator zoh: %s has no full.zoh (beamgen writes it "
+                    "only with all frequencies); use --integrator cvode\n", md->name);
+    rc = EXIT_VALUE;
+    goto out;
+  }
+  R.sim = plant_sim_create(md, &o->sim, err, sizeof err);
+  if (!R.sim) {
+    fprintf(stderr, "beamsim: %s\n", err);
+    rc = EXIT_RUNTIME;
+    goto out;
+  }
+  R.nx = (int)plant_sim_nstates(R.sim);
+  R.y = calloc((size_t)R.N * R.p, sizeof(double));
+  if (!R.y) {
+    fprintf(stderr, "beamsim: out of memory\n");
+    rc = EXIT_RUNTIME;
+    goto out;
+  }
+
+  struct sigaction sa = {0};
+  sa.sa_handler = on_signal; /* no SA_RESTART: waits return EINTR and the loops see g_stop */
+  sigemptyset(&sa.sa_mask);
+  if (sigaction(SIGINT, &sa, NULL) != 0 || sigaction(SIGTERM, &sa, NULL) != 0) {
+    fprintf(stderr, "beamsim: sigaction failed: %s\n", strerror(errno));
+    rc = EXIT_RUNTIME;
+    goto out;
+  }
+  R.wall_start = plant_now_ns();
+
+  if (o->csv) {
+    if (!o->quiet)
+      fprintf(stderr, "beamsim: %s: %s model (%d states), %s; %" PRId64 " periods of %g s, N = %d; disturbance %s; "
+                      "offline open loop to %s\n", md->name, plant_kind_name(o->sim.kind), R.nx,
+              plant_integrator_name(o->sim.integrator), R.periods, R.tau, R.N, plant_dist_kind_name(o->dist.kind), o->csv);
+    rc = run_csv(&R);
+  } else {
+    /* the largest message: the batch, N samples, or the truth */
+    smartbeam_sensor_batch_t b = {.nvalues = R.N * R.p, .volts = R.y};
+    smartbeam_plant_truth_t t = {.m = (int16_t)R.m, .nstates = (int16_t)R.nx};
+    smartbeam_sensor_sample_t s = {.nchannels = (int16_t)R.p};
+    size_t cap = (size_t)smartbeam_sensor_batch_t_encoded_size(&b);
+    const size_t ts = (size_t)smartbeam_plant_truth_t_encoded_size(&t), ss = (size_t)smartbeam_sensor_sample_t_encoded_size(&s);
+    if (ts > cap) cap = ts;
+    if (ss > cap) cap = ss;
+    R.enc_cap = cap + 64;
+    R.enc = malloc(R.enc_cap);
+    if (!R.enc) {
+      fprintf(stderr, "beamsim: out of memory\n");
+      rc = EXIT_RUNTIME;
+      goto out;
+    }
+    plant_io_config_t ioc = {.url = o->url, .cmd_channel = o->open_loop ? "" : o->cmd_ch, .m = R.m,
+                             .max_msg_bytes = R.enc_cap, .out_slots = (size_t)(4 * (R.N + 2)) + 256,
+                             .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
+                             .tick = o->quiet ? NULL : progress_tick, .tick_user = &R};
+    R.io = plant_io_create(&ioc, err, sizeof err);
+    if (!R.io) {
+      fprintf(stderr, "beamsim: %s\n", err);
+      rc = EXIT_RUNTIME;
+      goto out;
+    }
+    R.ch_sensor = plant_io_add_channel(R.io, o->sensor_ch);
+    if (o->truth_ch[0]) R.ch_truth = plant_io_add_channel(R.io, o->truth_ch);
+    if (!o->quiet)
+      fprintf(stderr,
+              "beamsim: %s: %s model (%d states), %s; tau %g s, N = %d, %" PRId64 " periods; disturbance %s %g N; "
+              "limit %g V; %s clock, %s%s output on %s, commands on %s, truth on %s\n",
+              md->name, plant_kind_name(o->sim.kind), R.nx, plant_integrator_name(o->sim.integrator), R.tau, R.N,
+              R.periods, plant_dist_kind_name(o->dist.kind), o->dist.amplitude_n, R.limit,
+              o->realtime ? "realtime" : "lockstep", o->open_loop ? "open loop, " : "",
+              o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->open_loop ? "(none)" : o->cmd_ch,
+              o->truth_ch[0] ? o->truth_ch : "(none)");
+    rc = o->realtime ? run_realtime(&R) : run_lockstep(&R);
+  }
+
+  if (R.io && !plant_io_flush(R.io, 5000000000LL))
+    fprintf(stderr, "beamsim: warning: messages still queued after 5 s (the bus is blocked?)\n");
+  atomic_store(&R.finished, true);
+  if (!o->quiet && R.sim) {
+    const double wall = (plant_now_ns() - R.wall_start) * 1e-9;
+    const int64_t k = atomic_load(&R.k_done);
+    plant_sim_stats_t st;
+    plant_sim_get_stats(R.sim, &st);
+    fprintf(stderr, "beamsim: %s after %" PRId64 " of %" PRId64 " periods (%.3f s simulated) in %.3f s wall (%.2f sim s "
+                    "per wall s); %s: %ld steps, %ld re-inits",
+            g_stop ? "stopped" : rc == EXIT_DONE ? "done" : "failed", k, R.periods, (double)k * R.tau, wall,
+            wall > 0 ? (double)k * R.tau / wall : 0.0, plant_integrator_name(o->sim.integrator), st.steps, st.reinits);
+    if (atomic_load(&R.adc_clipped)) fprintf(stderr, "; ADC clipped %" PRId64 " values", atomic_load(&R.adc_clipped));
+    if (R.io) {
+      plant_io_counters_t ic;
+      plant_io_get_counters(R.io, &ic);
+      fprintf(stderr,
+              "\nbeamsim: commands %" PRId64 ", no-command periods %" PRId64 ", stale %" PRId64 ", rejected %" PRId64
+              ", clamped periods %" PRId64 ", re-published %" PRId64 ", late %" PRId64 ", overruns %" PRId64
+              "; messages published %" PRId64 ", dropped %" PRId64,
+              atomic_load(&R.commands), atomic_load(&R.no_command), atomic_load(&R.stale), ic.rejected,
+              atomic_load(&R.clamped), atomic_load(&R.republished), atomic_load(&R.late), atomic_load(&R.overruns),
+              ic.published, ic.out_overflow + ic.publish_errors + ic.in_overflow);
+    }
+    fputc('\n', stderr);
+  }
+out:
+  plant_io_destroy(R.io); /* publishes what is still queued */
+  plant_sim_destroy(R.sim);
+  plant_model_free(md);
+  free(R.y);
+  free(R.enc);
+  return rc;
+}

@@ -1,0 +1,154 @@
+/*
+ * bench_plant - simulated seconds per wall second of the plant, default scenario (the paper's
+ * 10 N, 60 ms tip pulse), open loop, for the reduced and the full model with CVODE and with the
+ * exact ZOH, side by side; medians over repeated runs. Also the closed-loop pattern for CVODE
+ * (re-initialised at every period boundary, as when a new command arrives every period).
+ *
+ * usage: bench_plant MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]
+ * Not a test: the figures depend on the machine. Build in Release for representative numbers.
+ */
+#define _GNU_SOURCE
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "plant_dist.h"
+#include "plant_model.h"
+#include "plant_sim.h"
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b) {
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+typedef struct result {
+  bool ok;
+  double wall_median, wall_min, wall_max;
+  long steps, reinits;
+  double tip_peak;
+} result_t;
+
+static result_t bench(const plant_model_t *md, plant_kind_t kind, plant_integrator_t integ, bool reinit_each_period,
+                      int repeats, int64_t total, const plant_dist_t *dist) {
+  result_t res = {0};
+  plant_sim_config_t cfg;
+  plant_sim_config_default(&cfg);
+  cfg.kind = kind;
+  cfg.integrator = integ;
+  char err[512];
+  plant_sim_t *s = plant_sim_create(md, &cfg, err, sizeof err);
+  if (!s) {
+    fprintf(stderr, "bench_plant: %s %s: %s\n", plant_kind_name(kind), plant_integrator_name(integ), err);
+    return res;
+  }
+  double *walls = calloc((size_t)repeats, sizeof(double));
+  double y[PLANT_MAX_P];
+  plant_sim_stats_t st0, st1;
+  for (int rep = 0; rep < repeats && walls; ++rep) {
+    plant_sim_reset(s, NULL, 0);
+    plant_sim_get_stats(s, &st0);
+    double peak = 0;
+    const double t0 = now_s();
+    for (int64_t j = 0; j < total; ++j) {
+      if (reinit_each_period && j % md->N == 0) plant_sim_mark_discontinuity(s);
+      if (plant_sim_step(s, NULL, plant_dist_force(dist, j), y)) {
+        fprintf(stderr, "bench_plant: %s\n", plant_sim_error(s));
+        goto done;
+      }
+      double w;
+      plant_sim_tip(s, &w, NULL);
+      peak = fmax(peak, fabs(w));
+    }
+    walls[rep] = now_s() - t0;
+    plant_sim_get_stats(s, &st1);
+    res.steps = st1.steps - st0.steps;
+    res.reinits = st1.reinits - st0.reinits;
+    res.tip_peak = peak;
+  }
+  if (walls) {
+    qsort(walls, (size_t)repeats, sizeof(double), cmp);
+    res.wall_median = repeats % 2 ? walls[repeats / 2] : 0.5 * (walls[repeats / 2 - 1] + walls[repeats / 2]);
+    res.wall_min = walls[0];
+    res.wall_max = walls[repeats - 1];
+    res.ok = true;
+  }
+done:
+  free(walls);
+  plant_sim_destroy(s);
+  return res;
+}
+
+int main(int argc, char **argv) {
+  if (argc < 2 || argc > 4 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help")) {
+    fprintf(argc < 2 ? stderr : stdout, "usage: bench_plant MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]\n");
+    return argc < 2 ? 2 : 0;
+  }
+  const int repeats = argc > 2 ? atoi(argv[2]) : 5;
+  const double duration = argc > 3 ? atof(argv[3]) : 1.0;
+  if (repeats < 1 || repeats > 1000 || !(duration > 0 && duration <= 1000)) {
+    fprintf(stderr, "bench_plant: REPEATS 1..1000, DURATION_S in (0, 1000]\n");
+    return 2;
+  }
+  char err[1024];
+  plant_model_t *md;
+  if (plant_model_load_file(argv[1], NULL, &md, err, sizeof err)) {
+    fprintf(stderr, "bench_plant: %s\n", err);
+    return 1;
+  }
+  plant_dist_config_t dc;
+  plant_dist_config_default(&dc);
+  plant_dist_t dist;
+  if (plant_dist_init(&dist, &dc, md->delta_s, err, sizeof err)) {
+    fprintf(stderr, "bench_plant: %s\n", err);
+    return 1;
+  }
+  const int64_t periods = (int64_t)ceil(duration / md->tau_s - 1e-9), total = periods * md->N;
+  const double sim_s = (double)periods * md->tau_s;
+  printf("bench_plant: %s (model_sha256 %.12s...), %d retained modes, %d DOF\n", md->name, md->model_sha256, md->r,
+         md->ndof);
+  printf("  default scenario: tip pulse %g N for %g s, open loop (0 V); %.3f s simulated = %lld sub-intervals of %g s;\n"
+         "  CVODE rtol %g atol %g, steps <= Delta/%d; median (min..max) of %d runs\n\n",
+         dc.amplitude_n, dc.duration_s, sim_s, (long long)total, md->delta_s, PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL,
+         PLANT_DEFAULT_HMAX_DIV, repeats);
+  printf("  %-8s %-22s %16s %22s %12s %10s %9s\n", "model", "integrator", "sim s / wall s", "wall [s] (min..max)",
+         "us / Delta", "steps", "re-inits");
+  const struct {
+    plant_kind_t kind;
+    plant_integrator_t integ;
+    bool reinit;
+    const char *label;
+  } rows[] = {{PLANT_REDUCED, PLANT_CVODE, false, "cvode"},
+              {PLANT_REDUCED, PLANT_ZOH, false, "zoh"},
+              {PLANT_FULL, PLANT_CVODE, false, "cvode"},
+              {PLANT_FULL, PLANT_ZOH, false, "zoh"},
+              {PLANT_REDUCED, PLANT_CVODE, true, "cvode, re-init/period"},
+              {PLANT_FULL, PLANT_CVODE, true, "cvode, re-init/period"}};
+  for (size_t i = 0; i < sizeof rows / sizeof rows[0]; ++i) {
+    if (i == 4) printf("  closed-loop pattern (a new command, hence CVodeReInit, at every period boundary):\n");
+    const bool avail = rows[i].kind == PLANT_REDUCED || (md->full_written && (rows[i].integ == PLANT_CVODE || md->full_zoh));
+    if (!avail) {
+      printf("  %-8s %-22s %16s\n", plant_kind_name(rows[i].kind), rows[i].label, "not in model.json");
+      continue;
+    }
+    const result_t r = bench(md, rows[i].kind, rows[i].integ, rows[i].reinit, repeats, total, &dist);
+    if (!r.ok) {
+      printf("  %-8s %-22s %16s\n", plant_kind_name(rows[i].kind), rows[i].label, "failed");
+      continue;
+    }
+    char span[64];
+    snprintf(span, sizeof span, "%.4f (%.4f..%.4f)", r.wall_median, r.wall_min, r.wall_max);
+    printf("  %-8s %-22s %16.2f %22s %12.3f %10ld %9ld\n", plant_kind_name(rows[i].kind), rows[i].label,
+           sim_s / r.wall_median, span, 1e6 * r.wall_median / (double)total, r.steps, r.reinits);
+  }
+  printf("\n  sim s / wall s above 1 can run --clock realtime (with margin for the bus and the OS).\n");
+  plant_model_free(md);
+  return 0;
+}

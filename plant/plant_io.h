@@ -1,0 +1,91 @@
+/*
+ * plant_io.h - beamsim's I/O thread, off the simulation loop, over the project's transport
+ * interface (lcmtypes/sb_transport.h: any LCM URL, or shm://NAME).
+ *
+ * The loop never calls the transport. This thread receives actuator commands, decodes and validates them
+ * (schema, channel count, finite volts), stamps their arrival on CLOCK_MONOTONIC and hands them to
+ * the loop through a lock-free ring (plant_io_pop_cmd, plant_io_wait_cmd to sleep until one
+ * arrives, always with a timeout). The loop hands pre-encoded messages (sensor batches or
+ * samples, truth) back through a second ring (plant_io_publish, which never blocks longer than
+ * its wait argument); this thread publishes them in order. It also calls an optional `tick`
+ * callback about once a second (progress reports are printed from here, not from the loop).
+ *
+ * Ownership: plant_io_create copies the configuration strings; everything is freed by
+ * plant_io_destroy, which first publishes whatever is still queued.
+ */
+#ifndef SMARTBEAM_PLANT_IO_H
+#define SMARTBEAM_PLANT_IO_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "plant_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PLANT_IO_MAX_CHANNELS 4
+
+typedef struct plant_cmd {
+  int64_t period;     /* k: to be held over [k tau, (k+1) tau) */
+  int64_t answers;    /* the sensor period it was computed from (-1: none) */
+  int64_t arrival_ns; /* CLOCK_MONOTONIC when this thread decoded it */
+  int32_t flags;      /* smartbeam_actuator_cmd_t FLAG_* */
+  int16_t n;          /* = m */
+  double volts[PLANT_MAX_M];
+} plant_cmd_t;
+
+typedef struct plant_io_config {
+  const char *url;         /* transport URL: udpm://, tcpq://, memq://, file:// (LCM) or shm://NAME */
+  const char *cmd_channel; /* actuator commands in; NULL or "" = none (open loop) */
+  int m;                   /* expected volts per command */
+  size_t max_msg_bytes;    /* largest message the loop will publish */
+  size_t out_slots;        /* outgoing ring capacity (rounded up to a power of two, >= 16) */
+  int64_t min_gap_ns;      /* at least this long between two published messages (0 = none): a
+                              burst faster than the receivers' LCM loops is lost in their UDP buffers */
+  void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
+  void *tick_user;
+} plant_io_config_t;
+
+typedef struct plant_io_counters {
+  int64_t received;       /* valid commands received */
+  int64_t rejected;       /* undecodable, wrong schema, wrong channel count, non-finite volts */
+  int64_t in_overflow;    /* commands dropped because the loop did not keep up */
+  int64_t out_overflow;   /* messages dropped because the ring stayed full */
+  int64_t published;      /* messages published */
+  int64_t publish_errors; /* sb_tp_publish failures */
+} plant_io_counters_t;
+
+typedef struct plant_io plant_io_t;
+
+/* Creates the transport, subscribes, starts the thread. NULL on failure (reason in err). */
+plant_io_t *plant_io_create(const plant_io_config_t *cfg, char *err, size_t errlen);
+/* Publishes everything queued, stops the thread, frees everything. NULL is a no-op. */
+void plant_io_destroy(plant_io_t *io);
+/* Registers an outgoing channel name (set-up only, before the loop). Returns its id or -1. */
+int plant_io_add_channel(plant_io_t *io, const char *name);
+/* Queues len bytes for channel id. Waits up to wait_ns (0: never) for room when the ring is
+ * full; returns false (message dropped and counted) if there is still none. */
+bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len, int64_t wait_ns);
+/* Sleeps until a command is queued or timeout_ns passes: 1 ready, 0 timeout, -1 interrupted
+ * by a signal (the caller checks its stop flag and calls again). */
+int plant_io_wait_cmd(plant_io_t *io, int64_t timeout_ns);
+/* Non-blocking: copies the oldest queued command out. */
+bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd);
+/* Waits up to timeout_ns for the I/O thread to publish everything queued. true if it did. */
+bool plant_io_flush(plant_io_t *io, int64_t timeout_ns);
+void plant_io_get_counters(plant_io_t *io, plant_io_counters_t *c);
+
+/* CLOCK_MONOTONIC [ns] and CLOCK_REALTIME [us] (LCM utime). */
+int64_t plant_now_ns(void);
+int64_t plant_utime(void);
+/* clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) until t_ns; returns early only if *stop. */
+void plant_sleep_until(int64_t t_ns, const volatile int *stop);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SMARTBEAM_PLANT_IO_H */

@@ -1,0 +1,882 @@
+#include "plant_model.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <openssl/evp.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct ctx {
+  const char *name; /* first word of every message */
+  char *err;
+  size_t errlen;
+} ctx_t;
+
+static int fail(const ctx_t *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static int fail(const ctx_t *c, const char *fmt, ...) {
+  if (!c->err || c->errlen == 0) return -1;
+  const int head = snprintf(c->err, c->errlen, "%s: ", c->name);
+  if (head < 0 || (size_t)head >= c->errlen) return -1;
+  va_list ap;
+  va_start(ap, fmt);
+  (void)vsnprintf(c->err + head, c->errlen - (size_t)head, fmt, ap); /* truncation is fine */
+  va_end(ap);
+  return -1;
+}
+
+static const char *type_name(const json_t *v) {
+  switch (json_typeof(v)) {
+    case JSON_OBJECT: return "an object";
+    case JSON_ARRAY: return "an array";
+    case JSON_STRING: return "a string";
+    case JSON_INTEGER: return "an integer";
+    case JSON_REAL: return "a real";
+    case JSON_TRUE: return "true";
+    case JSON_FALSE: return "false";
+    case JSON_NULL: return "null";
+  }
+  return "an unknown value";
+}
+
+/* ---- readers: `label` is the dotted path used in messages ---- */
+
+static json_t *field(const ctx_t *c, const json_t *obj, const char *key, const char *label) {
+  json_t *v = json_object_get(obj, key);
+  if (!v) fail(c, "missing field \"%s\"", label);
+  return v;
+}
+
+static json_t *object_field(const ctx_t *c, const json_t *obj, const char *key, const char *label) {
+  json_t *v = field(c, obj, key, label);
+  if (v && !json_is_object(v)) {
+    fail(c, "%s: expected an object, got %s", label, type_name(v));
+    return NULL;
+  }
+  return v;
+}
+
+static int read_int(const ctx_t *c, const json_t *obj, const char *key, const char *label, int lo, int hi,
+                    int *out) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_integer(v)) return fail(c, "%s: expected an integer, got %s", label, type_name(v));
+  const json_int_t x = json_integer_value(v);
+  if (x < lo || x > hi) return fail(c, "%s = %lld: expected %d..%d", label, (long long)x, lo, hi);
+  *out = (int)x;
+  return 0;
+}
+
+static int number(const ctx_t *c, const json_t *v, const char *what, double *out) {
+  if (!json_is_number(v)) return fail(c, "%s: expected a number, got %s", what, type_name(v));
+  const double x = json_number_value(v);
+  if (!isfinite(x)) return fail(c, "%s: not finite", what);
+  *out = x;
+  return 0;
+}
+
+static int read_number(const ctx_t *c, const json_t *obj, const char *key, const char *label, double *out) {
+  const json_t *v = field(c, obj, key, label);
+  return v ? number(c, v, label, out) : -1;
+}
+
+static int read_bool(const ctx_t *c, const json_t *obj, const char *key, const char *label, bool *out) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_boolean(v)) return fail(c, "%s: expected true or false, got %s", label, type_name(v));
+  *out = json_is_true(v);
+  return 0;
+}
+
+/* Reads a rows x cols nested array into a new row-major array (*dst, caller frees). */
+static int read_matrix(const ctx_t *c, const json_t *obj, const char *key, const char *label, int rows, int cols,
+                       double **dst) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %dx%d matrix, got %s", label, rows, cols, type_name(v));
+  if (json_array_size(v) != (size_t)rows)
+    return fail(c, "%s: expected %dx%d matrix, got %zu rows", label, rows, cols, json_array_size(v));
+  double *a = malloc(sizeof(double) * (size_t)rows * (size_t)cols + 1);
+  if (!a) return fail(c, "%s: out of memory", label);
+  for (size_t i = 0; i < (size_t)rows; ++i) {
+    const json_t *row = json_array_get(v, i);
+    if (!json_is_array(row)) {
+      free(a);
+      return fail(c, "%s: expected %dx%d matrix, row %zu is %s", label, rows, cols, i, type_name(row));
+    }
+    if (json_array_size(row) != (size_t)cols) {
+      free(a);
+      return fail(c, "%s: expected %dx%d matrix, row %zu has %zu entries", label, rows, cols, i,
+                  json_array_size(row));
+    }
+    for (size_t j = 0; j < (size_t)cols; ++j) {
+      char what[160];
+      (void)snprintf(what, sizeof what, "%s: row %zu, column %zu", label, i, j);
+      if (number(c, json_array_get(row, j), what, a + i * (size_t)cols + j) != 0) {
+        free(a);
+        return -1;
+      }
+    }
+  }
+  *dst = a;
+  return 0;
+}
+
+static int read_vector(const ctx_t *c, const json_t *obj, const char *key, const char *label, int len,
+                       double **dst) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %d entries, got %s", label, len, type_name(v));
+  if (json_array_size(v) != (size_t)len)
+    return fail(c, "%s: expected %d entries, got %zu", label, len, json_array_size(v));
+  double *a = malloc(sizeof(double) * (size_t)len + 1);
+  if (!a) return fail(c, "%s: out of memory", label);
+  for (size_t i = 0; i < (size_t)len; ++i) {
+    char what[160];
+    (void)snprintf(what, sizeof what, "%s: entry %zu", label, i);
+    if (number(c, json_array_get(v, i), what, a + i) != 0) {
+      free(a);
+      return -1;
+    }
+  }
+  *dst = a;
+  return 0;
+}
+
+static int read_names(const ctx_t *c, const json_t *obj, const char *key, const char *label, int len,
+                      char (*dst)[PLANT_NAME_MAX]) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_array(v)) return fail(c, "%s: expected %d names, got %s", label, len, type_name(v));
+  if (json_array_size(v) != (size_t)len)
+    return fail(c, "%s: expected %d names, got %zu", label, len, json_array_size(v));
+  for (size_t i = 0; i < (size_t)len; ++i) {
+    const json_t *s = json_array_get(v, i);
+    if (!json_is_string(s)) return fail(c, "%s: entry %zu: expected a string, got %s", label, i, type_name(s));
+    const size_t l = json_string_length(s);
+    if (l == 0 || l >= PLANT_NAME_MAX)
+      return fail(c, "%s: entry %zu: name of %zu characters, expected 1..%d", label, i, l, PLANT_NAME_MAX - 1);
+    memcpy(dst[i], json_string_value(s), l + 1);
+  }
+  return 0;
+}
+
+static bool is_hex64(const char *s) {
+  size_t i = 0;
+  for (; s[i]; ++i) {
+    const char ch = s[i];
+    if (!((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f') || (ch >= 'A' && ch <= 'F'))) return false;
+  }
+  return i == 64;
+}
+
+static bool same_hex(const char *a, const char *b) {
+  for (; *a && *b; ++a, ++b) {
+    const char x = (char)(*a >= 'A' && *a <= 'F' ? *a - 'A' + 'a' : *a);
+    const char y = (char)(*b >= 'A' && *b <= 'F' ? *b - 'A' + 'a' : *b);
+    if (x != y) return false;
+  }
+  return *a == *b;
+}
+
+static int read_hash(const ctx_t *c, const json_t *obj, const char *key, const char *label, char *dst) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_string(v)) return fail(c, "%s: expected 64 hex digits, got %s", label, type_name(v));
+  if (!is_hex64(json_string_value(v)))
+    return fail(c, "%s: expected 64 hex digits, got \"%.80s\"", label, json_string_value(v));
+  memcpy(dst, json_string_value(v), 65);
+  return 0;
+}
+
+/* ---- hash of the reduced model, as beamgen computes it (tools/beamgen/output.cpp) ---- */
+
+typedef struct strbuf {
+  char *s;
+  size_t len, cap;
+} strbuf_t;
+
+static int sb_add(strbuf_t *b, const char *txt) {
+  const size_t l = strlen(txt);
+  if (b->len + l + 1 > b->cap) {
+    size_t cap = b->cap ? b->cap : 4096;
+    while (b->len + l + 1 > cap) cap *= 2;
+    char *s = realloc(b->s, cap);
+    if (!s) return -1;
+    b->s = s;
+    b->cap = cap;
+  }
+  memcpy(b->s + b->len, txt, l + 1);
+  b->len += l;
+  return 0;
+}
+
+static int hash_matrix(strbuf_t *b, const char *name, const double *X, int rows, int cols) {
+  char buf[48];
+  (void)snprintf(buf, sizeof buf, "%s:%dx%d:", name, rows, cols);
+  if (sb_add(b, buf)) return -1;
+  for (int i = 0; i < rows * cols; ++i) {
+    (void)snprintf(buf, sizeof buf, "%.17g,", X[i]);
+    if (sb_add(b, buf)) return -1;
+  }
+  return sb_add(b, ";");
+}
+
+int plant_model_hash_abce(const double *A, const double *B, const double *C, const double *E, int n, int m,
+                          int p, char hex[65]) {
+  strbuf_t b = {0};
+  int rc = -1;
+  if (hash_matrix(&b, "A", A, n, n) || hash_matrix(&b, "B", B, n, m) || hash_matrix(&b, "C", C, p, n) ||
+      hash_matrix(&b, "E", E, n, 1))
+    goto done;
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (EVP_Digest(b.s, b.len, md, &len, EVP_sha256(), NULL) != 1 || len != 32) goto done;
+  for (unsigned i = 0; i < len; ++i) (void)snprintf(hex + 2 * i, 3, "%02x", md[i]);
+  rc = 0;
+done:
+  free(b.s);
+  return rc;
+}
+
+/* ---- small dense helpers (row-major) ---- */
+
+static double max_abs(const double *x, size_t n) {
+  double m = 0;
+  for (size_t i = 0; i < n; ++i) m = fmax(m, fabs(x[i]));
+  return m;
+}
+
+/* C = A B with A r x k, B k x c. */
+static void matmul(const double *A, const double *B, double *C, int r, int k, int c) {
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < c; ++j) {
+      double s = 0;
+      for (int l = 0; l < k; ++l) s += A[(size_t)i * k + l] * B[(size_t)l * c + j];
+      C[(size_t)i * c + j] = s;
+    }
+}
+
+/* C = A' B with A k x r, B k x c. */
+static void matmul_tn(const double *A, const double *B, double *C, int k, int r, int c) {
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < c; ++j) {
+      double s = 0;
+      for (int l = 0; l < k; ++l) s += A[(size_t)l * r + i] * B[(size_t)l * c + j];
+      C[(size_t)i * c + j] = s;
+    }
+}
+
+/* Infinity norm (max row sum). */
+static double norm_inf(const double *A, int r, int c) {
+  double m = 0;
+  for (int i = 0; i < r; ++i) {
+    double s = 0;
+    for (int j = 0; j < c; ++j) s += fabs(A[(size_t)i * c + j]);
+    m = fmax(m, s);
+  }
+  return m;
+}
+
+/* In-place Cholesky (lower) of an n x n SPD matrix. 0, or the 1-based failing pivot. */
+static int cholesky(double *L, int n) {
+  for (int j = 0; j < n; ++j) {
+    double d = L[(size_t)j * n + j];
+    for (int k = 0; k < j; ++k) d -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
+    if (!(d > 0)) return j + 1;
+    d = sqrt(d);
+    L[(size_t)j * n + j] = d;
+    for (int i = j + 1; i < n; ++i) {
+      double s = L[(size_t)i * n + j];
+      for (int k = 0; k < j; ++k) s -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
+      L[(size_t)i * n + j] = s / d;
+    }
+  }
+  return 0;
+}
+
+/* exp([0 1; -w2 -c] dt) in closed form, entries e[0..3] row-major. */
+static void modal_expm(double w2, double c, double dt, double e[4]) {
+  const double sigma = 0.5 * c, disc = sigma * sigma - w2;
+  double C, S; /* C = cos(wd dt) or cosh, S = sin(wd dt)/wd or sinh/wh, both times exp(-sigma dt) */
+  if (disc < 0) {
+    const double wd = sqrt(-disc), x = wd * dt, ex = exp(-sigma * dt);
+    C = ex * cos(x);
+    S = x < 1e-4 ? ex * dt * (1 - x * x / 6) : ex * sin(x) / wd;
+  } else {
+    const double wh = sqrt(disc), x = wh * dt;
+    /* exp(-sigma dt) cosh(wh dt) etc. without overflow */
+    const double ep = exp((wh - sigma) * dt), em = exp(-(wh + sigma) * dt);
+    C = 0.5 * (ep + em);
+    S = x < 1e-4 ? exp(-sigma * dt) * dt * (1 + x * x / 6) : 0.5 * (ep - em) / wh;
+  }
+  e[0] = C + sigma * S;
+  e[1] = S;
+  e[2] = -w2 * S;
+  e[3] = C - sigma * S;
+}
+
+/* ---- the parse ---- */
+
+void plant_model_free(plant_model_t *md) {
+  if (!md) return;
+  double *arrays[] = {md->A, md->B, md->C, md->E, md->Phi, md->Gamma, md->GammaE, md->T, md->M, md->K,
+                      md->g, md->b, md->f, md->Phi_full, md->Gamma_full, md->GammaE_full};
+  for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; ++i) free(arrays[i]);
+  free(md);
+}
+
+/* Checks the reduced model's structure: A = [0 I; -W -Cd], B = [0; Bq], E = [0; Eq], C = [0 Cv]. */
+static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
+  const int n = md->n, r = md->r, m = md->m, p = md->p;
+  const double *A = md->A;
+  const double tol = PLANT_MODEL_RTOL;
+  double wmax = 0;
+  for (int i = 0; i < r; ++i) wmax = fmax(wmax, fabs(A[(size_t)(r + i) * n + i]));
+  const double anorm = fmax(wmax, 1.0);
+  double worst = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double a = A[(size_t)i * n + j];
+      double expect;
+      bool free_entry = false;
+      if (i < r) expect = (j == i + r) ? 1.0 : 0.0;
+      else if (j == i - r || j == i) { expect = a; free_entry = true; }  /* -w^2 and -c */
+      else expect = 0.0;
+      if (free_entry) continue;
+      const double dev = fabs(a - expect) / (i < r ? 1.0 : anorm);
+      worst = fmax(worst, dev);
+      if (dev > tol)
+        return fail(c, "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
+                       "(modal form, x = [a; da/dt])", i, j, a, expect);
+    }
+  for (int i = 0; i < r; ++i) {
+    const double w2 = -A[(size_t)(r + i) * n + i], cd = -A[(size_t)(r + i) * n + r + i];
+    if (!(w2 > 0)) return fail(c, "state_space.A: mode %d has stiffness w^2 = %.17g, expected > 0", i + 1, w2);
+    if (cd < 0) return fail(c, "state_space.A: mode %d has negative damping %.17g", i + 1, cd);
+    const double want = md->alpha + md->beta * w2;
+    const double dev = fabs(cd - want) / fmax(want, 1e-300);
+    worst = fmax(worst, dev);
+    if (dev > tol)
+      return fail(c, "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
+                     "(relative %.2e, tolerance %.0e)", i + 1, cd, want, dev, tol);
+  }
+  const double bnorm = fmax(max_abs(md->B, (size_t)n * m), 1e-300), enorm = fmax(max_abs(md->E, (size_t)n), 1e-300),
+               cnorm = fmax(max_abs(md->C, (size_t)p * n), 1e-300);
+  for (int i = 0; i < r; ++i) {
+    for (int j = 0; j < m; ++j)
+      if (fabs(md->B[(size_t)i * m + j]) > tol * bnorm)
+        return fail(c, "state_space.B: entry (%d, %d) = %.17g, expected 0: inputs act on the modal accelerations", i, j,
+                    md->B[(size_t)i * m + j]);
+    if (fabs(md->E[i]) > tol * enorm)
+      return fail(c, "state_space.E: entry (%d, 0) = %.17g, expected 0: the tip force acts on the modal accelerations",
+                  i, md->E[i]);
+  }
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < r; ++j)
+      if (fabs(md->C[(size_t)i * n + j]) > tol * cnorm)
+        return fail(c, "state_space.C: entry (%d, %d) = %.17g, expected 0: the sensors see modal velocities only", i, j,
+                    md->C[(size_t)i * n + j]);
+  for (int i = 0; i < p * m; ++i)
+    if (D[i] != 0.0)
+      return fail(c, "state_space.D: entry (%d, %d) = %.17g, expected 0: the sensors have no feedthrough", i / m, i % m,
+                  D[i]);
+  md->resid_structure = worst;
+  return 0;
+}
+
+/* The reduced ZOH: closed-form Phi per mode, Gamma and GammaE by A Gamma = (Phi - I) B. */
+static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
+  const int n = md->n, r = md->r, m = md->m;
+  const double *A = md->A, *Phi = md->Phi, dt = md->delta_s;
+  const double tol = PLANT_MODEL_ZOH_RTOL;
+  double worst = 0;
+  /* scaled states (w a, da/dt) make every block O(1) */
+  for (int i = 0; i < r; ++i) {
+    const double w2 = -A[(size_t)(r + i) * n + i], cd = -A[(size_t)(r + i) * n + r + i], w = sqrt(w2);
+    double e[4];
+    modal_expm(w2, cd, dt, e);
+    const double scl[4] = {1, w, 1 / w, 1};
+    const int idx[4][2] = {{i, i}, {i, r + i}, {r + i, i}, {r + i, r + i}};
+    for (int k = 0; k < 4; ++k) {
+      const double got = Phi[(size_t)idx[k][0] * n + idx[k][1]];
+      const double dev = fabs(got - e[k]) * scl[k];
+      worst = fmax(worst, dev);
+      if (dev > tol)
+        return fail(c, "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
+                       "%.17g (scaled difference %.2e, tolerance %.0e)", idx[k][0], idx[k][1], got, i + 1, dt, e[k],
+                    dev, tol);
+    }
+    for (int j = 0; j < n; ++j) {
+      if (j == i || j == r + i) continue;
+      const double a = Phi[(size_t)i * n + j], b = Phi[(size_t)(r + i) * n + j];
+      if (fabs(a) * w > tol || fabs(b) > tol) {
+        return fail(c, "state_space.zoh.Phi: row %d or %d couples mode %d to state %d: the modes are uncoupled", i, r + i,
+                    i + 1, j);
+      }
+    }
+  }
+  /* A X = (Phi - I) Y, for (X, Y) = (Gamma, B) and (GammaE, E), relative to the terms' magnitude */
+  const double *Xs[2] = {md->Gamma, md->GammaE}, *Ys[2] = {md->B, md->E};
+  const char *names[2] = {"Gamma", "GammaE"};
+  const int cols[2] = {m, 1};
+  for (int s = 0; s < 2; ++s) {
+    const int k = cols[s];
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < k; ++j) {
+        double lhs = 0, rhs = 0, mag = 0;
+        for (int l = 0; l < n; ++l) {
+          const double t1 = A[(size_t)i * n + l] * Xs[s][(size_t)l * k + j];
+          const double t2 = (Phi[(size_t)i * n + l] - (i == l)) * Ys[s][(size_t)l * k + j];
+          lhs += t1;
+          rhs += t2;
+          mag += fabs(t1) + fabs(t2);
+        }
+        const double ref = mag + 1e-300;
+        const double dev = fabs(lhs - rhs) / ref;
+        worst = fmax(worst, dev);
+        if (dev > tol && fabs(lhs - rhs) > 0)
+          return fail(c, "state_space.zoh.%s: column %d does not satisfy A %s = (Phi - I) %s at row %d (relative %.2e, "
+                         "tolerance %.0e): not the zero-order hold of this A", names[s], j, names[s],
+                      s ? "E" : "B", i, dev, tol);
+      }
+    }
+  }
+  md->resid_zoh = worst;
+  return 0;
+}
+
+/* Full model against the reduced one, through the mode shapes. */
+static int check_full(const ctx_t *c, plant_model_t *md) {
+  const int nd = md->ndof, r = md->r, n = md->n, m = md->m, p = md->p;
+  const double tol = PLANT_MODEL_RTOL;
+  double worst = 0;
+  int rc = -1;
+  double *L = NULL, *X = NULL, *Y = NULL;
+  const double *mats[2] = {md->M, md->K};
+  const char *mnames[2] = {"full.M", "full.K"};
+  L = malloc(sizeof(double) * (size_t)nd * nd);
+  X = malloc(sizeof(double) * (size_t)nd * (size_t)(r > m ? (r > p ? r : p) : (m > p ? m : p)) + 8);
+  Y = malloc(sizeof(double) * (size_t)(r + p) * (size_t)(r + m + 1) + 8);
+  if (!L || !X || !Y) {
+    fail(c, "full: out of memory");
+    goto done;
+  }
+  for (int s = 0; s < 2; ++s) {
+    const double *S = mats[s];
+    const double mx = max_abs(S, (size_t)nd * nd);
+    for (int i = 0; i < nd; ++i)
+      for (int j = 0; j < i; ++j)
+        if (fabs(S[(size_t)i * nd + j] - S[(size_t)j * nd + i]) > tol * mx) {
+          fail(c, "%s: not symmetric: (%d, %d) = %.17g but (%d, %d) = %.17g", mnames[s], i, j, S[(size_t)i * nd + j], j,
+               i, S[(size_t)j * nd + i]);
+          goto done;
+        }
+    memcpy(L, S, sizeof(double) * (size_t)nd * nd);
+    const int piv = cholesky(L, nd);
+    if (piv) {
+      fail(c, "%s: not positive definite (Cholesky fails at pivot %d)", mnames[s], piv);
+      goto done;
+    }
+  }
+  /* T' M T = I */
+  matmul(md->M, md->T, X, nd, nd, r);
+  matmul_tn(md->T, X, Y, nd, r, r);
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < r; ++j) {
+      const double dev = fabs(Y[(size_t)i * r + j] - (i == j));
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "mode_shapes: T' M T differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes of "
+                "full.M", dev, i, j, tol);
+        goto done;
+      }
+    }
+  /* T' K T = diag(w^2) */
+  matmul(md->K, md->T, X, nd, nd, r);
+  matmul_tn(md->T, X, Y, nd, r, r);
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < r; ++j) {
+      const double wi2 = -md->A[(size_t)(r + i) * n + i], wj2 = -md->A[(size_t)(r + j) * n + j];
+      const double want = i == j ? wi2 : 0.0;
+      const double dev = fabs(Y[(size_t)i * r + j] - want) / sqrt(wi2 * wj2);
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "mode_shapes: T' K T at (%d, %d) = %.17g, state_space.A gives %.17g (relative %.2e, tolerance %.0e): "
+                "the reduced model does not come from full.K", i, j, Y[(size_t)i * r + j], want, dev, tol);
+        goto done;
+      }
+    }
+  /* lower B = T' g, lower E = T' f, right C = b T */
+  matmul_tn(md->T, md->g, Y, nd, r, m);
+  const double gmag = fmax(max_abs(Y, (size_t)r * m), 1e-300);
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double dev = fabs(Y[(size_t)i * m + j] - md->B[(size_t)(r + i) * m + j]) / gmag;
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)", r + i,
+             j, md->B[(size_t)(r + i) * m + j], Y[(size_t)i * m + j], dev, tol);
+        goto done;
+      }
+    }
+  matmul_tn(md->T, md->f, Y, nd, r, 1);
+  const double fmag = fmax(max_abs(Y, (size_t)r), 1e-300);
+  for (int i = 0; i < r; ++i) {
+    const double dev = fabs(Y[i] - md->E[r + i]) / fmag;
+    worst = fmax(worst, dev);
+    if (dev > tol) {
+      fail(c, "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)", r + i, md->E[r + i],
+           Y[i], dev, tol);
+      goto done;
+    }
+  }
+  matmul(md->b, md->T, Y, p, nd, r);
+  const double bmag = fmax(max_abs(Y, (size_t)p * r), 1e-300);
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < r; ++j) {
+      const double dev = fabs(Y[(size_t)i * r + j] - md->C[(size_t)i * n + r + j]) / bmag;
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)", i, r + j,
+             md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
+        goto done;
+      }
+    }
+  md->resid_full = worst;
+  rc = 0;
+done:
+  free(L);
+  free(X);
+  free(Y);
+  return rc;
+}
+
+/* Full ZOH: commutes with A_full, A Gamma = (Phi - I) B, retained-mode projection equals Phi. */
+static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
+  const int nd = md->ndof, nx = 2 * nd, m = md->m, r = md->r, n = md->n;
+  const double tol = PLANT_MODEL_ZOH_RTOL;
+  int rc = -1;
+  double worst = 0;
+  double *Af = calloc((size_t)nx * nx, sizeof(double)), *Bf = calloc((size_t)nx * (m + 1), sizeof(double));
+  double *L = malloc(sizeof(double) * (size_t)nd * nd), *P1 = malloc(sizeof(double) * (size_t)nx * nx),
+         *P2 = malloc(sizeof(double) * (size_t)nx * nx);
+  double *TtM = malloc(sizeof(double) * (size_t)r * nd + 8), *tmp = malloc(sizeof(double) * (size_t)nd * 2 * r + 8);
+  if (!Af || !Bf || !L || !P1 || !P2 || !TtM || !tmp) {
+    fail(c, "full.zoh: out of memory");
+    goto done;
+  }
+  /* A_full = [0 I; -M^-1 K  -M^-1 C], B_full = [0; M^-1 [g f]] by Cholesky of M */
+  memcpy(L, md->M, sizeof(double) * (size_t)nd * nd);
+  if (cholesky(L, nd)) {
+    fail(c, "full.M: not positive definite");
+    goto done;
+  }
+  for (int col = 0; col < nd + m + 1; ++col) {
+    double *v = tmp; /* rhs column */
+    for (int i = 0; i < nd; ++i)
+      v[i] = col < nd ? md->K[(size_t)i * nd + col] : col < nd + m ? md->g[(size_t)i * m + (col - nd)] : md->f[i];
+    for (int i = 0; i < nd; ++i) {
+      double s = v[i];
+      for (int k = 0; k < i; ++k) s -= L[(size_t)i * nd + k] * v[k];
+      v[i] = s / L[(size_t)i * nd + i];
+    }
+    for (int i = nd - 1; i >= 0; --i) {
+      double s = v[i];
+      for (int k = i + 1; k < nd; ++k) s -= L[(size_t)k * nd + i] * v[k];
+      v[i] = s / L[(size_t)i * nd + i];
+    }
+    for (int i = 0; i < nd; ++i) {
+      if (col < nd) {
+        Af[(size_t)(nd + i) * nx + col] = -v[i];                                  /* -M^-1 K */
+        Af[(size_t)(nd + i) * nx + nd + col] = -md->beta * v[i] - (i == col ? md->alpha : 0.0); /* -M^-1 C */
+      } else {
+        Bf[(size_t)(nd + i) * (m + 1) + (col - nd)] = v[i];
+      }
+    }
+  }
+  for (int i = 0; i < nd; ++i) Af[(size_t)i * nx + nd + i] = 1.0;
+  const double *Phi = md->Phi_full;
+  matmul(Af, Phi, P1, nx, nx, nx);
+  matmul(Phi, Af, P2, nx, nx, nx);
+  const double ref = norm_inf(Af, nx, nx) * norm_inf(Phi, nx, nx);
+  for (size_t i = 0; i < (size_t)nx * nx; ++i) {
+    const double dev = fabs(P1[i] - P2[i]) / ref;
+    worst = fmax(worst, dev);
+    if (dev > tol) {
+      fail(c, "full.zoh.Phi: does not commute with the full A at (%zu, %zu) (relative %.2e, tolerance %.0e): not the "
+              "exponential of this model", i / nx, i % nx, dev, tol);
+      goto done;
+    }
+  }
+  /* A [Gamma GammaE] = (Phi - I) [Bg Bf] column by column */
+  for (int j = 0; j < m + 1; ++j) {
+    const double *G = j < m ? md->Gamma_full : md->GammaE_full;
+    const int gk = j < m ? m : 1, gj = j < m ? j : 0;
+    double lmax = 0, dmax = 0;
+    for (int i = 0; i < nx; ++i) {
+      double lhs = 0, rhs = 0;
+      for (int l = 0; l < nx; ++l) {
+        lhs += Af[(size_t)i * nx + l] * G[(size_t)l * gk + gj];
+        rhs += (Phi[(size_t)i * nx + l] - (i == l)) * Bf[(size_t)l * (m + 1) + j];
+      }
+      dmax = fmax(dmax, fabs(lhs - rhs));
+      lmax = fmax(lmax, fmax(fabs(lhs), fabs(rhs)));
+    }
+    const double dev = dmax / fmax(lmax, 1e-300);
+    worst = fmax(worst, dev);
+    if (dev > tol) {
+      fail(c, "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)",
+           j < m ? "Gamma" : "GammaE", gj, dev, tol);
+      goto done;
+    }
+  }
+  /* blkdiag(T' M) Phi_full blkdiag(T) = Phi (the retained modes) */
+  matmul_tn(md->T, md->M, TtM, nd, r, nd);
+  for (int bi = 0; bi < 2; ++bi)
+    for (int bj = 0; bj < 2; ++bj) {
+      /* block (bi, bj) of Phi_full is nd x nd at rows bi*nd, cols bj*nd */
+      for (int i = 0; i < nd; ++i)
+        for (int j = 0; j < r; ++j) {
+          double s = 0;
+          for (int l = 0; l < nd; ++l) s += Phi[(size_t)(bi * nd + i) * nx + bj * nd + l] * md->T[(size_t)l * r + j];
+          tmp[(size_t)i * r + j] = s;
+        }
+      for (int i = 0; i < r; ++i)
+        for (int j = 0; j < r; ++j) {
+          double s = 0;
+          for (int l = 0; l < nd; ++l) s += TtM[(size_t)i * nd + l] * tmp[(size_t)l * r + j];
+          const double want = md->Phi[(size_t)(bi * r + i) * n + bj * r + j];
+          const double wi = sqrt(-md->A[(size_t)(r + i) * n + i]), wj = sqrt(-md->A[(size_t)(r + j) * n + j]);
+          const double scl = (bi == 0 ? wi : 1.0) / (bj == 0 ? wj : 1.0);
+          const double dev = fabs(s - want) * scl;
+          worst = fmax(worst, dev);
+          if (dev > tol) {
+            fail(c, "full.zoh.Phi: its restriction to retained mode %d differs from state_space.zoh.Phi at (%d, %d): "
+                    "%.17g vs %.17g (scaled difference %.2e, tolerance %.0e)", i + 1, bi * r + i, bj * r + j, s, want,
+                 dev, tol);
+            goto done;
+          }
+        }
+    }
+  md->resid_full_zoh = worst;
+  rc = 0;
+done:
+  free(Af);
+  free(Bf);
+  free(L);
+  free(P1);
+  free(P2);
+  free(TtM);
+  free(tmp);
+  return rc;
+}
+
+static int parse(const ctx_t *c, const json_t *root, const char *expected, plant_model_t *md) {
+  if (!json_is_object(root)) return fail(c, "expected a JSON object at the top level, got %s", type_name(root));
+  const json_t *v = field(c, root, "format", "format");
+  if (!v) return -1;
+  if (!json_is_string(v)) return fail(c, "format: expected \"%s\", got %s", PLANT_MODEL_FORMAT, type_name(v));
+  if (strcmp(json_string_value(v), PLANT_MODEL_FORMAT) != 0)
+    return fail(c, "format: expected \"%s\", got \"%.80s\"%s", PLANT_MODEL_FORMAT, json_string_value(v),
+                strcmp(json_string_value(v), "smartbeam-mrof-gains") == 0 ? " (this is a gain table: give model.json)" : "");
+  v = field(c, root, "version", "version");
+  if (!v) return -1;
+  if (!json_is_integer(v)) return fail(c, "version: expected %d, got %s", PLANT_MODEL_VERSION, type_name(v));
+  if (json_integer_value(v) != PLANT_MODEL_VERSION)
+    return fail(c, "version: expected %d, got %lld", PLANT_MODEL_VERSION, (long long)json_integer_value(v));
+  if (read_hash(c, root, "model_sha256", "model_sha256", md->model_sha256)) return -1;
+  if (expected && !same_hex(expected, md->model_sha256))
+    return fail(c, "model_sha256: expected %.80s, got %s (a different model)", expected, md->model_sha256);
+
+  /* dimensions first: they size everything read below */
+  const json_t *ss = object_field(c, root, "state_space", "state_space");
+  const json_t *full = ss ? object_field(c, root, "full", "full") : NULL;
+  const json_t *smp = full ? object_field(c, root, "sampling", "sampling") : NULL;
+  const json_t *ctl = smp ? object_field(c, root, "controller", "controller") : NULL;
+  if (!ctl) return -1;
+  if (read_int(c, ss, "n", "state_space.n", 2, 2 * PLANT_MAX_MODES, &md->n) ||
+      read_int(c, ss, "m", "state_space.m", 1, PLANT_MAX_M, &md->m) ||
+      read_int(c, ss, "p", "state_space.p", 1, PLANT_MAX_P, &md->p))
+    return -1;
+  if (md->n % 2) return fail(c, "state_space.n = %d: expected an even number (x = [a; da/dt])", md->n);
+  md->r = md->n / 2;
+  int rm = 0;
+  if (read_int(c, root, "retained_modes", "retained_modes", 1, PLANT_MAX_MODES, &rm)) return -1;
+  if (rm != md->r) return fail(c, "retained_modes = %d, but state_space.n = %d gives %d", rm, md->n, md->r);
+  if (read_int(c, full, "ndof", "full.ndof", 1, PLANT_MAX_NDOF, &md->ndof) ||
+      read_int(c, full, "tip_dof", "full.tip_dof", 0, PLANT_MAX_NDOF, &md->tip_dof))
+    return -1;
+  if (md->tip_dof >= md->ndof) return fail(c, "full.tip_dof = %d: expected 0..%d (full.ndof - 1)", md->tip_dof, md->ndof - 1);
+  if (md->r > md->ndof) return fail(c, "retained_modes = %d exceeds full.ndof = %d", md->r, md->ndof);
+  if (read_number(c, full, "rayleigh_alpha", "full.rayleigh_alpha", &md->alpha) ||
+      read_number(c, full, "rayleigh_beta", "full.rayleigh_beta", &md->beta))
+    return -1;
+  if (md->alpha < 0 || md->beta < 0)
+    return fail(c, "full.rayleigh_alpha = %g, rayleigh_beta = %g: expected >= 0", md->alpha, md->beta);
+  if (read_names(c, ss, "inputs", "state_space.inputs", md->m, md->inputs) ||
+      read_names(c, ss, "outputs", "state_space.outputs", md->p, md->outputs))
+    return -1;
+
+  const int n = md->n, m = md->m, p = md->p, r = md->r, nd = md->ndof;
+  double *D = NULL;
+  if (read_matrix(c, ss, "A", "state_space.A", n, n, &md->A) || read_matrix(c, ss, "B", "state_space.B", n, m, &md->B) ||
+      read_matrix(c, ss, "C", "state_space.C", p, n, &md->C) || read_matrix(c, ss, "E", "state_space.E", n, 1, &md->E) ||
+      read_matrix(c, ss, "D", "state_space.D", p, m, &D) || read_matrix(c, root, "mode_shapes", "mode_shapes", nd, r, &md->T))
+    goto fail;
+
+  /* the hash covers the reduced model: an edited A, B, C or E is refused here */
+  char hex[65];
+  if (plant_model_hash_abce(md->A, md->B, md->C, md->E, n, m, p, hex) != 0) {
+    fail(c, "model_sha256: could not compute SHA-256");
+    goto fail;
+  }
+  if (!same_hex(hex, md->model_sha256)) {
+    fail(c, "model_sha256: %s does not match the SHA-256 of state_space A, B, C, E (%s): the file was edited or "
+            "corrupted; regenerate it with beamgen", md->model_sha256, hex);
+    goto fail;
+  }
+
+  /* sampling */
+  if (read_number(c, smp, "tau_s", "sampling.tau_s", &md->tau_s) ||
+      read_int(c, smp, "N", "sampling.N", 1, PLANT_MAX_N, &md->N) ||
+      read_number(c, smp, "delta_s", "sampling.delta_s", &md->delta_s))
+    goto fail;
+  if (!(md->tau_s > 0) || md->tau_s > 10) {
+    fail(c, "sampling.tau_s = %g: expected 0 < tau <= 10 s", md->tau_s);
+    goto fail;
+  }
+  if (fabs(md->delta_s - md->tau_s / md->N) > 1e-12 * md->tau_s) {
+    fail(c, "sampling.delta_s = %.17g: expected tau_s / N = %.17g", md->delta_s, md->tau_s / md->N);
+    goto fail;
+  }
+  const json_t *zoh = object_field(c, ss, "zoh", "state_space.zoh");
+  if (!zoh) goto fail;
+  double zd;
+  if (read_number(c, zoh, "delta_s", "state_space.zoh.delta_s", &zd)) goto fail;
+  if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
+    fail(c, "state_space.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
+    goto fail;
+  }
+  if (read_matrix(c, zoh, "Phi", "state_space.zoh.Phi", n, n, &md->Phi) ||
+      read_matrix(c, zoh, "Gamma", "state_space.zoh.Gamma", n, m, &md->Gamma) ||
+      read_matrix(c, zoh, "GammaE", "state_space.zoh.GammaE", n, 1, &md->GammaE))
+    goto fail;
+
+  /* the gain table's limit and identity */
+  char chash[65];
+  double ctau;
+  int cN;
+  if (read_hash(c, ctl, "model_sha256", "controller.model_sha256", chash)) goto fail;
+  if (!same_hex(chash, md->model_sha256)) {
+    fail(c, "controller.model_sha256 = %s differs from model_sha256 = %s: the gains belong to another model", chash,
+         md->model_sha256);
+    goto fail;
+  }
+  if (read_number(c, ctl, "tau_s", "controller.tau_s", &ctau) || read_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
+    goto fail;
+  if (fabs(ctau - md->tau_s) > 1e-12 * md->tau_s || cN != md->N) {
+    fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s, md->N);
+    goto fail;
+  }
+  v = field(c, ctl, "voltage_limit_v", "controller.voltage_limit_v");
+  if (!v) goto fail;
+  if (json_is_null(v)) {
+    md->voltage_limit_v = INFINITY;
+  } else if (!json_is_number(v)) {
+    fail(c, "controller.voltage_limit_v: expected a number of volts or null (no limit), got %s", type_name(v));
+    goto fail;
+  } else {
+    md->voltage_limit_v = json_number_value(v);
+    if (!(md->voltage_limit_v > 0)) {
+      fail(c, "controller.voltage_limit_v = %g: expected > 0 (or null for no limit)", md->voltage_limit_v);
+      goto fail;
+    }
+  }
+
+  /* full model */
+  if (read_bool(c, full, "written", "full.written", &md->full_written)) goto fail;
+  if (md->full_written) {
+    if (read_matrix(c, full, "M", "full.M", nd, nd, &md->M) || read_matrix(c, full, "K", "full.K", nd, nd, &md->K) ||
+        read_matrix(c, full, "g", "full.g", nd, m, &md->g) || read_matrix(c, full, "b", "full.b", p, nd, &md->b) ||
+        read_vector(c, full, "f", "full.f", nd, &md->f))
+      goto fail;
+    const json_t *fz = json_object_get(full, "zoh");
+    if (fz) {
+      if (!json_is_object(fz)) {
+        fail(c, "full.zoh: expected an object, got %s", type_name(fz));
+        goto fail;
+      }
+      if (read_number(c, fz, "delta_s", "full.zoh.delta_s", &zd)) goto fail;
+      if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
+        fail(c, "full.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
+        goto fail;
+      }
+      if (read_matrix(c, fz, "Phi", "full.zoh.Phi", 2 * nd, 2 * nd, &md->Phi_full) ||
+          read_matrix(c, fz, "Gamma", "full.zoh.Gamma", 2 * nd, m, &md->Gamma_full) ||
+          read_matrix(c, fz, "GammaE", "full.zoh.GammaE", 2 * nd, 1, &md->GammaE_full))
+        goto fail;
+      md->full_zoh = true;
+    }
+  } else {
+    const json_t *why = json_object_get(full, "reason");
+    (void)snprintf(md->full_reason, sizeof md->full_reason, "%s",
+                   json_is_string(why) ? json_string_value(why) : "beamgen did not write the full matrices");
+  }
+
+  if (check_structure(c, md, D) || check_reduced_zoh(c, md)) goto fail;
+  if (md->full_written && check_full(c, md)) goto fail;
+  if (md->full_zoh && check_full_zoh(c, md)) goto fail;
+  free(D);
+  return 0;
+fail:
+  free(D);
+  return -1;
+}
+
+static int finish(const ctx_t *c, json_t *root, const json_error_t *jerr, const char *expected, plant_model_t **out) {
+  if (!root) {
+    if (jerr->line > 0) return fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
+    return fail(c, "%s", jerr->text);
+  }
+  plant_model_t *md = calloc(1, sizeof *md);
+  if (!md) {
+    json_decref(root);
+    return fail(c, "out of memory");
+  }
+  (void)snprintf(md->name, sizeof md->name, "%s", c->name);
+  const int rc = parse(c, root, expected, md);
+  json_decref(root);
+  if (rc != 0) {
+    plant_model_free(md);
+    return -1;
+  }
+  *out = md;
+  return 0;
+}
+
+int plant_model_load_file(const char *path, const char *expected_sha256, plant_model_t **out, char *err,
+                          size_t errlen) {
+  const ctx_t c = {path ? path : "<null path>", err, errlen};
+  if (err && errlen) err[0] = '\0';
+  if (!out) return fail(&c, "plant_model_load_file: out is NULL");
+  *out = NULL;
+  if (!path) return fail(&c, "plant_model_load_file: path is NULL");
+  json_error_t jerr;
+  json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+  return finish(&c, root, &jerr, expected_sha256, out);
+}
+
+int plant_model_load_buffer(const char *text, size_t len, const char *name, const char *expected_sha256,
+                            plant_model_t **out, char *err, size_t errlen) {
+  const ctx_t c = {name ? name : "<buffer>", err, errlen};
+  if (err && errlen) err[0] = '\0';
+  if (!out) return fail(&c, "plant_model_load_buffer: out is NULL");
+  *out = NULL;
+  if (!text) return fail(&c, "plant_model_load_buffer: text is NULL");
+  json_error_t jerr;
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  return finish(&c, root, &jerr, expected_sha256, out);
+}

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Runs beamsim against the scripted controller fake_ctl for one scenario, on a private LCM port
+# (20000 + PID % 20000, ttl=0) or, with TRANSPORT shm, a private shared-memory segment; both
+# processes must exit 0. Every process started here is killed on exit, whatever happens, and the
+# segment removed; each process has its own timeout.
+# usage: run_bus_test.sh BEAMSIM FAKE_CTL MODEL.json SCENARIO [udpm|shm]
+set -u
+SIM=$1 FAKE=$2 MODEL=$3 SCEN=$4 TRANSPORT=${5:-udpm}
+work=$(mktemp -d)
+if [ "$TRANSPORT" = shm ]; then
+  shm_name="plant_test_$$"
+  url="shm://$shm_name"
+else
+  shm_name=""
+  url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"
+fi
+fake="" sim=""
+cleanup() {
+  [ -n "$sim" ] && kill -9 "$sim" 2>/dev/null
+  [ -n "$fake" ] && kill -9 "$fake" 2>/dev/null
+  [ -n "$shm_name" ] && rm -f "/dev/shm/smartbeam.$shm_name"
+  rm -rf "$work"
+}
+trap cleanup EXIT
+case $SCEN in
+  lockstep) args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0) ;;
+  sample)   args=(--integrator zoh --duration 0.03 --output sample --cmd-timeout 0.2) ;;
+  openloop) args=(--integrator zoh --duration 0.1 --open-loop) ;;
+  realtime) args=(--integrator zoh --duration 0.3 --clock realtime) ;;
+  gone)     args=(--integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3) ;;
+  *) echo "unknown scenario $SCEN"; exit 2 ;;
+esac
+timeout 60 "$FAKE" "$MODEL" "$url" "$SCEN" "$work/ready" > "$work/fake.out" 2>&1 &
+fake=$!
+for _ in $(seq 100); do [ -e "$work/ready" ] && break; sleep 0.05; done
+[ -e "$work/ready" ] || { echo "FAIL: fake_ctl did not start"; cat "$work/fake.out"; exit 1; }
+timeout 60 "$SIM" -f "$MODEL" --url "$url" --start-timeout 10 "${args[@]}" 2> "$work/sim.err" &
+sim=$!
+wait "$sim"; src=$?; sim=""
+wait "$fake"; frc=$?; fake=""
+cat "$work/fake.out"
+echo "--- beamsim stderr:"; cat "$work/sim.err"
+rc=0
+[ "$src" -eq 0 ] || { echo "FAIL: beamsim exit status $src"; rc=1; }
+[ "$frc" -eq 0 ] || { echo "FAIL: fake_ctl exit status $frc"; rc=1; }
+exit $rc
