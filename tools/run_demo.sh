@@ -49,6 +49,18 @@ for r in "${paper[@]}"; do rargs+=(--run "$r=$out/$r/csv"); done
 /usr/bin/python3 tools/report.py "${rargs[@]}" --gains "$out/mimo/gen/gains.json" --out "$out/report"
 /usr/bin/python3 tools/report.py --run "open_loop=$out/open_loop_full/csv" --run "mimo=$out/mimo_full/csv" \
   --run "mimo_unlimited=$out/mimo_unlimited_full/csv" --gains "$out/mimo_full/gen/gains.json" --out "$out/report-full-plant"
+cat > "$out/README.md" <<EOM
+# MROF-DSMC demo run ($(date -u +%Y-%m-%dT%H:%M:%SZ), ${dur} s per run)
+
+- [report/report.md](report/report.md): the paper's scenario on the reduced 3-mode plant, as the
+  paper simulated it: open loop, SISO and MIMO with the +-200 V limit and without it.
+- [report-full-plant/report.md](report-full-plant/report.md): the same MIMO controller against the
+  full 20-DOF FE plant, whose 17 unmodelled modes the law does not see (spillover).
+- Per run: \`gen/\` (model.json, gains.json from beamgen), \`run.lcmlog\` (lcm-logger, all channels),
+  \`csv/\` (beamlog), and the stderr of each process (\`beamsim.log\`, \`beamctl.log\`).
+- Model and gains summary: [beamgen-summary.txt](beamgen-summary.txt). Rerun one scenario:
+  \`tools/run_one.sh --help\`.
+EOM
 step "done"
 echo "output folder: $(cd "$out" && pwd)"
 echo "  report, the paper's scenario (reduced plant): $(cd "$out" && pwd)/report/report.md"
