@@ -17,7 +17,7 @@
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
-#include "spsc.h"
+#include "sb_ring.h"
 #include <lcm/lcm_coretypes.h>
 
 #define IN_CAP 64
@@ -31,7 +31,7 @@ struct ctl_io {
   bool thread_started;
   atomic_int stop;
   sem_t in_ready;
-  spsc_t inq, outq;
+  sb_ring_t inq, outq;
   ctl_in_t in_slots[IN_CAP];
   ctl_out_t out_slots[OUT_CAP];
   ctl_in_t assembling;        /* per-sample: the period being filled */
@@ -86,7 +86,7 @@ static int decode_batch(const void *buf, int len, int N, int p, double in_scale,
 }
 
 static void deliver(ctl_io_t *io, const ctl_in_t *in) {
-  if (!spsc_push(&io->inq, in)) {
+  if (!sb_ring_push(&io->inq, in)) {
     atomic_fetch_add(&io->input_overflow, 1);
     return;
   }
@@ -114,7 +114,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
     return;
   }
   io->rt_in.arrival_ns = rt_now_ns();
-  if (!spsc_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
+  if (!sb_ring_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
 }
 
 static void on_sample(const char *channel, const void *data, size_t len, void *user) {
@@ -198,7 +198,7 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
 
 static void drain_outputs(ctl_io_t *io) {
   ctl_out_t o;
-  while (spsc_pop(&io->outq, &o)) publish(io, &o);
+  while (sb_ring_pop(&io->outq, &o)) publish(io, &o);
 }
 
 static void *io_thread(void *arg) {
@@ -224,8 +224,8 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   copy_str(io->sensor_ch, sizeof io->sensor_ch, cfg->sensor_channel);
   copy_str(io->cmd_ch, sizeof io->cmd_ch, cfg->cmd_channel);
   copy_str(io->status_ch, sizeof io->status_ch, cfg->status_channel);
-  spsc_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
-  spsc_init(&io->outq, io->out_slots, OUT_CAP, sizeof(ctl_out_t));
+  sb_ring_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
+  sb_ring_init(&io->outq, io->out_slots, OUT_CAP, sizeof(ctl_out_t));
   if (sem_init(&io->in_ready, 0, 0) != 0) {
     snprintf(err, errlen, "sem_init: %s", strerror(errno));
     free(io);
@@ -280,7 +280,7 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
        wait again until input arrives or the deadline passes */
     const int64_t deadline = rt_now_ns() + timeout_ns;
     for (;;) {
-      if (atomic_load(&io->inq.head) != atomic_load(&io->inq.tail)) return 1;
+      if (!sb_ring_empty(&io->inq)) return 1;
       const int64_t left = deadline - rt_now_ns();
       if (left <= 0) return 0;
       if (sb_tp_handle(io->rt_tp, (int)((left + 999999) / 1000000)) < 0) return -1;
@@ -299,10 +299,10 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
 
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
   if (io->direct) {
-    if (atomic_load(&io->inq.head) == atomic_load(&io->inq.tail)) sb_tp_handle(io->rt_tp, 0);
-    return spsc_pop(&io->inq, in);
+    if (sb_ring_empty(&io->inq)) sb_tp_handle(io->rt_tp, 0);
+    return sb_ring_pop(&io->inq, in);
   }
-  if (!spsc_pop(&io->inq, in)) return false;
+  if (!sb_ring_pop(&io->inq, in)) return false;
   while (sem_trywait(&io->in_ready) != 0 && errno == EINTR) {
   }
   return true;
@@ -319,7 +319,7 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
     if (len > 0) sb_tp_publish(io->rt_tp, io->cmd_ch, io->rt_enc, (size_t)len);
     copy.cmd_published = true;
   }
-  if (!spsc_push(&io->outq, &copy)) {
+  if (!sb_ring_push(&io->outq, &copy)) {
     atomic_fetch_add(&io->output_overflow, 1);
     return false;
   }

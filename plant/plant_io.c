@@ -13,7 +13,7 @@
 #include <sys/prctl.h>
 #include <time.h>
 
-#include "plant_ring.h"
+#include "sb_ring.h"
 #include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 
@@ -34,7 +34,7 @@ struct plant_io {
   bool thread_started, sem_ok;
   atomic_int stop;
   sem_t cmd_ready;
-  plant_ring_t cmdq, outq;
+  sb_ring_t cmdq, outq;
   plant_cmd_t cmd_slots[CMD_SLOTS];
   unsigned char *out_slots;
   size_t out_slot_size;
@@ -82,7 +82,7 @@ static void on_cmd(const char *channel, const void *data, size_t len, void *user
     plant_cmd_t c = {.period = msg.period, .answers = msg.answers, .arrival_ns = arrival, .flags = msg.flags,
                      .n = msg.nchannels};
     for (int i = 0; i < msg.nchannels; ++i) c.volts[i] = msg.volts[i];
-    if (plant_ring_push(&io->cmdq, &c)) {
+    if (sb_ring_push(&io->cmdq, &c)) {
       atomic_fetch_add(&io->received, 1);
       sem_post(&io->cmd_ready);
     } else {
@@ -94,7 +94,7 @@ static void on_cmd(const char *channel, const void *data, size_t len, void *user
 
 static void drain_outputs(plant_io_t *io) {
   const void *s;
-  while ((s = plant_ring_peek(&io->outq)) != NULL) {
+  while ((s = sb_ring_peek(&io->outq)) != NULL) {
     const out_head_t *h = s;
     if (io->cfg.min_gap_ns > 0) plant_sleep_until(io->last_publish_ns + io->cfg.min_gap_ns, NULL);
     io->last_publish_ns = plant_now_ns();
@@ -103,7 +103,7 @@ static void drain_outputs(plant_io_t *io) {
       atomic_fetch_add(&io->published, 1);
     else
       atomic_fetch_add(&io->publish_errors, 1);
-    plant_ring_release(&io->outq);
+    sb_ring_release(&io->outq);
   }
 }
 
@@ -149,8 +149,8 @@ plant_io_t *plant_io_create(const plant_io_config_t *cfg, char *err, size_t errl
     free(io);
     return NULL;
   }
-  plant_ring_init(&io->outq, io->out_slots, cap, io->out_slot_size);
-  plant_ring_init(&io->cmdq, io->cmd_slots, CMD_SLOTS, sizeof(plant_cmd_t));
+  sb_ring_init(&io->outq, io->out_slots, cap, io->out_slot_size);
+  sb_ring_init(&io->cmdq, io->cmd_slots, CMD_SLOTS, sizeof(plant_cmd_t));
   if (sem_init(&io->cmd_ready, 0, 0) != 0) {
     (void)snprintf(err, errlen, "sem_init: %s", strerror(errno));
     goto fail;
@@ -218,13 +218,13 @@ bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len,
     atomic_fetch_add(&io->out_overflow, 1);
     return false;
   }
-  void *slot = plant_ring_claim(&io->outq);
+  void *slot = sb_ring_claim(&io->outq);
   if (!slot && wait_ns > 0) {
     const int64_t deadline = plant_now_ns() + wait_ns;
     const struct timespec nap = {.tv_sec = 0, .tv_nsec = 20000};
     while (!slot && plant_now_ns() < deadline) {
       nanosleep(&nap, NULL);
-      slot = plant_ring_claim(&io->outq);
+      slot = sb_ring_claim(&io->outq);
     }
   }
   if (!slot) {
@@ -235,7 +235,7 @@ bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len,
   h->channel = channel;
   h->len = (uint32_t)len;
   memcpy((unsigned char *)slot + sizeof *h, data, len);
-  plant_ring_commit(&io->outq);
+  sb_ring_commit(&io->outq);
   sb_tp_wake(io->tp);
   return true;
 }
@@ -251,7 +251,7 @@ int plant_io_wait_cmd(plant_io_t *io, int64_t timeout_ns) {
 }
 
 bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd) {
-  if (!plant_ring_pop(&io->cmdq, cmd)) return false;
+  if (!sb_ring_pop(&io->cmdq, cmd)) return false;
   while (sem_trywait(&io->cmd_ready) != 0 && errno == EINTR) {
   }
   return true;

@@ -321,6 +321,7 @@ int main(int argc, char **argv) {
   if (mrof_gains_load_file(argv[1], NULL, &G, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
   if (mrof_law_init(&ref, &G, NULL, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
   if (getenv("FAKE_PLANT_DUMP")) dump = fopen(getenv("FAKE_PLANT_DUMP"), "w");
+  const long pace_us = getenv("FAKE_PLANT_PACE_US") ? atol(getenv("FAKE_PLANT_PACE_US")) : 0;
   sb_tp_t *l = sb_tp_create(argv[2], err, sizeof err);
   if (!l) { fprintf(stderr, "%s\n", err); return 2; }
   sb_tp_subscribe(l, "BEAM_CMD", on_cmd, NULL);
@@ -396,6 +397,10 @@ int main(int argc, char **argv) {
         for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
         y[r] = acc;
       }
+    }
+    if (pace_us > 0) {  /* FAKE_PLANT_PACE_US: a logger on UDP keeps up with a paced loop */
+      const struct timespec ts = {0, pace_us * 1000L};
+      nanosleep(&ts, NULL);
     }
     int got = 0;
     for (int tries = 0; tries < 5 && !got; ++tries) {  /* UDP may drop: ask again */

@@ -28,7 +28,9 @@ record_run() {  # record_run NAME PORT
   lcm-logger -q -f --lcm-url="$url" "$work/$1.lcmlog" & local lg=$!; pids+=($lg)
   sleep 0.3
   "$BEAMCTL" --gains "$G" --url "$url" --timeout 0.2 --quiet & local ctl=$!; pids+=($ctl)
-  timeout 60 "$FAKE" "$G" "$url" basic "$ctl" > "$work/$1.out" || { cat "$work/$1.out"; return 1; }
+  # paced 200 us per period, as beamsim paces its messages (--pub-gap): lcm-logger is a third
+  # UDP receiver and drops messages of an unpaced 10 kHz burst on a loaded machine
+  FAKE_PLANT_PACE_US=200 timeout 60 "$FAKE" "$G" "$url" basic "$ctl" > "$work/$1.out" || { cat "$work/$1.out"; return 1; }
   wait "$ctl"
   sleep 0.3
   stop_logger "$lg"
