@@ -44,6 +44,39 @@ static int passed, failed;
     }                                        \
   } while (0)
 
+/* The table's own exact period-level model: the samples of a period, y = C0 x + D0 u, and the
+ * state one period later, x <- Phi_tau x + Gamma_tau u. */
+static void sample_period(const double *x, const double *u, double *y) {
+  for (int r = 0; r < G.Np; ++r) {
+    double acc = 0;
+    for (int c = 0; c < G.n; ++c) acc += G.C0[r][c] * x[c];
+    for (int c = 0; c < G.m; ++c) acc += G.D0[r][c] * u[c];
+    y[r] = acc;
+  }
+}
+static void advance(double *x, const double *u) {
+  double xn[MROF_MAX_N];
+  for (int r = 0; r < G.n; ++r) {
+    double acc = 0;
+    for (int c = 0; c < G.n; ++c) acc += G.Phi_tau[r][c] * x[c];
+    for (int c = 0; c < G.m; ++c) acc += G.Gamma_tau[r][c] * u[c];
+    xn[r] = acc;
+  }
+  memcpy(x, xn, sizeof(double) * (size_t)G.n);
+}
+/* The in-process law restarted as beamctl restarts: from x0 = Ly y + Lu u_held, with u_held the
+ * 0 V safe output the plant held (same summation order, so the results are bit-identical). */
+static void restart_ref(const double *y, mrof_status_t *st) {
+  double x0[MROF_MAX_N];
+  for (int r = 0; r < G.n; ++r) {
+    double acc = 0;
+    for (int j = 0; j < G.Np; ++j) acc += G.Ly[r][j] * y[j];
+    for (int j = 0; j < G.m; ++j) acc += G.Lu[r][j] * 0.0;
+    x0[r] = acc;
+  }
+  mrof_law_start(&ref, x0, (size_t)G.n, st);
+}
+
 static int64_t mono_ns(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
@@ -132,7 +165,7 @@ static double norm(const double *x, int n) {
 static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
   const int n = G.n, m = G.m, Np = G.Np, K = 1500, p0 = 600, p1 = 640;
   const int64_t tau = (int64_t)llround(G.tau_s * 1e9), t0 = mono_ns() + 50 * tau;
-  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP];
   for (int i = 0; i < n / 2; ++i) x[i] = 1e-7 / (1 + i);
   int law_cmds = 0, all_cmds = 0, k_fault = -1, k_back = -1;
   for (int k = 0; k < K; ++k) {
@@ -141,12 +174,7 @@ static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
     const int silent = k >= p0 && k < p1;
     if (!silent) {
-      for (int r = 0; r < Np; ++r) {
-        double acc = 0;
-        for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
-        for (int c = 0; c < m; ++c) acc += G.D0[r][c] * u[c];
-        y[r] = acc;
-      }
+      sample_period(x, u, y);
       publish_batch(l, k, y, Np);
     }
     have_cmd = 0;
@@ -160,13 +188,7 @@ static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
       if (k >= p1 && k_back < 0 && !safe) k_back = k;
       memcpy(u, last_cmd.volts, sizeof(double) * m);  /* applied on arrival, like a DAQ */
     }
-    for (int r = 0; r < n; ++r) {
-      double acc = 0;
-      for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
-      for (int c = 0; c < m; ++c) acc += G.Gamma_tau[r][c] * u[c];
-      xn[r] = acc;
-    }
-    memcpy(x, xn, sizeof x);
+    advance(x, u);
   }
   printf("  realtime: %d commands, %d of %d periods before the pause from the law; FAULT %d periods into the pause, "
          "control %d periods after it\n", all_cmds, law_cmds, p0, k_fault - p0, k_back - p1);
@@ -341,7 +363,7 @@ int main(int argc, char **argv) {
   }
 
   const int n = G.n, m = G.m, Np = G.Np;
-  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], xn[MROF_MAX_N];
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP];
   /* a displaced beam: modal displacements of a few micrometres */
   for (int i = 0; i < n / 2; ++i) x[i] = 1e-6 / (1 + i);
   const double x_start = norm(x, n);
@@ -365,13 +387,7 @@ int main(int argc, char **argv) {
   int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1;
   const int K = 300, pause_at = 100;
   for (; k < K; ++k) {
-    /* samples of period k: y = C0 x(k) + D0 u(k) */
-    for (int r = 0; r < Np; ++r) {
-      double acc = 0;
-      for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
-      for (int c = 0; c < m; ++c) acc += G.D0[r][c] * u[c];
-      y[r] = acc;
-    }
+    sample_period(x, u, y);  /* samples of period k */
     if (fault && k == pause_at) {
       /* go silent: the controller times out and must say so, with the safe output */
       saw_fault = 0;
@@ -382,21 +398,10 @@ int main(int argc, char **argv) {
       CHECK(saw_fault, "no safe FAULT command while the plant was silent");
       for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "safe output is not 0 V");
       /* the plant held 0 V for 5 periods, then resumes with period k + 5 */
-      for (int s = 0; s < 5; ++s) {
-        for (int i = 0; i < m; ++i) u[i] = 0;
-        for (int r = 0; r < n; ++r) {
-          double acc = 0;
-          for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
-          xn[r] = acc;
-        }
-        memcpy(x, xn, sizeof x);
-      }
+      for (int i = 0; i < m; ++i) u[i] = 0;
+      for (int s = 0; s < 5; ++s) advance(x, u);
       k += 5;
-      for (int r = 0; r < Np; ++r) {
-        double acc = 0;
-        for (int c = 0; c < n; ++c) acc += G.C0[r][c] * x[c];
-        y[r] = acc;
-      }
+      sample_period(x, u, y);
     }
     if (pace_us > 0) {  /* FAKE_PLANT_PACE_US: a logger on UDP keeps up with a paced loop */
       const struct timespec ts = {0, pace_us * 1000L};
@@ -418,32 +423,13 @@ int main(int argc, char **argv) {
       break;
     } else {
       if (fault && k == pause_at + 5) {
-        /* fresh start from the reconstructed state, as the controller must do */
-        double x0[MROF_MAX_N];
-        for (int r = 0; r < n; ++r) {
-          double acc = 0;
-          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j];
-          x0[r] = acc;  /* + Lu * 0 V held */
-        }
-        mrof_law_start(&ref, x0, (size_t)n, &st);
+        restart_ref(y, &st);  /* a fresh start from the reconstructed state, as beamctl must do */
         recovered_at = (int)k;
         CHECK(!(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control right after the plant returned");
-      } else if (per_sample && k == 51) {
-        double x0[MROF_MAX_N];
-        for (int r = 0; r < n; ++r) {
-          double acc = 0;
-          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j];
-          x0[r] = acc;
-        }
-        mrof_law_start(&ref, x0, (size_t)n, &st);
-      } else if (per_sample && k == 0) {
-        double x0[MROF_MAX_N];  /* per-sample input has no start request: first period restarts */
-        for (int r = 0; r < n; ++r) {
-          double acc = 0;
-          for (int j = 0; j < Np; ++j) acc += G.Ly[r][j] * y[j] + 0.0;
-          x0[r] = acc;
-        }
-        mrof_law_start(&ref, x0, (size_t)n, &st);
+      } else if (per_sample && (k == 51 || k == 0)) {
+        /* after the incomplete period 50, and at the start (per-sample input has no start
+           request), beamctl restarts from the reconstructed state */
+        restart_ref(y, &st);
       } else {
         mrof_law_step(&ref, y, (size_t)Np, &st);
       }
@@ -453,14 +439,7 @@ int main(int argc, char **argv) {
       }
       memcpy(u, last_cmd.volts, sizeof(double) * m);
     }
-    /* x(k+1) = Phi_tau x(k) + Gamma_tau u(k) */
-    for (int r = 0; r < n; ++r) {
-      double acc = 0;
-      for (int c = 0; c < n; ++c) acc += G.Phi_tau[r][c] * x[c];
-      for (int c = 0; c < m; ++c) acc += G.Gamma_tau[r][c] * u[c];
-      xn[r] = acc;
-    }
-    memcpy(x, xn, sizeof x);
+    advance(x, u);  /* x(k+1) = Phi_tau x(k) + Gamma_tau u(k) */
   }
   CHECK(timeouts == 0, "controller stopped answering at period %lld", (long long)k);
   CHECK(mismatches == 0, "%d commands differ from the in-process law", mismatches);
