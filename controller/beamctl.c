@@ -8,7 +8,10 @@
  *             and replay; deterministic). A start request (sensor_batch_t with period -1) asks
  *             for u(0).
  *   realtime  wakes at absolute times t0 + k tau (+ offset) with clock_nanosleep on
- *             CLOCK_MONOTONIC and uses the period that arrived since the last wake.
+ *             CLOCK_MONOTONIC and uses the period that arrived since the last wake. With
+ *             --sync data (default) t0 follows the data: a slow phase-locked loop on the arrival
+ *             times puts each wake --offset after the data, so a source on its own clock (a DAQ,
+ *             the plant) is not missed at every phase slip.
  * In both, a period with missing, stale or rejected data is answered with the safe output;
  * after --fault-after such periods in a row the state is FAULT, and when data returns the law
  * restarts from the reconstructed state with a fresh reaching phase.
@@ -45,7 +48,7 @@ static void on_signal(int sig) {
 
 typedef struct options {
   const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
-  bool per_sample, realtime, mlock;
+  bool per_sample, realtime, mlock, free_run;
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
   int fault_after, rt_priority, cpu, dma_latency_us;
   long periods;
@@ -69,6 +72,10 @@ static void usage(FILE *f) {
           "                            safe output [s] (default 1.0)\n"
           "      --offset S            realtime: wake this long after each period boundary [s]\n"
           "                            (default 0.0002)\n"
+          "      --sync data|free      realtime: data: the period boundary follows the arrival of the\n"
+          "                            sensor data (a phase-locked loop, at most tau/64 per period),\n"
+          "                            so the wake comes --offset after the data; free: a fixed grid\n"
+          "                            (default data)\n"
           "      --fault-after N       missing or rejected periods in a row before FAULT (default 3)\n"
           "      --out-gain G          DAQ volts per actuator volt on the command channel (default 1)\n"
           "      --in-scale G          conditioned sensor volts per received volt (default 1)\n"
@@ -110,7 +117,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
                    .rt_priority = 0, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
-         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA };
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -122,7 +129,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"safe-volts", required_argument, 0, O_SAFE}, {"max-abs-y", required_argument, 0, O_MAXY},
       {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
-      {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
+      {"sync", required_argument, 0, O_SYNC}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -153,6 +161,11 @@ static int parse_options(int argc, char **argv, options_t *o) {
         break;
       case O_TIMEOUT: NEED_D("timeout", d > 0 && d <= 3600); o->timeout_s = d; break;
       case O_OFFSET: NEED_D("offset", d >= 0 && d < 1); o->offset_s = d; break;
+      case O_SYNC:
+        if (!strcmp(optarg, "data")) o->free_run = false;
+        else if (!strcmp(optarg, "free")) o->free_run = true;
+        else { fprintf(stderr, "beamctl: --sync %s: expected data or free\n", optarg); return 2; }
+        break;
       case O_FAULT:
         if (parse_long(optarg, &l) || l < 1 || l > 1000000) { fprintf(stderr, "beamctl: --fault-after %s: expected 1..1000000\n", optarg); return 2; }
         o->fault_after = (int)l; break;
@@ -198,6 +211,7 @@ static struct {
   int8_t state;
   int64_t expect;        /* next sensor period expected */
   int64_t misses_in_row, missed, faults, periods;
+  int64_t stale;         /* periods received after a later one was answered (reordered, duplicated) */
   double safe_u[MROF_MAX_M];
   ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
   bool have_last;
@@ -282,7 +296,12 @@ static void handle_input(const ctl_in_t *in, int32_t latency) {
     ctl_io_push_output(S.io, &S.last);  /* the same period asked again: same answer */
     return;
   }
-  if (in->period < S.expect - 1) return;  /* stale: already answered */
+  /* Stale (reordered or repeated): already answered. In FAULT the source went away, and a lower
+   * period index means it came back with a new count (a restarted plant or DAQ): a fresh start. */
+  if (in->period < S.expect - 1 && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
+    S.stale++;
+    return;
+  }
   int rc;
   const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect;
   if (fresh) {
@@ -354,10 +373,15 @@ static void run_lockstep(void) {
 static void run_realtime(void) {
   const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9), off = (int64_t)llround(S.opt.offset_s * 1e9);
   const int64_t t0 = (rt_now_ns() / tau + 2) * tau;
+  /* Phase lock (--sync data): the grid is shifted so that the data arrives `off` before each
+   * wake. The error of each arrival, wrapped into [-tau/2, tau/2), moves the grid by 1/16 of it,
+   * at most tau/64 per arrival: a late message cannot make the wakes jump. */
+  int64_t shift = 0;
+  const int64_t max_step = tau / 64 > 0 ? tau / 64 : 1;
   ctl_in_t in, newest;
   /* --periods counts wakes here, so a controller with no data still stops */
   for (int64_t k = 0; !g_stop && !(S.opt.periods > 0 && k >= S.opt.periods); ++k) {
-    const int64_t target = t0 + k * tau + off;
+    const int64_t target = t0 + k * tau + off + shift;
     rt_sleep_until(target, &g_stop);
     if (g_stop) break;
     const int64_t lat = rt_now_ns() - target;
@@ -368,11 +392,21 @@ static void run_realtime(void) {
       if (in.period >= 0) {
         newest = in;
         have = true;
+        if (!S.opt.free_run) {
+          int64_t e = ((in.arrival_ns + off - target) % tau + tau) % tau; /* phase error, [0, tau) */
+          if (e >= tau / 2) e -= tau;
+          int64_t step = e / 16;
+          if (step > max_step) step = max_step;
+          if (step < -max_step) step = -max_step;
+          shift += step;
+        }
       }
     }
-    if (have && newest.period >= S.expect - 1 && !(S.have_last && newest.period == S.expect - 1)) {
+    const bool in_fault = S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT;
+    if (have && (newest.period >= S.expect - 1 || in_fault) && !(S.have_last && newest.period == S.expect - 1)) {
       handle_input(&newest, latency);
     } else if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
+      if (have && newest.period < S.expect - 1) S.stale++;
       note_missing();  /* missing or stale: the previous period's data did not arrive in time */
       S.periods++;
       emit_safe(S.expect + S.misses_in_row, 0, latency);
@@ -384,15 +418,28 @@ int main(int argc, char **argv) {
   int rc = parse_options(argc, argv, &S.opt);
   if (rc) return rc;
   const options_t *o = &S.opt;
-  if (!valid_channel(o->sensor_ch, false) || !valid_channel(o->cmd_ch, false) || !valid_channel(o->status_ch, true)) {
-    fprintf(stderr, "beamctl: channel names must be 1..63 characters of [A-Za-z0-9_.-/]\n");
-    return 2;
-  }
+  const struct { const char *opt, *val; bool may_be_empty; } ch[] = {
+      {"--sensor-channel", o->sensor_ch, false}, {"--cmd-channel", o->cmd_ch, false}, {"--status-channel", o->status_ch, true}};
+  for (int i = 0; i < 3; ++i)
+    if (!valid_channel(ch[i].val, ch[i].may_be_empty)) {
+      fprintf(stderr, "beamctl: %s \"%.80s\": channel names are 1..63 characters of [A-Za-z0-9_.-/]%s\n", ch[i].opt,
+              ch[i].val, ch[i].may_be_empty ? " (or \"\" for none)" : "");
+      return 2;
+    }
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j)
+      if (ch[i].val[0] && !strcmp(ch[i].val, ch[j].val)) {
+        fprintf(stderr, "beamctl: %s and %s are both \"%s\": each needs its own channel\n", ch[i].opt, ch[j].opt, ch[i].val);
+        return 2;
+      }
   char err[512];
   if (!sb_tp_valid_url(o->url, err, sizeof err)) {
     fprintf(stderr, "beamctl: --url: %s\n", err);
     return 2;
   }
+  if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
+    fprintf(stderr, "beamctl: warning: --url %s: ttl %d: commands leave this host and sensor data is accepted from "
+                    "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
   if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
     return 1;
@@ -464,9 +511,11 @@ int main(int argc, char **argv) {
   if (!o->quiet)
     fprintf(stderr,
             "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
-            "messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; overflow in %lld out %lld\n",
+            "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
+            "overflow in %lld out %lld\n",
             (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
-            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)c.rejected_msgs, (long long)c.lost_messages,
+            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)S.stale, (long long)c.rejected_msgs,
+            (long long)c.lost_messages,
             (long long)c.dropped_samples, (long long)c.duplicate_samples, (long long)c.stale_samples,
             (long long)c.input_overflow, (long long)c.output_overflow);
   return 0;

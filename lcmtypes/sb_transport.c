@@ -36,11 +36,95 @@ int sb_tp_valid_channel(const char *s) {
   return 1;
 }
 
+/* Parses a decimal integer in [lo, hi] from s[0..n). */
+static int parse_uint(const char *s, size_t n, long lo, long hi, long *out) {
+  if (n == 0 || n > 10) return 0;
+  long v = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (s[i] < '0' || s[i] > '9') return 0;
+    v = v * 10 + (s[i] - '0');
+  }
+  if (v < lo || v > hi) return 0;
+  *out = v;
+  return 1;
+}
+
+/* udpm://[A.B.C.D:PORT][?ttl=T&recv_buf_size=B]: an IPv4 multicast group, a port, LCM's options. */
+static int valid_udpm(const char *url, const char *net, char *err, size_t errlen) {
+  const char *q = strchr(net, '?');
+  const size_t nl = q ? (size_t)(q - net) : strlen(net);
+  if (nl > 0) {
+    const char *colon = memchr(net, ':', nl);
+    if (!colon) {
+      snprintf(err, errlen, "%s: expected udpm://GROUP:PORT (e.g. udpm://239.255.76.67:7667?ttl=0)", url);
+      return 0;
+    }
+    long oct[4], port;
+    const char *a = net;
+    for (int i = 0; i < 4; ++i) {
+      const char *e = a;
+      while (e < colon && *e != '.') ++e;
+      if ((i < 3 && (e == colon)) || (i == 3 && e != colon) || !parse_uint(a, (size_t)(e - a), 0, 255, &oct[i])) {
+        snprintf(err, errlen, "%s: the group is not a dotted IPv4 address", url);
+        return 0;
+      }
+      a = e + 1;
+    }
+    if (oct[0] < 224 || oct[0] > 239) {
+      snprintf(err, errlen, "%s: %ld.%ld.%ld.%ld is not a multicast group (224.0.0.0 to 239.255.255.255)", url, oct[0],
+               oct[1], oct[2], oct[3]);
+      return 0;
+    }
+    if (!parse_uint(colon + 1, (size_t)(net + nl - colon - 1), 1, 65535, &port)) {
+      snprintf(err, errlen, "%s: the port must be 1 to 65535", url);
+      return 0;
+    }
+  }
+  for (const char *o = q ? q + 1 : NULL; o && *o;) {
+    const char *amp = strchr(o, '&');
+    const size_t ol = amp ? (size_t)(amp - o) : strlen(o);
+    const char *eq = memchr(o, '=', ol);
+    long v;
+    if (eq && (size_t)(eq - o) == 3 && !strncmp(o, "ttl", 3)) {
+      if (!parse_uint(eq + 1, ol - 4, 0, 255, &v)) {
+        snprintf(err, errlen, "%s: ttl must be 0 to 255", url);
+        return 0;
+      }
+    } else if (eq && (size_t)(eq - o) == 13 && !strncmp(o, "recv_buf_size", 13)) {
+      if (!parse_uint(eq + 1, ol - 14, 1, 1L << 30, &v)) {
+        snprintf(err, errlen, "%s: recv_buf_size must be 1 to 2^30 bytes", url);
+        return 0;
+      }
+    } else {
+      snprintf(err, errlen, "%s: unknown udpm option \"%.*s\" (expected ttl=T or recv_buf_size=B)", url, (int)ol, o);
+      return 0;
+    }
+    o = amp ? amp + 1 : NULL;
+  }
+  return 1;
+}
+
+int sb_tp_udpm_ttl(const char *url) {
+  if (strncmp(url, "udpm://", 7)) return -1;
+  const char *q = strchr(url, '?');
+  for (const char *o = q ? q + 1 : NULL; o && *o;) {
+    if (!strncmp(o, "ttl=", 4)) return atoi(o + 4);
+    o = strchr(o, '&');
+    if (o) ++o;
+  }
+  return 0; /* LCM's default */
+}
+
 int sb_tp_valid_url(const char *url, char *err, size_t errlen) {
   if (strlen(url) > 255) {
     snprintf(err, errlen, "URL longer than 255 characters");
     return 0;
   }
+  for (const char *c = url; *c; ++c)
+    if (*c <= ' ' || *c == 0x7f) {
+      snprintf(err, errlen, "URL contains a space or control character");
+      return 0;
+    }
   if (!strncmp(url, "shm://", 6)) {
     const char *name = url + 6;
     const size_t n = strlen(name);
@@ -56,9 +140,30 @@ int sb_tp_valid_url(const char *url, char *err, size_t errlen) {
       }
     return 1;
   }
-  static const char *schemes[] = {"udpm://", "tcpq://", "memq://", "file://"};
-  for (size_t i = 0; i < sizeof schemes / sizeof *schemes; ++i)
-    if (!strncmp(url, schemes[i], strlen(schemes[i]))) return 1;
+  if (!strncmp(url, "udpm://", 7)) return valid_udpm(url, url + 7, err, errlen);
+  if (!strncmp(url, "tcpq://", 7)) {
+    const char *h = url + 7, *colon = strrchr(h, ':');
+    long port;
+    if (!colon || colon == h || strchr(h, '?') || !parse_uint(colon + 1, strlen(colon + 1), 1, 65535, &port)) {
+      snprintf(err, errlen, "%s: expected tcpq://HOST:PORT", url);
+      return 0;
+    }
+    return 1;
+  }
+  if (!strncmp(url, "memq://", 7)) {
+    if (url[7]) {
+      snprintf(err, errlen, "%s: memq:// takes no address or options", url);
+      return 0;
+    }
+    return 1;
+  }
+  if (!strncmp(url, "file://", 7)) {
+    if (!url[7] || url[7] == '?') {
+      snprintf(err, errlen, "%s: expected file://PATH[?mode=r|w|a]", url);
+      return 0;
+    }
+    return 1;
+  }
   snprintf(err, errlen, "%s: expected udpm://, tcpq://, memq://, file:// (LCM) or shm://NAME", url);
   return 0;
 }

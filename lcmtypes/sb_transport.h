@@ -59,9 +59,15 @@ void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s);
 
 /* Checks a channel name: 1..63 characters of [A-Za-z0-9_.-/]. 1 valid, 0 not. */
 int sb_tp_valid_channel(const char *name);
-/* Checks a URL: a known scheme, at most 255 characters, and for shm:// a NAME of 1..48
- * characters of [A-Za-z0-9_-]. 1 valid, 0 not (reason in err). */
+/* Checks a URL before anything is opened: at most 255 characters, no spaces or control
+ * characters, and one of
+ *   udpm://[GROUP:PORT][?ttl=0..255&recv_buf_size=B]  (GROUP in 224.0.0.0/4, PORT 1..65535)
+ *   tcpq://HOST:PORT   memq://   file://PATH[?...]   shm://NAME (1..48 of [A-Za-z0-9_-]).
+ * 1 valid, 0 not (reason in err, naming the URL). */
 int sb_tp_valid_url(const char *url, char *err, size_t errlen);
+/* The multicast TTL a udpm:// URL asks for (LCM's default 0 when it gives none); -1 for any
+ * other scheme. Above 0 the messages leave this host: callers warn (README, threat model). */
+int sb_tp_udpm_ttl(const char *url);
 
 #ifdef __cplusplus
 }

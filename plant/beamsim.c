@@ -310,9 +310,19 @@ static int check_values(const options_t *o) {
   if (o->csv_every < 1) BAD("--csv-every %ld: expected >= 1", o->csv_every);
   char err[256];
   if (plant_daq_check(&o->daq, err, sizeof err)) BAD("%s", err);
-  if (!valid_channel(o->sensor_ch, false) || !valid_channel(o->cmd_ch, false) || !valid_channel(o->truth_ch, true))
-    BAD("channel names must be 1..63 characters of [A-Za-z0-9_.-/] (--truth-channel may be \"\")");
+  const struct { const char *opt, *val; bool may_be_empty; } ch[] = {
+      {"--sensor-channel", o->sensor_ch, false}, {"--cmd-channel", o->cmd_ch, false}, {"--truth-channel", o->truth_ch, true}};
+  for (int i = 0; i < 3; ++i)
+    if (!valid_channel(ch[i].val, ch[i].may_be_empty))
+      BAD("%s \"%.80s\": channel names are 1..63 characters of [A-Za-z0-9_.-/]%s", ch[i].opt, ch[i].val,
+          ch[i].may_be_empty ? " (or \"\" for none)" : "");
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j)
+      if (ch[i].val[0] && !strcmp(ch[i].val, ch[j].val)) BAD("%s and %s are both \"%s\": each needs its own channel", ch[i].opt, ch[j].opt, ch[i].val);
   if (!sb_tp_valid_url(o->url, err, sizeof err)) BAD("--url: %s", err);
+  if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
+    fprintf(stderr, "beamsim: warning: --url %s: ttl %d: sensor data leaves this host and commands are accepted from "
+                    "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
   if (o->csv && o->realtime) BAD("--csv runs offline as fast as it can: it cannot be combined with --clock realtime");
   return 0;
 #undef BAD
@@ -573,7 +583,9 @@ static int run_realtime(run_t *R) {
         c = pend[0];
         memmove(pend, pend + 1, sizeof pend[0] * (size_t)(npend - 1));
         npend--;
-        if (o->open_loop || shutdown || c.period <= last_period) {
+        /* stale: already superseded; or numbered beyond the next period, so not an answer to this
+         * run's data (a controller still counting the periods of a plant run that died) */
+        if (o->open_loop || shutdown || c.period <= last_period || c.period > k + 2) {
           atomic_fetch_add(&R->stale, 1);
           continue;
         }
@@ -779,6 +791,9 @@ int main(int argc, char **argv) {
               o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->open_loop ? "(none)" : o->cmd_ch,
               o->truth_ch[0] ? o->truth_ch : "(none)");
     rc = o->realtime ? run_realtime(&R) : run_lockstep(&R);
+    /* last word, however the run ended: the actuators are left at 0 V */
+    const double zero[PLANT_MAX_M] = {0};
+    publish_truth(&R, atomic_load(&R.k_done), SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED, zero);
   }
 
   if (R.io && !plant_io_flush(R.io, 5000000000LL))

@@ -51,7 +51,7 @@ import numpy as np
 # actuator_cmd_t / controller_status_t flags
 FLAG_SAFE, FLAG_SATURATED, FLAG_FAULT, FLAG_REACHING, FLAG_SHUTDOWN, FLAG_REJECTED = 1, 2, 4, 8, 16, 32
 # plant_truth_t flags
-TRUTH_NO_COMMAND, TRUTH_CLAMPED = 1, 2
+TRUTH_NO_COMMAND, TRUTH_CLAMPED, TRUTH_STOPPED = 1, 2, 4
 STATE_RUNNING = 1
 
 SETTLE_FRACTION = 0.02
@@ -360,6 +360,8 @@ def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_ov
             idx = unique_last(tab["sample"]) if "sample" in tab else np.arange(tab.n)
         elif "period" in tab:
             idx = unique_last(tab["period"])
+            if key == "truth" and "flags" in tab:  # the plant's closing message is not a period
+                idx = idx[(tab["flags"][idx].astype(int) & TRUTH_STOPPED) == 0]
         else:
             run.problems.append("%s has no period column" % fname)
             continue

@@ -59,7 +59,16 @@ expect 1 "--adc-range -1" -f "$M" --adc-range -1 --adc-bits 12
 expect 1 "--sensor-noise -0.1" -f "$M" --sensor-noise -0.1
 expect 1 "--csv-every 0: expected >= 1" -f "$M" --csv - --csv-every 0
 expect 1 "cannot be combined with --clock realtime" -f "$M" --csv - --clock realtime
-expect 1 "channel names must be" -f "$M" --cmd-channel "bad channel"
+expect 1 '--cmd-channel "bad channel": channel names are 1..63 characters' -f "$M" --cmd-channel "bad channel"
+expect 1 '--sensor-channel and --cmd-channel are both "X"' -f "$M" --sensor-channel X --cmd-channel X
+expect 1 "is not a multicast group" -f "$M" --url "udpm://10.0.0.1:7667?ttl=0"
+expect 1 "the port must be 1 to 65535" -f "$M" --url "udpm://239.255.76.67:70000?ttl=0"
+expect 1 "ttl must be 0 to 255" -f "$M" --url "udpm://239.255.76.67:7667?ttl=300"
+expect 1 'unknown udpm option "tll=0"' -f "$M" --url "udpm://239.255.76.67:7667?tll=0"
+expect 1 "the group is not a dotted IPv4 address" -f "$M" --url "udpm://239.255.x.67:7667"
+expect 1 "expected tcpq://HOST:PORT" -f "$M" --url "tcpq://localhost"
+expect 1 "URL contains a space or control character" -f "$M" --url "udpm://239.255.76.67:7667?ttl=0 "
+expect 1 "shm:// names use only" -f "$M" --url "shm://../etc"
 expect 1 "--url: http://example: expected udpm://, tcpq://, memq://, file:// (LCM) or shm://NAME" -f "$M" --url http://example
 expect 1 "--dist-bandwidth 6000: expected 0 < bandwidth <= 5000 Hz" -f "$M" --disturbance noise --dist-bandwidth 6000 --csv -
 expect 1 "--dist-frequency 0" -f "$M" --disturbance sine --dist-frequency 0 --csv -

@@ -1,0 +1,10 @@
+# Faults, load and leaks with the real programs (issue 7). Each script starts and stops every
+# process it needs, on a private udpm port or shm segment, and cleans up whatever happens.
+set(_progs $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog>)
+
+# kill -9 of the plant, of the controller, of both over shm; SIGTERM of both (realtime, 1 kHz)
+foreach(scenario IN ITEMS plant ctl shm)
+  add_test(NAME faults.kill.${scenario} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_kill.sh ${_progs} ${scenario})
+  # realtime runs: not two at once on a 2-core machine
+  set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RESOURCE_LOCK realtime_cpu)
+endforeach()

@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Fault tests with the real programs, both on the realtime clock (1 kHz), recorded with lcm-logger
+# on a private udpm port and checked from the log by check_faults.py:
+#   plant    kill -9 beamsim mid-run; start it again; then SIGTERM beamsim and beamctl
+#   ctl      kill -9 beamctl mid-run; start it again; then SIGTERM both
+#   shm      the same two kills over shared memory: kill -9 both, start both again on the
+#            segment the dead processes left behind; the loop must run again
+# usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO
+# Everything started is stopped (and the shm segment removed) whatever happens.
+set -u
+GEN=$1 CTL=$2 SIM=$3 LOG=$4 SCEN=$5
+here=$(cd "$(dirname "$0")" && pwd)
+work=$(mktemp -d)
+name=kill$$
+port=$((20000 + ($$ * 7) % 20000))
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  rm -f "/dev/shm/smartbeam.$name"
+  if [ -n "${KEEP:-}" ]; then echo "kept $work"; else rm -rf "$work"; fi
+}
+trap cleanup EXIT
+trap 'exit 1' INT TERM
+fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- $f"; tail -5 "$f"; }; done; exit 1; }
+
+"$GEN" --out "$work/g" -q || fail "beamgen"
+if [ "$SCEN" = shm ]; then url="shm://$name"; else url="udpm://239.255.76.67:$port?ttl=0"; fi
+ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock realtime --fault-after 3)
+sim_args=(-f "$work/g/model.json" --url "$url" --clock realtime --duration 60 --model reduced --integrator zoh
+          --disturbance noise --dist-amplitude 2 --watchdog 2)
+
+start_ctl() { "$CTL" "${ctl_args[@]}" 2> "$work/ctl$1.err" & ctl=$!; pids+=("$ctl"); }
+start_sim() { "$SIM" "${sim_args[@]}" "${@:2}" 2> "$work/sim$1.err" & sim=$!; pids+=("$sim"); }
+alive() { kill -0 "$1" 2>/dev/null; }
+# sends SIG to PID and waits up to 5 s for it to exit; its exit status in $rc (255: still running)
+stop() {
+  kill -"$1" "$2" 2>/dev/null
+  for _ in $(seq 50); do alive "$2" || break; sleep 0.1; done
+  if alive "$2"; then rc=255; else wait "$2"; rc=$?; fi
+}
+
+case "$SCEN" in
+  plant|ctl)
+    lcm-logger -q -f --lcm-url="$url" "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
+    sleep 0.3
+    start_ctl 1; start_sim 1
+    sleep 1.5
+    if [ "$SCEN" = plant ]; then
+      alive "$sim" || fail "beamsim died on its own"
+      kill -9 "$sim"; wait "$sim" 2>/dev/null
+      sleep 0.5
+      alive "$ctl" || fail "beamctl did not survive the plant's death"
+      start_sim 2 --disturbance impulse --dist-amplitude 2000  # the beam is moving when the plant returns
+    else
+      alive "$ctl" || fail "beamctl died on its own"
+      kill -9 "$ctl"; wait "$ctl" 2>/dev/null
+      sleep 0.5
+      alive "$sim" || fail "beamsim did not survive the controller's death"
+      start_ctl 2
+    fi
+    sleep 1.5
+    stop TERM "$sim"; rc_sim=$rc; sleep 0.2
+    stop TERM "$ctl"; rc_ctl=$rc; sleep 0.3
+    kill -INT "$logger"; wait "$logger" 2>/dev/null
+    [ "$rc_sim" = 0 ] || fail "beamsim: exit status $rc_sim after SIGTERM (expected 0 within 5 s)"
+    [ "$rc_ctl" = 0 ] || fail "beamctl: exit status $rc_ctl after SIGTERM (expected 0 within 5 s)"
+    "$LOG" "$work/run.lcmlog" --out "$work/csv" > /dev/null || fail "beamlog"
+    /usr/bin/python3 "$here/check_faults.py" "$SCEN" "$work/csv" "$work/g/gains.json" || fail "check_faults.py $SCEN"
+    echo "--- beamctl: $(tail -1 "$work/ctl1.err" | cut -c1-200)"
+    echo "--- beamsim: $(tail -1 "$work/sim1.err" | cut -c1-200)"
+    ;;
+  shm)
+    start_ctl 1; start_sim 1
+    sleep 1.0
+    alive "$ctl" && alive "$sim" || fail "a process died on its own"
+    kill -9 "$ctl" "$sim"; wait 2>/dev/null
+    [ -e "/dev/shm/smartbeam.$name" ] || fail "the segment is gone after kill -9 (expected it left behind)"
+    echo "left behind: $(stat -c '%n %a %U %s bytes' "/dev/shm/smartbeam.$name")"
+    start_ctl 2; start_sim 2
+    sleep 1.5
+    stop TERM "$sim"; rc_sim=$rc; sleep 0.2
+    stop TERM "$ctl"; rc_ctl=$rc
+    [ "$rc_sim" = 0 ] || fail "beamsim: exit status $rc_sim after SIGTERM"
+    [ "$rc_ctl" = 0 ] || fail "beamctl: exit status $rc_ctl after SIGTERM"
+    # the second pair ran the loop: count the plant's applied commands and no-command periods
+    line=$(grep "beamsim: commands" "$work/sim2.err") || fail "no beamsim report"
+    cmds=$(sed -E 's/.*commands ([0-9]+),.*/\1/' <<<"$line")
+    nocmd=$(sed -E 's/.*no-command periods ([0-9]+),.*/\1/' <<<"$line")
+    done_k=$(grep -oE "after [0-9]+ of" "$work/sim2.err" | grep -oE "[0-9]+" | head -1)
+    echo "second run on the recovered segment: $done_k periods, $cmds commands applied, $nocmd without a command"
+    [ "$cmds" -ge $((done_k * 9 / 10)) ] || fail "only $cmds commands for $done_k periods on the recovered segment"
+    grep -q "FLAG_SHUTDOWN\|stopped after" "$work/ctl2.err" || fail "no beamctl report"
+    echo "--- beamctl: $(tail -1 "$work/ctl2.err" | cut -c1-200)"
+    ;;
+  *) fail "unknown scenario $SCEN" ;;
+esac
+echo "PASS: $SCEN"
