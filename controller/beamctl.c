@@ -334,8 +334,9 @@ static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
 /* Wake-up latency histogram (realtime clock): 1 us bins up to 20 ms, the last bin overflow. */
 #define LAT_BINS 20001
 static uint32_t g_lat_hist[LAT_BINS];
-static int64_t g_lat_count, g_lat_max_ns;
+static int64_t g_lat_count, g_lat_max_ns, g_lat_late, g_lat_late_ns = INT64_MAX;
 static void lat_record(int64_t ns) {
+  if (ns > g_lat_late_ns) g_lat_late++; /* a deadline miss: woke too late to answer this period */
   if (ns < 0) ns = 0;
   const int64_t b = ns / 1000;
   g_lat_hist[b < LAT_BINS - 1 ? b : LAT_BINS - 1]++;
@@ -378,6 +379,7 @@ static void run_realtime(void) {
    * at most tau/64 per arrival: a late message cannot make the wakes jump. */
   int64_t shift = 0;
   const int64_t max_step = tau / 64 > 0 ? tau / 64 : 1;
+  g_lat_late_ns = tau - off; /* the command would be due after the next boundary */
   ctl_in_t in, newest;
   /* --periods counts wakes here, so a controller with no data still stops */
   for (int64_t k = 0; !g_stop && !(S.opt.periods > 0 && k >= S.opt.periods); ++k) {
@@ -504,9 +506,10 @@ int main(int argc, char **argv) {
   ctl_io_counters_t c;
   ctl_io_get_counters(S.io, &c);
   if (o->latency_report && g_lat_count > 0)
-    printf("wake-up latency over %lld periods [us]: p50 %.1f p90 %.1f p99 %.1f p99.9 %.1f max %.1f\n",
+    printf("wake-up latency over %lld periods [us]: p50 %.1f p90 %.1f p99 %.1f p99.9 %.1f max %.1f; "
+           "deadline misses (later than tau - offset) %lld\n",
            (long long)g_lat_count, lat_percentile_us(0.5), lat_percentile_us(0.9), lat_percentile_us(0.99),
-           lat_percentile_us(0.999), g_lat_max_ns / 1e3);
+           lat_percentile_us(0.999), g_lat_max_ns / 1e3, (long long)g_lat_late);
   ctl_io_destroy(S.io);
   if (!o->quiet)
     fprintf(stderr,

@@ -12,12 +12,17 @@ PACKAGES=(
   liblcm-dev liblcm-bin libglib2.0-dev    # wire: LCM runtime, lcm-gen, lcm-logger/logplayer
   libjansson-dev                          # controller/plant: loading model and gain files
   libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
+  valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report
 )
 
 # Benchmarks and load tests only (tools/bench_*.sh): --bench adds these.
-BENCH_PACKAGES=(rt-tests stress-ng)
+BENCH_PACKAGES=(rt-tests stress-ng time)
 if [ "${1:-}" = "--bench" ]; then PACKAGES+=("${BENCH_PACKAGES[@]}"); fi
+# Fuzzing only (tools/run_fuzz.sh): --fuzz adds clang, its libFuzzer/sanitizer runtimes and
+# OpenMP (SUNDIALS' CMake package requires it of the compiler).
+FUZZ_PACKAGES=(clang libclang-rt-14-dev libomp-14-dev)
+if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=("${FUZZ_PACKAGES[@]}"); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -63,7 +63,8 @@ if [ "$transport" = shm ]; then
   url="shm://$name"
 else
   url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
-  lcm-logger -q -f --lcm-url="$url" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
+  # a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
+  lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
   logger=$!
   sleep 0.3
 fi

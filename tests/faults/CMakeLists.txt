@@ -8,3 +8,17 @@ foreach(scenario IN ITEMS plant ctl shm)
   # realtime runs: not two at once on a 2-core machine
   set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RESOURCE_LOCK realtime_cpu)
 endforeach()
+
+# valgrind memcheck of beamgen, beamctl (udpm and shm), beamsim and beamlog on short closed loops
+add_test(NAME faults.valgrind COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_valgrind.sh ${_progs})
+set_tests_properties(faults.valgrind PROPERTIES TIMEOUT 600)
+
+# refusals: URLs, channels, limits, hostile gain tables and models (nothing published); clamping
+# by the controller and by the plant
+add_test(NAME faults.refusals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_refusals.sh ${_progs})
+set_tests_properties(faults.refusals PROPERTIES TIMEOUT 180)
+
+# the lockstep loop loses no period while stress-ng loads both cores (the 10-minute realtime
+# version: tools/run_load.sh)
+add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})
+set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RESOURCE_LOCK realtime_cpu)

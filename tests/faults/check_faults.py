@@ -67,24 +67,27 @@ def main():
         p_last, t_last = periods[cut - 1]
         p_back, t_back = periods[cut]
         print("  plant gone after period %d, back at period %d after %.1f ms" % (p_last, p_back, (t_back - t_last) / 1e3))
-        after = [c for c in cmd if t_last < c["log_utime"] < t_back]
-        first_safe = next((i for i, c in enumerate(after) if int(c["flags"]) & SAFE), None)
-        check(first_safe is not None and first_safe < 3,
-              "first safe output is command %s after the last data (<= 3 periods)" % (None if first_safe is None else first_safe + 1))
-        if first_safe is not None:
-            dt = (after[first_safe]["log_utime"] - t_last) / tau_us
-            check(dt <= 3.5, "first safe output %.2f periods of log time after the last data (<= 3, +0.5 for logging)" % dt)
+        # the controller's last use of the dead plant's data: its last law command before the return
+        before = [c for c in cmd if c["log_utime"] < t_back]
+        i_law = max(i for i, c in enumerate(before) if not int(c["flags"]) & SAFE)
+        t_stop = before[i_law]["log_utime"]
+        print("  last law command %.2f periods of log time after the last data (answers period %d)"
+              % ((t_stop - t_last) / tau_us, before[i_law]["answers"]))
+        after = before[i_law + 1:]
+        check(len(after) > 0 and (after[0]["log_utime"] - t_last) / tau_us <= 3.5,
+              "first safe output %.2f periods of log time after the last data (<= 3, +0.5 for logging)"
+              % (((after[0]["log_utime"] - t_last) / tau_us) if after else float("nan")))
         first_fault = next((i for i, c in enumerate(after) if int(c["flags"]) & FAULT), None)
-        check(first_fault is not None and first_fault <= 3, "FAULT flagged on command %s after the last data (fault-after 3)"
+        check(first_fault is not None and first_fault <= 2,
+              "FAULT flagged on safe output %s after the last law command (fault-after 3: the third)"
               % (None if first_fault is None else first_fault + 1))
+        first_safe = 0
         check(any(int(s["state"]) == STATE_FAULT for s in stat if t_last < s["log_utime"] < t_back),
               "the status reports STATE_FAULT while the plant is away")
-        gap_periods = (t_back - t_last) / tau_us
-        law_in_gap = [c for c in after if not int(c["flags"]) & SAFE]
-        check(len(after) >= 0.8 * gap_periods and not law_in_gap[1:],
-              "kept running: %d commands (all but the first the safe output, %d law) during a gap of %.0f periods"
-              % (len(after), len(law_in_gap), gap_periods))
-        check(all(v == 0.0 for c in after[first_safe or 0:] for v in volts(c)), "the safe output is 0 V on every channel")
+        gap_periods = (t_back - t_stop) / tau_us
+        check(len(after) >= 0.8 * gap_periods,
+              "kept running: %d safe outputs during a gap of %.0f periods" % (len(after), gap_periods))
+        check(all(v == 0.0 for c in after for v in volts(c)), "the safe output is 0 V on every channel")
         back = [c for c in cmd if c["log_utime"] > t_back]
         first_law = next((i for i, c in enumerate(back) if not int(c["flags"]) & SAFE), None)
         check(first_law is not None and first_law < 3, "law resumed on command %s after the plant's return (<= 3 periods)"

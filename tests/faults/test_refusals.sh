@@ -1,0 +1,143 @@
+#!/usr/bin/env bash
+# Security and bad-input refusals of beamctl with the real programs:
+#  - bad URLs and channel names are refused (exit 2) with a message naming the option and value;
+#    a udpm ttl above 0 is accepted with a warning (the data would leave the host);
+#  - hostile or broken gain tables and model files are refused (exit 1) before anything is
+#    published: a logger on the private port records no message from any of those attempts;
+#  - voltages are clamped on both sides: the controller to its --limit, the plant to its own.
+# usage: test_refusals.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG
+set -u
+GEN=$1 CTL=$2 SIM=$3 LOG=$4
+work=$(mktemp -d)
+port=$((20000 + ($$ * 19) % 20000))
+url="udpm://239.255.76.67:$port?ttl=0"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$work"; }
+trap cleanup EXIT
+trap 'exit 1' INT TERM
+pass=0 fail=0
+ok() { echo "  ok    $*"; pass=$((pass + 1)); }
+bad() { echo "  FAIL  $*"; fail=$((fail + 1)); }
+
+"$GEN" --out "$work/g" -q || { echo "FAIL: beamgen"; exit 1; }
+G=$work/g/gains.json M=$work/g/model.json
+
+# expect PROGRAM RC "message" args...  (runs with a 10 s cap; the private URL comes first)
+expect() {
+  local prog=$1 want=$2 msg=$3; shift 3
+  timeout 10 "$prog" --url "$url" "$@" > "$work/out" 2> "$work/err"
+  local rc=$?
+  if [ "$rc" -ne "$want" ]; then bad "$(basename "$prog") $* -> exit $rc, expected $want: $(head -c 200 "$work/err")"; return; fi
+  if ! grep -qF -- "$msg" "$work/err"; then bad "$(basename "$prog") $* -> exit $rc but no \"$msg\" in: $(head -c 200 "$work/err")"; return; fi
+  ok "exit $rc  $(basename "$prog") $(echo "$*" | cut -c1-60)  ->  $(grep -F -- "$msg" "$work/err" | head -1 | cut -c1-110)"
+}
+
+lcm-logger -q -f --lcm-url="$url" "$work/refusals.lcmlog" 2> /dev/null & logger=$!; pids+=("$logger")
+sleep 0.3
+
+echo "URLs and channels (exit 2):"
+expect "$CTL" 2 "is not a multicast group" --gains "$G" --url "udpm://192.168.1.10:7667"
+expect "$CTL" 2 "the port must be 1 to 65535" --gains "$G" --url "udpm://239.255.76.67:0"
+expect "$CTL" 2 "ttl must be 0 to 255" --gains "$G" --url "udpm://239.255.76.67:7667?ttl=-1"
+expect "$CTL" 2 'unknown udpm option "mode=r"' --gains "$G" --url "udpm://239.255.76.67:7667?mode=r"
+expect "$CTL" 2 "expected udpm://, tcpq://, memq://, file:// (LCM) or shm://NAME" --gains "$G" --url "udp://239.255.76.67:7667"
+expect "$CTL" 2 "shm:// names use only [A-Za-z0-9_-]" --gains "$G" --url "shm://a/../../etc/passwd"
+expect "$CTL" 2 "shm://NAME needs a NAME of 1 to 48 characters" --gains "$G" --url "shm://$(printf 'x%.0s' $(seq 60))"
+expect "$CTL" 2 "URL contains a space or control character" --gains "$G" --url $'udpm://239.255.76.67:7667\tx'
+expect "$CTL" 2 '--cmd-channel "BEAM CMD": channel names are 1..63 characters' --gains "$G" --cmd-channel "BEAM CMD"
+expect "$CTL" 2 '--sensor-channel "": channel names are 1..63' --gains "$G" --sensor-channel ""
+expect "$CTL" 2 "--sensor-channel and --cmd-channel are both \"BEAM_CMD\"" --gains "$G" --sensor-channel BEAM_CMD
+expect "$CTL" 2 "channel names are 1..63" --gains "$G" --status-channel "$(printf 'S%.0s' $(seq 64))"
+wport=$((port + 1))
+timeout 10 "$CTL" --gains "$G" --url "udpm://239.255.76.67:$wport?ttl=1" --clock realtime --periods 3 > /dev/null 2> "$work/err"
+if [ $? -eq 0 ] && grep -q "warning: --url .*ttl 1: commands leave this host" "$work/err"; then ok "ttl=1 accepted with a warning: $(grep -o 'warning.*host' "$work/err")"
+else bad "ttl=1: no warning or failed: $(head -c 300 "$work/err")"; fi
+
+echo "limits (exit 1):"
+expect "$CTL" 1 "--limit 500 V is above the table's limit 200 V" --gains "$G" --limit 500
+expect "$CTL" 2 "--limit" --gains "$G" --limit nan
+
+echo "hostile and broken gain tables and models (exit 1, nothing published):"
+/usr/bin/python3 - "$G" "$M" "$work" <<'EOF'
+import json, sys
+g, m, w = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])), sys.argv[3]
+raw = open(sys.argv[1]).read()
+open(w + "/trunc.json", "w").write(raw[: len(raw) // 2])
+def put(name, obj):
+    json.dump(obj, open(w + "/" + name, "w"))
+h = json.loads(raw); h["dims"]["n"] = 1000000000; put("huge_n.json", h)
+h = json.loads(raw); h["dims"]["N"] = 2 ** 31 - 1; put("huge_N.json", h)
+h = json.loads(raw); h["dims"]["m"] = -1; put("neg_m.json", h)
+h = json.loads(raw); h["F_y"][0][0] = "NaN"; put("nan.json", h)
+h = json.loads(raw); h["F_y"] = h["F_y"][:-1]; put("short.json", h)
+h = json.loads(raw); h["voltage_limit_v"] = -5; put("neg_limit.json", h)
+h = json.loads(raw); h["tau_s"] = 0; put("zero_tau.json", h)
+h = json.loads(raw); h["format"] = "smartbeam-model"; put("format.json", h)
+open(w + "/deep.json", "w").write("[" * 100000 + "]" * 100000)
+open(w + "/binary.json", "wb").write(bytes(range(256)) * 64)
+mm = json.load(open(sys.argv[2])); mm["state_space"]["n"] = 10 ** 9; put("model_huge.json", mm)
+mm = json.load(open(sys.argv[2])); mm["full"]["ndof"] = 10 ** 7; put("model_huge_full.json", mm)
+mm = json.load(open(sys.argv[2])); mm["state_space"]["A"][0][0] = 1e999 if False else "inf"; put("model_bad.json", mm)
+EOF
+expect "$CTL" 1 "refusing to start: $work/trunc.json" --gains "$work/trunc.json"
+expect "$CTL" 1 "refusing to start: $work/huge_n.json" --gains "$work/huge_n.json"
+expect "$CTL" 1 "refusing to start: $work/huge_N.json" --gains "$work/huge_N.json"
+expect "$CTL" 1 "refusing to start: $work/neg_m.json" --gains "$work/neg_m.json"
+expect "$CTL" 1 "refusing to start: $work/nan.json" --gains "$work/nan.json"
+expect "$CTL" 1 "refusing to start: $work/short.json" --gains "$work/short.json"
+expect "$CTL" 1 "refusing to start: $work/neg_limit.json" --gains "$work/neg_limit.json"
+expect "$CTL" 1 "refusing to start: $work/zero_tau.json" --gains "$work/zero_tau.json"
+expect "$CTL" 1 "refusing to start: $work/format.json" --gains "$work/format.json"
+expect "$CTL" 1 "refusing to start: $work/deep.json" --gains "$work/deep.json"
+expect "$CTL" 1 "refusing to start: $work/binary.json" --gains "$work/binary.json"
+expect "$CTL" 1 "refusing to start: $work/none.json" --gains "$work/none.json"
+expect "$CTL" 1 "refusing to start: $M" --gains "$M"
+expect "$CTL" 1 "model_sha256" --gains "$G" --expect-model 0000000000000000000000000000000000000000000000000000000000000000
+expect "$SIM" 1 "refusing to start: $work/trunc.json" -f "$work/trunc.json" --start-timeout 1
+expect "$SIM" 1 "refusing to start: $work/deep.json" -f "$work/deep.json" --start-timeout 1
+expect "$SIM" 1 "refusing to start: $work/model_bad.json" -f "$work/model_bad.json" --start-timeout 1
+expect "$SIM" 1 "refusing to start: $work/model_huge.json" -f "$work/model_huge.json" --start-timeout 1
+expect "$SIM" 1 "refusing to start: $work/model_huge_full.json" -f "$work/model_huge_full.json" --model full --start-timeout 1
+expect "$SIM" 1 "this is a gain table" -f "$G" --start-timeout 1
+sleep 0.5
+kill -INT "$logger"; wait "$logger" 2>/dev/null
+events=$("$LOG" "$work/refusals.lcmlog" --out "$work/rcsv" 2>&1 | grep -oE "[0-9]+ events" | awk '{print $1}')
+[ "${events:-x}" = 0 ] && ok "the bus saw 0 messages from all the refused starts" || bad "the bus saw ${events:-?} messages from refused starts"
+
+echo "clamping on both sides (lockstep, 0.2 s, 10 N pulse):"
+run_loop() { # CTL_LIMIT SIM_LIMIT TAG
+  local p=$((port + 2 + $3)) ; local u="udpm://239.255.76.67:$p?ttl=0"
+  lcm-logger -q -f --lcm-url="$u" "$work/clamp$3.lcmlog" 2> /dev/null & local lg=$!; pids+=("$lg")
+  sleep 0.3
+  "$CTL" --gains "$G" --url "$u" --limit "$1" --timeout 2 -q & local c=$!; pids+=("$c")
+  "$SIM" -f "$M" --url "$u" --duration 0.2 --model reduced --limit "$2" -q
+  kill -TERM "$c"; wait "$c"; sleep 0.3; kill -INT "$lg"; wait "$lg" 2>/dev/null
+  "$LOG" "$work/clamp$3.lcmlog" --out "$work/clamp$3" > /dev/null
+}
+run_loop 50 200 0
+run_loop 200 20 1
+/usr/bin/python3 - "$work" <<'EOF'
+import csv, sys
+w = sys.argv[1]
+def rows(p):
+    return list(csv.DictReader(open(p)))
+def vmax(rs):
+    return max(abs(float(r[k])) for r in rs for k in r if k.startswith("u") and k[1:].isdigit())
+fails = 0
+def check(okv, what):
+    global fails
+    print(("  ok    " if okv else "  FAIL  ") + what)
+    fails += not okv
+c0, t0 = rows(w + "/clamp0/BEAM_CMD.csv"), rows(w + "/clamp0/BEAM_TRUTH.csv")
+sat0 = sum(1 for r in c0 if int(r["flags"]) & 2)
+check(vmax(c0) <= 50 and sat0 > 0, "controller --limit 50: |command| max %.3f V, %d commands SATURATED" % (vmax(c0), sat0))
+check(vmax(t0) <= 50, "plant limit 200: applied |u| max %.3f V (the controller's clamp held)" % vmax(t0))
+c1, t1 = rows(w + "/clamp1/BEAM_CMD.csv"), rows(w + "/clamp1/BEAM_TRUTH.csv")
+cl1 = sum(1 for r in t1 if int(r["flags"]) & 2)
+check(vmax(c1) > 20, "controller limit 200: commands up to %.3f V" % vmax(c1))
+check(vmax(t1) <= 20 and cl1 > 0, "plant --limit 20: applied |u| max %.3f V, %d periods flagged CLAMPED" % (vmax(t1), cl1))
+sys.exit(1 if fails else 0)
+EOF
+[ $? -eq 0 ] && pass=$((pass + 4)) || fail=$((fail + 1))
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
