@@ -317,7 +317,26 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   publish_batch(l, 1, y, G.Np);
   got = wait_cmd(l, 2, 1000);
   CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a clean period");
+  /* period indices out of order: an older period is stale (dropped, no command), the last one
+   * again gets the same answer bit for bit, a jump ahead restarts from that period's samples
+   * (all within beamctl's 0.2 s lockstep timeout, so no safe output comes in between) */
+  double v2[MROF_MAX_M];
+  const int64_t f2 = last_cmd.flags;
+  memcpy(v2, last_volts, sizeof v2);
+  publish_batch(l, 0, y, G.Np);
+  CHECK(!wait_cmd(l, -1, 100), "a stale period (0 after 1) was answered with command %lld", (long long)last_cmd.period);
+  publish_batch(l, 1, y, G.Np);
+  got = wait_cmd(l, 2, 1000);
+  CHECK(got && last_cmd.flags == f2 && !memcmp(v2, last_volts, sizeof(double) * (size_t)G.m),
+        "period 1 repeated: the answer differs from the first");
+  const int64_t missed_before = last_status.missed;
+  publish_batch(l, 4, y, G.Np);
+  got = wait_cmd(l, 5, 1000);
+  CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a jump to period 4");
   sb_tp_handle(l, 100);
+  CHECK(last_status.missed - missed_before == 2, "periods 2, 3 skipped: missed rose by %lld, expected 2",
+        (long long)(last_status.missed - missed_before));
+  printf("  out of order: stale period 0 dropped, period 1 repeated answered identically, jump 1 -> 4 counted 2 missed\n");
   printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law), %lld lost in transport\n", sent,
          (long long)last_status.rejected, (long long)last_status.lost_messages);
   CHECK(have_status && last_status.lost_messages == 0 && last_status.rejected == sent + 1,

@@ -24,5 +24,7 @@ if kill -0 "$ctl" 2>/dev/null; then echo "FAIL: beamctl still running after SIGT
 else wait "$ctl"; crc=$?; ctl=""
   if [ "$crc" -ne 0 ]; then echo "FAIL: beamctl exit status $crc"; rc=1; fi
 fi
+# the stale period the garbage scenario sent is counted in beamctl's exit report
+if [ "$SCEN" = garbage ] && ! grep -q "stale periods 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 stale period"; rc=1; fi
 echo "--- beamctl stderr:"; cat "$work/ctl.err"
 exit $rc
