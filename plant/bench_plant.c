@@ -4,7 +4,10 @@
  * exact ZOH, side by side; medians over repeated runs. Also the closed-loop pattern for CVODE
  * (re-initialised at every period boundary, as when a new command arrives every period).
  *
- * usage: bench_plant MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]
+ * usage: bench_plant [--rows LIST] [--machine] MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]
+ *   --rows LIST  comma-separated subset of the rows, by key: reduced-cvode, reduced-zoh, full-cvode,
+ *                full-zoh, reduced-cvode-reinit, full-cvode-reinit (default all)
+ *   --machine    one line of key=value pairs per row instead of the table (tools/run_bench.sh)
  * Not a test: the figures depend on the machine. Build in Release for representative numbers.
  */
 #define _GNU_SOURCE
@@ -86,20 +89,90 @@ done:
   return res;
 }
 
-int main(int argc, char **argv) {
-  if (argc < 2 || argc > 4 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help")) {
-    fprintf(argc < 2 ? stderr : stdout, "usage: bench_plant MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]\n");
-    return argc < 2 ? 2 : 0;
+static void usage(FILE *f) {
+  fprintf(f, "usage: bench_plant [--rows LIST] [--machine] MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]\n"
+             "  --rows LIST  comma-separated subset of: reduced-cvode, reduced-zoh, full-cvode, full-zoh,\n"
+             "               reduced-cvode-reinit, full-cvode-reinit (default all)\n"
+             "  --machine    one line of key=value pairs per row instead of the table\n");
+}
+
+/* Whether KEY is one of the comma-separated words of LIST (NULL: every key). */
+static bool listed(const char *list, const char *key) {
+  if (!list) return true;
+  const size_t n = strlen(key);
+  for (const char *p = list; *p;) {
+    const char *e = strchr(p, ',');
+    const size_t len = e ? (size_t)(e - p) : strlen(p);
+    if (len == n && !strncmp(p, key, n)) return true;
+    if (!e) break;
+    p = e + 1;
   }
-  const int repeats = argc > 2 ? atoi(argv[2]) : 5;
-  const double duration = argc > 3 ? atof(argv[3]) : 1.0;
+  return false;
+}
+
+int main(int argc, char **argv) {
+  const char *rows_list = NULL, *pos[3] = {NULL, NULL, NULL};
+  bool machine = false;
+  int npos = 0;
+  for (int i = 1; i < argc; ++i) {
+    if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+      usage(stdout);
+      return 0;
+    } else if (!strcmp(argv[i], "--machine")) {
+      machine = true;
+    } else if (!strcmp(argv[i], "--rows")) {
+      if (++i == argc) {
+        usage(stderr);
+        return 2;
+      }
+      rows_list = argv[i];
+    } else if (npos < 3) {
+      pos[npos++] = argv[i];
+    } else {
+      usage(stderr);
+      return 2;
+    }
+  }
+  if (npos < 1) {
+    usage(stderr);
+    return 2;
+  }
+  const int repeats = npos > 1 ? atoi(pos[1]) : 5;
+  const double duration = npos > 2 ? atof(pos[2]) : 1.0;
   if (repeats < 1 || repeats > 1000 || !(duration > 0 && duration <= 1000)) {
     fprintf(stderr, "bench_plant: REPEATS 1..1000, DURATION_S in (0, 1000]\n");
     return 2;
   }
+  const struct {
+    plant_kind_t kind;
+    plant_integrator_t integ;
+    bool reinit;
+    const char *label, *key;
+  } rows[] = {{PLANT_REDUCED, PLANT_CVODE, false, "cvode", "reduced-cvode"},
+              {PLANT_REDUCED, PLANT_ZOH, false, "zoh", "reduced-zoh"},
+              {PLANT_FULL, PLANT_CVODE, false, "cvode", "full-cvode"},
+              {PLANT_FULL, PLANT_ZOH, false, "zoh", "full-zoh"},
+              {PLANT_REDUCED, PLANT_CVODE, true, "cvode, re-init/period", "reduced-cvode-reinit"},
+              {PLANT_FULL, PLANT_CVODE, true, "cvode, re-init/period", "full-cvode-reinit"}};
+  const size_t nrows = sizeof rows / sizeof rows[0];
+  if (rows_list) {
+    for (const char *p = rows_list; *p;) {
+      const char *e = strchr(p, ',');
+      const size_t len = e ? (size_t)(e - p) : strlen(p);
+      bool known = false;
+      for (size_t i = 0; i < nrows; ++i) known |= strlen(rows[i].key) == len && !strncmp(p, rows[i].key, len);
+      if (!known) {
+        fprintf(stderr, "bench_plant: --rows: unknown row \"%.*s\"\n", (int)len, p);
+        usage(stderr);
+        return 2;
+      }
+      if (!e) break;
+      p = e + 1;
+    }
+  }
   char err[1024];
   plant_model_t *md;
-  if (plant_model_load_file(argv[1], NULL, &md, err, sizeof err)) {
+  if (plant_model_load_file(pos[0], NULL, &md, err, sizeof err)) {
     fprintf(stderr, "bench_plant: %s\n", err);
     return 1;
   }
@@ -112,33 +185,41 @@ int main(int argc, char **argv) {
   }
   const int64_t periods = (int64_t)ceil(duration / md->tau_s - 1e-9), total = periods * md->N;
   const double sim_s = (double)periods * md->tau_s;
-  printf("bench_plant: %s (model_sha256 %.12s...), %d retained modes, %d DOF\n", md->name, md->model_sha256, md->r,
-         md->ndof);
-  printf("  default scenario: tip pulse %g N for %g s, open loop (0 V); %.3f s simulated = %lld sub-intervals of %g s;\n"
-         "  CVODE rtol %g atol %g, steps <= Delta/%d; median (min..max) of %d runs\n\n",
-         dc.amplitude_n, dc.duration_s, sim_s, (long long)total, md->delta_s, PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL,
-         PLANT_DEFAULT_HMAX_DIV, repeats);
-  printf("  %-8s %-22s %16s %22s %12s %10s %9s\n", "model", "integrator", "sim s / wall s", "wall [s] (min..max)",
-         "us / Delta", "steps", "re-inits");
-  const struct {
-    plant_kind_t kind;
-    plant_integrator_t integ;
-    bool reinit;
-    const char *label;
-  } rows[] = {{PLANT_REDUCED, PLANT_CVODE, false, "cvode"},
-              {PLANT_REDUCED, PLANT_ZOH, false, "zoh"},
-              {PLANT_FULL, PLANT_CVODE, false, "cvode"},
-              {PLANT_FULL, PLANT_ZOH, false, "zoh"},
-              {PLANT_REDUCED, PLANT_CVODE, true, "cvode, re-init/period"},
-              {PLANT_FULL, PLANT_CVODE, true, "cvode, re-init/period"}};
-  for (size_t i = 0; i < sizeof rows / sizeof rows[0]; ++i) {
-    if (i == 4) printf("  closed-loop pattern (a new command, hence CVodeReInit, at every period boundary):\n");
+  if (!machine) {
+    printf("bench_plant: %s (model_sha256 %.12s...), %d retained modes, %d DOF\n", md->name, md->model_sha256, md->r,
+           md->ndof);
+    printf("  default scenario: tip pulse %g N for %g s, open loop (0 V); %.3f s simulated = %lld sub-intervals of %g s;\n"
+           "  CVODE rtol %g atol %g, steps <= Delta/%d; median (min..max) of %d runs\n\n",
+           dc.amplitude_n, dc.duration_s, sim_s, (long long)total, md->delta_s, PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL,
+           PLANT_DEFAULT_HMAX_DIV, repeats);
+    printf("  %-8s %-22s %16s %22s %12s %10s %9s\n", "model", "integrator", "sim s / wall s", "wall [s] (min..max)",
+           "us / Delta", "steps", "re-inits");
+  }
+  bool said_pattern = false;
+  for (size_t i = 0; i < nrows; ++i) {
+    if (!listed(rows_list, rows[i].key)) continue;
+    if (rows[i].reinit && !said_pattern && !machine) {
+      printf("  closed-loop pattern (a new command, hence CVodeReInit, at every period boundary):\n");
+      said_pattern = true;
+    }
     const bool avail = rows[i].kind == PLANT_REDUCED || (md->full_written && (rows[i].integ == PLANT_CVODE || md->full_zoh));
+    const result_t r = avail ? bench(md, rows[i].kind, rows[i].integ, rows[i].reinit, repeats, total, &dist)
+                             : (result_t){0};
+    if (machine) {
+      if (r.ok)
+        printf("row=%s ok=1 repeats=%d sim_s=%.6g wall_median_s=%.6g wall_min_s=%.6g wall_max_s=%.6g "
+               "sim_per_wall=%.6g steps=%ld reinits=%ld\n",
+               rows[i].key, repeats, sim_s, r.wall_median, r.wall_min, r.wall_max, sim_s / r.wall_median, r.steps,
+               r.reinits);
+      else
+        printf("row=%s ok=0 reason=%s\n", rows[i].key, avail ? "failed" : "not-in-model.json");
+      fflush(stdout);
+      continue;
+    }
     if (!avail) {
       printf("  %-8s %-22s %16s\n", plant_kind_name(rows[i].kind), rows[i].label, "not in model.json");
       continue;
     }
-    const result_t r = bench(md, rows[i].kind, rows[i].integ, rows[i].reinit, repeats, total, &dist);
     if (!r.ok) {
       printf("  %-8s %-22s %16s\n", plant_kind_name(rows[i].kind), rows[i].label, "failed");
       continue;
@@ -148,7 +229,7 @@ int main(int argc, char **argv) {
     printf("  %-8s %-22s %16.2f %22s %12.3f %10ld %9ld\n", plant_kind_name(rows[i].kind), rows[i].label,
            sim_s / r.wall_median, span, 1e6 * r.wall_median / (double)total, r.steps, r.reinits);
   }
-  printf("\n  sim s / wall s above 1 can run --clock realtime (with margin for the bus and the OS).\n");
+  if (!machine) printf("\n  sim s / wall s above 1 can run --clock realtime (with margin for the bus and the OS).\n");
   plant_model_free(md);
   return 0;
 }

@@ -3,6 +3,8 @@
 //   full:  the whole beamgen pipeline with the configuration's retained modes (3 by default:
 //          with 2 sensors, 10 modes are not numerically observable, and beamgen refuses them),
 //          including multirate matrices, surface design, bounds and JSON serialisation.
+// Anchor: the dense eigensolver (all modes) on the same mesh, where the sparse one is used, up to
+// 2,000 DOF. --machine prints one line of key=value pairs per figure (for tools/run_bench.sh).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -32,15 +34,25 @@ int main(int argc, char **argv) {
   std::string config;
   std::vector<int> counts = {10, 1000, 10000};
   int repeats = 5, modes = 10;
+  bool machine = false;
   app.add_option("-c,--config", config, "base configuration (default: the shipped beam.toml)");
   app.add_option("-e,--elements", counts, "element counts (multiples of 10: patch edges)")->expected(1, -1);
   app.add_option("-r,--repeats", repeats, "repetitions per figure (median reported)")->check(CLI::Range(1, 1000));
   app.add_option("-m,--modes", modes, "modes for the model-stage figure")->check(CLI::Range(1, 50));
+  app.add_flag("--machine", machine, "one line of key=value pairs per figure instead of the table");
   CLI11_PARSE(app, argc, argv);
+  // stage: model, dense-anchor or full
+  auto line = [&](int ne, int ndof, const char *solver, const char *stage, int nmodes, double med, double lo,
+                  double hi) {
+    std::printf("elements=%d dof=%d solver=%s stage=%s modes=%d repeats=%d median_s=%.9g min_s=%.9g max_s=%.9g\n", ne,
+                ndof, solver, stage, nmodes, repeats, med, lo, hi);
+    std::fflush(stdout);
+  };
   if (config.empty()) config = beam::default_config_path(argv[0]);
   try {
-    std::printf("%-9s %-6s %-7s %-24s %11s %11s %11s\n", "elements", "DOF", "solver", "stage", "median_s", "min_s",
-                "max_s");
+    if (!machine)
+      std::printf("%-9s %-6s %-7s %-24s %11s %11s %11s\n", "elements", "DOF", "solver", "stage", "median_s", "min_s",
+                  "max_s");
     for (int ne : counts) {
       if (ne % 10 != 0) throw std::runtime_error("element counts must be multiples of 10");
       const beam::Config cm = beam::load_config(config, {"beam.elements=" + std::to_string(ne),
@@ -55,25 +67,34 @@ int main(int argc, char **argv) {
         const beam::StateSpace ss = beam::reduce(m, cm);
         if (ss.A.rows() != 2 * cm.modes) throw std::runtime_error("reduction");
       }, lo, hi);
-      std::printf("%-9d %-6d %-7s model, %2d modes          %11.6f %11.6f %11.6f\n", ne, ndof, dense ? "dense" : "sparse",
-                  cm.modes, tm, lo, hi);
+      if (machine)
+        line(ne, ndof, dense ? "dense" : "sparse", "model", cm.modes, tm, lo, hi);
+      else
+        std::printf("%-9d %-6d %-7s model, %2d modes          %11.6f %11.6f %11.6f\n", ne, ndof,
+                    dense ? "dense" : "sparse", cm.modes, tm, lo, hi);
       if (!dense && ndof <= 2000) {  // anchor: the dense solver on the same mesh
         const double td = median_time(repeats, [&] {
           beam::BeamModel m = beam::build_beam(cm);
           beam::solve_modes(m, ndof, true);
         }, lo, hi);
-        std::printf("%-9d %-6d %-7s model, all modes (anchor)  %11.6f %11.6f %11.6f   dense/sparse = %.1f\n", ne, ndof,
-                    "dense", td, lo, hi, td / tm);
+        if (machine)
+          line(ne, ndof, "dense", "dense-anchor", ndof, td, lo, hi);
+        else
+          std::printf("%-9d %-6d %-7s model, all modes (anchor)  %11.6f %11.6f %11.6f   dense/sparse = %.1f\n", ne,
+                      ndof, "dense", td, lo, hi, td / tm);
       }
       const double tf = median_time(repeats, [&] {
         const beam::Result r = beam::generate(cf);
         if (beam::model_json(r).dump(1).empty()) throw std::runtime_error("json");
       }, lo, hi);
-      std::printf("%-9d %-6d %-7s full pipeline, %d modes   %11.6f %11.6f %11.6f\n", ne, ndof, dense ? "dense" : "sparse",
-                  cf.modes, tf, lo, hi);
+      if (machine)
+        line(ne, ndof, dense ? "dense" : "sparse", "full", cf.modes, tf, lo, hi);
+      else
+        std::printf("%-9d %-6d %-7s full pipeline, %d modes   %11.6f %11.6f %11.6f\n", ne, ndof,
+                    dense ? "dense" : "sparse", cf.modes, tf, lo, hi);
       std::fflush(stdout);
     }
-    std::printf("(%d repetitions per figure, median reported; one process, one core)\n", repeats);
+    if (!machine) std::printf("(%d repetitions per figure, median reported; one process, one core)\n", repeats);
   } catch (const std::exception &e) {
     std::cerr << "beamgen_bench: " << e.what() << "\n";
     return 1;

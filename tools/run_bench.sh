@@ -1,0 +1,349 @@
+#!/usr/bin/env bash
+# Benchmark table, printed (not a test): builds a Release build and measures, in one run, each
+# figure next to an anchor measured the same way on the same machine, then prints one table and
+# writes it as JSON. Every figure is the median over repeated runs (the count is printed per row).
+#
+# usage: tools/run_bench.sh [options]
+#   --out FILE            JSON output (default out/bench/bench-<date>-<time>.json; out/ is ignored by git)
+#   --build DIR           Release build folder (default build-bench)
+#   --repeats R           runs per figure (default 3; the cheap figures use max(R, 5))
+#   --latency-seconds S   length of each wake-up latency run, beamctl and cyclictest alike
+#                         (default auto: what the time budget leaves, 5 to 20 s)
+#   --budget S            time budget of the whole run in seconds, build included (default 600)
+#   --priority P          SCHED_FIFO priority of the latency runs (default 80)
+#   --cpu C               CPU of the latency runs (default 1)
+#   --quick               a smoke test: 1 run per figure, short runs (figures not representative)
+# Figures (anchor in brackets):
+#   law step time, default and 10-mode 4-actuator table  [the step's multiply-adds as a plain
+#     matrix-vector product; the default table for the 10-mode one]
+#   plant-controller round trip over udpm                [the same over shm]
+#   closed-loop lockstep throughput, shm                 [the plant alone, open loop, bench_plant]
+#   generator wall time, 10 / 1,000 / 10,000 elements    [model stage / dense eigensolver / 1,000]
+#   peak resident memory of each process                 [/bin/true]
+#   realtime wake-up latency at 1 and 10 kHz             [cyclictest, same period, priority, CPU]
+# Progress goes to stderr, the table to stdout. Timing-sensitive: run it on a quiet machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+out="" build=build-bench repeats=3 lat_secs=auto budget=600 prio=80 cpu=1 quick=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) out=$2; shift 2 ;;
+    --build) build=$2; shift 2 ;;
+    --repeats) repeats=$2; shift 2 ;;
+    --latency-seconds) lat_secs=$2; shift 2 ;;
+    --budget) budget=$2; shift 2 ;;
+    --priority) prio=$2; shift 2 ;;
+    --cpu) cpu=$2; shift 2 ;;
+    --quick) quick=1; shift ;;
+    -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0 ;;
+    *) echo "run_bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+isint() { [[ "$1" =~ ^[0-9]+$ ]]; }
+isint "$repeats" && [ "$repeats" -ge 1 ] || { echo "run_bench.sh: --repeats $repeats: expected an integer >= 1" >&2; exit 2; }
+[ "$lat_secs" = auto ] || { isint "$lat_secs" && [ "$lat_secs" -ge 1 ]; } ||
+  { echo "run_bench.sh: --latency-seconds $lat_secs: expected auto or an integer >= 1" >&2; exit 2; }
+isint "$budget" || { echo "run_bench.sh: --budget $budget: expected seconds" >&2; exit 2; }
+isint "$prio" && [ "$prio" -ge 1 ] && [ "$prio" -le 99 ] || { echo "run_bench.sh: --priority $prio: expected 1..99" >&2; exit 2; }
+isint "$cpu" || { echo "run_bench.sh: --cpu $cpu: expected a CPU number" >&2; exit 2; }
+
+t_begin=$(date +%s.%N)
+stamp=$(date +%Y%m%d-%H%M%S)
+[ -n "$out" ] || out="out/bench/bench-$stamp.json"
+elapsed() { awk -v a="$t_begin" -v b="$(date +%s.%N)" 'BEGIN {printf "%.0f", b - a}'; }
+log() { printf '[%4ss] %s\n' "$(elapsed)" "$*" >&2; }
+warn() { log "warning: $*"; }
+
+if [ "$quick" -eq 1 ]; then
+  R=1 RS=1 step_calls=20000 rtt_periods=1000
+  [ "$lat_secs" = auto ] && lat_secs=2
+else
+  R=$repeats RS=$((repeats > 5 ? repeats : 5)) step_calls=200000 rtt_periods=5000
+fi
+
+log "dependencies (tools/install_deps.sh --bench)"
+tools/install_deps.sh --bench >&2
+log "Release build in $build"
+t0=$(date +%s.%N)
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
+cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog controller_bench_step bench_plant \
+  fake_plant > /dev/null
+build_s=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
+log "build done in $build_s s"
+GEN=$build/tools/beamgen/beamgen GENB=$build/tools/beamgen/beamgen_bench CTL=$build/controller/beamctl
+SIM=$build/plant/beamsim LOG=$build/tools/beamlog/beamlog STEP=$build/controller/bench_step
+PLANT=$build/plant/bench_plant FAKE=$build/tests/controller/fake_plant
+command -v cyclictest > /dev/null || { echo "run_bench.sh: cyclictest missing (rt-tests)" >&2; exit 1; }
+[ -x /usr/bin/time ] || { echo "run_bench.sh: /usr/bin/time missing (package time)" >&2; exit 1; }
+
+work=$(mktemp -d)
+shm=bench$$
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  rm -rf "$work" "/dev/shm/smartbeam.$shm"
+}
+trap cleanup EXIT
+trap 'exit 1' INT TERM
+port=$((20000 + $$ % 20000))
+next_url() { port=$((port + 1 > 40000 ? 20001 : port + 1)); echo "udpm://239.255.76.67:$port?ttl=0"; }
+
+# Helpers. kv KEY: the value of KEY=... in a line of key=value pairs on stdin.
+kv() { tr ' ' '\n' | sed -n "s/^$1=//p" | head -1; }
+# median of the numbers on stdin (mean of the middle two for an even count); "nan" for none
+med() { sort -g | awk '{a[NR]=$1} END {if (!NR) print "nan"; else if (NR % 2) print a[(NR+1)/2];
+                                              else printf "%.6g\n", (a[NR/2] + a[NR/2+1]) / 2}'; }
+# a file of one number per run -> its median; the runs joined by commas
+medf() { [ -s "$1" ] && med < "$1" || echo nan; }
+runs() { [ -s "$1" ] && paste -sd, "$1" || echo ""; }
+nruns() { [ -s "$1" ] && wc -l < "$1" | tr -d ' ' || echo 0; }
+rows=$work/rows.tsv
+: > "$rows"
+# row KEY FIGURE VALUES_FILE ANCHOR ANCHOR_VALUES_FILE UNIT [NOTE [RUNS [ANCHOR_RUNS]]]: one table
+# row from two files of per-run values (RUNS: when a file holds the median of in-process runs)
+row() {
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(medf "$3")" "$4" "$(medf "$5")" "$6" \
+    "${8:-$(nruns "$3")}" "${9:-$(nruns "$5")}" "$(runs "$3")" "$(runs "$5")" "${7:-}" >> "$rows"
+}
+v() { echo "$work/v.$1"; }  # the file of per-run values of a quantity
+
+log "gain tables and models: default, 10-mode 4-actuator (tools/config/beam-10mode-4act.toml), 10 kHz"
+"$GEN" -q --out "$work/g-default"
+"$GEN" -q --config tools/config/beam-10mode-4act.toml --out "$work/g-10mode"
+"$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001
+dims() { "$STEP" --machine "$1" 100 | awk '{for (i=1;i<=NF;i++) {split($i,a,"="); d[a[1]]=a[2]}}
+                                          END {printf "n %s, m %s, p %s, N %s", d["n"], d["m"], d["p"], d["N"]}'; }
+dims_default=$(dims "$work/g-default/gains.json") dims_10mode=$(dims "$work/g-10mode/gains.json")
+
+# 1. Law step time: bench_step per table, RS runs each, interleaved.
+log "law step time: $RS runs of $step_calls calls per table"
+for r in $(seq "$RS"); do
+  for t in default 10mode; do
+    line=$("$STEP" --machine "$work/g-$t/gains.json" "$step_calls") || { warn "bench_step $t failed"; continue; }
+    for q in step_net_median_ns step_net_p99_ns matvec_net_median_ns matvec_net_p99_ns timer_median_ns; do
+      kv "$q" <<< "$line" >> "$(v "$t.$q")"
+    done
+    kv matvec_rows <<< "$line" > "$work/mv.$t.rows"; kv matvec_cols <<< "$line" > "$work/mv.$t.cols"
+  done
+done
+mvd="$(cat "$work/mv.default.rows" 2>/dev/null)x$(cat "$work/mv.default.cols" 2>/dev/null)"
+net="ns, net of the timer pair ($(medf "$(v default.timer_median_ns)") ns)"
+row step.default.median "law step, default table ($dims_default): median" "$(v default.step_net_median_ns)" \
+  "plain ${mvd} matrix-vector product (the step's multiply-adds)" "$(v default.matvec_net_median_ns)" "$net"
+row step.default.p99 "law step, default table: p99" "$(v default.step_net_p99_ns)" \
+  "plain ${mvd} matrix-vector product, p99" "$(v default.matvec_net_p99_ns)" "$net"
+row step.10mode.median "law step, 10-mode table ($dims_10mode): median" "$(v 10mode.step_net_median_ns)" \
+  "law step, default table, median" "$(v default.step_net_median_ns)" "$net"
+row step.10mode.p99 "law step, 10-mode table: p99" "$(v 10mode.step_net_p99_ns)" \
+  "law step, default table, p99" "$(v default.step_net_p99_ns)" "$net"
+
+# 2. Plant-controller round trip: fake_plant's bench mode against beamctl, lockstep, default table.
+log "round trip: $RS runs of $rtt_periods periods over udpm and over shm"
+for r in $(seq "$RS"); do
+  for t in udpm shm; do
+    if [ "$t" = shm ]; then url="shm://$shm"; else url=$(next_url); fi
+    "$CTL" --gains "$work/g-default/gains.json" --url "$url" --quiet & pid=$!; pids+=("$pid")
+    line=$("$FAKE" "$work/g-default/gains.json" "$url" bench "$pid" "$rtt_periods" | head -1) || true
+    wait "$pid" || true
+    case "$line" in
+      "round trip"*)
+        sed -E 's/.*median ([0-9.]+).*/\1/' <<< "$line" >> "$(v rtt.$t.p50)"
+        sed -E 's/.*p99 ([0-9.]+).*/\1/' <<< "$line" >> "$(v rtt.$t.p99)" ;;
+      *) warn "round trip over $t: no figures ($line)" ;;
+    esac
+  done
+done
+row rtt.median "round trip plant-controller, LCM udpm: median" "$(v rtt.udpm.p50)" \
+  "the same over shm, median" "$(v rtt.shm.p50)" "us"
+row rtt.p99 "round trip plant-controller, LCM udpm: p99" "$(v rtt.udpm.p99)" "the same over shm, p99" "$(v rtt.shm.p99)" "us"
+
+# 3. Closed-loop lockstep throughput: beamctl + beamsim over shm (--pub-gap 0: lockstep paces the
+# plant), beamsim's own sim s / wall s; anchor: the plant alone, open loop, bench_plant, with CVODE
+# re-initialised every period as in the closed loop. Short simulated spans where a run is slow.
+if [ "$quick" -eq 1 ]; then spans="reduced:cvode:0.5 reduced:zoh:1 full:zoh:1 full:cvode:0.02"
+else spans="reduced:cvode:2 reduced:zoh:5 full:zoh:5 full:cvode:0.2"; fi
+for s in $spans; do
+  IFS=: read -r model integ dur <<< "$s"
+  n=$R; [ "$model:$integ" = full:cvode ] || n=$RS
+  log "throughput $model $integ: $n closed-loop runs of $dur s simulated (shm), then bench_plant"
+  for r in $(seq "$n"); do
+    "$CTL" --gains "$work/g-default/gains.json" --url "shm://$shm" --quiet & pid=$!; pids+=("$pid")
+    if "$SIM" --model-file "$work/g-default/model.json" --model "$model" --integrator "$integ" --duration "$dur" \
+         --url "shm://$shm" --pub-gap 0 2> "$work/sim.log"; then
+      sed -nE 's/.*\(([0-9.]+) s simulated\) in ([0-9.]+) s wall.*/\1 \2/p' "$work/sim.log" |
+        awk '{printf "%.6g\n", $1 / $2}' >> "$(v thr.$model.$integ)"
+    else
+      warn "beamsim $model $integ failed: $(tail -1 "$work/sim.log")"
+    fi
+    kill -TERM "$pid" 2>/dev/null || true; wait "$pid" || true
+  done
+  key=$model-$integ; [ "$integ" = cvode ] && key=$key-reinit
+  "$PLANT" --machine --rows "$key" "$work/g-default/model.json" "$n" "$dur" > "$work/plant.txt" ||
+    warn "bench_plant $key failed"
+  kv sim_per_wall < "$work/plant.txt" > "$(v thr.$model.$integ.open)"
+  label=CVODE; [ "$integ" = zoh ] && label="exact ZOH"
+  anchor="plant alone, open loop (bench_plant"; [ "$integ" = cvode ] && anchor="$anchor, re-init every period"
+  row "throughput.$model.$integ" "lockstep throughput, $model model, $label (shm, $dur s simulated)" \
+    "$(v thr.$model.$integ)" "$anchor)" "$(v thr.$model.$integ.open)" "sim s / wall s (1 = real time)" \
+    "anchor: median of $n in-process runs" "" "$n"
+done
+
+# 4. Generator wall time: beamgen_bench, whole pipeline in process (FE, eigensolve, reduction,
+# multirate matrices, surface, bounds, JSON), R repetitions each.
+if [ "$quick" -eq 1 ]; then counts="10 300 600"; else counts="10 1000 10000"; fi
+log "generator: beamgen_bench -e $counts, $R repetitions (mostly the dense anchor)"
+"$GENB" --machine -r "$R" -e $counts > "$work/gen.txt" || warn "beamgen_bench failed"
+genval() {  # ELEMENTS STAGE -> median seconds into a file
+  grep -E "^elements=$1 .*stage=$2 " "$work/gen.txt" | kv median_s > "$(v "gen.$1.$2")" || true
+}
+set -- $counts
+for c in "$@"; do genval "$c" full; genval "$c" model; genval "$c" dense-anchor; done
+fmt() { sed -E ':a; s/([0-9])([0-9]{3})($|,)/\1,\2\3/; ta' <<< "$1"; }
+row gen.$1 "generator, $(fmt "$1") elements ($((2 * $1)) DOF), whole pipeline" "$(v gen.$1.full)" \
+  "model stage alone (FE, eigensolve, reduction), same mesh" "$(v gen.$1.model)" "s" "median of $R in-process runs" "$R" "$R"
+row gen.$2 "generator, $(fmt "$2") elements ($((2 * $2)) DOF), whole pipeline" "$(v gen.$2.full)" \
+  "dense eigensolver (all modes), same mesh" "$(v gen.$2.dense-anchor)" "s" "median of $R in-process runs" "$R" "$R"
+row gen.$3 "generator, $(fmt "$3") elements ($((2 * $3)) DOF), whole pipeline" "$(v gen.$3.full)" \
+  "the same at $(fmt "$2") elements" "$(v gen.$2.full)" "s" "median of $R in-process runs" "$R" "$R"
+
+# 5. Peak resident memory (VmHWM): a logged closed-loop run over udpm as tools/run_one.sh runs it
+# (beamgen, lcm-logger, beamctl, beamsim on the full model with the exact ZOH for 1 s, beamlog).
+# GNU time for the processes that end by themselves, /proc/PID/status before the signal for the
+# others; anchor: /bin/true under GNU time.
+log "peak resident memory: $RS logged closed-loop runs over udpm"
+hwm() { awk '/^VmHWM:/ {print $2}' "/proc/$1/status" 2>/dev/null || true; }
+T() { local f=$1; shift; /usr/bin/time -f %M -o "$f" "$@"; }
+for r in $(seq "$RS"); do
+  d=$work/rss$r url=$(next_url)
+  mkdir -p "$d"
+  T "$d/true.kb" /bin/true
+  T "$d/beamgen.kb" "$GEN" -q --out "$d/gen"
+  T "$d/beamgen10k.kb" "$GEN" -q --out "$d/gen10k" --set beam.elements=10000
+  lcm-logger -q -f --lcm-url="$url" "$d/run.lcmlog" 2> "$d/logger.log" & lg=$!; pids+=("$lg")
+  sleep 0.3
+  "$CTL" --gains "$d/gen/gains.json" --url "$url" --timeout 2 --quiet & ctl=$!; pids+=("$ctl")
+  T "$d/beamsim.kb" "$SIM" --model-file "$d/gen/model.json" --model full --integrator zoh --duration 1 \
+    --url "$url" 2> "$d/sim.log" || warn "beamsim (memory run) failed: $(tail -1 "$d/sim.log")"
+  hwm "$ctl" > "$d/beamctl.kb"
+  kill -TERM "$ctl"; wait "$ctl" || true
+  sleep 0.3
+  hwm "$lg" > "$d/lcm-logger.kb"
+  kill -INT "$lg"; wait "$lg" || true
+  T "$d/beamlog.kb" "$LOG" "$d/run.lcmlog" --out "$d/csv" > /dev/null || warn "beamlog failed"
+  for p in true beamgen beamgen10k beamctl beamsim lcm-logger beamlog; do
+    tail -1 "$d/$p.kb" | awk '/^[0-9]+$/ {printf "%.3f\n", $1 / 1024}' >> "$(v rss.$p)"
+  done
+  rm -rf "$d"
+done
+
+# 6. Realtime wake-up latency, beamctl --clock realtime (no data source: every period is a
+# missed one, answered with the safe output) and cyclictest at the same period, priority and CPU,
+# alternating, R runs each. Last, so that its length can use what the budget leaves.
+if [ "$lat_secs" = auto ]; then
+  left=$(awk -v b="$budget" -v e="$(elapsed)" 'BEGIN {printf "%d", b - e - 30}')
+  lat_secs=$(awk -v l="$left" -v n="$((4 * R))" 'BEGIN {s = int(l / n) - 1; print (s > 20 ? 20 : (s < 5 ? 5 : s))}')
+fi
+isint "$lat_secs" && [ "$lat_secs" -ge 1 ] || { echo "run_bench.sh: latency run length '$lat_secs'" >&2; exit 1; }
+log "realtime latency: $R x (beamctl, cyclictest) x (1 kHz, 10 kHz), $lat_secs s each, SCHED_FIFO $prio, CPU $cpu"
+pctl() {  # the p50 p99 max of a histogram file of cyclictest
+  awk '/^# Histogram/ {h=1; next} h && /^[0-9]/ {c[$1+0]=$2; tot+=$2} /^# Max Latencies/ {mx=$NF+0}
+       END {if (!tot) exit 1; acc=0; split("0.5 0.99", q, " "); for (i=0;i<=20000;i++) {acc+=c[i];
+            for (j=1;j<=2;j++) if (!done[j] && acc>=q[j]*tot) {p[j]=i; done[j]=1}}
+            printf "%s %s %d\n", p[1], p[2], mx}' "$1"
+}
+for r in $(seq "$R"); do
+  for per in 1000 100; do
+    g=$work/g-default; [ "$per" = 100 ] && g=$work/g-10k
+    n=$((lat_secs * 1000000 / per))
+    T "$work/rt.kb" timeout -s INT $((lat_secs + 30)) "$CTL" --gains "$g/gains.json" --clock realtime --periods "$n" --latency-report \
+      --rt-priority "$prio" --mlock --cpu "$cpu" --cpu-dma-latency 0 --url "$(next_url)" --quiet > "$work/lat.txt" ||
+      warn "beamctl realtime at $per us failed"
+    line=$(grep -m1 '^wake-up latency' "$work/lat.txt" || true)
+    if [ -n "$line" ]; then
+      sed -E 's/.* p50 ([0-9.]+).*/\1/' <<< "$line" >> "$(v lat.$per.ctl.p50)"
+      sed -E 's/.* p99 ([0-9.]+).*/\1/' <<< "$line" >> "$(v lat.$per.ctl.p99)"
+      sed -E 's/.* max ([0-9.]+).*/\1/' <<< "$line" >> "$(v lat.$per.ctl.max)"
+    else
+      warn "beamctl at $per us printed no latency report"
+    fi
+    [ "$per" = 1000 ] && tail -1 "$work/rt.kb" | awk '/^[0-9]+$/ {printf "%.3f\n", $1 / 1024}' >> "$(v rss.beamctl-rt)"
+    timeout -s INT $((lat_secs + 30)) cyclictest -q -m -a "$cpu" -t 1 -p "$prio" -i "$per" -l "$n" -h 20000 > "$work/cyc.txt" 2>&1 || true
+    if read -r a b c < <(pctl "$work/cyc.txt"); then
+      echo "$a" >> "$(v lat.$per.cyc.p50)"; echo "$b" >> "$(v lat.$per.cyc.p99)"; echo "$c" >> "$(v lat.$per.cyc.max)"
+    else
+      warn "cyclictest at $per us printed no histogram: $(head -2 "$work/cyc.txt")"
+    fi
+  done
+  log "  latency run $r of $R done"
+done
+for per in 1000 100; do
+  hz="1 kHz"; [ "$per" = 100 ] && hz="10 kHz"
+  for q in p50 p99 max; do
+    row "latency.$per.$q" "realtime wake-up latency, beamctl at $hz: $q" "$(v lat.$per.ctl.$q)" \
+      "cyclictest, $per us, SCHED_FIFO $prio, CPU $cpu, $q" "$(v lat.$per.cyc.$q)" "us" "$lat_secs s per run"
+  done
+done
+
+for p in beamgen:"beamgen (default beam)" beamgen10k:"beamgen, 10,000 elements" \
+         lcm-logger:"lcm-logger (closed-loop run, udpm)" beamctl:"beamctl (lockstep, closed-loop run)" \
+         beamsim:"beamsim (full model, exact ZOH, 1 s)" beamlog:"beamlog (CSV of that run)" \
+         beamctl-rt:"beamctl --clock realtime --mlock (1 kHz latency runs)"; do
+  row "rss.${p%%:*}" "peak resident memory, ${p#*:}" "$(v "rss.${p%%:*}")" "/bin/true" "$(v rss.true)" "MiB"
+done
+
+total_s=$(awk -v a="$t_begin" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
+mkdir -p "$(dirname "$out")"
+machine_cpu=$(awk -F': ' '/^model name/ {print $2; exit}' /proc/cpuinfo)
+python3 - "$rows" "$out" "$total_s" "$build_s" "$R" "$RS" "$lat_secs" "$quick" "$stamp" "$machine_cpu" \
+  "$(git rev-parse HEAD 2>/dev/null || echo unknown)" "$(git status --porcelain 2>/dev/null | grep -c . || true)" <<'EOF'
+import json, math, os, platform, sys
+rows_tsv, out, total, build, R, RS, lat, quick, stamp, cpu, commit, dirty = sys.argv[1:13]
+def num(s):
+    try:
+        x = float(s)
+        return None if math.isnan(x) else x
+    except ValueError:
+        return None
+order = ["step.", "latency.", "rtt.", "throughput.", "gen.", "rss."]  # the order of the issue
+rows = []
+for line in open(rows_tsv):
+    f = line.rstrip("\n").split("\t")
+    key, fig, val, anc, aval, unit, nv, na, vs, avs, note = f
+    val, aval = num(val), num(aval)
+    rows.append({"key": key, "figure": fig, "value": val, "anchor": anc, "anchor_value": aval,
+                 "ratio": val / aval if val is not None and aval else None, "unit": unit,
+                 "runs": int(nv), "anchor_runs": int(na),
+                 "values": [float(x) for x in vs.split(",") if x],
+                 "anchor_values": [float(x) for x in avs.split(",") if x], "note": note})
+def g(x):
+    if x is None: return "n/a"
+    if x == 0: return "0"
+    a = abs(x)
+    return f"{x:.3g}" if a < 1000 else f"{x:.0f}"
+hdr = ["figure", "value", "anchor", "anchor value", "ratio", "unit", "runs"]
+tab = [[r["figure"], g(r["value"]), r["anchor"], g(r["anchor_value"]), g(r["ratio"]), r["unit"],
+        str(r["runs"]) if r["runs"] == r["anchor_runs"] else f'{r["runs"]}/{r["anchor_runs"]}'] for r in rows]
+rows.sort(key=lambda r: next(i for i, p in enumerate(order) if r["key"].startswith(p)))
+tab = [[r["figure"], g(r["value"]), r["anchor"], g(r["anchor_value"]), g(r["ratio"]), r["unit"],
+        str(r["runs"]) if r["runs"] == r["anchor_runs"] else f'{r["runs"]}/{r["anchor_runs"]}'] for r in rows]
+w = [max(len(h), *(len(t[i]) for t in tab)) for i, h in enumerate(hdr)]
+right = {1, 3, 4, 6}
+def fmt(cells): return " | ".join(c.rjust(w[i]) if i in right else c.ljust(w[i]) for i, c in enumerate(cells))
+print(fmt(hdr))
+print("-+-".join("-" * x for x in w))
+for t in tab: print(fmt(t))
+u = platform.uname()
+doc = {"format": "smartbeam-bench", "version": 1, "date": stamp, "quick": quick == "1",
+       "machine": {"host": u.node, "kernel": u.release, "cpu": cpu, "cpus": os.cpu_count(),
+                   "loadavg_at_end": open("/proc/loadavg").read().split()[:3]},
+       "source": {"commit": commit, "uncommitted_files": int(dirty or 0)},
+       "settings": {"repeats": int(R), "repeats_cheap": int(RS), "latency_seconds": int(lat)},
+       "build_wall_s": float(build), "total_wall_s": float(total), "rows": rows}
+with open(out, "w") as fh:
+    json.dump(doc, fh, indent=1)
+    fh.write("\n")
+EOF
+echo "runs: per row (value/anchor when they differ); every figure is the median over its runs"
+echo "ratio = value / anchor value. Build $build_s s; total $total_s s (budget $budget s). JSON: $out"
+log "done"
