@@ -25,6 +25,7 @@
 #include <getopt.h>
 #include <stdint.h>
 #include <math.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,7 +51,7 @@ typedef struct options {
   const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
   bool per_sample, realtime, mlock, free_run;
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
-  int fault_after, rt_priority, cpu, dma_latency_us;
+  int fault_after, rt_priority, io_priority, cpu, dma_latency_us;
   long periods;
   bool quiet, latency_report;
 } options_t;
@@ -83,6 +84,9 @@ static void usage(FILE *f) {
           "      --safe-volts V        safe output per actuator [V] (default 0)\n"
           "      --max-abs-y V         reject a period with any |y| above V (default 1e4)\n"
           "      --rt-priority P       SCHED_FIFO priority of the control loop (1..99)\n"
+          "      --io-priority P       SCHED_FIFO priority of the I/O thread that receives the data and\n"
+          "                            publishes the commands, 0 = normal (default: P - 1 with\n"
+          "                            --rt-priority, else normal)\n"
           "      --mlock               lock all memory (mlockall)\n"
           "      --cpu N               pin the control loop to CPU N\n"
           "      --cpu-dma-latency US  hold /dev/cpu_dma_latency at US (0: no deep idle states)\n"
@@ -115,9 +119,9 @@ static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
                    .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
-                   .rt_priority = 0, .cpu = -1, .dma_latency_us = -1};
+                   .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
-         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC };
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -130,7 +134,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
-      {"sync", required_argument, 0, O_SYNC}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -177,6 +181,9 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_PRIO:
         if (parse_long(optarg, &l) || l < 1 || l > 99) { fprintf(stderr, "beamctl: --rt-priority %s: expected 1..99\n", optarg); return 2; }
         o->rt_priority = (int)l; break;
+      case O_IOPRIO:
+        if (parse_long(optarg, &l) || l < 0 || l > 99) { fprintf(stderr, "beamctl: --io-priority %s: expected 0..99\n", optarg); return 2; }
+        o->io_priority = (int)l; break;
       case O_MLOCK: o->mlock = true; break;
       case O_CPU:
         if (parse_long(optarg, &l) || l < 0 || l > 1023) { fprintf(stderr, "beamctl: --cpu %s: expected 0..1023\n", optarg); return 2; }
@@ -334,7 +341,7 @@ static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
 /* Wake-up latency histogram (realtime clock): 1 us bins up to 20 ms, the last bin overflow. */
 #define LAT_BINS 20001
 static uint32_t g_lat_hist[LAT_BINS];
-static int64_t g_lat_count, g_lat_max_ns, g_lat_late, g_lat_late_ns = INT64_MAX;
+static int64_t g_lat_count, g_lat_max_ns, g_lat_late, g_lat_late_ns = INT64_MAX, g_lat_skipped;
 static void lat_record(int64_t ns) {
   if (ns > g_lat_late_ns) g_lat_late++; /* a deadline miss: woke too late to answer this period */
   if (ns < 0) ns = 0;
@@ -389,6 +396,12 @@ static void run_realtime(void) {
     const int64_t lat = rt_now_ns() - target;
     lat_record(lat);
     const int32_t latency = (int32_t)(lat < INT32_MAX ? lat : INT32_MAX);
+    if (lat >= tau) { /* woke a whole period or more late: skip the wake-ups already past rather
+                         than run them back to back (as cyclictest does); counted */
+      const int64_t skip = lat / tau;
+      k += skip;
+      g_lat_skipped += skip;
+    }
     bool have = false;
     while (ctl_io_pop_input(S.io, &in)) {  /* keep the newest period that arrived */
       if (in.period >= 0) {
@@ -471,15 +484,26 @@ int main(int argc, char **argv) {
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .in_scale = o->in_scale};
+  /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
+   * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
+   * takes the I/O priority while ctl_io_create starts the I/O thread (and LCM's receive thread),
+   * then its own. */
+  const int io_prio = o->io_priority >= 0 ? o->io_priority : (o->rt_priority > 1 ? o->rt_priority - 1 : 0);
+  if (io_prio > 0) {
+    if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: I/O thread: %s\n", msg);
+    else if (!o->quiet) fprintf(stderr, "beamctl: I/O thread: %s\n", msg);
+  }
   S.io = ctl_io_create(&ioc, err, sizeof err);
   if (!S.io) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
   }
-  /* the I/O thread keeps the default policy; only this (control) thread is made real-time */
   if (o->rt_priority > 0) {
     if (rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
-    else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
+    else if (!o->quiet) fprintf(stderr, "beamctl: control loop: %s\n", msg);
+  } else if (io_prio > 0) {
+    const struct sched_param sp = {.sched_priority = 0};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); /* the loop itself stays normal */
   }
   if (o->cpu >= 0) {
     if (rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
@@ -507,9 +531,9 @@ int main(int argc, char **argv) {
   ctl_io_get_counters(S.io, &c);
   if (o->latency_report && g_lat_count > 0)
     printf("wake-up latency over %lld periods [us]: p50 %.1f p90 %.1f p99 %.1f p99.9 %.1f max %.1f; "
-           "deadline misses (later than tau - offset) %lld\n",
+           "deadline misses (later than tau - offset) %lld, wake-ups skipped (a period or more late) %lld\n",
            (long long)g_lat_count, lat_percentile_us(0.5), lat_percentile_us(0.9), lat_percentile_us(0.99),
-           lat_percentile_us(0.999), g_lat_max_ns / 1e3, (long long)g_lat_late);
+           lat_percentile_us(0.999), g_lat_max_ns / 1e3, (long long)g_lat_late, (long long)g_lat_skipped);
   ctl_io_destroy(S.io);
   if (!o->quiet)
     fprintf(stderr,

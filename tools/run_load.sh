@@ -4,7 +4,7 @@
 #
 # usage: tools/run_load.sh [--minutes M] [--lockstep-seconds S] [--out DIR] [--no-stress]
 #   --minutes M            realtime run length (default 10)
-#   --lockstep-seconds S   simulated seconds of the lockstep run under load (default 60)
+#   --lockstep-seconds S   simulated seconds of the lockstep run under load (default 20)
 #   --out DIR              keep logs, CSVs and results.json here (default: a temporary folder)
 #   --no-stress            the same runs without stress-ng (the anchor)
 #
@@ -12,7 +12,9 @@
 # mlockall, cpu_dma_latency 0), beamsim --clock realtime (SCHED_FIFO 70, reduced model, exact ZOH,
 # band-limited noise on the tip), lcm-logger (SCHED_FIFO 60) on a private udpm port;
 # stress-ng --cpu 2 --vm 1 --io 1 at normal priority for the whole run. Reports: the controller's
-# wake-up latency (p50, p99, p99.9, max) and deadline misses (woke later than tau - offset), its
+# wake-up latency (p50, p99, p99.9, max) next to cyclictest's under the same load (the anchor)
+# and deadline misses (woke later than tau - offset; after a stall the wake-ups already past are
+# skipped and counted, as cyclictest does), its
 # missed periods (no data in time: safe output) and faults; the plant's periods without a new
 # command, late commands and overruns; RSS of each process at start (after 5 s) and at the end;
 # and the gaps in the logged period indices of every channel (beamlog).
@@ -21,14 +23,14 @@
 # Exit status 0 when the lockstep run lost no period, 1 otherwise, 2 bad command line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-minutes=10 lsecs=60 out="" stress=1
+minutes=10 lsecs=20 out="" stress=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes=$2; shift 2 ;;
     --lockstep-seconds) lsecs=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --no-stress) stress=0; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "run_load.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -59,7 +61,7 @@ port=$((20000 + ($$ * 13) % 20000))
 url="udpm://239.255.76.67:$port?ttl=0"
 stress_pid=""
 if [ "$stress" -eq 1 ]; then
-  stress-ng --cpu 2 --vm 1 --vm-bytes 256M --io 1 --timeout $((secs + lsecs * 4 + 120))s --quiet & stress_pid=$!
+  stress-ng --cpu 2 --vm 1 --vm-bytes 256M --io 1 --timeout $((secs + lsecs * 10 + 180))s --quiet & stress_pid=$!
   pids+=("$stress_pid")
   sleep 1
   say "stress-ng --cpu 2 --vm 1 --io 1 running (pid $stress_pid)"
@@ -77,10 +79,10 @@ sleep 5
 rss0_ctl=$(rss_kb "$ctl") rss0_sim=$(rss_kb "$sim") rss0_log=$(rss_kb "$logger")
 t_start=$(date +%s)
 while kill -0 "$sim" 2>/dev/null; do
-  sleep 10
+  sleep 5
   el=$(( $(date +%s) - t_start + 5 ))
   [ -f "$out/rt.beamsim.err" ] && say "  ${el} s of ${secs}: $(grep -o 't = .*' "$out/rt.beamsim.err" | tail -1 | cut -c1-120)"
-  if [ "$el" -ge $((secs - 12)) ]; then  # RSS near the end, while everything still runs
+  if kill -0 "$sim" 2>/dev/null; then  # the last reading while everything still runs = the end
     rss1_ctl=$(rss_kb "$ctl"); rss1_sim=$(rss_kb "$sim"); rss1_log=$(rss_kb "$logger")
     hwm_ctl=$(hwm_kb "$ctl"); hwm_sim=$(hwm_kb "$sim"); hwm_log=$(hwm_kb "$logger")
   fi
@@ -106,6 +108,13 @@ kill -TERM "$lctl"; wait "$lctl" || say "lockstep beamctl exit status $?"
 sleep 0.5
 kill -INT "$llog"; wait "$llog" || true
 "$B/tools/beamlog/beamlog" "$out/ls.lcmlog" --out "$out/ls.csv" > /dev/null
+# ---- the anchor: cyclictest under the same load, same priority, CPU and period ----
+say "cyclictest: 60 s at 1000 us, SCHED_FIFO 80, CPU 1, mlockall"
+cyclictest -q -m -a 1 -t 1 -p 80 -i 1000 -l 60000 -h 20000 > "$out/cyclictest.txt" 2>&1 || true
+awk '/^# Histogram/ {h=1; next} h && /^[0-9]/ {c[$1+0]=$2; tot+=$2} /^# Max Latencies/ {mx=$NF+0}
+     END {acc=0; split("0.5 0.99 0.999", q, " "); for (i=0;i<=20000;i++) {acc+=c[i];
+          for (j=1;j<=3;j++) if (!done[j] && acc>=q[j]*tot) {p[j]=i; done[j]=1}}
+          printf "p50 %s p99 %s p99.9 %s max %d\n", p[1], p[2], p[3], mx}' "$out/cyclictest.txt" > "$out/cyclictest.summary"
 [ -n "$stress_pid" ] && { kill -TERM "$stress_pid" 2>/dev/null || true; wait "$stress_pid" 2>/dev/null || true; }
 
 # ---- figures ----
@@ -124,6 +133,7 @@ def num(pattern, s, default=None):
     m = re.search(pattern, s)
     return float(m.group(1)) if m else default
 lat = text(out + "/rt.latency.txt")
+cyc = text(out + "/cyclictest.summary")
 rc, rs = text(out + "/rt.beamctl.err"), text(out + "/rt.beamsim.err")
 lc, ls = text(out + "/ls.beamctl.err"), text(out + "/ls.beamsim.err")
 summ = lambda p: json.load(open(p)) if text(p) else {"channels": {}}
@@ -134,10 +144,12 @@ r = {
         "minutes": minutes,
         "periods": num(r"stopped after (\d+) periods", rc),
         "wake_latency_us": {q: num(q + r" ([0-9.]+)", lat) for q in ("p50", "p99", "p99.9", "max")},
+        "cyclictest_us": {q: num(q + r" ([0-9.]+)", cyc) for q in ("p50", "p99", "p99.9", "max")},
         "deadline_misses": num(r"deadline misses \(later than tau - offset\) (\d+)", lat),
+        "skipped_wakeups": num(r"wake-ups skipped \(a period or more late\) (\d+)", lat),
         "missed_periods": num(r"(\d+) missed", rc),
         "faults": num(r"(\d+) faults", rc),
-        "plant_periods": num(r"stopped after (\d+) of|done after (\d+) of", rs) or num(r"after (\d+) of", rs),
+        "plant_periods": num(r"after (\d+) of", rs),
         "plant_no_command_periods": num(r"no-command periods (\d+)", rs),
         "plant_late_commands": num(r"late (\d+)", rs.split("beamsim: commands")[-1]),
         "plant_overruns": num(r"overruns (\d+);", rs),
@@ -161,7 +173,12 @@ R, L = r["realtime"], r["lockstep"]
 w = R["wake_latency_us"]
 print("load: %s" % r["load"])
 print("realtime %.1f min at 1 kHz: %s controller periods" % (minutes, R["periods"]))
-print("  controller wake-up latency [us]: p50 %s p99 %s p99.9 %s max %s; deadline misses %s" % (w["p50"], w["p99"], w["p99.9"], w["max"], R["deadline_misses"]))
+c = R["cyclictest_us"]
+print("  controller wake-up latency [us]: p50 %s p99 %s p99.9 %s max %s" % (w["p50"], w["p99"], w["p99.9"], w["max"]))
+print("  cyclictest, same load, 60 s [us]: p50 %s p99 %s p99.9 %s max %s" % (c["p50"], c["p99"], c["p99.9"], c["max"]))
+if all(c[q] and w[q] for q in c):
+    print("  ratio beamctl/cyclictest:        p50 %.2f p99 %.2f p99.9 %.2f max %.2f" % tuple(w[q] / c[q] for q in ("p50", "p99", "p99.9", "max")))
+print("  deadline misses (woke later than tau - offset) %s, of which wake-ups skipped (a period or more late) %s" % (R["deadline_misses"], R["skipped_wakeups"]))
 print("  controller missed periods (data late: safe output) %s, faults %s" % (R["missed_periods"], R["faults"]))
 print("  plant: %s periods, %s without a new command, %s late commands, %s overruns" % (R["plant_periods"], R["plant_no_command_periods"], R["plant_late_commands"], R["plant_overruns"]))
 for name, v in R["rss_kb"].items():

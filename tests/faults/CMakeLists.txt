@@ -5,13 +5,17 @@ set(_progs $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim> 
 # kill -9 of the plant, of the controller, of both over shm; SIGTERM of both (realtime, 1 kHz)
 foreach(scenario IN ITEMS plant ctl shm)
   add_test(NAME faults.kill.${scenario} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_kill.sh ${_progs} ${scenario})
-  # realtime runs: not two at once on a 2-core machine
-  set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RESOURCE_LOCK realtime_cpu)
+  # realtime runs with log-time checks: alone, not beside the rest of the suite on 2 cores
+  set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 endforeach()
 
-# valgrind memcheck of beamgen, beamctl (udpm and shm), beamsim and beamlog on short closed loops
-add_test(NAME faults.valgrind COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_valgrind.sh ${_progs})
-set_tests_properties(faults.valgrind PROPERTIES TIMEOUT 600)
+# valgrind memcheck of beamgen, beamctl (udpm and shm), beamsim and beamlog on short closed loops.
+# Not in the sanitizer build: valgrind cannot run ASan binaries (the ASan build checks the same
+# runs its own way).
+if(NOT SMARTBEAM_SANITIZE)
+  add_test(NAME faults.valgrind COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_valgrind.sh ${_progs})
+  set_tests_properties(faults.valgrind PROPERTIES TIMEOUT 600)
+endif()
 
 # refusals: URLs, channels, limits, hostile gain tables and models (nothing published); clamping
 # by the controller and by the plant
@@ -21,4 +25,5 @@ set_tests_properties(faults.refusals PROPERTIES TIMEOUT 180)
 # the lockstep loop loses no period while stress-ng loads both cores (the 10-minute realtime
 # version: tools/run_load.sh)
 add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})
-set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RESOURCE_LOCK realtime_cpu)
+# alone: its stress-ng would disturb every other test
+set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)

@@ -30,7 +30,9 @@ case $SCEN in
   gone)     args=(--integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3) ;;
   *) echo "unknown scenario $SCEN"; exit 2 ;;
 esac
-timeout 60 "$FAKE" "$MODEL" "$url" "$SCEN" "$work/ready" > "$work/fake.out" 2>&1 &
+# the receiver asks for a 4 MiB socket buffer (udpm): descheduled on a busy machine, it loses nothing
+furl=$url; [ "$TRANSPORT" = shm ] || furl="$url&recv_buf_size=4194304"
+timeout 60 "$FAKE" "$MODEL" "$furl" "$SCEN" "$work/ready" > "$work/fake.out" 2>&1 &
 fake=$!
 for _ in $(seq 100); do [ -e "$work/ready" ] && break; sleep 0.05; done
 [ -e "$work/ready" ] || { echo "FAIL: fake_ctl did not start"; cat "$work/fake.out"; exit 1; }
