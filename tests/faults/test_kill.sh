@@ -10,18 +10,9 @@
 set -u
 GEN=$1 CTL=$2 SIM=$3 LOG=$4 SCEN=$5
 here=$(cd "$(dirname "$0")" && pwd)
-work=$(mktemp -d)
+. "$here/lib.sh" 7
 name=kill$$
-port=$((20000 + ($$ * 7) % 20000))
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -f "/dev/shm/smartbeam.$name"
-  if [ -n "${KEEP:-}" ]; then echo "kept $work"; else rm -rf "$work"; fi
-}
-trap cleanup EXIT
-trap 'exit 1' INT TERM
+shm_name=$name
 fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- $f"; tail -5 "$f"; }; done; exit 1; }
 
 "$GEN" --out "$work/g" -q || fail "beamgen"

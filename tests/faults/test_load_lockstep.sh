@@ -8,13 +8,7 @@
 # usage: test_load_lockstep.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG
 set -u
 GEN=$1 CTL=$2 SIM=$3 LOG=$4
-work=$(mktemp -d)
-port=$((20000 + ($$ * 17) % 20000))
-url="udpm://239.255.76.67:$port?ttl=0"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-trap 'exit 1' INT TERM
+. "$(dirname "$0")/lib.sh" 17
 fail() { echo "FAIL: $*"; tail -3 "$work"/*.err; exit 1; }
 command -v stress-ng > /dev/null || fail "stress-ng is not installed (tools/install_deps.sh installs it)"
 

@@ -8,13 +8,7 @@
 # usage: test_refusals.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG
 set -u
 GEN=$1 CTL=$2 SIM=$3 LOG=$4
-work=$(mktemp -d)
-port=$((20000 + ($$ * 19) % 20000))
-url="udpm://239.255.76.67:$port?ttl=0"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-trap 'exit 1' INT TERM
+. "$(dirname "$0")/lib.sh" 19
 pass=0 fail=0
 ok() { echo "  ok    $*"; pass=$((pass + 1)); }
 bad() { echo "  FAIL  $*"; fail=$((fail + 1)); }

@@ -7,13 +7,7 @@
 # usage: test_valgrind.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG
 set -u
 GEN=$1 CTL=$2 SIM=$3 LOG=$4
-work=$(mktemp -d)
-port=$((20000 + ($$ * 11) % 20000))
-url="udpm://239.255.76.67:$port?ttl=0"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-trap 'exit 1' INT TERM
+. "$(dirname "$0")/lib.sh" 11
 VG=(valgrind --suppressions="$(dirname "$0")/lcm.supp" --error-exitcode=99 --leak-check=full --show-leak-kinds=definite,indirect
     --errors-for-leak-kinds=definite,indirect --track-origins=yes --num-callers=30)
 failed=0
@@ -45,7 +39,7 @@ sleep 0.3
 kill -INT "$logger"; wait "$logger" 2>/dev/null
 
 # beamctl under valgrind over shared memory (its control thread decodes straight from the ring)
-shm=vg$$
+shm=vg$$; shm_name=$shm
 "${VG[@]}" --log-file="$work/vg.beamctl.shm" "$CTL" --gains "$work/g/gains.json" --url "shm://$shm" --timeout 10 -q & ctl=$!; pids+=("$ctl")
 "$SIM" -f "$work/g/model.json" --url "shm://$shm" --duration 0.2 --model reduced --start-timeout 120 --cmd-timeout 2 --retries 10 -q \
   || { echo "  FAIL  beamsim (native) over shm with beamctl under valgrind: exit $?"; failed=1; }
