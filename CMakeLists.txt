@@ -24,6 +24,16 @@ if(SMARTBEAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer harnesses (tests/fuzz, tools/run_fuzz.sh): clang only. Everything is built with
+# coverage instrumentation, ASan and UBSan; the harnesses link libFuzzer.
+option(SMARTBEAM_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
+if(SMARTBEAM_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang" OR NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SMARTBEAM_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 include(GNUInstallDirs)
 find_package(PkgConfig REQUIRED)

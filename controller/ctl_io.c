@@ -1,5 +1,6 @@
 #define _GNU_SOURCE
 #include "ctl_io.h"
+#include "ctl_decode.h"
 
 #include <errno.h>
 #include <math.h>
@@ -50,7 +51,7 @@ struct ctl_io {
 /* Decodes a sensor_batch_t straight into a ctl_in_t, allocating nothing (the generated decoder
  * mallocs the volts array): the same wire format, read with LCM's own coretypes primitives.
  * Returns 0 for a valid batch or start request of the expected shape, -1 otherwise. */
-static int decode_batch(const void *buf, int len, int N, int p, double in_scale, ctl_in_t *in) {
+int ctl_decode_batch(const void *buf, int len, int N, int p, double in_scale, ctl_in_t *in) {
   int pos = 0, n;
   int64_t hash, utime, period, first, t0;
   int16_t schema, nsamples, nchannels;
@@ -97,7 +98,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
   (void)channel;
   ctl_io_t *io = user;
   ctl_in_t *in = &io->assembling; /* batch mode does not use the assembler: reuse its storage */
-  if (decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, in) != 0) {
+  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -109,7 +110,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
 static void on_batch_direct(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
-  if (decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, &io->rt_in) != 0) {
+  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, &io->rt_in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -117,20 +118,30 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
   if (!sb_ring_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
 }
 
+int ctl_decode_sample(const void *buf, int len, int p, smartbeam_sensor_sample_t *msg) {
+  /* the generated decoder allocates volts before it reads them: a message cut short in the
+     array fails with the array allocated. Zeroed first, the cleanup frees it (or nothing). */
+  memset(msg, 0, sizeof *msg);
+  if (smartbeam_sensor_sample_t_decode(buf, 0, len, msg) < 0) {
+    smartbeam_sensor_sample_t_decode_cleanup(msg);
+    return -1;
+  }
+  if (msg->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg->nchannels != p || msg->sample < 0) {
+    smartbeam_sensor_sample_t_decode_cleanup(msg);
+    return -1;
+  }
+  return 0;
+}
+
 static void on_sample(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
   smartbeam_sensor_sample_t msg;
-  if (smartbeam_sensor_sample_t_decode(data, 0, (int)len, &msg) < 0) {
+  if (ctl_decode_sample(data, (int)len, io->cfg.p, &msg) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
   const int N = io->cfg.N, p = io->cfg.p;
-  if (msg.schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg.nchannels != p || msg.sample < 0) {
-    atomic_fetch_add(&io->rejected_msgs, 1);
-    smartbeam_sensor_sample_t_decode_cleanup(&msg);
-    return;
-  }
   const int64_t per = msg.sample / N;
   const int j = (int)(msg.sample % N);
   if (per < io->next_period) {

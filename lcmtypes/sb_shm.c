@@ -42,6 +42,8 @@ typedef struct sub {
   uint64_t cursor;
   sb_tp_handler_t handler;
   void *user;
+  char name[sizeof(((shm_chan_t *)0)->name)]; /* handed to the handler: the segment's copy is
+                                                 shared memory, not sure to be NUL-terminated */
 } sub_t;
 
 struct sb_shm {
@@ -221,7 +223,9 @@ int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *
     snprintf(err, errlen, "%s: channel table full (%d channels)", s->path, SB_SHM_CHANNELS);
     return -1;
   }
-  s->subs[s->nsubs++] = (sub_t){.chan = c, .cursor = atomic_load(&s->h->chan[c].head), .handler = h, .user = user};
+  sub_t *sub = &s->subs[s->nsubs++];
+  *sub = (sub_t){.chan = c, .cursor = atomic_load(&s->h->chan[c].head), .handler = h, .user = user};
+  snprintf(sub->name, sizeof sub->name, "%s", channel);
   return 0;
 }
 
@@ -266,7 +270,7 @@ static int poll_rings(sb_shm_t *s) {
         }
         sub->cursor++;
         atomic_fetch_add(&s->received, 1);
-        sub->handler(s->h->chan[sub->chan].name, s->copy, len, sub->user);
+        sub->handler(sub->name, s->copy, len, sub->user);
         handled++;
       } else if (seq > want && (seq & 1) == 0) {  /* a ring behind: jump to the oldest still there */
         const uint64_t head = atomic_load(&s->h->chan[sub->chan].head);

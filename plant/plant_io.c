@@ -65,31 +65,41 @@ void plant_sleep_until(int64_t t_ns, const volatile int *stop) {
     if (stop && *stop) return;
 }
 
+int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
+  if (m < 0 || m > PLANT_MAX_M || len > 65536) return -1;
+  /* the generated decoder allocates volts before it reads them: a message cut short in the
+     array fails with the array allocated. Zeroed first, the cleanup frees it (or nothing). */
+  smartbeam_actuator_cmd_t msg = {0};
+  if (smartbeam_actuator_cmd_t_decode(data, 0, (int)len, &msg) < 0) {
+    smartbeam_actuator_cmd_t_decode_cleanup(&msg);
+    return -1;
+  }
+  bool ok = msg.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && msg.nchannels == m && msg.period >= 0;
+  for (int i = 0; ok && i < msg.nchannels; ++i) ok = isfinite(msg.volts[i]);
+  if (ok) {
+    *cmd = (plant_cmd_t){.period = msg.period, .answers = msg.answers, .flags = msg.flags, .n = msg.nchannels};
+    for (int i = 0; i < msg.nchannels; ++i) cmd->volts[i] = msg.volts[i];
+  }
+  smartbeam_actuator_cmd_t_decode_cleanup(&msg);
+  return ok ? 0 : -1;
+}
+
 static void on_cmd(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   plant_io_t *io = user;
   const int64_t arrival = plant_now_ns();
-  smartbeam_actuator_cmd_t msg;
-  if (len > 65536 || smartbeam_actuator_cmd_t_decode(data, 0, (int)len, &msg) < 0) {
+  plant_cmd_t c;
+  if (plant_io_decode_cmd(data, len, io->cfg.m, &c) != 0) {
     atomic_fetch_add(&io->rejected, 1);
     return;
   }
-  bool ok = msg.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && msg.nchannels == io->cfg.m && msg.period >= 0;
-  for (int i = 0; ok && i < msg.nchannels; ++i) ok = isfinite(msg.volts[i]);
-  if (!ok) {
-    atomic_fetch_add(&io->rejected, 1);
+  c.arrival_ns = arrival;
+  if (sb_ring_push(&io->cmdq, &c)) {
+    atomic_fetch_add(&io->received, 1);
+    sem_post(&io->cmd_ready);
   } else {
-    plant_cmd_t c = {.period = msg.period, .answers = msg.answers, .arrival_ns = arrival, .flags = msg.flags,
-                     .n = msg.nchannels};
-    for (int i = 0; i < msg.nchannels; ++i) c.volts[i] = msg.volts[i];
-    if (sb_ring_push(&io->cmdq, &c)) {
-      atomic_fetch_add(&io->received, 1);
-      sem_post(&io->cmd_ready);
-    } else {
-      atomic_fetch_add(&io->in_overflow, 1);
-    }
+    atomic_fetch_add(&io->in_overflow, 1);
   }
-  smartbeam_actuator_cmd_t_decode_cleanup(&msg);
 }
 
 static void drain_outputs(plant_io_t *io) {

@@ -78,6 +78,11 @@ bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd);
 bool plant_io_flush(plant_io_t *io, int64_t timeout_ns);
 void plant_io_get_counters(plant_io_t *io, plant_io_counters_t *c);
 
+/* Decodes and validates one actuator_cmd_t as the I/O thread does for every message received:
+ * at most 64 KiB, the schema, exactly m channels (0 <= m <= PLANT_MAX_M), period >= 0, finite
+ * volts. 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
+int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd);
+
 /* CLOCK_MONOTONIC [ns] and CLOCK_REALTIME [us] (LCM utime). */
 int64_t plant_now_ns(void);
 int64_t plant_utime(void);

@@ -211,20 +211,22 @@ Material read_material(Reader &r, const std::string &key, bool piezo) {
 }  // namespace
 
 Config load_config(const std::string &path, const std::vector<std::string> &overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open configuration file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return load_config_text(ss.str(), path, overrides);
+}
+
+Config load_config_text(std::string_view text, const std::string &path, const std::vector<std::string> &overrides) {
   Config c;
   c.file = path;
   toml::table root;
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw ConfigError(path + ": cannot open configuration file");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    try {
-      root = toml::parse(std::string_view(ss.str()), std::string_view(path));
-    } catch (const toml::parse_error &e) {
-      throw ConfigError(path + ": line " + std::to_string(e.source().begin.line) + ": " +
-                        std::string(e.description()));
-    }
+  try {
+    root = toml::parse(text, std::string_view(path));
+  } catch (const toml::parse_error &e) {
+    throw ConfigError(path + ": line " + std::to_string(e.source().begin.line) + ": " +
+                      std::string(e.description()));
   }
   for (const auto &ov : overrides) apply_override(root, path, ov);
   {

@@ -5,6 +5,7 @@
 #include <complex>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fe.hpp"
@@ -63,6 +64,9 @@ struct Config {
 // Loads and validates; `overrides` are "dotted.key=value" strings applied before validation
 // (value in TOML syntax; a bare word is taken as a string). Throws ConfigError.
 Config load_config(const std::string &path, const std::vector<std::string> &overrides);
+// The same from the text of a configuration; `path` names it in messages and in Config::file.
+Config load_config_text(std::string_view text, const std::string &path,
+                        const std::vector<std::string> &overrides);
 
 // Location of the shipped default configuration (installed or in the source tree).
 std::string default_config_path(const char *argv0);

@@ -92,6 +92,19 @@ static void track_period(chan_t *c, int64_t period) {
   c->have_period = 1;
 }
 
+/* 1 if the sensor_batch_t in data can hold the nvalues it announces. The generated decoder
+ * allocates nvalues doubles, then LCM's coretypes compare 8 * nvalues with the bytes left in an
+ * int: a large nvalues wraps past that check and the copy runs off the end of the message. */
+static int batch_fits(const void *data, int len) {
+  enum { AT = 8 + 2 + 8 + 8 + 8 + 8 + 4 + 2 + 2 }; /* fingerprint, schema .. nchannels */
+  if (len < AT + 4) return 0;
+  const uint8_t *b = (const uint8_t *)data + AT;
+  const int32_t n = (int32_t)((uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3]);
+  return n >= 0 && (int64_t)n * 8 <= len - (AT + 4);
+}
+
+/* A failed decode may leave arrays allocated (the generated decoders allocate each array before
+ * reading it): every message starts zeroed and is cleaned up either way. */
 static void handle(const lcm_eventlog_event_t *ev) {
   chan_t *c = channel(ev->channel);
   if (!c) return;
@@ -104,8 +117,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
   const int64_t ts = ev->timestamp;
   switch (k) {
     case K_BATCH: {
-      smartbeam_sensor_batch_t m;
-      if (smartbeam_sensor_batch_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      smartbeam_sensor_batch_t m = {0};
+      if (!batch_fits(ev->data, ev->datalen) || smartbeam_sensor_batch_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        smartbeam_sensor_batch_t_decode_cleanup(&m);
+        c->undecodable++;
+        return;
+      }
       if (m.nsamples == 0 || m.nchannels == 0) {  /* a start request carries no samples */
         smartbeam_sensor_batch_t_decode_cleanup(&m);
         break;
@@ -128,8 +145,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
       break;
     }
     case K_SAMPLE: {
-      smartbeam_sensor_sample_t m;
-      if (smartbeam_sensor_sample_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      smartbeam_sensor_sample_t m = {0};
+      if (smartbeam_sensor_sample_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        smartbeam_sensor_sample_t_decode_cleanup(&m);
+        c->undecodable++;
+        return;
+      }
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);
@@ -144,8 +165,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
       break;
     }
     case K_CMD: {
-      smartbeam_actuator_cmd_t m;
-      if (smartbeam_actuator_cmd_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      smartbeam_actuator_cmd_t m = {0};
+      if (smartbeam_actuator_cmd_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        smartbeam_actuator_cmd_t_decode_cleanup(&m);
+        c->undecodable++;
+        return;
+      }
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);
@@ -161,8 +186,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
       break;
     }
     case K_STATUS: {
-      smartbeam_controller_status_t m;
-      if (smartbeam_controller_status_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      smartbeam_controller_status_t m = {0};
+      if (smartbeam_controller_status_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        smartbeam_controller_status_t_decode_cleanup(&m);
+        c->undecodable++;
+        return;
+      }
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);
@@ -188,8 +217,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
       break;
     }
     case K_TRUTH: {
-      smartbeam_plant_truth_t m;
-      if (smartbeam_plant_truth_t_decode(ev->data, 0, ev->datalen, &m) < 0) { c->undecodable++; return; }
+      smartbeam_plant_truth_t m = {0};
+      if (smartbeam_plant_truth_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
+        smartbeam_plant_truth_t_decode_cleanup(&m);
+        c->undecodable++;
+        return;
+      }
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);

@@ -1,0 +1,65 @@
+/*
+ * Harness: the controller's per-sample input path, the handler beamctl runs for every
+ * sensor_sample_t: ctl_decode_sample (decode and checks) then the assembly of samples into
+ * periods (duplicates, stale samples, abandoned periods). The controller's I/O module is
+ * compiled into this harness so that its handler runs on a context set up as ctl_io_create
+ * does, minus the transport and the thread.
+ * Input: byte 0 gives N - 1 (mod 64: 1..64 samples per period), byte 1 p - 1 (mod 8: 1..8
+ * channels), then messages, each a 2-byte big-endian length and that many bytes.
+ * Verdict: accepted when there is at least one message and none was rejected.
+ */
+#include "ctl_io.c"
+
+#include "fuzz_common.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+  static ctl_io_t *io;
+  if (!io) {
+    io = calloc(1, sizeof *io);
+    if (!io || sem_init(&io->in_ready, 0, 0) != 0) abort();
+  }
+  if (size < 2) return 0;
+  const int N = data[0] % MROF_MAX_SAMPLES + 1, p = data[1] % MROF_MAX_P + 1;
+  /* the state ctl_io_create leaves (calloc), for this configuration */
+  memset(&io->assembling, 0, sizeof io->assembling);
+  io->have_mask = 0;
+  io->have_count = 0;
+  io->next_period = 0;
+  atomic_store(&io->rejected_msgs, 0);
+  atomic_store(&io->dropped_samples, 0);
+  atomic_store(&io->duplicate_samples, 0);
+  atomic_store(&io->stale_samples, 0);
+  atomic_store(&io->input_overflow, 0);
+  io->cfg = (ctl_io_config_t){.per_sample = true, .N = N, .p = p, .in_scale = 1.0};
+  sb_ring_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
+  while (sem_trywait(&io->in_ready) == 0) {
+  }
+
+  size_t pos = 2;
+  int messages = 0;
+  int64_t last_period = -1;
+  static ctl_in_t out;
+  while (pos + 2 <= size) {
+    const size_t len = (size_t)data[pos] << 8 | data[pos + 1];
+    pos += 2;
+    if (len > size - pos) break;
+    /* a copy of exactly len bytes, so that any over-read is caught */
+    uint8_t *msg = malloc(len ? len : 1);
+    if (!msg) abort();
+    memcpy(msg, data + pos, len);
+    on_sample("SENSORS", msg, len, io);
+    free(msg);
+    pos += len;
+    messages++;
+    while (sb_ring_pop(&io->inq, &out)) {
+      FUZZ_CHECK(sem_trywait(&io->in_ready) == 0);
+      FUZZ_CHECK(out.nvalues == N * p);
+      FUZZ_CHECK(out.period > last_period); /* periods are delivered once, in order */
+      last_period = out.period;
+    }
+  }
+  FUZZ_CHECK(atomic_load(&io->input_overflow) == 0);
+  FUZZ_CHECK(io->have_count >= 0 && io->have_count < N);
+  fuzz_verdict = messages > 0 && atomic_load(&io->rejected_msgs) == 0;
+  return 0;
+}
