@@ -45,6 +45,7 @@ case_ bad-choice         1 's/^structure = "mimo"/structure = "both"/' 'control.
 case_ patch-outside      1 's/^to_m = 0.40$/to_m = 0.44/'      'sensors[1].to_m|0.44|outside the beam'
 case_ patch-off-grid     1 's/^from_m = 0.04 /from_m = 0.041 /' 'actuators[0].from_m|0.041|element boundary'
 case_ patch-reversed     1 's/^to_m = 0.08$/to_m = 0.02/'      'actuators[0].to_m|0.02|greater than from_m'
+case_ patch-empty        1 's/^to_m = 0.08$/to_m = 0.0400000001/' 'actuators[0].to_m|covers no element'
 case_ patch-overlap      1 's/^from_m = 0.16 /from_m = 0.04 /; s/^to_m = 0.20$/to_m = 0.08/' "actuators[1].from_m|overlaps patch 'A1'"
 case_ siso-unknown-patch 1 's/^siso_sensor = "S1"/siso_sensor = "S9"/' 'control.siso_sensor|"S9"|names no patch'
 case_ N-below-nu         1 's/^samples_per_period = 10 /samples_per_period = 5 /; s/^structure = "mimo"/structure = "siso"/' 'sampling.samples_per_period = 5|observability index nu = 6'

@@ -4,6 +4,8 @@
 #    a udpm ttl above 0 is accepted with a warning (the data would leave the host);
 #  - hostile or broken gain tables and model files are refused (exit 1) before anything is
 #    published: a logger on the private port records no message from any of those attempts;
+#  - damaged LCM logs (crafted lengths that crash LCM's own reader, a cut-off event) are
+#    converted up to the damage by beamlog, which exits 1 naming the byte offset;
 #  - voltages are clamped on both sides: the controller to its --limit, the plant to its own.
 # usage: test_refusals.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG
 set -u
@@ -97,6 +99,26 @@ sleep 0.5
 kill -INT "$logger"; wait "$logger" 2>/dev/null
 events=$("$LOG" "$work/refusals.lcmlog" --out "$work/rcsv" 2>&1 | grep -oE "[0-9]+ events" | awk '{print $1}')
 [ "${events:-x}" = 0 ] && ok "the bus saw 0 messages from all the refused starts" || bad "the bus saw ${events:-?} messages from refused starts"
+
+echo "damaged logs (beamlog exit 1, naming the byte; the whole events before the damage converted):"
+/usr/bin/python3 - "$work" <<'EOF'
+import struct, sys
+w = sys.argv[1]
+def ev(n, ch, data):
+    return struct.pack(">IqqII", 0xEDA1DA01, n, 1000 + n, len(ch), len(data)) + ch + data
+good = ev(0, b"X", b"abc") + ev(1, b"Y", b"defg")
+open(w + "/huge.lcmlog", "wb").write(good + struct.pack(">IqqIi", 0xEDA1DA01, 2, 3, 1, 2 ** 31 - 1) + b"Z" * 51)
+open(w + "/negative.lcmlog", "wb").write(good + struct.pack(">IqqIi", 0xEDA1DA01, 2, 3, 1, -5) + b"Z")
+open(w + "/channel.lcmlog", "wb").write(good + struct.pack(">IqqiI", 0xEDA1DA01, 2, 3, -1, 1) + b"Z")
+open(w + "/cut.lcmlog", "wb").write(good + ev(2, b"Z", b"12345678")[:-3])
+EOF
+for f in huge negative channel cut; do
+  timeout 10 "$LOG" "$work/$f.lcmlog" --out "$work/log_$f" > /dev/null 2> "$work/err"; rc=$?
+  if [ "$rc" -eq 1 ] && grep -q "event at byte 65: .*converting the 2 whole events" "$work/err" \
+     && grep -q '"damaged_at_byte": 65' "$work/log_$f/summary.json" && grep -q '"events": 2' "$work/log_$f/summary.json"; then
+    ok "$f: $(cut -c1-150 "$work/err")"
+  else bad "$f: exit $rc: $(cat "$work/err")"; fi
+done
 
 echo "clamping on both sides (lockstep, 0.2 s, 10 N pulse):"
 run_loop() { # CTL_LIMIT SIM_LIMIT TAG

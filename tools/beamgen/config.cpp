@@ -190,6 +190,9 @@ std::vector<Patch> read_patches(Reader &r, const toml::table &root, const std::s
                   "not on an element boundary (element length " + std::to_string(l) + " m)");
     pt.first = static_cast<int>(std::lround(f));
     pt.last = static_cast<int>(std::lround(t)) - 1;
+    if (pt.last < pt.first) /* from_m and to_m round to the same boundary */
+      r.fail_node(p + ".to_m", r.need(p + ".to_m"),
+                  "patch covers no element (element length " + std::to_string(l) + " m)");
     for (const auto &q : out)
       if (q.name == pt.name) r.fail_node(p + ".name", r.need(p + ".name"), "duplicate name");
     out.push_back(pt);

@@ -4,7 +4,8 @@
  * channels (a DAQ's) decode too. Undecodable messages are counted, never fatal.
  *
  * usage: beamlog LOGFILE --out DIR
- * Exit status: 0 converted, 1 unreadable log or output directory, 2 bad command line.
+ * Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage are
+ * converted, and summary.json gives its byte offset) or output directory, 2 bad command line.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -21,6 +22,52 @@
 #include "smartbeam/lcmtypes/smartbeam_plant_truth_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+
+/* Walks the event framing of an LCM log the way LCM's reader does (resync on the magic word,
+ * then event number, timestamp, channel length, data length, channel, data) without trusting
+ * it: LCM 1.3's reader allocates a declared length + 1 in an int, so a crafted length crashes
+ * it. Returns how many events are whole; *bad_at is the byte offset of the first one that is not
+ * (-1: none), described in why. */
+static int64_t check_framing(const char *path, int64_t *bad_at, char *why, size_t whylen) {
+  *bad_at = -1;
+  FILE *f = fopen(path, "rb");
+  if (!f) return -1;
+  struct stat st;
+  if (fstat(fileno(f), &st) != 0) { fclose(f); return -1; }
+  const int64_t size = st.st_size;
+  int64_t events = 0;
+  uint32_t magic = 0;
+  int ch;
+  while ((ch = fgetc(f)) != EOF) {
+    magic = magic << 8 | (uint32_t)ch;
+    if (magic != 0xEDA1DA01u) continue;
+    const int64_t at = ftell(f) - 4;
+    uint8_t h[24];
+    if (fread(h, 1, sizeof h, f) != sizeof h) {
+      *bad_at = at;
+      snprintf(why, whylen, "event header cut off by the end of the file");
+      break;
+    }
+    const int32_t clen = (int32_t)((uint32_t)h[16] << 24 | (uint32_t)h[17] << 16 | (uint32_t)h[18] << 8 | h[19]);
+    const int32_t dlen = (int32_t)((uint32_t)h[20] << 24 | (uint32_t)h[21] << 16 | (uint32_t)h[22] << 8 | h[23]);
+    const int64_t left = size - (at + 28);
+    if (clen <= 0 || clen >= 1000) {
+      *bad_at = at;
+      snprintf(why, whylen, "channel length %" PRId32 " (expected 1..999)", clen);
+      break;
+    }
+    if (dlen < 0 || (int64_t)clen + dlen > left) {
+      *bad_at = at;
+      snprintf(why, whylen, "data length %" PRId32 " with %" PRId64 " bytes left in the file", dlen, left - clen);
+      break;
+    }
+    if (fseek(f, clen + (long)dlen, SEEK_CUR) != 0) break;
+    events++;
+    magic = 0;
+  }
+  fclose(f);
+  return events;
+}
 
 enum kind { K_UNKNOWN, K_BATCH, K_SAMPLE, K_CMD, K_STATUS, K_TRUTH };
 static const char *kind_name[] = {"unknown", "sensor_batch_t", "sensor_sample_t", "actuator_cmd_t",
@@ -136,8 +183,8 @@ static void handle(const lcm_eventlog_event_t *ev) {
       }
       if (m.period >= 0) track_period(c, m.period);
       for (int j = 0; j < m.nsamples && m.nchannels > 0 && (j + 1) * m.nchannels <= m.nvalues; ++j) {
-        fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%.9f", ts, m.period, m.first_sample + j,
-                (m.t0_ns + (int64_t)j * m.dt_ns) * 1e-9);
+        fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%.9f", ts, m.period, (int64_t)((uint64_t)m.first_sample + (uint64_t)j),
+                ((double)m.t0_ns + (double)j * m.dt_ns) * 1e-9);
         vals(c->csv, m.volts + j * m.nchannels, m.nchannels);
         fprintf(c->csv, "\n");
       }
@@ -252,7 +299,8 @@ int main(int argc, char **argv) {
       printf("usage: beamlog LOGFILE --out DIR\n"
              "Writes DIR/<channel>.csv for every channel of a smartbeam LCM log (types recognised by\n"
              "fingerprint) and DIR/summary.json (messages, undecodable, period gaps and repeats).\n"
-             "Exit status: 0 converted, 1 unreadable log or output directory, 2 bad command line.\n");
+             "Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage\n"
+             "are converted; summary.json gives its byte offset) or output directory, 2 bad command line.\n");
       return 0;
     } else return 2;
   }
@@ -261,6 +309,16 @@ int main(int argc, char **argv) {
     return 2;
   }
   const char *path = argv[optind];
+  char why[160];
+  int64_t bad_at;
+  const int64_t whole = check_framing(path, &bad_at, why, sizeof why);
+  if (whole < 0) {
+    fprintf(stderr, "beamlog: %s: cannot open LCM log: %s\n", path, strerror(errno));
+    return 1;
+  }
+  if (bad_at >= 0)
+    fprintf(stderr, "beamlog: %s: event at byte %" PRId64 ": %s: converting the %" PRId64 " whole events before it\n",
+            path, bad_at, why, whole);
   lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
   if (!log) {
     fprintf(stderr, "beamlog: %s: cannot open LCM log: %s\n", path, strerror(errno));
@@ -272,7 +330,7 @@ int main(int argc, char **argv) {
   }
   int64_t events = 0;
   lcm_eventlog_event_t *ev;
-  while ((ev = lcm_eventlog_read_next_event(log))) {
+  while (events < whole && (ev = lcm_eventlog_read_next_event(log))) {
     handle(ev);
     events++;
     lcm_eventlog_free_event(ev);
@@ -285,7 +343,10 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamlog: %s: %s\n", spath, strerror(errno));
     return 1;
   }
-  fprintf(s, "{\n  \"log\": \"%s\",\n  \"events\": %" PRId64 ",\n  \"channels\": {", path, events);
+  fprintf(s, "{\n  \"log\": \"%s\",\n  \"events\": %" PRId64 ",\n  \"damaged_at_byte\": ", path, events);
+  if (bad_at >= 0) fprintf(s, "%" PRId64, bad_at);
+  else fprintf(s, "null");
+  fprintf(s, ",\n  \"channels\": {");
   for (int i = 0; i < nchans; ++i) {
     chan_t *ch = &chans[i];
     if (ch->csv) fclose(ch->csv);
@@ -296,5 +357,5 @@ int main(int argc, char **argv) {
   fprintf(s, "\n  }\n}\n");
   fclose(s);
   printf("beamlog: %" PRId64 " events, %d channels -> %s\n", events, nchans, outdir);
-  return 0;
+  return bad_at >= 0 ? 1 : 0;
 }
