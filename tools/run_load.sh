@@ -30,7 +30,7 @@ while [ $# -gt 0 ]; do
     --lockstep-seconds) lsecs=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --no-stress) stress=0; shift ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0 ;;
     *) echo "run_load.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
