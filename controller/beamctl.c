@@ -207,7 +207,6 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-static int valid_channel(const char *s, bool allow_empty) { return (allow_empty && !*s) || sb_tp_valid_channel(s); }
 
 /* Everything the loop touches lives here, statically: no allocation after start-up. */
 static mrof_gains_t g_gains;
@@ -433,21 +432,13 @@ int main(int argc, char **argv) {
   int rc = parse_options(argc, argv, &S.opt);
   if (rc) return rc;
   const options_t *o = &S.opt;
-  const struct { const char *opt, *val; bool may_be_empty; } ch[] = {
-      {"--sensor-channel", o->sensor_ch, false}, {"--cmd-channel", o->cmd_ch, false}, {"--status-channel", o->status_ch, true}};
-  for (int i = 0; i < 3; ++i)
-    if (!valid_channel(ch[i].val, ch[i].may_be_empty)) {
-      fprintf(stderr, "beamctl: %s \"%.80s\": channel names are 1..63 characters of [A-Za-z0-9_.-/]%s\n", ch[i].opt,
-              ch[i].val, ch[i].may_be_empty ? " (or \"\" for none)" : "");
-      return 2;
-    }
-  for (int i = 0; i < 3; ++i)
-    for (int j = i + 1; j < 3; ++j)
-      if (ch[i].val[0] && !strcmp(ch[i].val, ch[j].val)) {
-        fprintf(stderr, "beamctl: %s and %s are both \"%s\": each needs its own channel\n", ch[i].opt, ch[j].opt, ch[i].val);
-        return 2;
-      }
   char err[512];
+  const sb_tp_channel_opt_t ch[] = {
+      {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--status-channel", o->status_ch, 1}};
+  if (!sb_tp_check_channels(ch, 3, err, sizeof err)) {
+    fprintf(stderr, "beamctl: %s\n", err);
+    return 2;
+  }
   if (!sb_tp_valid_url(o->url, err, sizeof err)) {
     fprintf(stderr, "beamctl: --url: %s\n", err);
     return 2;

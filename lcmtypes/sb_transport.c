@@ -36,6 +36,22 @@ int sb_tp_valid_channel(const char *s) {
   return 1;
 }
 
+int sb_tp_check_channels(const sb_tp_channel_opt_t *ch, int n, char *err, size_t errlen) {
+  for (int i = 0; i < n; ++i)
+    if (!((ch[i].may_be_empty && !ch[i].val[0]) || sb_tp_valid_channel(ch[i].val))) {
+      snprintf(err, errlen, "%s \"%.80s\": channel names are 1..63 characters of [A-Za-z0-9_.-/]%s", ch[i].opt,
+               ch[i].val, ch[i].may_be_empty ? " (or \"\" for none)" : "");
+      return 0;
+    }
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j)
+      if (ch[i].val[0] && !strcmp(ch[i].val, ch[j].val)) {
+        snprintf(err, errlen, "%s and %s are both \"%s\": each needs its own channel", ch[i].opt, ch[j].opt, ch[i].val);
+        return 0;
+      }
+  return 1;
+}
+
 /* Parses a decimal integer in [lo, hi] from s[0..n). */
 static int parse_uint(const char *s, size_t n, long lo, long hi, long *out) {
   if (n == 0 || n > 10) return 0;

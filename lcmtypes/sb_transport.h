@@ -59,6 +59,15 @@ void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s);
 
 /* Checks a channel name: 1..63 characters of [A-Za-z0-9_.-/]. 1 valid, 0 not. */
 int sb_tp_valid_channel(const char *name);
+/* One program's channel options, as checked together by sb_tp_check_channels. */
+typedef struct sb_tp_channel_opt {
+  const char *opt;    /* the option's name, for the message ("--cmd-channel") */
+  const char *val;    /* its value */
+  int may_be_empty;   /* "" means none */
+} sb_tp_channel_opt_t;
+/* Checks every channel name (sb_tp_valid_channel, or "" where allowed) and that no two are the
+ * same. 1 valid, 0 not (reason in err, naming the options and values). */
+int sb_tp_check_channels(const sb_tp_channel_opt_t *ch, int n, char *err, size_t errlen);
 /* Checks a URL before anything is opened: at most 255 characters, no spaces or control
  * characters, and one of
  *   udpm://[GROUP:PORT][?ttl=0..255&recv_buf_size=B]  (GROUP in 224.0.0.0/4, PORT 1..65535)

@@ -283,7 +283,6 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-static int valid_channel(const char *s, bool allow_empty) { return (allow_empty && !s[0]) || sb_tp_valid_channel(s); }
 
 /* Values that do not need the model. 0 ok, EXIT_VALUE with a message. */
 static int check_values(const options_t *o) {
@@ -310,15 +309,9 @@ static int check_values(const options_t *o) {
   if (o->csv_every < 1) BAD("--csv-every %ld: expected >= 1", o->csv_every);
   char err[256];
   if (plant_daq_check(&o->daq, err, sizeof err)) BAD("%s", err);
-  const struct { const char *opt, *val; bool may_be_empty; } ch[] = {
-      {"--sensor-channel", o->sensor_ch, false}, {"--cmd-channel", o->cmd_ch, false}, {"--truth-channel", o->truth_ch, true}};
-  for (int i = 0; i < 3; ++i)
-    if (!valid_channel(ch[i].val, ch[i].may_be_empty))
-      BAD("%s \"%.80s\": channel names are 1..63 characters of [A-Za-z0-9_.-/]%s", ch[i].opt, ch[i].val,
-          ch[i].may_be_empty ? " (or \"\" for none)" : "");
-  for (int i = 0; i < 3; ++i)
-    for (int j = i + 1; j < 3; ++j)
-      if (ch[i].val[0] && !strcmp(ch[i].val, ch[j].val)) BAD("%s and %s are both \"%s\": each needs its own channel", ch[i].opt, ch[j].opt, ch[i].val);
+  const sb_tp_channel_opt_t ch[] = {
+      {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--truth-channel", o->truth_ch, 1}};
+  if (!sb_tp_check_channels(ch, 3, err, sizeof err)) BAD("%s", err);
   if (!sb_tp_valid_url(o->url, err, sizeof err)) BAD("--url: %s", err);
   if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: --url %s: ttl %d: sensor data leaves this host and commands are accepted from "
