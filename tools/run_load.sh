@@ -136,8 +136,11 @@ lat = text(out + "/rt.latency.txt")
 cyc = text(out + "/cyclictest.summary")
 rc, rs = text(out + "/rt.beamctl.err"), text(out + "/rt.beamsim.err")
 lc, ls = text(out + "/ls.beamctl.err"), text(out + "/ls.beamsim.err")
-summ = lambda p: json.load(open(p)) if text(p) else {"channels": {}}
-rt_log, ls_log = summ(out + "/rt.csv/summary.json"), summ(out + "/ls.csv/summary.json")
+def log_counts(p):
+    """Per channel of a beamlog summary.json: messages, undecodable, period gaps and repeats."""
+    chans = json.loads(text(p) or '{"channels": {}}')["channels"]
+    keep = ("messages", "undecodable", "period_gaps", "period_repeats")
+    return {ch: {k: c[k] for k in keep} for ch, c in chans.items()}
 r = {
     "load": "stress-ng --cpu 2 --vm 1 --io 1" if stress else "none",
     "realtime": {
@@ -154,8 +157,7 @@ r = {
         "plant_late_commands": num(r"late (\d+)", rs.split("beamsim: commands")[-1]),
         "plant_overruns": num(r"overruns (\d+);", rs),
         "rss_kb": {"beamctl": rss[0:3], "beamsim": rss[3:6], "lcm-logger": rss[6:9]},
-        "log": {ch: {k: v for k, v in c.items() if k in ("messages", "undecodable", "period_gaps", "period_repeats", "gaps", "repeats")}
-                for ch, c in rt_log.get("channels", {}).items()},
+        "log": log_counts(out + "/rt.csv/summary.json"),
     },
     "lockstep": {
         "simulated_s": lsecs, "wall_s": round(t1 - t0, 2),
@@ -164,8 +166,7 @@ r = {
         "no_command_periods": num(r"no-command periods (\d+)", ls),
         "republished": num(r"re-published (\d+)", ls),
         "controller_missed": num(r"(\d+) missed", lc),
-        "log": {ch: {k: v for k, v in c.items() if k in ("messages", "undecodable", "period_gaps", "period_repeats", "gaps", "repeats")}
-                for ch, c in ls_log.get("channels", {}).items()},
+        "log": log_counts(out + "/ls.csv/summary.json"),
     },
 }
 json.dump(r, open(out + "/results.json", "w"), indent=2)
