@@ -133,6 +133,21 @@ static int wait_cmd(sb_tp_t *l, int64_t period, int ms) {
   }
 }
 
+/* Waits up to ms for a status message of command `period`. Status travels apart from the
+ * command (through beamctl's I/O thread), so it may arrive after the next command. */
+static int wait_status(sb_tp_t *l, int64_t period, int ms) {
+  struct timespec t0, t;
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  if (have_status && last_status.period == period) return 1;
+  for (;;) {
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    const int el = (int)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
+    if (el >= ms) return 0;
+    sb_tp_handle(l, ms - el);
+    if (have_status && last_status.period == period) return 1;
+  }
+}
+
 static void publish_batch(sb_tp_t *l, int64_t period, const double *y, int nvalues) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = period,
                                 .first_sample = period * G.N, .dt_ns = (int32_t)llround(G.delta_s * 1e9),
@@ -329,11 +344,12 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   got = wait_cmd(l, 2, 1000);
   CHECK(got && last_cmd.flags == f2 && !memcmp(v2, last_volts, sizeof(double) * (size_t)G.m),
         "period 1 repeated: the answer differs from the first");
+  CHECK(wait_status(l, 2, 1000), "no status for the repeated period 1 (command 2)");
   const int64_t missed_before = last_status.missed;
   publish_batch(l, 4, y, G.Np);
   got = wait_cmd(l, 5, 1000);
   CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a jump to period 4");
-  sb_tp_handle(l, 100);
+  CHECK(wait_status(l, 5, 1000), "no status for the jump to period 4 (command 5)");
   CHECK(last_status.missed - missed_before == 2, "periods 2, 3 skipped: missed rose by %lld, expected 2",
         (long long)(last_status.missed - missed_before));
   printf("  out of order: stale period 0 dropped, period 1 repeated answered identically, jump 1 -> 4 counted 2 missed\n");
