@@ -482,6 +482,7 @@ int main(int argc, char **argv) {
   printf("  %s: %lld periods, state norm %.3e of the start\n", scenario, (long long)k, decay);
   CHECK(decay < 1e-3, "the vibration did not decay (%.3e)", decay);
   if (fault) CHECK(recovered_at == pause_at + 5, "no recovery");
+  wait_status(l, last_cmd.period, 1000);  /* the counters below as of the last command */
   if (have_status) {
     printf("  status: periods %lld, missed %lld, faults %lld, dropped %lld, duplicate %lld, compute %d ns\n",
            (long long)last_status.periods, (long long)last_status.missed, (long long)last_status.faults,
