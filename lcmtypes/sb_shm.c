@@ -51,7 +51,7 @@ struct sb_shm {
   shm_header_t *h;
   sub_t subs[16];
   int nsubs;
-  _Atomic int64_t published, received, overruns, abandoned, too_large;
+  _Atomic int64_t published, received, overruns, abandoned, too_large, stuck_claims;
   _Atomic int woken;  /* a sb_shm_wake not yet seen by sb_shm_handle (kept like an eventfd) */
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
@@ -188,17 +188,38 @@ void sb_shm_close(sb_shm_t *s) {
   free(s);
 }
 
-/* Finds the channel, claiming a free entry for it if needed. -1 when the table is full. */
-static int find_channel(shm_header_t *h, const char *name) {
-  for (int pass = 0; pass < 2; ++pass) {
-    for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
-      uint32_t st = atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
-      for (int spin = 0; st == CH_CLAIMING && spin < 100000; ++spin)
-        st = atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
-      if (st == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name)) return i;
-    }
-    if (pass == 1) break;
-    for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
+/* The entry's state, waiting out a claim in progress (a few instructions between the claim and
+ * READY). An entry still CLAIMING after the spin belongs to a process killed inside its claim:
+ * it is passed over (it never becomes READY) and counted. */
+static uint32_t settled_state(sb_shm_t *s, int i) {
+  uint32_t st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
+  for (int spin = 0; st == CH_CLAIMING && spin < 100000; ++spin)
+    st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
+  if (st == CH_CLAIMING) atomic_fetch_add(&s->stuck_claims, 1);
+  return st;
+}
+
+/* The lowest READY entry of that name, -1 if none; `wait` waits out claims in progress. */
+static int lookup(sb_shm_t *s, const char *name, bool wait) {
+  shm_header_t *h = s->h;
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
+    const uint32_t st = wait ? settled_state(s, i) : atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
+    if (st == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name)) return i;
+  }
+  return -1;
+}
+
+/* Finds the channel, claiming a free entry for it if needed. -1 when the table is full.
+ * Entries are never freed and a READY entry never changes, so an existing channel is found
+ * without waiting on anything (the publish path). A new one is claimed; two processes that
+ * claim the same new name at once each get an entry, and both then settle on the lower one
+ * (the final lookup waits out every claim in progress), so a duplicate is never used. */
+static int find_channel(sb_shm_t *s, const char *name) {
+  int i = lookup(s, name, false);
+  if (i >= 0) return i;
+  shm_header_t *h = s->h;
+  if (lookup(s, name, true) < 0) {
+    for (i = 0; i < SB_SHM_CHANNELS; ++i) {
       uint32_t expect = CH_FREE;
       if (atomic_compare_exchange_strong(&h->chan[i].state, &expect, CH_CLAIMING)) {
         snprintf(h->chan[i].name, sizeof h->chan[i].name, "%s", name);
@@ -207,10 +228,7 @@ static int find_channel(shm_header_t *h, const char *name) {
       }
     }
   }
-  for (int i = 0; i < SB_SHM_CHANNELS; ++i)
-    if (atomic_load(&h->chan[i].state) == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name))
-      return i;
-  return -1;
+  return lookup(s, name, true);
 }
 
 int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *user, char *err, size_t errlen) {
@@ -218,7 +236,7 @@ int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *
     snprintf(err, errlen, "%s: too many subscriptions", s->path);
     return -1;
   }
-  const int c = find_channel(s->h, channel);
+  const int c = find_channel(s, channel);
   if (c < 0) {
     snprintf(err, errlen, "%s: channel table full (%d channels)", s->path, SB_SHM_CHANNELS);
     return -1;
@@ -234,7 +252,7 @@ int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t le
     atomic_fetch_add(&s->too_large, 1);
     return -1;
   }
-  const int c = find_channel(s->h, channel);
+  const int c = find_channel(s, channel);
   if (c < 0) return -1;
   const uint64_t pos = atomic_fetch_add_explicit(&s->h->chan[c].head, 1, memory_order_acq_rel);
   shm_slot_t *sl = slot_at(s->h, c, pos);
@@ -322,4 +340,5 @@ void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st) {
   st->overruns = atomic_load(&s->overruns);
   st->abandoned = atomic_load(&s->abandoned);
   st->too_large = atomic_load(&s->too_large);
+  st->stuck_claims = atomic_load(&s->stuck_claims);
 }

@@ -3,7 +3,7 @@
  * loss under a paced stream; ring overrun and oversize accounting; every wait times out;
  * the shm segment is created 0600, refuses another layout, open permissions or another owner,
  * and recovers from a creator that died, a process killed with SIGKILL and a writer that died
- * in the middle of a message.
+ * in the middle of a message; a channel table with a dead claim and a duplicated name works.
  */
 #define _GNU_SOURCE
 #include <fcntl.h>
@@ -290,6 +290,60 @@ static void test_recovery(void **st) {
   sb_tp_destroy(b);
 }
 
+/* The channel table after crashes and races: an entry left half-claimed (CH_CLAIMING) by a
+ * process killed inside its claim is passed over, and only a lookup of a new channel ever
+ * waits on it (publishes of an existing channel never do); a name claimed twice by a race
+ * (two READY entries) is used through the lower entry by everyone. */
+static void test_channel_table(void **st) {
+  (void)st;
+  char err[256];
+  unlink(shm_path);
+  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(a);
+  const int fd = open(shm_path, O_RDWR);
+  assert_true(fd >= 0);
+  shm_header_t *h = mmap(NULL, HEADER_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  assert_true(h != MAP_FAILED);
+  atomic_store(&h->chan[0].state, CH_CLAIMING); /* killed inside its claim, forever */
+  snprintf(h->chan[3].name, sizeof h->chan[3].name, "T.D");
+  snprintf(h->chan[5].name, sizeof h->chan[5].name, "T.D");
+  atomic_store(&h->chan[3].state, CH_READY);
+  atomic_store(&h->chan[5].state, CH_READY);
+  rx_t r = {0}, d = {0};
+  assert_int_equal(sb_tp_subscribe(a, "T.C", on_msg, &r), 0); /* new: claims entry 1 */
+  assert_int_equal(sb_tp_subscribe(a, "T.D", on_msg, &d), 0);
+  assert_int_equal(atomic_load(&h->chan[1].state), CH_READY);
+  assert_string_equal(h->chan[1].name, "T.C");
+  sb_tp_stats_t sa, sb;
+  sb_tp_get_stats(a, &sa);
+  assert_true(sa.stuck_claims >= 1); /* the new channel's lookup met the dead claim */
+  sb_tp_t *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(b);
+  uint8_t buf[64];
+  const int K = 50;
+  for (int k = 0; k < K; ++k) {
+    make_msg(buf, (uint32_t)k, sizeof buf);
+    assert_int_equal(sb_tp_publish(b, "T.C", buf, sizeof buf), 0);
+    assert_int_equal(sb_tp_publish(b, "T.D", buf, sizeof buf), 0);
+    if (k % 16 == 15) sb_tp_handle(a, 0);
+  }
+  for (int i = 0; i < 20 && (r.count < K || d.count < K); ++i) sb_tp_handle(a, 10);
+  sb_tp_get_stats(b, &sb);
+  printf("  channel table: %d + %d of %d messages through a table with a dead claim and a duplicate name; "
+         "stuck claims met: subscriber %lld, publisher %lld\n", r.count, d.count, K, (long long)sa.stuck_claims,
+         (long long)sb.stuck_claims);
+  assert_int_equal(r.count, K);
+  assert_int_equal(d.count, K);
+  assert_int_equal(r.bad_order + r.bad_content + d.bad_order + d.bad_content, 0);
+  assert_int_equal(sb.stuck_claims, 0); /* existing channels: never waited on the dead entry */
+  assert_int_equal(atomic_load(&h->chan[3].head), K);
+  assert_int_equal(atomic_load(&h->chan[5].head), 0);
+  munmap(h, HEADER_BYTES);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+}
+
 static int teardown(void **st) {
   (void)st;
   unlink(shm_path);
@@ -308,6 +362,7 @@ int main(void) {
       cmocka_unit_test_teardown(test_waits_time_out, teardown),
       cmocka_unit_test_teardown(test_created_0600_and_refusals, teardown),
       cmocka_unit_test_teardown(test_recovery, teardown),
+      cmocka_unit_test_teardown(test_channel_table, teardown),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
