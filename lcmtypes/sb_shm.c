@@ -191,9 +191,14 @@ void sb_shm_close(sb_shm_t *s) {
 /* The entry's state, waiting out a claim in progress (a few instructions between the claim and
  * READY). An entry still CLAIMING after the spin belongs to a process killed inside its claim:
  * it is passed over (it never becomes READY) and counted. */
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+#define CLAIM_SPIN 64 /* libFuzzer build: the instrumented spin would dominate every execution */
+#else
+#define CLAIM_SPIN 100000
+#endif
 static uint32_t settled_state(sb_shm_t *s, int i) {
   uint32_t st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
-  for (int spin = 0; st == CH_CLAIMING && spin < 100000; ++spin)
+  for (int spin = 0; st == CH_CLAIMING && spin < CLAIM_SPIN; ++spin)
     st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
   if (st == CH_CLAIMING) atomic_fetch_add(&s->stuck_claims, 1);
   return st;

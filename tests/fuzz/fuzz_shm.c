@@ -72,7 +72,11 @@ static shm_slot_t *slot(int c, int k) {
   return (shm_slot_t *)(seg + HEADER_BYTES + ((size_t)c * SB_SHM_SLOTS + (size_t)k) * sizeof(shm_slot_t));
 }
 
-/* The segment as its creator leaves it: valid layout, empty table, empty rings. */
+/* The segment as its creator leaves it: valid layout, empty table, empty rings. Not
+ * coverage-instrumented: its loop over the 1,024 slots is the harness's own bookkeeping. */
+#ifdef __clang__
+__attribute__((no_sanitize("coverage")))
+#endif
 static void reset(void) {
   shm_header_t *h = header();
   h->magic = SB_SHM_MAGIC;
