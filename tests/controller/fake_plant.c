@@ -419,7 +419,7 @@ int main(int argc, char **argv) {
     CHECK(last_cmd.answers == -1, "u(0) answers %lld", (long long)last_cmd.answers);
     memcpy(u, last_cmd.volts, sizeof(double) * m);
   }
-  int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1;
+  int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1, resent = 0;
   const int K = 300, pause_at = 100;
   for (; k < K; ++k) {
     sample_period(x, u, y);  /* samples of period k */
@@ -444,6 +444,7 @@ int main(int argc, char **argv) {
     }
     int got = 0;
     for (int tries = 0; tries < 5 && !got; ++tries) {  /* UDP may drop: ask again */
+      if (tries > 0) resent++;
       if (per_sample) publish_samples(l, k, y, k == 50 ? 3 : -1, k == 60 ? 4 : -1);
       else publish_batch(l, k, y, Np);
       got = wait_cmd(l, k + 1, per_sample && k == 50 ? 50 : 500);
@@ -484,13 +485,19 @@ int main(int argc, char **argv) {
   if (fault) CHECK(recovered_at == pause_at + 5, "no recovery");
   wait_status(l, last_cmd.period, 1000);  /* the counters below as of the last command */
   if (have_status) {
-    printf("  status: periods %lld, missed %lld, faults %lld, dropped %lld, duplicate %lld, compute %d ns\n",
+    printf("  status: periods %lld, missed %lld, faults %lld, dropped %lld, duplicate %lld, compute %d ns; "
+           "periods sent again %d\n",
            (long long)last_status.periods, (long long)last_status.missed, (long long)last_status.faults,
-           (long long)last_status.dropped_samples, (long long)last_status.duplicate_samples, last_status.compute_ns);
+           (long long)last_status.dropped_samples, (long long)last_status.duplicate_samples, last_status.compute_ns,
+           resent);
     if (fault) CHECK(last_status.faults >= 1, "fault not counted");
     if (per_sample) {
       CHECK(last_status.dropped_samples >= 1, "missing sample not counted");
-      CHECK(last_status.duplicate_samples == 1, "duplicate sample counted %lld times", (long long)last_status.duplicate_samples);
+      /* the one sent twice on purpose, plus those of periods sent again after a lost datagram
+         (each of their samples that had arrived the first time is a duplicate too) */
+      const long long dup = last_status.duplicate_samples, most = 1 + (long long)resent * G.N;
+      CHECK(dup >= 1 && dup <= most, "duplicate samples counted %lld, expected 1..%lld (%d periods sent again)", dup,
+            most, resent);
     }
   }
   CHECK(have_status, "no status messages");

@@ -33,7 +33,7 @@ stop() {
 
 case "$SCEN" in
   plant|ctl)
-    lcm-logger -q -f --lcm-url="$url" "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
+    lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
     sleep 0.3
     start_ctl 1; start_sim 1
     sleep 1.5

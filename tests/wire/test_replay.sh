@@ -25,7 +25,7 @@ stop_logger() { kill -INT "$1" 2>/dev/null; for _ in $(seq 50); do kill -0 "$1" 
 
 record_run() {  # record_run NAME PORT
   local url="udpm://239.255.76.67:$2?ttl=0"
-  lcm-logger -q -f --lcm-url="$url" "$work/$1.lcmlog" & local lg=$!; pids+=($lg)
+  lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/$1.lcmlog" & local lg=$!; pids+=($lg)
   sleep 0.3
   "$BEAMCTL" --gains "$G" --url "$url" --timeout 0.2 --quiet & local ctl=$!; pids+=($ctl)
   # paced 200 us per period, as beamsim paces its messages (--pub-gap): lcm-logger is a third
@@ -66,7 +66,7 @@ check 'cmp -s <(loop "$work/shm1.txt") <(loop "$work/shm2.txt") && [ "$nshm" -ge
 
 # replay the sensor channel alone into a fresh controller
 url="udpm://239.255.76.67:$((base + 2))?ttl=0"
-lcm-logger -q -f --lcm-url="$url" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
+lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
 "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
 sleep 0.5
 # at a fifth of the recorded speed: the recorded loop ran much faster than real time, and a
