@@ -469,6 +469,9 @@ int main(int argc, char **argv) {
     if (rt_set_cpu_dma_latency(o->dma_latency_us, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
   }
+  /* Before any thread exists: the I/O thread and LCM's receive thread need little stack, and
+   * with --mlock all of it is locked (8 MiB each at the default). */
+  if (rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
 

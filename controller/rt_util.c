@@ -23,6 +23,20 @@ int rt_lock_memory(size_t stack_bytes, char *msg, size_t len) {
   return 0;
 }
 
+int rt_set_thread_stack(size_t bytes, char *msg, size_t len) {
+  pthread_attr_t a;
+  int rc = pthread_attr_init(&a);
+  if (rc == 0) rc = pthread_attr_setstacksize(&a, bytes);
+  if (rc == 0) rc = pthread_setattr_default_np(&a);
+  pthread_attr_destroy(&a);
+  if (rc != 0) {
+    snprintf(msg, len, "thread stack %zu KiB: %s", bytes / 1024, strerror(rc));
+    return -1;
+  }
+  snprintf(msg, len, "thread stacks %zu KiB", bytes / 1024);
+  return 0;
+}
+
 int rt_set_fifo(int priority, char *msg, size_t len) {
   struct sched_param sp = {.sched_priority = priority};
   const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);

@@ -11,6 +11,10 @@
 
 /* mlockall(MCL_CURRENT | MCL_FUTURE) and pre-faults stack_bytes of stack. */
 int rt_lock_memory(size_t stack_bytes, char *msg, size_t len);
+/* Stack size of every thread created afterwards without its own size, LCM's and GLib's
+ * included (pthread_setattr_default_np). With mlockall each thread's whole stack is resident:
+ * the default (RLIMIT_STACK, 8 MiB) would lock 8 MiB per thread. */
+int rt_set_thread_stack(size_t bytes, char *msg, size_t len);
 /* SCHED_FIFO at `priority` (1..99) for the calling thread. */
 int rt_set_fifo(int priority, char *msg, size_t len);
 /* Pins the calling thread to `cpu`. */
