@@ -44,10 +44,27 @@ commands() {  # commands CSV: period,answers,flags,u...
   cut -d, -f3- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'
 }
 
-record_run a $base || exit 1
-record_run b $((base + 1)) || exit 1
+# The fake plant's basic scenario: u(0) and the answers to its 300 periods. lcm-logger is a
+# plain UDP receiver and can still lose a datagram when the machine is starved (seen under a
+# parallel valgrind test, 4 of 301, despite its 4 MiB socket buffer); the loop itself never
+# does (the test plant re-sends). A log missing commands is recorded again, at most 3 times,
+# on a fresh port: what is compared is the loop's determinism, not the logger's luck.
+FULL=301
+port_next=$((base + 3))
+record_complete() {  # record_complete NAME PORT
+  local port=$2 n
+  for attempt in 1 2 3; do
+    record_run "$1" "$port" || return 1
+    n=$(commands "$work/$1/BEAM_CMD.csv" | wc -l)
+    [ "$n" -ge "$FULL" ] && return 0
+    echo "note: run $1, attempt $attempt: the log holds $n of $FULL commands (logger loss); recording again"
+    port=$port_next; port_next=$((port_next + 1))
+  done  # (lcm-logger -f and beamlog overwrite the previous attempt's files)
+}
+record_complete a $base || exit 1
+record_complete b $((base + 1)) || exit 1
 na=$(commands "$work/a/BEAM_CMD.csv" | wc -l)
-check '[ "$na" -ge 300 ]' "recorded run has $na commands"
+check '[ "$na" -eq "$FULL" ]' "recorded run has $na of $FULL commands"
 check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/b/BEAM_CMD.csv")' \
       "two lockstep runs give bit-identical command streams"
 
@@ -64,21 +81,29 @@ nshm=$(loop "$work/shm1.txt" | wc -l)
 check 'cmp -s <(loop "$work/shm1.txt") <(loop "$work/shm2.txt") && [ "$nshm" -ge 300 ]' \
       "two lockstep runs over shm give bit-identical command streams ($nshm commands)"
 
-# replay the sensor channel alone into a fresh controller
-url="udpm://239.255.76.67:$((base + 2))?ttl=0"
-lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
-"$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
-sleep 0.5
-# at a fifth of the recorded speed: the recorded loop ran much faster than real time, and a
-# burst could overflow a socket buffer on a loaded machine (UDP drops; nothing would notice)
-lcm-logplayer --lcm-url="$url" -s 0.2 -e '^BEAM_SENSORS$' "$work/a.lcmlog"
-sleep 0.5
-kill -TERM "$ctl"; wait "$ctl"; crc=$?
+# replay the sensor channel alone into a fresh controller (again, at most 3 times, when the
+# replay's own log misses commands)
+port=$((base + 2))
+for attempt in 1 2 3; do
+  url="udpm://239.255.76.67:$port?ttl=0"
+  rm -rf "$work/replay" "$work/replay.lcmlog"
+  lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
+  "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
+  sleep 0.5
+  # at a fifth of the recorded speed: the recorded loop ran much faster than real time, and a
+  # burst could overflow a socket buffer on a loaded machine (UDP drops; nothing would notice)
+  lcm-logplayer --lcm-url="$url" -s 0.2 -e '^BEAM_SENSORS$' "$work/a.lcmlog"
+  sleep 0.5
+  kill -TERM "$ctl"; wait "$ctl"; crc=$?
+  sleep 0.3
+  stop_logger "$lg"
+  "$BEAMLOG" "$work/replay.lcmlog" --out "$work/replay" > /dev/null
+  nr=$(commands "$work/replay/BEAM_CMD.csv" | wc -l)
+  [ "$crc" -ne 0 ] || [ "$nr" -ge "$na" ] && break
+  echo "note: replay, attempt $attempt: the log holds $nr of $na commands (logger loss); replaying again"
+  port=$port_next; port_next=$((port_next + 1))
+done
 check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"
-sleep 0.3
-stop_logger "$lg"
-"$BEAMLOG" "$work/replay.lcmlog" --out "$work/replay" > /dev/null
-nr=$(commands "$work/replay/BEAM_CMD.csv" | wc -l)
 check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv")' \
       "replayed sensors reproduce the recorded commands exactly ($nr of $na)"
 if [ "$fail" -ne 0 ]; then diff <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv") | head -5; fi
