@@ -2,8 +2,9 @@
 # process it needs, on a private udpm port or shm segment, and cleans up whatever happens.
 set(_progs $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog>)
 
-# kill -9 of the plant, of the controller, of both over shm; SIGTERM of both (realtime, 1 kHz)
-foreach(scenario IN ITEMS plant ctl shm)
+# kill -9 of the plant, of the controller, of both over shm; SIGTERM of both (realtime, 1 kHz);
+# kill -9 of the realtime plant under a lockstep controller (plant_lockstep)
+foreach(scenario IN ITEMS plant ctl shm plant_lockstep)
   add_test(NAME faults.kill.${scenario} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_kill.sh ${_progs} ${scenario})
   # realtime runs with log-time checks: alone, not beside the rest of the suite on 2 cores
   set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

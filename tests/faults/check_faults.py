@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Checks a fault run recorded by test_kill.sh (beamlog CSVs) against what issue 7 asks for.
 
-usage: check_faults.py plant|ctl CSV_DIR GAINS_JSON
+usage: check_faults.py plant|plant_lockstep|ctl CSV_DIR GAINS_JSON
 
 plant: beamsim was killed (-9) mid-run and started again.
   - the controller's first safe output comes within 3 of its periods after the last sensor data
@@ -9,6 +9,8 @@ plant: beamsim was killed (-9) mid-run and started again.
     status, and it keeps publishing (the safe output) while the plant is away;
   - when the plant returns (its period count restarts), the law runs again within 3 periods,
     with a fresh reaching phase (FLAG_REACHING);
+plant_lockstep: the same with beamctl on the lockstep clock (--timeout 1.5 periods): it answers
+  the silence with one safe output per timeout, so it keeps publishing at 1/1.5 of the rate;
 ctl: beamctl was killed (-9) mid-run and started again.
   - the plant applies 0 V within its watchdog (2 periods) + 1 of the last command, flags the
     periods NO_COMMAND, and applies the new controller's commands within 3 periods of the first;
@@ -58,7 +60,10 @@ def main():
         if not periods or periods[-1][0] != r["period"]:
             periods.append((r["period"], r["log_utime"]))
 
-    if scen == "plant":
+    # safe outputs per period while the plant is away: one per period on the realtime clock, one
+    # per --timeout (1.5 periods) on the lockstep clock
+    safe_rate = 1 / 1.5 if scen == "plant_lockstep" else 1.0
+    if scen in ("plant", "plant_lockstep"):
         # the plant's second run restarts its period count
         cut = next((i for i in range(1, len(periods)) if periods[i][0] < periods[i - 1][0]), None)
         check(cut is not None, "the log shows two plant runs (period count restarted)")
@@ -85,8 +90,9 @@ def main():
         check(any(int(s["state"]) == STATE_FAULT for s in stat if t_last < s["log_utime"] < t_back),
               "the status reports STATE_FAULT while the plant is away")
         gap_periods = (t_back - t_stop) / tau_us
-        check(len(after) >= 0.8 * gap_periods,
-              "kept running: %d safe outputs during a gap of %.0f periods" % (len(after), gap_periods))
+        check(len(after) >= 0.8 * safe_rate * gap_periods,
+              "kept running: %d safe outputs during a gap of %.0f periods (expected about %.0f)"
+              % (len(after), gap_periods, safe_rate * gap_periods))
         check(all(v == 0.0 for c in after for v in volts(c)), "the safe output is 0 V on every channel")
         back = [c for c in cmd if c["log_utime"] > t_back]
         first_law = next((i for i, c in enumerate(back) if not int(c["flags"]) & SAFE), None)

@@ -5,6 +5,8 @@
 #   ctl      kill -9 beamctl mid-run; start it again; then SIGTERM both
 #   shm      the same two kills over shared memory: kill -9 both, start both again on the
 #            segment the dead processes left behind; the loop must run again
+#   plant_lockstep  as plant, with beamctl on the lockstep clock (--timeout 1.5 periods) against
+#            the realtime plant: the data-triggered configuration for a DAQ on its own clock
 # usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO
 # Everything started is stopped (and the shm segment removed) whatever happens.
 set -u
@@ -18,6 +20,9 @@ fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- 
 "$GEN" --out "$work/g" -q || fail "beamgen"
 if [ "$SCEN" = shm ]; then url="shm://$name"; else url="udpm://239.255.76.67:$port?ttl=0"; fi
 ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock realtime --fault-after 3)
+if [ "$SCEN" = plant_lockstep ]; then
+  ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock lockstep --timeout 0.0015 --fault-after 3)
+fi
 sim_args=(-f "$work/g/model.json" --url "$url" --clock realtime --duration 60 --model reduced --integrator zoh
           --disturbance noise --dist-amplitude 2 --watchdog 2)
 
@@ -32,12 +37,12 @@ stop() {
 }
 
 case "$SCEN" in
-  plant|ctl)
+  plant|ctl|plant_lockstep)
     lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
     sleep 0.3
     start_ctl 1; start_sim 1
     sleep 1.5
-    if [ "$SCEN" = plant ]; then
+    if [ "$SCEN" != ctl ]; then
       alive "$sim" || fail "beamsim died on its own"
       kill -9 "$sim"; wait "$sim" 2>/dev/null
       sleep 0.5
