@@ -52,6 +52,7 @@ struct sb_shm {
   sub_t subs[16];
   int nsubs;
   _Atomic int64_t published, received, overruns, abandoned, too_large, stuck_claims;
+  _Atomic uint32_t stuck_mask; /* table entries this handle found stuck in CLAIMING */
   _Atomic int woken;  /* a sb_shm_wake not yet seen by sb_shm_handle (kept like an eventfd) */
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
@@ -189,8 +190,8 @@ void sb_shm_close(sb_shm_t *s) {
 }
 
 /* The entry's state, waiting out a claim in progress (a few instructions between the claim and
- * READY). An entry still CLAIMING after the spin belongs to a process killed inside its claim:
- * it is passed over (it never becomes READY) and counted. */
+ * READY). An entry still CLAIMING after the whole spin belongs to a process killed inside its
+ * claim: it is passed over (it never becomes READY), remembered by this handle and counted. */
 #ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
 #define CLAIM_SPIN 64 /* libFuzzer build: the instrumented spin would dominate every execution */
 #else
@@ -198,32 +199,48 @@ void sb_shm_close(sb_shm_t *s) {
 #endif
 static uint32_t settled_state(sb_shm_t *s, int i) {
   uint32_t st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
+  if (st != CH_CLAIMING || atomic_load_explicit(&s->stuck_mask, memory_order_relaxed) & (1u << i)) return st;
   for (int spin = 0; st == CH_CLAIMING && spin < CLAIM_SPIN; ++spin)
     st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
-  if (st == CH_CLAIMING) atomic_fetch_add(&s->stuck_claims, 1);
+  if (st == CH_CLAIMING) {
+    atomic_fetch_or(&s->stuck_mask, 1u << i);
+    atomic_fetch_add(&s->stuck_claims, 1);
+  }
   return st;
 }
 
-/* The lowest READY entry of that name, -1 if none; `wait` waits out claims in progress. */
-static int lookup(sb_shm_t *s, const char *name, bool wait) {
+/* The lowest READY entry of that name, waiting out claims in progress; -1 if none. */
+static int lookup_settled(sb_shm_t *s, const char *name) {
   shm_header_t *h = s->h;
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i)
+    if (settled_state(s, i) == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name)) return i;
+  return -1;
+}
+
+/* The same without waiting: -1 if none, -2 if an entry below the answer is being claimed (it
+ * could become a lower entry of the same name) and is not one this handle knows to be stuck. */
+static int lookup_fast(sb_shm_t *s, const char *name) {
+  shm_header_t *h = s->h;
+  const uint32_t stuck = atomic_load_explicit(&s->stuck_mask, memory_order_relaxed);
   for (int i = 0; i < SB_SHM_CHANNELS; ++i) {
-    const uint32_t st = wait ? settled_state(s, i) : atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
+    const uint32_t st = atomic_load_explicit(&h->chan[i].state, memory_order_acquire);
     if (st == CH_READY && !strncmp(h->chan[i].name, name, sizeof h->chan[i].name)) return i;
+    if (st == CH_CLAIMING && !(stuck & (1u << i))) return -2;
   }
   return -1;
 }
 
 /* Finds the channel, claiming a free entry for it if needed. -1 when the table is full.
- * Entries are never freed and a READY entry never changes, so an existing channel is found
- * without waiting on anything (the publish path). A new one is claimed; two processes that
- * claim the same new name at once each get an entry, and both then settle on the lower one
- * (the final lookup waits out every claim in progress), so a duplicate is never used. */
+ * Entries are never freed and a READY entry never changes. Everyone uses the lowest READY entry
+ * of a name: two processes that claim the same new name at once each get an entry, and all
+ * then settle on the lower one (lookups wait out claims in progress below their answer), so a
+ * duplicate is never used. An existing channel is found without waiting (the publish path):
+ * an entry left CLAIMING by a dead process costs each handle one spin, then is passed over. */
 static int find_channel(sb_shm_t *s, const char *name) {
-  int i = lookup(s, name, false);
+  int i = lookup_fast(s, name);
   if (i >= 0) return i;
   shm_header_t *h = s->h;
-  if (lookup(s, name, true) < 0) {
+  if (lookup_settled(s, name) < 0) {
     for (i = 0; i < SB_SHM_CHANNELS; ++i) {
       uint32_t expect = CH_FREE;
       if (atomic_compare_exchange_strong(&h->chan[i].state, &expect, CH_CLAIMING)) {
@@ -233,7 +250,7 @@ static int find_channel(sb_shm_t *s, const char *name) {
       }
     }
   }
-  return lookup(s, name, true);
+  return lookup_settled(s, name);
 }
 
 int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *user, char *err, size_t errlen) {

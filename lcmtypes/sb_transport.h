@@ -34,8 +34,9 @@ typedef struct sb_tp_stats {
   int64_t overruns;      /* messages lost because this reader fell more than a ring behind */
   int64_t abandoned;     /* slots skipped because their writer died mid-write */
   int64_t too_large;     /* publishes refused: message larger than a slot */
-  int64_t stuck_claims;  /* shm: channel-table entries found half-claimed by a dead process
-                            while looking up a new channel (passed over) */
+  int64_t stuck_claims;  /* shm: lookups that waited out the whole spin on a channel-table
+                            entry half-claimed by a dead process (once per entry and handle;
+                            the entry is then passed over) */
 } sb_tp_stats_t;
 
 /* Creates a transport from url. NULL on failure, with the reason in err. */

@@ -291,9 +291,9 @@ static void test_recovery(void **st) {
 }
 
 /* The channel table after crashes and races: an entry left half-claimed (CH_CLAIMING) by a
- * process killed inside its claim is passed over, and only a lookup of a new channel ever
- * waits on it (publishes of an existing channel never do); a name claimed twice by a race
- * (two READY entries) is used through the lower entry by everyone. */
+ * process killed inside its claim is passed over, and each handle waits on it once (its first
+ * lookup), never again on later publishes; a name claimed twice by a race (two READY entries)
+ * is used through the lower entry by everyone. */
 static void test_channel_table(void **st) {
   (void)st;
   char err[256];
@@ -317,7 +317,7 @@ static void test_channel_table(void **st) {
   assert_string_equal(h->chan[1].name, "T.C");
   sb_tp_stats_t sa, sb;
   sb_tp_get_stats(a, &sa);
-  assert_true(sa.stuck_claims >= 1); /* the new channel's lookup met the dead claim */
+  assert_int_equal(sa.stuck_claims, 1); /* the first lookup met the dead claim, the second knew it */
   sb_tp_t *b = sb_tp_create(shm_url, err, sizeof err);
   assert_non_null(b);
   uint8_t buf[64];
@@ -336,7 +336,7 @@ static void test_channel_table(void **st) {
   assert_int_equal(r.count, K);
   assert_int_equal(d.count, K);
   assert_int_equal(r.bad_order + r.bad_content + d.bad_order + d.bad_content, 0);
-  assert_int_equal(sb.stuck_claims, 0); /* existing channels: never waited on the dead entry */
+  assert_int_equal(sb.stuck_claims, 1); /* 100 publishes: one wait on the dead entry, the first */
   assert_int_equal(atomic_load(&h->chan[3].head), K);
   assert_int_equal(atomic_load(&h->chan[5].head), 0);
   munmap(h, HEADER_BYTES);
