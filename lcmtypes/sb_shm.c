@@ -189,19 +189,38 @@ void sb_shm_close(sb_shm_t *s) {
   free(s);
 }
 
-/* The entry's state, waiting out a claim in progress (a few instructions between the claim and
- * READY). An entry still CLAIMING after the whole spin belongs to a process killed inside its
- * claim: it is passed over (it never becomes READY), remembered by this handle and counted. */
+/* The entry's state, waiting out a claim in progress: a claim is a few instructions between
+ * the CAS and READY, but its process can be preempted in between for a whole time slice (a
+ * loaded machine, or a SCHED_FIFO waiter on its CPU), so after a short spin the wait sleeps in
+ * 100 us steps, up to CLAIM_WAIT_NS. An entry still CLAIMING then belongs to a process killed
+ * inside its claim: it is passed over (it never becomes READY), remembered by this handle (no
+ * second wait) and counted. Only lookups of a name not yet READY below get here: a process's
+ * first use of a channel, never a publish on an established one. */
 #ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
-#define CLAIM_SPIN 64 /* libFuzzer build: the instrumented spin would dominate every execution */
+#define CLAIM_SPIN 64 /* libFuzzer build: the instrumented spin and the sleeps would dominate */
+#define CLAIM_WAIT_NS 0
 #else
-#define CLAIM_SPIN 100000
+#define CLAIM_SPIN 1000
+#define CLAIM_WAIT_NS 50000000 /* 50 ms */
 #endif
+static int64_t mono_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
+}
 static uint32_t settled_state(sb_shm_t *s, int i) {
-  uint32_t st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
+  _Atomic uint32_t *state = &s->h->chan[i].state;
+  uint32_t st = atomic_load_explicit(state, memory_order_acquire);
   if (st != CH_CLAIMING || atomic_load_explicit(&s->stuck_mask, memory_order_relaxed) & (1u << i)) return st;
-  for (int spin = 0; st == CH_CLAIMING && spin < CLAIM_SPIN; ++spin)
-    st = atomic_load_explicit(&s->h->chan[i].state, memory_order_acquire);
+  for (int spin = 0; st == CH_CLAIMING && spin < CLAIM_SPIN; ++spin) st = atomic_load_explicit(state, memory_order_acquire);
+  if (st == CH_CLAIMING && CLAIM_WAIT_NS > 0) {
+    const int64_t until = mono_ns() + CLAIM_WAIT_NS;
+    const struct timespec step = {0, 100000};
+    while (st == CH_CLAIMING && mono_ns() < until) {
+      nanosleep(&step, NULL);
+      st = atomic_load_explicit(state, memory_order_acquire);
+    }
+  }
   if (st == CH_CLAIMING) {
     atomic_fetch_or(&s->stuck_mask, 1u << i);
     atomic_fetch_add(&s->stuck_claims, 1);
@@ -235,7 +254,7 @@ static int lookup_fast(sb_shm_t *s, const char *name) {
  * of a name: two processes that claim the same new name at once each get an entry, and all
  * then settle on the lower one (lookups wait out claims in progress below their answer), so a
  * duplicate is never used. An existing channel is found without waiting (the publish path):
- * an entry left CLAIMING by a dead process costs each handle one spin, then is passed over. */
+ * an entry left CLAIMING by a dead process costs each handle one wait, then is passed over. */
 static int find_channel(sb_shm_t *s, const char *name) {
   int i = lookup_fast(s, name);
   if (i >= 0) return i;

@@ -3,7 +3,8 @@
  * loss under a paced stream; ring overrun and oversize accounting; every wait times out;
  * the shm segment is created 0600, refuses another layout, open permissions or another owner,
  * and recovers from a creator that died, a process killed with SIGKILL and a writer that died
- * in the middle of a message; a channel table with a dead claim and a duplicated name works.
+ * in the middle of a message; a channel table with a dead claim and a duplicated name works,
+ * and a slow claim is waited for.
  */
 #define _GNU_SOURCE
 #include <fcntl.h>
@@ -344,6 +345,54 @@ static void test_channel_table(void **st) {
   sb_tp_destroy(b);
 }
 
+/* A claim in progress whose process is preempted for milliseconds (a loaded machine) is waited
+ * for, not taken for a dead one: a second process looking up the same new name meanwhile ends
+ * on the same entry, so the two never use different rings for one channel. */
+static void test_slow_claim(void **st) {
+  (void)st;
+  char err[256];
+  unlink(shm_path);
+  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(a);
+  const int fd = open(shm_path, O_RDWR);
+  assert_true(fd >= 0);
+  shm_header_t *h = mmap(NULL, HEADER_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  assert_true(h != MAP_FAILED);
+  atomic_store(&h->chan[0].state, CH_CLAIMING); /* claimed, name not yet written */
+  const pid_t pid = fork();
+  if (pid == 0) { /* the claimer, descheduled for 5 ms inside its claim */
+    usleep(5000);
+    snprintf(h->chan[0].name, sizeof h->chan[0].name, "T.W");
+    atomic_store(&h->chan[0].state, CH_READY);
+    _exit(0);
+  }
+  rx_t r = {0};
+  const int64_t t0 = now_ns();
+  assert_int_equal(sb_tp_subscribe(a, "T.W", on_msg, &r), 0);
+  const double waited_ms = (now_ns() - t0) / 1e6;
+  waitpid(pid, NULL, 0);
+  sb_tp_stats_t sa;
+  sb_tp_get_stats(a, &sa);
+  int named = 0;
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i) named += !strcmp(h->chan[i].name, "T.W");
+  printf("  slow claim: the lookup waited %.1f ms for a claim held 5 ms; entries named T.W: %d; stuck claims %lld\n",
+         waited_ms, named, (long long)sa.stuck_claims);
+  assert_int_equal(named, 1); /* no second entry: the lookup waited */
+  assert_int_equal(sa.stuck_claims, 0);
+  sb_tp_t *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(b);
+  uint8_t buf[64];
+  make_msg(buf, 0, sizeof buf);
+  assert_int_equal(sb_tp_publish(b, "T.W", buf, sizeof buf), 0);
+  for (int i = 0; i < 20 && r.count == 0; ++i) sb_tp_handle(a, 10);
+  assert_int_equal(r.count, 1);
+  assert_int_equal(atomic_load(&h->chan[0].head), 1);
+  munmap(h, HEADER_BYTES);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+}
+
 static int teardown(void **st) {
   (void)st;
   unlink(shm_path);
@@ -363,6 +412,7 @@ int main(void) {
       cmocka_unit_test_teardown(test_created_0600_and_refusals, teardown),
       cmocka_unit_test_teardown(test_recovery, teardown),
       cmocka_unit_test_teardown(test_channel_table, teardown),
+      cmocka_unit_test_teardown(test_slow_claim, teardown),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
