@@ -291,6 +291,20 @@ static void test_recovery(void **st) {
   sb_tp_destroy(b);
 }
 
+/* A new segment with a transport `a` on it, and its header mapped for the test to edit. */
+static shm_header_t *fresh_segment(sb_tp_t **a) {
+  char err[256];
+  unlink(shm_path);
+  *a = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(*a);
+  const int fd = open(shm_path, O_RDWR);
+  assert_true(fd >= 0);
+  shm_header_t *h = mmap(NULL, HEADER_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  assert_true(h != MAP_FAILED);
+  return h;
+}
+
 /* The channel table after crashes and races: an entry left half-claimed (CH_CLAIMING) by a
  * process killed inside its claim is passed over, and each handle waits on it once (its first
  * lookup), never again on later publishes; a name claimed twice by a race (two READY entries)
@@ -298,14 +312,8 @@ static void test_recovery(void **st) {
 static void test_channel_table(void **st) {
   (void)st;
   char err[256];
-  unlink(shm_path);
-  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
-  assert_non_null(a);
-  const int fd = open(shm_path, O_RDWR);
-  assert_true(fd >= 0);
-  shm_header_t *h = mmap(NULL, HEADER_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  close(fd);
-  assert_true(h != MAP_FAILED);
+  sb_tp_t *a;
+  shm_header_t *h = fresh_segment(&a);
   atomic_store(&h->chan[0].state, CH_CLAIMING); /* killed inside its claim, forever */
   snprintf(h->chan[3].name, sizeof h->chan[3].name, "T.D");
   snprintf(h->chan[5].name, sizeof h->chan[5].name, "T.D");
@@ -351,14 +359,8 @@ static void test_channel_table(void **st) {
 static void test_slow_claim(void **st) {
   (void)st;
   char err[256];
-  unlink(shm_path);
-  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
-  assert_non_null(a);
-  const int fd = open(shm_path, O_RDWR);
-  assert_true(fd >= 0);
-  shm_header_t *h = mmap(NULL, HEADER_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  close(fd);
-  assert_true(h != MAP_FAILED);
+  sb_tp_t *a;
+  shm_header_t *h = fresh_segment(&a);
   atomic_store(&h->chan[0].state, CH_CLAIMING); /* claimed, name not yet written */
   const pid_t pid = fork();
   if (pid == 0) { /* the claimer, descheduled for 5 ms inside its claim */
