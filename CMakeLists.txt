@@ -32,7 +32,7 @@ if(SMARTBEAM_FUZZ)
     message(FATAL_ERROR "SMARTBEAM_FUZZ needs clang: configure with CC=clang CXX=clang++")
   endif()
   # FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION (the usual libFuzzer/OSS-Fuzz macro) only shortens
-  # the shm transport's claim spin; the gcc replay build (CI) keeps the production value.
+  # the shm transport's wait on a half-done channel claim; the gcc replay build (CI) keeps it.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
                       -DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
   add_link_options(-fsanitize=address,undefined)
