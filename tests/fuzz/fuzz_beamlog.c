@@ -41,7 +41,7 @@ static void remove_scratch(void) {
   (void)rmdir(scratch);
 }
 
-static uint32_t be32(const uint8_t *p) { return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]; }
+/* be32 is beamlog.c's */
 static int64_t be64(const uint8_t *p) { return (int64_t)((uint64_t)be32(p) << 32 | be32(p + 4)); }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {

@@ -23,6 +23,9 @@
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
 
+/* A big-endian 32-bit word (LCM's byte order, in the log framing and in messages). */
+static uint32_t be32(const uint8_t *p) { return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]; }
+
 /* Walks the event framing of an LCM log the way LCM's reader does (resync on the magic word,
  * then event number, timestamp, channel length, data length, channel, data) without trusting
  * it: LCM 1.3's reader allocates a declared length + 1 in an int, so a crafted length crashes
@@ -48,8 +51,7 @@ static int64_t check_framing(const char *path, int64_t *bad_at, char *why, size_
       snprintf(why, whylen, "event header cut off by the end of the file");
       break;
     }
-    const int32_t clen = (int32_t)((uint32_t)h[16] << 24 | (uint32_t)h[17] << 16 | (uint32_t)h[18] << 8 | h[19]);
-    const int32_t dlen = (int32_t)((uint32_t)h[20] << 24 | (uint32_t)h[21] << 16 | (uint32_t)h[22] << 8 | h[23]);
+    const int32_t clen = (int32_t)be32(h + 16), dlen = (int32_t)be32(h + 20);
     const int64_t left = size - (at + 28);
     if (clen <= 0 || clen >= 1000) {
       *bad_at = at;
@@ -145,8 +147,7 @@ static void track_period(chan_t *c, int64_t period) {
 static int batch_fits(const void *data, int len) {
   enum { AT = 8 + 2 + 8 + 8 + 8 + 8 + 4 + 2 + 2 }; /* fingerprint, schema .. nchannels */
   if (len < AT + 4) return 0;
-  const uint8_t *b = (const uint8_t *)data + AT;
-  const int32_t n = (int32_t)((uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3]);
+  const int32_t n = (int32_t)be32((const uint8_t *)data + AT);
   return n >= 0 && (int64_t)n * 8 <= len - (AT + 4);
 }
 
