@@ -322,8 +322,6 @@ def g(x):
     a = abs(x)
     return f"{x:.3g}" if a < 1000 else f"{x:.0f}"
 hdr = ["figure", "value", "anchor", "anchor value", "ratio", "unit", "runs"]
-tab = [[r["figure"], g(r["value"]), r["anchor"], g(r["anchor_value"]), g(r["ratio"]), r["unit"],
-        str(r["runs"]) if r["runs"] == r["anchor_runs"] else f'{r["runs"]}/{r["anchor_runs"]}'] for r in rows]
 rows.sort(key=lambda r: next(i for i, p in enumerate(order) if r["key"].startswith(p)))
 tab = [[r["figure"], g(r["value"]), r["anchor"], g(r["anchor_value"]), g(r["ratio"]), r["unit"],
         str(r["runs"]) if r["runs"] == r["anchor_runs"] else f'{r["runs"]}/{r["anchor_runs"]}'] for r in rows]
