@@ -96,17 +96,24 @@ static void usage(FILE *f) {
              "  --machine    one line of key=value pairs per row instead of the table\n");
 }
 
-/* Whether KEY is one of the comma-separated words of LIST (NULL: every key). */
+/* The comma-separated words of a list, one per call: the next word from *p (its length in
+ * *len, *p moved past it), or NULL at the end of the list (a trailing comma ends it too). */
+static const char *next_word(const char **p, size_t *len) {
+  if (!*p || !**p) return NULL;
+  const char *w = *p, *e = strchr(w, ',');
+  *len = e ? (size_t)(e - w) : strlen(w);
+  *p = e ? e + 1 : NULL;
+  return w;
+}
+
+static bool word_is(const char *w, size_t len, const char *key) { return strlen(key) == len && !strncmp(w, key, len); }
+
+/* Whether KEY is one of the words of LIST (NULL: every key). */
 static bool listed(const char *list, const char *key) {
   if (!list) return true;
-  const size_t n = strlen(key);
-  for (const char *p = list; *p;) {
-    const char *e = strchr(p, ',');
-    const size_t len = e ? (size_t)(e - p) : strlen(p);
-    if (len == n && !strncmp(p, key, n)) return true;
-    if (!e) break;
-    p = e + 1;
-  }
+  size_t len;
+  for (const char *p = list, *w; (w = next_word(&p, &len));)
+    if (word_is(w, len, key)) return true;
   return false;
 }
 
@@ -155,19 +162,14 @@ int main(int argc, char **argv) {
               {PLANT_REDUCED, PLANT_CVODE, true, "cvode, re-init/period", "reduced-cvode-reinit"},
               {PLANT_FULL, PLANT_CVODE, true, "cvode, re-init/period", "full-cvode-reinit"}};
   const size_t nrows = sizeof rows / sizeof rows[0];
-  if (rows_list) {
-    for (const char *p = rows_list; *p;) {
-      const char *e = strchr(p, ',');
-      const size_t len = e ? (size_t)(e - p) : strlen(p);
-      bool known = false;
-      for (size_t i = 0; i < nrows; ++i) known |= strlen(rows[i].key) == len && !strncmp(p, rows[i].key, len);
-      if (!known) {
-        fprintf(stderr, "bench_plant: --rows: unknown row \"%.*s\"\n", (int)len, p);
-        usage(stderr);
-        return 2;
-      }
-      if (!e) break;
-      p = e + 1;
+  size_t len;
+  for (const char *p = rows_list, *w; (w = next_word(&p, &len));) {
+    bool known = false;
+    for (size_t i = 0; i < nrows; ++i) known |= word_is(w, len, rows[i].key);
+    if (!known) {
+      fprintf(stderr, "bench_plant: --rows: unknown row \"%.*s\"\n", (int)len, w);
+      usage(stderr);
+      return 2;
     }
   }
   char err[1024];
