@@ -18,11 +18,9 @@ shm_name=$name
 fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- $f"; tail -5 "$f"; }; done; exit 1; }
 
 "$GEN" --out "$work/g" -q || fail "beamgen"
-if [ "$SCEN" = shm ]; then url="shm://$name"; else url="udpm://239.255.76.67:$port?ttl=0"; fi
-ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock realtime --fault-after 3)
-if [ "$SCEN" = plant_lockstep ]; then
-  ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock lockstep --timeout 0.0015 --fault-after 3)
-fi
+[ "$SCEN" = shm ] && url="shm://$name"  # else lib.sh's private udpm port
+clock=(--clock realtime); [ "$SCEN" = plant_lockstep ] && clock=(--clock lockstep --timeout 0.0015)
+ctl_args=(--gains "$work/g/gains.json" --url "$url" "${clock[@]}" --fault-after 3)
 sim_args=(-f "$work/g/model.json" --url "$url" --clock realtime --duration 60 --model reduced --integrator zoh
           --disturbance noise --dist-amplitude 2 --watchdog 2)
 
