@@ -118,14 +118,20 @@ static void on_status(const char *ch, const void *data, size_t len, void *u) {
 }
 static uint8_t enc[65536];
 
+/* Milliseconds since t0 (CLOCK_MONOTONIC). */
+static int ms_since(const struct timespec *t0) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (int)((t.tv_sec - t0->tv_sec) * 1000 + (t.tv_nsec - t0->tv_nsec) / 1000000);
+}
+
 /* Waits up to ms for a new command for `period` (any period when period < 0). */
 static int wait_cmd(sb_tp_t *l, int64_t period, int ms) {
-  struct timespec t0, t;
+  struct timespec t0;
   clock_gettime(CLOCK_MONOTONIC, &t0);
   have_cmd = 0;
   for (;;) {
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    const int el = (int)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
+    const int el = ms_since(&t0);
     if (el >= ms) return 0;
     sb_tp_handle(l, ms - el);
     if (have_cmd && (period < 0 || last_cmd.period == period)) return 1;
@@ -136,12 +142,11 @@ static int wait_cmd(sb_tp_t *l, int64_t period, int ms) {
 /* Waits up to ms for a status message of command `period`. Status travels apart from the
  * command (through beamctl's I/O thread), so it may arrive after the next command. */
 static int wait_status(sb_tp_t *l, int64_t period, int ms) {
-  struct timespec t0, t;
+  struct timespec t0;
   clock_gettime(CLOCK_MONOTONIC, &t0);
   if (have_status && last_status.period == period) return 1;
   for (;;) {
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    const int el = (int)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
+    const int el = ms_since(&t0);
     if (el >= ms) return 0;
     sb_tp_handle(l, ms - el);
     if (have_status && last_status.period == period) return 1;
