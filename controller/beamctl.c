@@ -207,7 +207,6 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-
 /* Everything the loop touches lives here, statically: no allocation after start-up. */
 static mrof_gains_t g_gains;
 static mrof_law_t g_law;

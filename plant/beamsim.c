@@ -283,7 +283,6 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-
 /* Values that do not need the model. 0 ok, EXIT_VALUE with a message. */
 static int check_values(const options_t *o) {
 #define BAD(...)                                 \
