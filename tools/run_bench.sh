@@ -246,12 +246,7 @@ if [ "$lat_secs" = auto ]; then
 fi
 isint "$lat_secs" && [ "$lat_secs" -ge 1 ] || { echo "run_bench.sh: latency run length '$lat_secs'" >&2; exit 1; }
 log "realtime latency: $R x (beamctl, cyclictest) x (1 kHz, 10 kHz), $lat_secs s each, SCHED_FIFO $prio, CPU $cpu"
-pctl() {  # the p50 p99 max of a histogram file of cyclictest
-  awk '/^# Histogram/ {h=1; next} h && /^[0-9]/ {c[$1+0]=$2; tot+=$2} /^# Max Latencies/ {mx=$NF+0}
-       END {if (!tot) exit 1; acc=0; split("0.5 0.99", q, " "); for (i=0;i<=20000;i++) {acc+=c[i];
-            for (j=1;j<=2;j++) if (!done[j] && acc>=q[j]*tot) {p[j]=i; done[j]=1}}
-            printf "%s %s %d\n", p[1], p[2], mx}' "$1"
-}
+pctl() { awk -v q="0.5 0.99" -f tools/cyclictest_pct.awk "$1"; }  # "p50 V p99 V max M" of a cyclictest histogram
 for r in $(seq "$R"); do
   for per in 1000 100; do
     g=$work/g-default; [ "$per" = 100 ] && g=$work/g-10k
@@ -269,7 +264,7 @@ for r in $(seq "$R"); do
     fi
     [ "$per" = 1000 ] && tail -1 "$work/rt.kb" | awk '/^[0-9]+$/ {printf "%.3f\n", $1 / 1024}' >> "$(v rss.beamctl-rt)"
     timeout -s INT $((lat_secs + 30)) cyclictest -q -m -a "$cpu" -t 1 -p "$prio" -i "$per" -l "$n" -h 20000 > "$work/cyc.txt" 2>&1 || true
-    if read -r a b c < <(pctl "$work/cyc.txt"); then
+    if read -r _ a _ b _ c < <(pctl "$work/cyc.txt"); then
       echo "$a" >> "$(v lat.$per.cyc.p50)"; echo "$b" >> "$(v lat.$per.cyc.p99)"; echo "$c" >> "$(v lat.$per.cyc.max)"
     else
       warn "cyclictest at $per us printed no histogram: $(head -2 "$work/cyc.txt")"

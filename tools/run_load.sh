@@ -111,10 +111,7 @@ kill -INT "$llog"; wait "$llog" || true
 # ---- the anchor: cyclictest under the same load, same priority, CPU and period ----
 say "cyclictest: 60 s at 1000 us, SCHED_FIFO 80, CPU 1, mlockall"
 cyclictest -q -m -a 1 -t 1 -p 80 -i 1000 -l 60000 -h 20000 > "$out/cyclictest.txt" 2>&1 || true
-awk '/^# Histogram/ {h=1; next} h && /^[0-9]/ {c[$1+0]=$2; tot+=$2} /^# Max Latencies/ {mx=$NF+0}
-     END {acc=0; split("0.5 0.99 0.999", q, " "); for (i=0;i<=20000;i++) {acc+=c[i];
-          for (j=1;j<=3;j++) if (!done[j] && acc>=q[j]*tot) {p[j]=i; done[j]=1}}
-          printf "p50 %s p99 %s p99.9 %s max %d\n", p[1], p[2], p[3], mx}' "$out/cyclictest.txt" > "$out/cyclictest.summary"
+awk -v q="0.5 0.99 0.999" -f tools/cyclictest_pct.awk "$out/cyclictest.txt" > "$out/cyclictest.summary" || true
 [ -n "$stress_pid" ] && { kill -TERM "$stress_pid" 2>/dev/null || true; wait "$stress_pid" 2>/dev/null || true; }
 
 # ---- figures ----
