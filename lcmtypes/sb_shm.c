@@ -57,11 +57,6 @@ struct sb_shm {
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
 
-static shm_slot_t *slot_at(shm_header_t *h, int chan, uint64_t pos) {
-  return (shm_slot_t *)((uint8_t *)h + HEADER_BYTES +
-                        ((size_t)chan * SB_SHM_SLOTS + (size_t)(pos % SB_SHM_SLOTS)) * sizeof(shm_slot_t));
-}
-
 static long futex(_Atomic uint32_t *addr, int op, uint32_t val, const struct timespec *ts) {
   return syscall(SYS_futex, (uint32_t *)addr, op, val, ts, NULL, 0);
 }
@@ -296,7 +291,7 @@ int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t le
   const int c = find_channel(s, channel);
   if (c < 0) return -1;
   const uint64_t pos = atomic_fetch_add_explicit(&s->h->chan[c].head, 1, memory_order_acq_rel);
-  shm_slot_t *sl = slot_at(s->h, c, pos);
+  shm_slot_t *sl = sb_shm_slot_at(s->h, c, pos);
   atomic_store_explicit(&sl->seq, 2 * pos + 1, memory_order_relaxed);
   atomic_thread_fence(memory_order_release);
   memcpy(sl->data, data, len);
@@ -314,7 +309,7 @@ static int poll_rings(sb_shm_t *s) {
   for (int i = 0; i < s->nsubs; ++i) {
     sub_t *sub = &s->subs[i];
     for (int guard = 0; guard < 4 * SB_SHM_SLOTS; ++guard) {
-      shm_slot_t *sl = slot_at(s->h, sub->chan, sub->cursor);
+      shm_slot_t *sl = sb_shm_slot_at(s->h, sub->chan, sub->cursor);
       const uint64_t want = 2 * sub->cursor + 2;
       const uint64_t seq = atomic_load_explicit(&sl->seq, memory_order_acquire);
       if (seq == want) {
@@ -341,7 +336,7 @@ static int poll_rings(sb_shm_t *s) {
            slot is already complete while this one is still not */
         const uint64_t head = atomic_load(&s->h->chan[sub->chan].head);
         if (head > sub->cursor + 1) {
-          shm_slot_t *nx = slot_at(s->h, sub->chan, sub->cursor + 1);
+          shm_slot_t *nx = sb_shm_slot_at(s->h, sub->chan, sub->cursor + 1);
           if (atomic_load_explicit(&nx->seq, memory_order_acquire) == 2 * (sub->cursor + 1) + 2 &&
               atomic_load_explicit(&sl->seq, memory_order_acquire) != want) {
             atomic_fetch_add(&s->abandoned, 1);

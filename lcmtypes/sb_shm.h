@@ -53,4 +53,10 @@ typedef struct shm_slot {
 #define HEADER_BYTES ((sizeof(shm_header_t) + 63) / 64 * 64)
 #define TOTAL_BYTES (HEADER_BYTES + (size_t)SB_SHM_CHANNELS * SB_SHM_SLOTS * sizeof(shm_slot_t))
 
+/* The slot of ring position pos on channel chan, in a segment mapped at base. */
+static inline shm_slot_t *sb_shm_slot_at(void *base, int chan, uint64_t pos) {
+  return (shm_slot_t *)((uint8_t *)base + HEADER_BYTES +
+                        ((size_t)chan * SB_SHM_SLOTS + (size_t)(pos % SB_SHM_SLOTS)) * sizeof(shm_slot_t));
+}
+
 #endif

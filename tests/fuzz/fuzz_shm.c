@@ -68,9 +68,7 @@ static void setup(void) {
 }
 
 static shm_header_t *header(void) { return (shm_header_t *)seg; }
-static shm_slot_t *slot(int c, int k) {
-  return (shm_slot_t *)(seg + HEADER_BYTES + ((size_t)c * SB_SHM_SLOTS + (size_t)k) * sizeof(shm_slot_t));
-}
+static shm_slot_t *slot(int c, int k) { return sb_shm_slot_at(seg, c, (uint64_t)k); }
 
 /* The segment as its creator leaves it: valid layout, empty table, empty rings. Not
  * coverage-instrumented: its loop over the 1,024 slots is the harness's own bookkeeping. */

@@ -273,7 +273,7 @@ static void test_recovery(void **st) {
   fd = open(shm_path, O_RDWR);
   uint8_t *base = mmap(NULL, TOTAL_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
   close(fd);
-  shm_slot_t *sl = (shm_slot_t *)(base + HEADER_BYTES + ((size_t)ch * SB_SHM_SLOTS + pos % SB_SHM_SLOTS) * sizeof(shm_slot_t));
+  shm_slot_t *sl = sb_shm_slot_at(base, ch, pos);
   atomic_store(&sl->seq, 2 * pos + 1);  /* in progress, forever */
   uint8_t buf[256];
   make_msg(buf, 1000, sizeof buf);
