@@ -249,10 +249,8 @@ int mrof_law_start(mrof_law_t *law, const double *x0, size_t n_x0, mrof_status_t
   return finish(law, out, v, S, armed, before);
 }
 
-int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out) {
-  if (!out) return -1;
-  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
-  if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
+/* The step on law->u_prev as u(k-1); the caller checked init and start. */
+static int step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out) {
   const int m = law->m, Np = law->Np;
   if (y == NULL || n_y != (size_t)Np) return reject(law, out, MROF_ST_REJECT_SIZE, true);
   /* One comparison per sample on the normal path; NaN fails it too. */
@@ -295,4 +293,26 @@ int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *o
         rearmed |= 1u << i;
       }
   return finish(law, out, v, S, rearmed, before);
+}
+
+int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
+  return step(law, y, n_y, out);
+}
+
+int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied, size_t n_u,
+                          mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
+  const int m = law->m;
+  if (u_applied == NULL || n_u != (size_t)m) return reject(law, out, MROF_ST_REJECT_APPLIED, true);
+  bool finite = true;
+  for (int i = 0; i < m; ++i) finite &= isfinite(u_applied[i]) != 0;
+  if (!finite) return reject(law, out, MROF_ST_REJECT_APPLIED, true);
+  /* beyond the limit is still what was held: used as it is */
+  for (int i = 0; i < m; ++i) law->u_prev[i] = u_applied[i];
+  return step(law, y, n_y, out);
 }

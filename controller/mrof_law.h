@@ -23,7 +23,9 @@
  * left S_i(k) inside the band.
  *
  * Saturation: each u_i is clamped to +-voltage_limit_v (none when the limit is INFINITY), and
- * the clamped value is the u(k-1) fed back, since it is what the plant received.
+ * the clamped value is the u(k-1) fed back by mrof_law_step, since it is what the plant received.
+ * mrof_law_step_applied takes u(k-1) from the caller instead: the plant's echo of what it held
+ * (a plant that missed a command held the previous one; the law must not assume its own).
  *
  * Input scrubbing: a period whose samples are the wrong count, non-finite, or larger in magnitude
  * than max_abs_y_v is rejected: the state is not touched except that the safe output becomes
@@ -83,11 +85,13 @@ enum {
   MROF_ST_NOT_INITIALISED = 1u << 5,  /* the law struct was never successfully initialised */
   MROF_ST_SATURATED = 1u << 6,        /* at least one u_i was clamped this period */
   MROF_ST_REACHING = 1u << 7,         /* some Sd_i(k+1) != 0: a reaching phase is in progress */
-  MROF_ST_REARMED = 1u << 8           /* a reaching plan was (re)started this period */
+  MROF_ST_REARMED = 1u << 8,          /* a reaching plan was (re)started this period */
+  MROF_ST_REJECT_APPLIED = 1u << 9    /* mrof_law_step_applied: u_applied NULL, not m values, or
+                                         not finite */
 };
 #define MROF_ST_REJECTED                                                                   \
   (MROF_ST_REJECT_SIZE | MROF_ST_REJECT_NONFINITE | MROF_ST_REJECT_RANGE |                 \
-   MROF_ST_REJECT_OUTPUT | MROF_ST_NOT_STARTED | MROF_ST_NOT_INITIALISED)
+   MROF_ST_REJECT_OUTPUT | MROF_ST_NOT_STARTED | MROF_ST_NOT_INITIALISED | MROF_ST_REJECT_APPLIED)
 
 /* What one call returns. Only the first m entries of each array are meaningful. */
 typedef struct mrof_status {
@@ -176,6 +180,18 @@ int mrof_law_start(mrof_law_t *law, const double *x0, size_t n_x0, mrof_status_t
  * Calling it before mrof_law_start is rejected with MROF_ST_NOT_STARTED and does not advance k.
  */
 int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out);
+
+/*
+ * Period k >= 1 with u(k-1) given: the voltages the actuators really held over period k-1 (the
+ * plant's or DAQ's echo, SPEC.md section 8, in actuator volts), n_u = m values. They replace the
+ * law's own u(k-1) (its last output) for this step and become u(k-1) of the reconstruction
+ * x(k) = L_y y_k + L_u u(k-1); with u_applied equal to the law's last output the result is
+ * bit-identical to mrof_law_step. Values beyond the voltage limit are used as they are (they are
+ * what was held); NULL, a count other than m or a non-finite value rejects the period
+ * (MROF_ST_REJECT_APPLIED, safe output, as mrof_law_step's rejections). Otherwise as mrof_law_step.
+ */
+int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied, size_t n_u,
+                          mrof_status_t *out);
 
 #ifdef __cplusplus
 }

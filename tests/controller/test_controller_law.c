@@ -1,7 +1,8 @@
 /*
  * The control law against values worked out by hand on the tiny table of ctl_test_util.h, plus
  * the behaviours that need no plant: the k = 0 rule, the n* clamp, the linear Sd, re-arming,
- * saturation and its feedback, the safe output on bad input, SISO == MIMO with decoupled channels.
+ * saturation and its feedback, the safe output on bad input, SISO == MIMO with decoupled channels,
+ * u(k-1) from the plant's echo (mrof_law_step_applied) and its refusals.
  */
 #include "ctl_test_util.h"
 #include "mrof_law.h"
@@ -615,6 +616,99 @@ static void test_siso_equals_mimo(void **state) {
   assert_true(saw_diff_nstar);
 }
 
+/* mrof_law_step_applied fed the law's own output as the echo is mrof_law_step, bit for bit,
+ * through a reaching phase, saturation and a rejected period; an echo that differs (the plant
+ * held the previous command) is used instead of the law's own u(k-1). */
+static void test_applied_echo(void **state) {
+  (void)state;
+  tiny_table(&g);
+  g.voltage_limit_v = 2.5;
+  init_or_fail(&law, &g, NULL);
+  init_or_fail(&law2, &g, NULL);
+  mrof_status_t a, b;
+  const double x0[2] = {2.0, 1.0};
+  assert_int_equal(mrof_law_start(&law, x0, 2, &a), 0);
+  assert_int_equal(mrof_law_start(&law2, x0, 2, &b), 0);
+  const double ys[][2] = {{1.0, 0.5}, {-1.0, 2.0}, {NAN, 0.0}, {0.5, 0.25}, {0.0, 0.0}, {0.3, -0.2}, {-0.1, 0.1}};
+  int saturated = 0, rejected = 0;
+  for (size_t k = 0; k < sizeof ys / sizeof ys[0]; ++k) {
+    const double echo = b.u[0]; /* the law's last output: what a plant that latched it holds */
+    const int ra = mrof_law_step(&law, ys[k], 2, &a);
+    const int rb = mrof_law_step_applied(&law2, ys[k], 2, &echo, 1, &b);
+    assert_int_equal(ra, rb);
+    assert_memory_equal(&a.u[0], &b.u[0], sizeof(double));
+    assert_memory_equal(&a.u_demand[0], &b.u_demand[0], sizeof(double));
+    assert_memory_equal(&a.S[0], &b.S[0], sizeof(double));
+    assert_memory_equal(&a.Sd_next[0], &b.Sd_next[0], sizeof(double));
+    assert_int_equal(a.flags, b.flags);
+    assert_int_equal(a.k, b.k);
+    saturated += (a.flags & MROF_ST_SATURATED) != 0;
+    rejected += ra != 0;
+  }
+  assert_true(saturated >= 1);
+  assert_int_equal(rejected, 1);
+  /* The hand sequence's k = 1 (u(0) = 1.7), but the plant held 0.5 instead (the previous
+   * command): S(1) = 0.25 + 0.25 + 0.5 = 1.0; u(1) = 1 - 1 + 0.5 * 0.5 + 0.1 + 2 * 1 = 2.35. */
+  g.voltage_limit_v = 10.0;
+  init_or_fail(&law, &g, NULL);
+  assert_int_equal(mrof_law_start(&law, x0, 2, &a), 0);
+  const double y1[2] = {1.0, 0.5}, held = 0.5;
+  assert_int_equal(mrof_law_step_applied(&law, y1, 2, &held, 1, &a), 0);
+  ASSERT_NEAR(a.S[0], 1.0, TOL);
+  ASSERT_NEAR(a.u[0], 2.35, TOL);
+  /* beyond the limit is still what was held: used, not clamped (u(1) = 1 - 1 + 10 + 0.1 + 2) */
+  init_or_fail(&law, &g, NULL);
+  assert_int_equal(mrof_law_start(&law, x0, 2, &a), 0);
+  const double big = 20.0;
+  assert_int_equal(mrof_law_step_applied(&law, y1, 2, &big, 1, &a), 0);
+  ASSERT_NEAR(a.S[0], 0.25 + 0.25 + 20.0, TOL);
+  ASSERT_NEAR(a.u_demand[0], 1 - 1 + 10 + 0.1 + 2, TOL);
+}
+
+/* An echo that is missing, of the wrong count or not finite rejects the period: the safe output,
+ * flagged MROF_ST_REJECT_APPLIED, counted, k advanced, and the law recovers at the next clean
+ * period. Before the start it is MROF_ST_NOT_STARTED, as for mrof_law_step. */
+static void test_applied_refusals(void **state) {
+  (void)state;
+  tiny_table(&g);
+  g.voltage_limit_v = 10.0;
+  mrof_law_options_t o;
+  mrof_law_options_default(&o);
+  o.safe_u_v[0] = 0.25;
+  init_or_fail(&law, &g, &o);
+  mrof_status_t st;
+  const double y[2] = {0.1, 0.2}, good = 0.3, two[2] = {0.3, 0.3};
+  assert_int_equal(mrof_law_step_applied(&law, y, 2, &good, 1, &st), -1);
+  assert_true(st.flags & MROF_ST_NOT_STARTED);
+  assert_int_equal(mrof_law_start(&law, NULL, 0, &st), 0);
+  const double bad[] = {NAN, INFINITY, -INFINITY};
+  uint64_t k = 1;
+  for (int i = 0; i < 5; ++i, ++k) {
+    int rc;
+    if (i < 3) rc = mrof_law_step_applied(&law, y, 2, &bad[i], 1, &st);
+    else if (i == 3) rc = mrof_law_step_applied(&law, y, 2, NULL, 1, &st);
+    else rc = mrof_law_step_applied(&law, y, 2, two, 2, &st);
+    assert_int_equal(rc, -1);
+    assert_true(st.flags & MROF_ST_REJECT_APPLIED);
+    assert_true(st.flags & MROF_ST_REJECTED);
+    ASSERT_NEAR(st.u[0], 0.25, 0.0);
+    assert_int_equal(st.k, k);
+    assert_int_equal(st.rejected_count, (uint64_t)i + 2); /* + the call before the start */
+  }
+  /* a count of 0 is refused too */
+  assert_int_equal(mrof_law_step_applied(&law, y, 2, &good, 0, &st), -1);
+  assert_true(st.flags & MROF_ST_REJECT_APPLIED);
+  k++;
+  /* the next clean period is the law again: u = 0.5 y0 - 2 y1 ... as mrof_law_step with u(k-1) = good */
+  init_or_fail(&law2, &g, &o);
+  mrof_status_t ref;
+  assert_int_equal(mrof_law_start(&law2, NULL, 0, &ref), 0);
+  assert_int_equal(mrof_law_step_applied(&law2, y, 2, &good, 1, &ref), 0);
+  assert_int_equal(mrof_law_step_applied(&law, y, 2, &good, 1, &st), 0);
+  assert_int_equal(st.k, k);
+  ASSERT_NEAR(st.u[0], ref.u[0], 1e-12);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_hand_computed_sequence),
@@ -627,6 +721,8 @@ int main(void) {
       cmocka_unit_test(test_init_refusals),
       cmocka_unit_test(test_rearm),
       cmocka_unit_test(test_siso_equals_mimo),
+      cmocka_unit_test(test_applied_echo),
+      cmocka_unit_test(test_applied_refusals),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
