@@ -1,6 +1,6 @@
 configure_file(paths.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp @ONLY)
 
-add_library(beamcore STATIC fe.cpp model.cpp mrof.cpp config.cpp output.cpp)
+add_library(beamcore STATIC fe.cpp model.cpp mrof.cpp config.cpp output.cpp verify.cpp)
 target_include_directories(beamcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_include_directories(beamcore SYSTEM PUBLIC ${SPECTRA_INCLUDE_DIR})
 target_link_libraries(beamcore PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::TOMLPP

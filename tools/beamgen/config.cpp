@@ -330,6 +330,38 @@ Config load_config_text(std::string_view text, const std::string &path, const st
     r.fail_node("disturbance.r_max_n", r.need("disturbance.r_max_n"), "the bound interval is empty");
   c.rate_sample = r.choice("disturbance.rate", {"period", "sample"}) == "sample";
 
+  c.verify_max_radius = r.positive("verify.max_radius");
+  auto scales = [&](const std::string &key) {
+    const toml::node &n = r.need(key);
+    const toml::array *a = n.as_array();
+    if (!a) r.fail_node(key, n, "must be an array of numbers");
+    std::vector<double> v;
+    for (size_t i = 0; i < a->size(); ++i) {
+      const toml::node *e = a->get(i);
+      if (!e->is_number() || !(e->value_or(0.0) > 0) || std::isinf(e->value_or(0.0)))
+        r.fail_node(key, n, "entry " + std::to_string(i) + " is not a finite number > 0");
+      v.push_back(e->value_or(0.0));
+    }
+    return v;
+  };
+  c.verify_stiffness = scales("verify.stiffness_scales");
+  c.verify_beta = scales("verify.beta_scales");
+  c.verify_mesh_factor = static_cast<int>(r.integer("verify.mesh_factor", 1, 64));
+  {
+    const std::string key = "verify.command_delay_s";
+    const toml::node &n = r.need(key);
+    const toml::array *a = n.as_array();
+    if (!a || a->size() != 2 || !a->get(0)->is_number() || !a->get(1)->is_number())
+      r.fail_node(key, n, "must be [min, max] in seconds");
+    c.verify_delay_min = a->get(0)->value_or(0.0);
+    c.verify_delay_max = a->get(1)->value_or(0.0);
+    if (!(c.verify_delay_min >= 0) || !(c.verify_delay_max >= c.verify_delay_min) || !(c.verify_delay_max < c.tau))
+      r.fail_node(key, n, "needs 0 <= min <= max < sampling.tau_s (" + std::to_string(c.tau) +
+                              " s); 0 is a command latched at the period boundary");
+  }
+  c.verify_delay_points = static_cast<int>(r.integer("verify.delay_points", 1, 1000));
+  c.verify_max_modes = static_cast<int>(r.integer("verify.max_modes", 1, 20000));
+
   r.check_unknown();
   return c;
 }

@@ -57,6 +57,14 @@ struct Config {
   // disturbance bounds
   double r_min = 0, r_max = 0;
   bool rate_sample = false;                 // true: r may change every Delta; false: held over tau
+  // verification against truth plants (SPEC.md section 8)
+  double verify_max_radius = 0;             // refuse a table whose worst spectral radius exceeds this
+  std::vector<double> verify_stiffness;     // stiffness scales of the full-order truths
+  int verify_mesh_factor = 0;               // finer mesh: elements x this (1 = none)
+  std::vector<double> verify_beta;          // Rayleigh beta scales of the full-order truths
+  double verify_delay_min = 0, verify_delay_max = 0;  // declared command delay range [s]
+  int verify_delay_points = 0;              // delays checked across the range
+  int verify_max_modes = 0;                 // modes of a truth at most (the lowest)
 
   double element_length() const { return length / elements; }
 };

@@ -17,7 +17,7 @@ int main(int argc, char **argv) {
       "(nothing written), 2 bad command line, 3 numerical or I/O failure (nothing written)."};
   std::string config, out;
   std::vector<std::string> sets;
-  bool quiet = false, progress = false, print_default = false;
+  bool quiet = false, progress = false, print_default = false, allow_unverified = false;
   app.add_option("-c,--config", config, "configuration file (TOML); default: the shipped beam.toml")
       ->check(CLI::ExistingFile);
   app.add_option("-o,--out", out, "output directory (created if missing)");
@@ -26,6 +26,9 @@ int main(int argc, char **argv) {
                  "--set control.voltage_limit_v=inf (repeatable)");
   app.add_flag("-q,--quiet", quiet, "do not print the summary");
   app.add_flag("-p,--progress", progress, "print stage progress to stderr");
+  app.add_flag("--allow-unverified", allow_unverified,
+               "write the table even when its verification against the truth plants of [verify] fails "
+               "(for comparison, e.g. the paper's design; marked not deployable)");
   app.add_flag("--print-default-config", print_default, "print the path of the default configuration and exit");
   app.set_version_flag("--version", std::string("beamgen ") + BEAMGEN_VERSION);
   try {
@@ -47,6 +50,7 @@ int main(int argc, char **argv) {
   try {
     const beam::Config cfg = beam::load_config(config, sets);
     r = beam::generate(cfg, progress ? &std::cerr : nullptr);
+    beam::run_verification(r, allow_unverified, progress ? &std::cerr : nullptr);
   } catch (const beam::ConfigError &e) {
     std::cerr << "beamgen: error: " << e.what() << "\nbeamgen: nothing written\n";
     return 1;

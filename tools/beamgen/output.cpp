@@ -134,6 +134,56 @@ Result generate(const Config &cfg, std::ostream *progress) {
   return r;
 }
 
+void run_verification(Result &r, bool allow_unverified, std::ostream *progress) {
+  const Config &c = r.cfg;
+  const Eigen::VectorXd scale = state_scaling(r.ss);
+  Eigen::VectorXd us = (scale.asDiagonal() * r.d.Gamma_tau).colwise().norm().transpose();
+  for (int i = 0; i < us.size(); ++i)
+    if (!(us(i) > 0)) us(i) = 1;
+  us = us.cwiseInverse();  // volts per unit of scaled authority
+  if (progress) *progress << "beamgen: verification: building the truth plants" << std::endl;
+  const std::vector<TruthPlant> truths = truth_plants(c, r.beam, r.ss, progress);
+  if (progress) *progress << "beamgen: verification: " << truths.size() << " closed loops" << std::endl;
+  r.ver = verify(c, truths, r.des.F_y, r.des.F_u, us);
+  r.verified = true;
+  r.allow_unverified = allow_unverified;
+  if (r.ver.passed) return;
+  const VerifyCase &w = r.ver.cases[r.ver.worst];
+  std::ostringstream os;
+  os << c.file << ": verify.max_radius = " << c.verify_max_radius << ": the sampled closed loop on '" << w.what
+     << "' has spectral radius " << std::setprecision(4) << w.radius
+     << (w.radius >= 1 ? " (unstable)" : " (too little margin)")
+     << "; the knobs that matter: model.modes (" << c.modes << "), sampling.tau_s (" << c.tau
+     << "), sampling.samples_per_period (" << c.N << "), surface.method (\"" << c.surface_method << "\") and its "
+     << (c.surface_method == "lqr" ? "lqr_q, lqr_r" : "damping_ratio, frequency_scale, poles")
+     << "; the truth set is [verify]. beamgen --allow-unverified writes the table anyway, marked not deployable "
+        "(beamctl refuses it without its own --allow-unverified)";
+  if (!allow_unverified) throw ConfigError(os.str());
+}
+
+static json verification_json(const Result &r) {
+  json v;
+  if (!r.verified) {
+    v["verified"] = false;
+    return v;
+  }
+  v["verified"] = true;
+  v["passed"] = r.ver.passed;
+  v["deployable"] = r.ver.passed;
+  v["max_radius"] = r.ver.max_radius;
+  v["worst_radius"] = r.ver.worst_radius();
+  v["worst_case"] = r.ver.worst >= 0 ? r.ver.cases[r.ver.worst].name : "";
+  v["check"] = "spectral radius of the sampled linear closed loop, sliding phase (Sd = 0), no saturation, "
+               "z(k) = [x((k-1) tau); u(k-2); u(k-1)] with the truth plant's own (A, B, C) (SPEC.md section 8)";
+  v["command_delay_s"] = {r.cfg.verify_delay_min, r.cfg.verify_delay_max};
+  json cases = json::array();
+  for (const auto &k : r.ver.cases)
+    cases.push_back({{"name", k.name}, {"plant", k.what}, {"states", k.states}, {"command_delay_s", k.delay_s},
+                     {"radius", k.radius}, {"decay_per_s", std::isfinite(k.decay_per_s) ? json(k.decay_per_s) : json(nullptr)}});
+  v["cases"] = cases;
+  return v;
+}
+
 json gains_json(const Result &r) {
   const auto &d = r.d;
   const auto &g = r.des;
@@ -195,6 +245,7 @@ json gains_json(const Result &r) {
   j["mrof_closed_loop_poles"] = cplx(g.mrof_poles);
   j["cond_C0"] = r.mr.cond_C0;
   j["cond_PGamma"] = g.cond_PGamma;
+  j["verification"] = verification_json(r);
   return j;
 }
 
@@ -340,6 +391,15 @@ void print_summary(const Result &r, std::ostream &os) {
   os << "\n  n* = " << c.n_star << " periods; voltage limit "
      << (std::isinf(c.voltage_limit) ? std::string("none") : std::to_string(c.voltage_limit) + " V") << "\n";
   os << "  cond(C0) = " << r.mr.cond_C0 << ", cond(P^T Gamma_tau) = " << r.des.cond_PGamma << "\n";
+  if (r.verified) {
+    os << "  verification: spectral radius of the sampled closed loop (sliding phase, no saturation), limit "
+       << r.ver.max_radius << ":\n";
+    for (const auto &k : r.ver.cases)
+      os << "    " << std::left << std::setw(9) << std::setprecision(4) << k.radius << std::right << " "
+         << (k.radius > r.ver.max_radius ? "FAIL " : "ok   ") << k.what << "\n";
+    os << "  verification " << (r.ver.passed ? "passed" : "FAILED: the table is NOT deployable (written because of --allow-unverified)")
+       << ": worst " << r.ver.worst_radius() << " (" << r.ver.cases[r.ver.worst].name << ")\n";
+  }
   os << "  model sha256 " << r.model_sha256 << "\n";
 }
 
