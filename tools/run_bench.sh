@@ -110,7 +110,7 @@ v() { echo "$work/v.$1"; }  # the file of per-run values of a quantity
 
 log "gain tables and models: default, 10-mode 4-actuator (tools/config/beam-10mode-4act.toml), 10 kHz"
 "$GEN" -q --out "$work/g-default"
-"$GEN" -q --config tools/config/beam-10mode-4act.toml --out "$work/g-10mode"
+"$GEN" -q --config tools/config/beam-10mode-4act.toml --allow-unverified --out "$work/g-10mode"  # a size benchmark: not a deployable design
 "$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001
 dims() { "$STEP" --machine "$1" 100 | awk '{for (i=1;i<=NF;i++) {split($i,a,"="); d[a[1]]=a[2]}}
                                           END {printf "n %s, m %s, p %s, N %s", d["n"], d["m"], d["p"], d["N"]}'; }

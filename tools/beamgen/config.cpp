@@ -344,6 +344,11 @@ Config load_config_text(std::string_view text, const std::string &path, const st
     }
     return v;
   };
+  c.lqr_mode_weights = scales("surface.lqr_mode_weights");
+  if (!c.lqr_mode_weights.empty() && static_cast<int>(c.lqr_mode_weights.size()) != c.modes)
+    r.fail_node("surface.lqr_mode_weights", r.need("surface.lqr_mode_weights"),
+                "gives " + std::to_string(c.lqr_mode_weights.size()) + " weights for model.modes = " +
+                    std::to_string(c.modes) + " retained modes (one per mode, or [] for all 1)");
   c.verify_stiffness = scales("verify.stiffness_scales");
   c.verify_beta = scales("verify.beta_scales");
   c.verify_mesh_factor = static_cast<int>(r.integer("verify.mesh_factor", 1, 64));

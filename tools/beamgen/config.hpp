@@ -53,6 +53,7 @@ struct Config {
   // surface
   std::string surface_method;               // poles | lqr
   double damping_ratio = 0, frequency_scale = 0, lqr_q = 0, lqr_r = 0;
+  std::vector<double> lqr_mode_weights;      // lqr: per retained mode factor on lqr_q (empty: all 1)
   std::vector<std::complex<double>> poles;  // explicit z-plane poles (one of each conjugate pair)
   // disturbance bounds
   double r_min = 0, r_max = 0;

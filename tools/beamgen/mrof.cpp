@@ -308,12 +308,21 @@ Design design(const Config &c, const StateSpace &ss, const Discrete &d, const Mu
     os << "pole placement (" << (c.poles.empty() ? "damping ratio " + std::to_string(c.damping_ratio) + " on the retained modes" : "explicit poles") << ")";
     g.method_note = os.str();
   } else {
-    const Eigen::MatrixXd Qw = c.lqr_q * Eigen::MatrixXd::Identity(q, q),
+    // Weights on the scaled modal states (mode i: both of its states times lqr_mode_weights[i]),
+    // carried into the regular-form coordinates z = Tr x_s: the block on the q unactuated ones.
+    Eigen::VectorXd w = Eigen::VectorXd::Ones(n);
+    const int r = n / 2;
+    for (int i = 0; i < static_cast<int>(c.lqr_mode_weights.size()) && i < r; ++i)
+      w(i) = w(r + i) = c.lqr_mode_weights[static_cast<size_t>(i)];
+    const Eigen::MatrixXd Wz = Tr * w.asDiagonal() * Tr.transpose();
+    const Eigen::MatrixXd Qw = c.lqr_q * Wz.topLeftCorner(q, q),
                           Rw = c.lqr_r * Eigen::MatrixXd::Identity(m, m);
     const Eigen::MatrixXd X = dare(P11, P12, Qw, Rw);
     K = (Rw + P12.transpose() * X * P12).ldlt().solve(P12.transpose() * X * P11);
+    std::string wn;
+    for (double x : c.lqr_mode_weights) wn += (wn.empty() ? "" : ", ") + std::to_string(x);
     g.method_note = "discrete LQR on the reduced sliding dynamics (q = " + std::to_string(c.lqr_q) +
-                    ", r = " + std::to_string(c.lqr_r) + ")";
+                    ", r = " + std::to_string(c.lqr_r) + (wn.empty() ? "" : ", mode weights [" + wn + "]") + ")";
   }
   g.sliding_poles = eigenvalues(P11 - P12 * K);
   if (!want.empty()) {
