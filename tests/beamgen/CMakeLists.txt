@@ -11,3 +11,9 @@ endforeach()
 add_test(NAME beamgen.bad_configurations
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_badconfig.sh $<TARGET_FILE:beamgen>
                  ${PROJECT_SOURCE_DIR}/tools/config/beam.toml)
+
+# Verification: the default passes, the paper's design is refused (and written only when allowed),
+# and every radius matches the growth of an independently simulated closed loop (check_radius.py).
+add_test(NAME beamgen.verify
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_verify.sh $<TARGET_FILE:beamgen>
+                 ${PROJECT_SOURCE_DIR}/tools/config)
