@@ -51,7 +51,7 @@ typedef struct options {
   bool realtime, open_loop, per_sample, quiet;
   double cmd_timeout_s, start_timeout_s;
   int retries, gone_after, watchdog;
-  double pub_gap_us;
+  double pub_gap_us, cmd_delay_s;
   plant_dist_config_t dist;
   bool dist_duration_given;
   plant_daq_config_t daq;
@@ -105,14 +105,16 @@ static void usage(FILE *f) {
           "      --truth-channel CH    default BEAM_TRUTH; \"\" for none\n"
           "      --cmd-timeout S       lockstep: wait this long for a command before re-publishing the\n"
           "                            period's samples [s] (default 0.25)\n"
-          "      --retries N           lockstep: re-publish up to N times, then hold 0 V for the period\n"
-          "                            and flag NO_COMMAND (default 3)\n"
+          "      --retries N           lockstep: re-publish up to N times, then hold the previous\n"
+          "                            voltages for the period and flag NO_COMMAND (default 3)\n"
           "      --gone-after N        lockstep: after N periods in a row without a command, stop\n"
-          "                            waiting and finish at 0 V (default 5; 0 = always wait)\n"
+          "                            waiting (default 5; 0 = always wait)\n"
           "      --start-timeout S     give up when no controller answers the start request [s]\n"
           "                            (default 10)\n"
-          "      --watchdog N          realtime: 0 V after N periods in a row without a new command\n"
-          "                            (default 2)\n"
+          "      --watchdog N          hold the previous voltages for up to N periods in a row without a\n"
+          "                            command latched, then 0 V (default 2)\n"
+          "      --cmd-delay S         the command of period k takes effect at k tau + S, not k tau (a DAQ\n"
+          "                            that cannot latch); a multiple of Delta below tau (default 0)\n"
           "      --pub-gap US          lockstep: at least US microseconds between two published\n"
           "                            messages, so that receivers keep up with a free-running plant\n"
           "                            (default 50; 0 = none)\n\n"
@@ -158,7 +160,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
   enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
          O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
-         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE };
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY };
   static const struct option lo[] = {
       {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
@@ -176,6 +178,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"cmd-timeout", required_argument, 0, O_CTO}, {"retries", required_argument, 0, O_RETRIES},
       {"gone-after", required_argument, 0, O_GONE}, {"start-timeout", required_argument, 0, O_STO},
       {"watchdog", required_argument, 0, O_WDOG}, {"pub-gap", required_argument, 0, O_GAP},
+      {"cmd-delay", required_argument, 0, O_CDELAY},
       {"csv", required_argument, 0, O_CSV},
       {"csv-every", required_argument, 0, O_CSVE}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
       {0, 0, 0, 0}};
@@ -259,6 +262,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_STO: NUM(o->start_timeout_s); break;
       case O_WDOG: INT(o->watchdog); break;
       case O_GAP: NUM(o->pub_gap_us); break;
+      case O_CDELAY: NUM(o->cmd_delay_s); break;
       case O_CSV: o->csv = optarg; break;
       case O_CSVE: INT(o->csv_every); break;
       case 'q': o->quiet = true; break;
@@ -305,6 +309,7 @@ static int check_values(const options_t *o) {
   if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
   if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
   if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
+  if (!(o->cmd_delay_s >= 0 && o->cmd_delay_s < 1e3)) BAD("--cmd-delay %g: expected 0 <= S < tau", o->cmd_delay_s);
   if (o->csv_every < 1) BAD("--csv-every %ld: expected >= 1", o->csv_every);
   char err[256];
   if (plant_daq_check(&o->daq, err, sizeof err)) BAD("%s", err);
@@ -341,6 +346,8 @@ typedef struct run {
   atomic_bool finished; /* no more progress lines */
   _Atomic int64_t k_done, commands, no_command, stale, clamped, republished, late, overruns, adc_clipped;
   int64_t publish_wait_ns;
+  int cmd_delay_subs;           /* --cmd-delay in sub-intervals */
+  const struct echo *echo_published; /* the echo of the batch a lockstep wait re-publishes */
 } run_t;
 
 static void progress_tick(void *user) {
@@ -376,39 +383,69 @@ static void publish(run_t *R, int ch, int len) {
   if (len > 0) plant_io_publish(R->io, ch, R->enc, (size_t)len, R->publish_wait_ns);
 }
 
+/* What the actuators held over one period: the sensor messages' echo and the truth's fields. */
+typedef struct echo {
+  int64_t applied_period; /* the command held (-1: none: before the first, or the watchdog's 0 V) */
+  int32_t applied_flags;  /* sensor_batch_t APPLIED_* */
+  int32_t truth_flags;    /* plant_truth_t FLAG_* (LATE is added until the truth is published) */
+  int32_t margin_ns;      /* latch time minus the arrival of the command latched (0: none latched) */
+  double u[PLANT_MAX_M];  /* held, after the plant's clamp */
+} echo_t;
+
+/* The actuator state across periods. */
+typedef struct hold {
+  double u[PLANT_MAX_M];
+  int64_t period;       /* the command held, -1 none */
+  int64_t last_latched; /* the newest command period ever latched (-1 none): older ones are stale */
+  int64_t misses;       /* periods in a row at whose latch no command was there */
+  bool clamped, shutdown;
+} hold_t;
+
 static void publish_start_request(run_t *R) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = -1,
                                 .first_sample = 0, .t0_ns = 0, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
-                                .nchannels = 0, .nvalues = 0, .volts = R->y};
+                                .nchannels = 0, .nvalues = 0, .volts = R->y, .applied_period = -1,
+                                .applied_flags = 0, .nactuators = 0, .applied_volts = R->y};
   publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
 }
 
-static void publish_sensors(run_t *R, int64_t k) {
+/* Sample j of period k (per-sample output), with the echo of what was held over the period. */
+static void publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
+  smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = plant_utime(),
+                                 .sample = k * R->N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
+                                 .nchannels = (int16_t)R->p, .volts = R->y + (size_t)j * R->p,
+                                 .applied_period = E->applied_period, .applied_flags = E->applied_flags,
+                                 .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u};
+  publish(R, R->ch_sensor, smartbeam_sensor_sample_t_encode(R->enc, 0, (int)R->enc_cap, &s));
+}
+
+/* The batch (or the N samples) of period k, with the echo of what was held over it. */
+static void publish_sensors(run_t *R, int64_t k, const echo_t *E) {
   const int N = R->N, p = R->p;
   if (!R->per_sample) {
-    smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = k,
+    const int64_t ut = plant_utime();
+    smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = ut, .period = k,
                                   .first_sample = k * N, .t0_ns = k * R->tau_ns, .dt_ns = (int32_t)R->delta_ns,
-                                  .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = R->y};
+                                  .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = R->y,
+                                  .applied_period = E->applied_period, .applied_flags = E->applied_flags,
+                                  .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u};
     publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
     return;
   }
-  for (int j = 0; j < N; ++j) {
-    smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = plant_utime(),
-                                   .sample = k * N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
-                                   .nchannels = (int16_t)p, .volts = R->y + (size_t)j * p};
-    publish(R, R->ch_sensor, smartbeam_sensor_sample_t_encode(R->enc, 0, (int)R->enc_cap, &s));
-  }
+  for (int j = 0; j < N; ++j) publish_sample(R, k, j, E);
 }
 
-static void publish_truth(run_t *R, int64_t k, int32_t flags, const double *u) {
+/* The truth of period k from the simulator's current state (at (k+1) tau). */
+static void publish_truth(run_t *R, int64_t k, const echo_t *E) {
   if (R->ch_truth < 0) return;
   double w, v;
   plant_sim_tip(R->sim, &w, &v);
   smartbeam_plant_truth_t t = {.schema = SMARTBEAM_PLANT_TRUTH_T_SCHEMA, .utime = plant_utime(), .period = k,
                                .t = (double)(k + 1) * R->tau, .tip_w = w, .tip_v = v,
-                               .force = plant_dist_mean(&R->dist, k * R->N, R->N), .flags = flags,
-                               .m = (int16_t)R->m, .applied_volts = (double *)u, .nstates = (int16_t)R->nx,
-                               .state = (double *)plant_sim_state(R->sim)};
+                               .force = plant_dist_mean(&R->dist, k * R->N, R->N), .flags = E->truth_flags,
+                               .m = (int16_t)R->m, .applied_volts = (double *)E->u,
+                               .applied_period = E->applied_period, .cmd_margin_ns = E->margin_ns,
+                               .nstates = (int16_t)R->nx, .state = (double *)plant_sim_state(R->sim)};
   publish(R, R->ch_truth, smartbeam_plant_truth_t_encode(R->enc, 0, (int)R->enc_cap, &t));
 }
 
@@ -417,23 +454,76 @@ static int sim_failed(run_t *R) {
   return EXIT_RUNTIME;
 }
 
-/* Applies a command: clamps to the plant's limit. Returns true when a channel was clamped. */
-static bool take_cmd(run_t *R, const plant_cmd_t *c, double *u) {
-  return plant_clamp_volts(c->volts, u, R->m, R->limit) > 0;
+/* Simulates period k: over the first cmd_delay_subs sub-intervals the previous period's voltages
+ * (--cmd-delay), then the ones latched for period k. */
+static int sim_period(run_t *R, int64_t k, const double *u_prev, const double *u) {
+  for (int jj = 0; jj < R->N; ++jj)
+    if (sub_step(R, k * R->N + jj, jj, jj < R->cmd_delay_subs ? u_prev : u)) return sim_failed(R);
+  return 0;
+}
+
+/* The latch of period k, on the plant's period clock: c is the command for period k that was there
+ * at latch_ns (NULL: none); `expect` false when none was due (open loop, after a SHUTDOWN, period
+ * 0 of the per-sample output). Updates the hold and fills E for period k. */
+static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
+  E->applied_flags = E->truth_flags = E->margin_ns = 0;
+  if (c) {
+    H->clamped = plant_clamp_volts(c->volts, H->u, R->m, R->limit) > 0;
+    H->period = c->period;
+    if (c->period > H->last_latched) H->last_latched = c->period;
+    H->misses = 0;
+    const int64_t margin = latch_ns - c->arrival_ns;
+    E->margin_ns = margin > INT32_MAX ? INT32_MAX : margin < INT32_MIN ? INT32_MIN : (int32_t)margin;
+    atomic_fetch_add(&R->commands, 1);
+    if (c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) H->shutdown = true;
+  } else if (expect) {
+    H->misses++;
+    atomic_fetch_add(&R->no_command, 1);
+    E->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
+    if (H->misses > R->o->watchdog) { /* the controller fell silent: the safe 0 V */
+      for (int i = 0; i < R->m; ++i) H->u[i] = 0;
+      H->period = -1;
+      H->clamped = false;
+      E->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG;
+      E->applied_flags |= SMARTBEAM_SENSOR_BATCH_T_APPLIED_WATCHDOG;
+    } else {
+      E->applied_flags |= SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
+    }
+  }
+  if (H->clamped) {
+    E->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
+    E->applied_flags |= SMARTBEAM_SENSOR_BATCH_T_APPLIED_CLAMPED;
+    atomic_fetch_add(&R->clamped, 1);
+  }
+  E->applied_period = H->period;
+  for (int i = 0; i < R->m; ++i) E->u[i] = H->u[i];
+}
+
+/* A command for a period whose latch has passed (c->period < next): late when it was never
+ * latched and is newer than the last one that was (counted; FLAG_LATE on that period's truth when
+ * it is still to be published, E_last = the echo of period next - 1), else stale. */
+static void past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
+  if (c->period > H->last_latched && !H->shutdown) {
+    atomic_fetch_add(&R->late, 1);
+    if (E_last && c->period == next - 1) E_last->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
+  } else {
+    atomic_fetch_add(&R->stale, 1);
+  }
 }
 
 typedef void (*republish_fn)(run_t *R, int64_t k);
-static void republish_sensors(run_t *R, int64_t k) { publish_sensors(R, k); }
+static void republish_sensors(run_t *R, int64_t k) { publish_sensors(R, k, R->echo_published); }
 static void republish_start(run_t *R, int64_t k) {
   (void)k;
   publish_start_request(R);
 }
 
-/* Waits for the command for period `want`: `attempts` slices of slice_ns, re-publishing between
- * them. Commands for other periods are counted stale and dropped (a SHUTDOWN for a later period
- * is taken: the controller is leaving). 1 found, 0 none, -1 stop requested. */
-static int await_cmd(run_t *R, int64_t want, int64_t slice_ns, int attempts, republish_fn again, int64_t k,
-                     plant_cmd_t *out) {
+/* Lockstep: waits for the command for period `want`: `attempts` slices of slice_ns, re-publishing
+ * between them. A SHUTDOWN for a later period is taken (the controller is leaving); commands for
+ * past periods are late or stale (past_cmd, E_last = the echo of period want - 1), for other later
+ * periods stale. 1 found, 0 none, -1 stop requested. */
+static int await_cmd(run_t *R, const hold_t *H, int64_t want, int64_t slice_ns, int attempts, republish_fn again,
+                     int64_t k, echo_t *E_last, plant_cmd_t *out) {
   for (int a = 0; a < attempts; ++a) {
     if (a > 0) {
       again(R, k);
@@ -447,7 +537,8 @@ static int await_cmd(run_t *R, int64_t want, int64_t slice_ns, int attempts, rep
           *out = c;
           return 1;
         }
-        atomic_fetch_add(&R->stale, 1);
+        if (c.period < want) past_cmd(R, H, &c, want, E_last);
+        else atomic_fetch_add(&R->stale, 1);
       }
       if (g_stop) return -1;
       const int64_t left = deadline - plant_now_ns();
@@ -458,19 +549,33 @@ static int await_cmd(run_t *R, int64_t want, int64_t slice_ns, int attempts, rep
   return 0;
 }
 
-/* Lockstep: period k runs when the command for it has arrived (or was given up on). */
+/* Commands that nobody waits for any more (the last period, open loop, after a SHUTDOWN). The
+ * answer to the last batch (for period `periods`, never run) is dropped uncounted. */
+static void drain_cmds(run_t *R, const hold_t *H, int64_t next, echo_t *E_last) {
+  plant_cmd_t c;
+  while (plant_io_pop_cmd(R->io, &c)) {
+    if (c.period < next) past_cmd(R, H, &c, next, E_last);
+    else if (!(c.period == R->periods && next == R->periods)) atomic_fetch_add(&R->stale, 1);
+  }
+}
+
+/* Lockstep: period k runs on what was latched for it: its command, when it came before the plant
+ * gave up waiting (--cmd-timeout x (1 + --retries)), else the previous voltages (the watchdog's
+ * 0 V after --watchdog misses in a row). Truth k is published after the latch of k + 1, when a
+ * late command for k is known. */
 static int run_lockstep(run_t *R) {
   const options_t *o = R->o;
-  const int N = R->N;
-  double u[PLANT_MAX_M] = {0};
-  bool u_clamped = false, have_cmd = false, shutdown = false, gone = false;
-  int64_t misses = 0;
+  hold_t H = {.period = -1, .last_latched = -1};
+  echo_t E[2];
+  int cur = 0;
+  bool gone = false;
   plant_cmd_t c;
+  const double zero[PLANT_MAX_M] = {0};
   const int64_t start_attempts = (int64_t)ceil(o->start_timeout_s * 1e9 / START_REPEAT_NS);
   if (!o->open_loop && !R->per_sample) {
     /* start request until the command for period 0 arrives */
     publish_start_request(R);
-    const int rc = await_cmd(R, 0, START_REPEAT_NS, (int)start_attempts, republish_start, 0, &c);
+    const int rc = await_cmd(R, &H, 0, START_REPEAT_NS, (int)start_attempts, republish_start, 0, NULL, &c);
     if (rc < 0) return EXIT_DONE;
     if (rc == 0) {
       fprintf(stderr,
@@ -479,134 +584,147 @@ static int run_lockstep(run_t *R) {
               o->sensor_ch, o->start_timeout_s, o->cmd_ch, o->url);
       return EXIT_RUNTIME;
     }
-    u_clamped = take_cmd(R, &c, u);
-    have_cmd = true;
-    shutdown = (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) != 0;
-    atomic_fetch_add(&R->commands, 1);
+    latch(R, &H, &c, true, plant_now_ns(), &E[cur]);
+  } else {
+    /* open loop: 0 V throughout; per-sample output has no start request: period 0 at 0 V, unflagged */
+    latch(R, &H, NULL, false, 0, &E[cur]);
   }
   for (int64_t k = 0; k < R->periods && !g_stop; ++k) {
-    int32_t flags = 0;
-    /* per-sample output has no start request: period 0 runs at 0 V, unflagged */
-    if (!o->open_loop && !have_cmd && !shutdown && !(R->per_sample && k == 0)) flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
-    if (u_clamped) {
-      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
-      atomic_fetch_add(&R->clamped, 1);
-    }
-    for (int jj = 0; jj < N; ++jj)
-      if (sub_step(R, k * N + jj, jj, u)) return sim_failed(R);
-    publish_sensors(R, k);
-    publish_truth(R, k, flags, u);
+    echo_t *Ek = &E[cur], *En = &E[cur ^ 1];
+    if (sim_period(R, k, k > 0 ? En->u : zero, Ek->u)) return EXIT_RUNTIME; /* En: still period k-1 */
+    R->echo_published = Ek;
+    publish_sensors(R, k, Ek);
     atomic_store(&R->k_done, k + 1);
-    if (k + 1 == R->periods || o->open_loop || shutdown) continue;
+    if (k + 1 == R->periods || o->open_loop || H.shutdown) {
+      if (!o->open_loop) drain_cmds(R, &H, k + 1, Ek);
+      latch(R, &H, NULL, false, 0, En); /* the same hold, unflagged */
+      publish_truth(R, k, Ek);
+      cur ^= 1;
+      continue;
+    }
     int rc;
     if (R->per_sample && k == 0) /* the first answer plays the start handshake */
-      rc = await_cmd(R, 1, START_REPEAT_NS, (int)start_attempts, republish_sensors, k, &c);
+      rc = await_cmd(R, &H, 1, START_REPEAT_NS, (int)start_attempts, republish_sensors, k, Ek, &c);
     else if (gone)
-      rc = await_cmd(R, k + 1, 0, 1, republish_sensors, k, &c); /* poll only */
+      rc = await_cmd(R, &H, k + 1, 0, 1, republish_sensors, k, Ek, &c); /* poll only */
     else
-      rc = await_cmd(R, k + 1, (int64_t)(o->cmd_timeout_s * 1e9), 1 + o->retries, republish_sensors, k, &c);
-    if (rc < 0) break;
+      rc = await_cmd(R, &H, k + 1, (int64_t)(o->cmd_timeout_s * 1e9), 1 + o->retries, republish_sensors, k, Ek, &c);
+    if (rc < 0) {
+      publish_truth(R, k, Ek);
+      break;
+    }
     if (rc == 0 && R->per_sample && k == 0) {
       fprintf(stderr, "beamsim: no controller answered period 0's samples on %s within %g s; is beamctl running "
                       "with --input sample on %s?\n", o->sensor_ch, o->start_timeout_s, o->url);
       return EXIT_RUNTIME;
     }
-    if (rc == 1) {
-      u_clamped = take_cmd(R, &c, u);
-      have_cmd = true;
-      misses = 0;
-      atomic_fetch_add(&R->commands, 1);
-      if (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) {
-        shutdown = true;
-        if (!o->quiet)
-          fprintf(stderr, "beamsim: the controller shut down (period %" PRId64 "): holding its %s output for the rest "
-                          "of the run\n", c.period, (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE) ? "safe" : "last");
-      }
-    } else {
-      for (int i = 0; i < R->m; ++i) u[i] = 0;
-      u_clamped = false;
-      have_cmd = false;
-      atomic_fetch_add(&R->no_command, 1);
-      if (!gone && o->gone_after > 0 && ++misses >= o->gone_after) {
-        gone = true;
-        if (!o->quiet)
-          fprintf(stderr, "beamsim: no command for %" PRId64 " periods in a row: the controller is gone; finishing "
-                          "at 0 V without waiting\n", misses);
-      }
+    latch(R, &H, rc == 1 ? &c : NULL, true, plant_now_ns(), En);
+    publish_truth(R, k, Ek);
+    if (rc == 1 && H.shutdown && !o->quiet)
+      fprintf(stderr, "beamsim: the controller shut down (period %" PRId64 "): holding its %s output for the rest "
+                      "of the run\n", c.period, (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE) ? "safe" : "last");
+    if (rc == 0 && !gone && o->gone_after > 0 && H.misses >= o->gone_after) {
+      gone = true;
+      if (!o->quiet)
+        fprintf(stderr, "beamsim: no command for %" PRId64 " periods in a row: the controller is gone; finishing "
+                        "without waiting (0 V after --watchdog %d misses)\n", H.misses, o->watchdog);
     }
+    cur ^= 1;
   }
   return EXIT_DONE;
 }
 
-/* Realtime: period k is simulated at the wall time t0 + (k+1) tau and published at once; each
- * command takes effect at the first Delta tick at or after its arrival. */
+/* Realtime: pending commands by period (the latch of period `next` takes the newest for it). */
+enum { RT_SLOTS = 4 }; /* periods next .. next + 2 */
+typedef struct rt_pending {
+  bool used[RT_SLOTS];
+  plant_cmd_t c[RT_SLOTS];
+} rt_pending_t;
+
+/* Moves the queued commands into the slots: for period next (arrived by latch_ns), next + 1 or
+ * next + 2 (kept: a newer one for another period never pushes one out); for a past period late or
+ * stale (past_cmd); beyond next + 2 stale (a controller still counting the periods of a plant run
+ * that died). *late_next: a command for `next` arrived after latch_ns (the loop woke late). */
+static void rt_collect(run_t *R, const hold_t *H, rt_pending_t *P, int64_t next, int64_t latch_ns, echo_t *E_last,
+                       bool *late_next) {
+  plant_cmd_t c;
+  while (plant_io_pop_cmd(R->io, &c)) {
+    if (H->shutdown) {
+      atomic_fetch_add(&R->stale, 1);
+    } else if (c.period < next) {
+      past_cmd(R, H, &c, next, E_last);
+    } else if (c.period > next + 2) {
+      atomic_fetch_add(&R->stale, 1);
+    } else if (c.period == next && c.arrival_ns > latch_ns) {
+      atomic_fetch_add(&R->late, 1);
+      *late_next = true;
+    } else {
+      const int s = (int)(c.period % RT_SLOTS);
+      if (P->used[s]) atomic_fetch_add(&R->stale, 1); /* superseded: the newest for a period wins */
+      P->used[s] = true;
+      P->c[s] = c;
+    }
+  }
+}
+
+/* Realtime, on the plant's own period clock (t0 + k tau, CLOCK_MONOTONIC): at the latch of period k
+ * the newest command for period k that arrived before t0 + k tau is taken (else the previous
+ * voltages are held, then the watchdog's 0 V; period 0 expects none: nobody has seen data yet);
+ * then the truth of period k - 1 is published (its state at k tau, LATE when a command for it came
+ * after its latch), period k is simulated at once (its input is known from the latch on), and its
+ * samples are published as they are taken: the batch at t0 + (k+1) tau - Delta, with the last
+ * one; per-sample output, sample j at t0 + k tau + j Delta. The command for period k + 1 is due by
+ * t0 + (k+1) tau, Delta later; one that arrives after is never applied (rt_collect: late). The
+ * loop neither allocates nor prints, and publishes without waiting. */
 static int run_realtime(run_t *R) {
   const options_t *o = R->o;
-  const int N = R->N;
-  enum { PEND = 64 };
-  plant_cmd_t pend[PEND];
-  int npend = 0;
-  double u[PLANT_MAX_M] = {0};
-  bool u_clamped = false, shutdown = false;
-  int64_t last_period = -1, quiet_periods = 0;
+  hold_t H = {.period = -1, .last_latched = -1};
+  rt_pending_t P = {0};
+  echo_t E[2];
+  int cur = 0;
+  bool truth_due = false;    /* the truth of period k - 1 is still to be published */
+  bool late_pending = false; /* a command for period k arrived after its latch (seen before it) */
+  const double zero[PLANT_MAX_M] = {0};
   /* wake within ~1 us of each period boundary rather than the default 50 us timer slack */
   if (prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL) != 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: prctl(PR_SET_TIMERSLACK) failed: %s\n", strerror(errno));
   const int64_t t0 = plant_now_ns() + 20000000; /* 20 ms to settle */
-  for (int64_t k = 0; k < R->periods && !g_stop; ++k) {
-    const int64_t start_k = t0 + k * R->tau_ns, end_k = start_k + R->tau_ns;
-    plant_sleep_until(end_k, &g_stop);
+  int64_t k = 0;
+  for (; k < R->periods && !g_stop; ++k) {
+    echo_t *Ek = &E[cur], *Eprev = &E[cur ^ 1];
+    const int64_t latch_ns = t0 + k * R->tau_ns, due_ns = latch_ns + R->tau_ns - R->delta_ns;
+    plant_sleep_until(latch_ns, &g_stop);
     if (g_stop) break;
-    if (plant_now_ns() - end_k > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
-    plant_cmd_t c;
-    while (plant_io_pop_cmd(R->io, &c)) {
-      if (npend == PEND) { /* the controller floods: keep the newest */
-        memmove(pend, pend + 1, sizeof pend[0] * (PEND - 1));
-        npend--;
-        atomic_fetch_add(&R->stale, 1);
+    bool late_k = late_pending;
+    late_pending = false;
+    if (!o->open_loop) rt_collect(R, &H, &P, k, latch_ns, truth_due ? Eprev : NULL, &late_k);
+    const int s = (int)(k % RT_SLOTS);
+    const bool have = !o->open_loop && !H.shutdown && P.used[s] && P.c[s].period == k;
+    latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && !H.shutdown && k > 0, latch_ns, Ek);
+    P.used[s] = false;
+    if (late_k) Ek->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
+    if (truth_due) publish_truth(R, k - 1, Eprev);
+    if (sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
+    if (R->per_sample) {
+      for (int j = 0; j < R->N && !g_stop; ++j) {
+        plant_sleep_until(latch_ns + j * R->delta_ns, &g_stop);
+        publish_sample(R, k, j, Ek);
       }
-      pend[npend++] = c;
+    } else {
+      plant_sleep_until(due_ns, &g_stop);
+      publish_sensors(R, k, Ek);
     }
-    int32_t flags = 0;
-    bool applied = false, clamped = u_clamped;
-    for (int jj = 0; jj < N; ++jj) {
-      const int64_t tick = start_k + jj * R->delta_ns;
-      while (npend > 0 && pend[0].arrival_ns <= tick) {
-        c = pend[0];
-        memmove(pend, pend + 1, sizeof pend[0] * (size_t)(npend - 1));
-        npend--;
-        /* stale: already superseded; or numbered beyond the next period, so not an answer to this
-         * run's data (a controller still counting the periods of a plant run that died) */
-        if (o->open_loop || shutdown || c.period <= last_period || c.period > k + 2) {
-          atomic_fetch_add(&R->stale, 1);
-          continue;
-        }
-        if (c.period < k) atomic_fetch_add(&R->late, 1);
-        u_clamped = take_cmd(R, &c, u);
-        clamped |= u_clamped;
-        last_period = c.period;
-        applied = true;
-        atomic_fetch_add(&R->commands, 1);
-        if (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) shutdown = true;
-      }
-      if (sub_step(R, k * N + jj, jj, u)) return sim_failed(R);
-    }
-    if (clamped) {
-      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
-      atomic_fetch_add(&R->clamped, 1);
-    }
-    if (!o->open_loop && !shutdown && !applied) {
-      flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
-      atomic_fetch_add(&R->no_command, 1);
-    }
-    publish_sensors(R, k);
-    publish_truth(R, k, flags, u);
+    if (plant_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
     atomic_store(&R->k_done, k + 1);
-    quiet_periods = applied || shutdown ? 0 : quiet_periods + 1;
-    if (!o->open_loop && quiet_periods >= o->watchdog) { /* the controller fell silent: 0 V */
-      for (int i = 0; i < R->m; ++i) u[i] = 0;
-      u_clamped = false;
-    }
+    truth_due = true;
+    if (!o->open_loop) rt_collect(R, &H, &P, k + 1, latch_ns + R->tau_ns, Ek, &late_pending);
+    cur ^= 1;
+  }
+  if (truth_due) { /* the last period's truth: at its end, once a late command for it is known */
+    if (!g_stop) plant_sleep_until(t0 + k * R->tau_ns, &g_stop);
+    bool late_next = false;
+    if (!o->open_loop) rt_collect(R, &H, &P, k, t0 + k * R->tau_ns, &E[cur ^ 1], &late_next);
+    publish_truth(R, k - 1, &E[cur ^ 1]);
   }
   return EXIT_DONE;
 }
@@ -703,6 +821,16 @@ int main(int argc, char **argv) {
     goto out;
   }
   if (R.periods < 1) R.periods = 1;
+  {
+    const double q = o->cmd_delay_s / md->delta_s;
+    R.cmd_delay_subs = (int)llround(q);
+    if (fabs(q - R.cmd_delay_subs) > 1e-6 || R.cmd_delay_subs >= R.N) {
+      fprintf(stderr, "beamsim: --cmd-delay %g: expected a whole number of sub-intervals Delta = %g s below tau = %g s "
+                      "(0, %g, ..., %g)\n", o->cmd_delay_s, md->delta_s, md->tau_s, md->delta_s, (R.N - 1) * md->delta_s);
+      rc = EXIT_VALUE;
+      goto out;
+    }
+  }
   if (o->sim.kind == PLANT_FULL && !md->full_written) {
     fprintf(stderr, "beamsim: refusing to start: --model full: %s has no full matrices (%s); use --model reduced\n",
             md->name, md->full_reason);
@@ -747,9 +875,9 @@ int main(int argc, char **argv) {
     rc = run_csv(&R);
   } else {
     /* the largest message: the batch, N samples, or the truth */
-    smartbeam_sensor_batch_t b = {.nvalues = R.N * R.p, .volts = R.y};
+    smartbeam_sensor_batch_t b = {.nvalues = R.N * R.p, .volts = R.y, .nactuators = (int16_t)R.m};
     smartbeam_plant_truth_t t = {.m = (int16_t)R.m, .nstates = (int16_t)R.nx};
-    smartbeam_sensor_sample_t s = {.nchannels = (int16_t)R.p};
+    smartbeam_sensor_sample_t s = {.nchannels = (int16_t)R.p, .nactuators = (int16_t)R.m};
     size_t cap = (size_t)smartbeam_sensor_batch_t_encoded_size(&b);
     const size_t ts = (size_t)smartbeam_plant_truth_t_encoded_size(&t), ss = (size_t)smartbeam_sensor_sample_t_encoded_size(&s);
     if (ts > cap) cap = ts;
@@ -784,8 +912,8 @@ int main(int argc, char **argv) {
               o->truth_ch[0] ? o->truth_ch : "(none)");
     rc = o->realtime ? run_realtime(&R) : run_lockstep(&R);
     /* last word, however the run ended: the actuators are left at 0 V */
-    const double zero[PLANT_MAX_M] = {0};
-    publish_truth(&R, atomic_load(&R.k_done), SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED, zero);
+    const echo_t stopped = {.applied_period = -1, .truth_flags = SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED};
+    publish_truth(&R, atomic_load(&R.k_done), &stopped);
   }
 
   if (R.io && !plant_io_flush(R.io, 5000000000LL))
