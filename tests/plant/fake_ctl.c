@@ -3,23 +3,47 @@
  * answers sensor periods with known voltages (dropping, withholding, misnumbering or flagging
  * some on purpose), records every batch / sample and truth message, and at the end replays the
  * run in process (plant_sim with the exact ZOH, the same model and disturbance, the voltages the
- * truth says were applied) to check the published samples and states to 1e-12.
+ * truth says were applied) to check the published samples and states to 1e-12. In every scenario
+ * the echo of each sensor message (applied_period, applied_flags, applied_volts) must equal the
+ * truth of its period bit for bit, and the volts held must be those of the command it names.
  *
  * usage: fake_ctl MODEL.json URL SCENARIO READY_FILE   (URL: any LCM URL or shm://NAME)
  *   lockstep  beamsim --integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0
  *             start request answered; batch 20's first copy unanswered (the plant must re-publish);
- *             batch 40 never answered (3 copies, then period 41 at 0 V flagged NO_COMMAND); 500 V
- *             for period 30 (clamped to the 200 V limit, FLAG_CLAMPED); stale and misnumbered
- *             commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (held to the end,
- *             no more waiting)
+ *             batch 40 never answered (3 copies, then period 41 holds period 40's volts, flagged
+ *             NO_COMMAND, echo APPLIED_HELD); 500 V for period 30 (clamped to the 200 V limit,
+ *             FLAG_CLAMPED); the command for period 46 sent late on purpose, after batch 46 (period
+ *             46 holds 45's volts, NO_COMMAND | LATE, and command 46 is never applied); stale and
+ *             misnumbered commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (held
+ *             to the end, no more waiting)
+ *   delay     as lockstep, with beamsim --cmd-delay 0.0003: the replay holds the previous period's
+ *             volts over the first 3 sub-intervals of each period (exact), and a replay that
+ *             switches at k tau does not match the truth
  *   sample    beamsim --output sample --integrator zoh --duration 0.03: per-sample messages
- *             assembled into periods; period 0 at 0 V, then every command applied
+ *             assembled into periods; period 0 at 0 V, then every command applied, but the one
+ *             for period 20, sent late on purpose after period 20's samples (period 20 holds 19's
+ *             volts, NO_COMMAND | LATE, every sample's echo APPLIED_HELD)
  *   openloop  beamsim --open-loop --integrator zoh --duration 0.1: listen only; 0 V, no flags
- *   realtime  beamsim --clock realtime --integrator zoh --duration 0.3: batches paced at tau,
- *             commands applied as they arrive
+ *   realtime  beamsim --clock realtime --integrator zoh --duration 0.3: each batch answered at
+ *             once; batch k published at (k+1) tau - Delta (its utime against batch 0's, and Delta
+ *             before the truth of period k, which goes out at the latch of k + 1); period 0 runs
+ *             unflagged at 0 V (no command can exist for it); the prompt answer latched at the next
+ *             boundary (applied_period == k, margin in (0, tau]) when it made the Delta slack (how
+ *             often is the latency's business: over shm at least once; a miss is held and counted
+ *             late), and never one sent after the latch (its send time against the batch's and the
+ *             truth's publish times); the command for period 150 sent late on purpose (a slow step: tau/2 - Delta
+ *             after batch 149, so it arrives inside period 150): never applied, period 150 holds
+ *             149's volts with NO_COMMAND | LATE; no answer after batch 259: periods 261, 262 hold
+ *             260's volts (HELD), 263.. the watchdog's 0 V (WATCHDOG); the replay is exact
+ *   realtime_sample  the same with --output sample: sample j of period k published at k tau + j
+ *             Delta (its utime against sample 0's)
+ *   realtime_early  as realtime, but batch k answered with the command for period k + 2 (about a
+ *             period ahead of its latch): it must wait for its own boundary (the replay is exact),
+ *             and at least half the periods latch their own command whatever the transport's latency
  *   gone      beamsim --integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3:
- *             answers periods 1..10 only; then 0 V flagged NO_COMMAND, and after 3 misses the plant
- *             stops waiting
+ *             answers periods 1..10 only; then periods 11, 12 hold period 10's volts (NO_COMMAND,
+ *             echo HELD), 13.. 0 V (the default --watchdog 2: NO_COMMAND | WATCHDOG), and after 3
+ *             misses the plant stops waiting
  *   observe   beamsim --duration 0.3 closed loop with the real beamctl: only listens; every period
  *             commanded, and the vibration after the pulse below the open-loop one (replayed)
  * Writes READY_FILE once subscribed. Prints "N passed, M failed"; exits non-zero on any failure.
@@ -66,6 +90,15 @@ typedef struct rec_batch {
   uint64_t have_mask[(PLANT_MAX_N + 63) / 64]; /* per-sample */
   int have;
   bool answered;
+  int64_t utime;           /* publish time of the first copy (first sample) [us] */
+  int64_t last_utime;      /* per-sample: publish time of the period's last sample [us] */
+  int64_t arrival_utime;   /* CLOCK_REALTIME at the first reception of the batch (last sample) [us] */
+  bool echo_got;
+  int echo_bad;            /* samples of the period whose echo differs from the first's */
+  int64_t echo_period;
+  int32_t echo_flags;
+  int echo_n;
+  double echo_u[PLANT_MAX_M];
 } rec_batch_t;
 typedef struct rec_truth {
   bool got;
@@ -73,24 +106,65 @@ typedef struct rec_truth {
   double t, tip_w, tip_v, force, u[PLANT_MAX_M];
   int nstates;
   double x[2 * PLANT_MAX_MODES];
-  int64_t arrival_ns;
+  int64_t arrival_ns, utime, applied_period;
+  int32_t margin_ns;
 } rec_truth_t;
 static rec_batch_t B[KMAX];
+static int64_t sent_utime[KMAX]; /* CLOCK_REALTIME just before the first command for period k was sent */
 static rec_truth_t T[KMAX];
 static int start_requests, header_errors, bad_truths;
+
+static bool same_u(const double *a, const double *b) {
+  for (int i = 0; i < m; ++i)
+    if (a[i] != b[i]) return false;
+  return true;
+}
+
+/* the echo of one sensor message into the record of its period (every copy and sample alike) */
+static void record_echo(rec_batch_t *r, int64_t ap, int32_t af, int n, const double *u) {
+  if (n < 0 || n > PLANT_MAX_M) n = PLANT_MAX_M + 1;
+  if (!r->echo_got) {
+    r->echo_got = true;
+    r->echo_period = ap;
+    r->echo_flags = af;
+    r->echo_n = n;
+    if (n <= PLANT_MAX_M) memcpy(r->echo_u, u, sizeof(double) * (size_t)n);
+    return;
+  }
+  if (ap != r->echo_period || af != r->echo_flags || n != r->echo_n ||
+      (n <= PLANT_MAX_M && memcmp(u, r->echo_u, sizeof(double) * (size_t)n)))
+    r->echo_bad++;
+}
 
 static int64_t now_ns(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
+static int64_t now_utime(void) { /* the plant's utime clock */
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+static bool is(const char *name) { return !strcmp(scenario, name); }
+static bool lockstep_like(void) { return is("lockstep") || is("delay"); }
+static bool realtime_like(void) { return is("realtime") || is("realtime_sample") || is("realtime_early"); }
+static bool per_sample(void) { return is("sample") || is("realtime_sample"); }
+/* the period whose command is sent late on purpose (after its latch), -1 none */
+static int64_t late_period(void) { return lockstep_like() ? 46 : realtime_like() ? 150 : is("sample") ? 20 : -1; }
+/* realtime: the last batch answered (the controller falls silent after it) */
+enum { RT_LAST_ANSWERED = 259, WATCHDOG = 2 };
+/* batch k is answered with the command for period k + lead (realtime_early: 2, a controller that
+ * sends each command a period ahead; its latch must still wait for the period's boundary) */
+static int lead = 1;
 
 /* the voltages the script sends for period k */
 static void volts_for(int64_t k, double *u) {
   u[0] = 50.0 * sin(0.3 * (double)k);
   if (m > 1) u[1] = 50.0 * cos(0.3 * (double)k);
   for (int i = 2; i < m; ++i) u[i] = 0;
-  if (!strcmp(scenario, "lockstep") && k == 30) {
+  if (lockstep_like() && k == 30) {
     u[0] = 500.0;
     if (m > 1) u[1] = -500.0;
   }
@@ -101,14 +175,32 @@ static void send_cmd(int64_t period, int64_t answers, int32_t flags, const doubl
                                 .answers = answers, .flags = flags, .nchannels = (int16_t)m, .volts = (double *)u};
   unsigned char buf[1024];
   const int n = smartbeam_actuator_cmd_t_encode(buf, 0, sizeof buf, &c);
+  if (period >= 0 && period < KMAX && !sent_utime[period]) sent_utime[period] = now_utime();
   if (n > 0) sb_tp_publish(tp, "BEAM_CMD", buf, (size_t)n);
 }
 
 /* What the script does once period k's samples are in (copy = 1 for the first reception). */
+
 static void answer(int64_t k, int copy) {
   double u[PLANT_MAX_M];
-  if (!strcmp(scenario, "openloop") || !strcmp(scenario, "observe")) return;
-  if (!strcmp(scenario, "lockstep")) {
+  if (is("openloop") || is("observe")) return;
+  const int64_t L = late_period();
+  if (realtime_like()) {
+    if (k == L - 1) { /* a slow step: the command for L goes out tau/2 - Delta after batch L - 1 */
+      const struct timespec slow = {.tv_sec = 0, .tv_nsec = (long)(tau_ns / 2 - dt_ns)};
+      nanosleep(&slow, NULL);
+      volts_for(L, u);
+      send_cmd(L, L - 1, 0, u);
+    }
+    if (k + lead == L) return; /* the command for L in time: never sent */
+  } else {
+    if (k + lead == L) return; /* withheld: sent after batch L, once the plant has given up on it */
+    if (k == L && copy == 1) {
+      volts_for(L, u);
+      send_cmd(L, L - 1, 0, u);
+    }
+  }
+  if (lockstep_like()) {
     if (k == 20 && copy == 1) return;   /* lost: the plant must ask again */
     if (k == 40) return;                /* never answered */
     if (k >= 70) return;                /* the controller has shut down */
@@ -123,14 +215,15 @@ static void answer(int64_t k, int copy) {
       return;
     }
   }
-  if (!strcmp(scenario, "gone") && k >= 10) return;
-  volts_for(k + 1, u);
-  send_cmd(k + 1, k, 0, u);
+  if (is("gone") && k >= 10) return;
+  if (realtime_like() && k > RT_LAST_ANSWERED) return;
+  volts_for(k + lead, u);
+  send_cmd(k + lead, k, 0, u);
 }
 
 static void batch(const smartbeam_sensor_batch_t *b) {
   if (b->period == -1) {
-    if (b->nsamples != 0 || b->nchannels != 0 || b->nvalues != 0) header_errors++;
+    if (b->nsamples != 0 || b->nchannels != 0 || b->nvalues != 0 || b->nactuators != 0) header_errors++;
     start_requests++;
     if (!strcmp(scenario, "observe")) return;
     double u[PLANT_MAX_M];
@@ -151,8 +244,11 @@ static void batch(const smartbeam_sensor_batch_t *b) {
     return;
   }
   rec_batch_t *r = &B[k];
+  record_echo(r, b->applied_period, b->applied_flags, b->nactuators, b->applied_volts);
   if (r->copies++ == 0) {
     r->first_arrival_ns = now_ns();
+    r->arrival_utime = now_utime();
+    r->utime = b->utime;
     memcpy(r->y, b->volts, sizeof(double) * (size_t)(N * p));
   } else if (memcmp(r->y, b->volts, sizeof(double) * (size_t)(N * p))) {
     header_errors++; /* a repeat must be the same batch */
@@ -168,6 +264,9 @@ static void sample(const smartbeam_sensor_sample_t *s) {
     return;
   }
   rec_batch_t *r = &B[k];
+  record_echo(r, s->applied_period, s->applied_flags, s->nactuators, s->applied_volts);
+  if (j == 0 && !r->utime) r->utime = s->utime;
+  if (j == N - 1 && !r->last_utime) r->last_utime = s->utime;
   const uint64_t bit = 1ull << (j % 64);
   if (r->have_mask[j / 64] & bit) return; /* a repeat */
   r->have_mask[j / 64] |= bit;
@@ -175,6 +274,7 @@ static void sample(const smartbeam_sensor_sample_t *s) {
   if (++r->have == N) {
     r->copies = 1;
     r->first_arrival_ns = now_ns();
+    r->arrival_utime = now_utime();
     answer(k, 1);
   }
 }
@@ -193,6 +293,9 @@ static void truth(const smartbeam_plant_truth_t *t) {
   r->force = t->force;
   r->nstates = t->nstates;
   r->arrival_ns = now_ns();
+  r->utime = t->utime;
+  r->applied_period = t->applied_period;
+  r->margin_ns = t->cmd_margin_ns;
   memcpy(r->u, t->applied_volts, sizeof(double) * (size_t)m);
   memcpy(r->x, t->state, sizeof(double) * (size_t)t->nstates);
 }
@@ -213,14 +316,11 @@ HANDLER(on_batch, smartbeam_sensor_batch_t, batch)
 HANDLER(on_sample, smartbeam_sensor_sample_t, sample)
 HANDLER(on_truth, smartbeam_plant_truth_t, truth)
 
-static bool same_u(const double *a, const double *b) {
-  for (int i = 0; i < m; ++i)
-    if (a[i] != b[i]) return false;
-  return true;
-}
 
-/* Replays periods 0..K-1 with the truth's applied voltages; compares samples and states. */
-static void replay(int K, bool check_samples) {
+/* Replays periods 0..K-1 with the truth's applied voltages (the previous period's over the first
+ * delay_subs sub-intervals: --cmd-delay); compares samples and states, which must match to 1e-12
+ * when `match`. Returns the largest state difference over the peak. */
+static double replay(int K, bool match, int delay_subs) {
   char err[512];
   plant_sim_config_t c;
   plant_sim_config_default(&c);
@@ -231,9 +331,11 @@ static void replay(int K, bool check_samples) {
   plant_dist_t d;
   plant_dist_init(&d, &dc, md->delta_s, err, sizeof err);
   double ey = 0, ymax = 0, ex = 0, xmax = 0, y[PLANT_MAX_P];
+  const double zero[PLANT_MAX_M] = {0};
   for (int k = 0; k < K; ++k) {
     for (int jj = 0; jj < N; ++jj) {
-      plant_sim_step(s, T[k].u, plant_dist_force(&d, (int64_t)k * N + jj), y);
+      const double *u = jj < delay_subs ? (k > 0 ? T[k - 1].u : zero) : T[k].u;
+      plant_sim_step(s, u, plant_dist_force(&d, (int64_t)k * N + jj), y);
       for (int i = 0; i < p; ++i) {
         ey = fmax(ey, fabs(y[i] - B[k].y[jj * p + i]));
         ymax = fmax(ymax, fabs(y[i]));
@@ -245,11 +347,153 @@ static void replay(int K, bool check_samples) {
       xmax = fmax(xmax, fabs(x[i]));
     }
   }
-  printf("  replay of %d periods: samples differ by %.2e of their peak, states by %.2e (tolerance 1e-12)\n", K,
-         ymax > 0 ? ey / ymax : ey, xmax > 0 ? ex / xmax : ex);
-  if (check_samples) CHECK(ey <= 1e-12 * ymax, "published samples differ from the replay (%.3e)", ey / ymax);
-  CHECK(ex <= 1e-12 * xmax, "truth states differ from the replay (%.3e)", ex / xmax);
+  printf("  replay of %d periods, switching %d sub-intervals after k tau: samples differ by %.2e of their peak, "
+         "states by %.2e%s\n", K, delay_subs, ymax > 0 ? ey / ymax : ey, xmax > 0 ? ex / xmax : ex,
+         match ? " (tolerance 1e-12)" : "");
+  if (match) {
+    CHECK(ey <= 1e-12 * ymax, "published samples differ from the replay (%.3e)", ey / ymax);
+    CHECK(ex <= 1e-12 * xmax, "truth states differ from the replay (%.3e)", ex / xmax);
+  }
   plant_sim_destroy(s);
+  return xmax > 0 ? ex / xmax : ex;
+}
+
+/* What the plant must hold after latching the command for period P: the script's volts, clamped
+ * to the 200 V limit (period 30 of lockstep), or the SHUTDOWN's 3 / -3 V (period 70). */
+static void held_for(int64_t P, double *u) {
+  volts_for(P, u);
+  for (int i = 0; i < m; ++i) u[i] = fmax(-200.0, fmin(200.0, u[i]));
+  if (lockstep_like() && P == 70) {
+    u[0] = 3;
+    if (m > 1) u[1] = -3;
+  }
+}
+
+/* The echo against the truth, in every scenario: the same period held, the same volts bit for
+ * bit, consistent flags; the volts held are those of the command named (0 V when none); and no
+ * period ever holds the command sent late on purpose. */
+static void echo_checks(int K) {
+  int bad_n = 0, bad_u = 0, bad_p = 0, bad_f = 0, bad_samples = 0, bad_cmd = 0, late_used = 0, bad_margin = 0;
+  const int64_t L = late_period();
+  for (int k = 0; k < K; ++k) {
+    const rec_batch_t *b = &B[k];
+    const rec_truth_t *t = &T[k];
+    if (!b->echo_got || !t->got) continue; /* counted by common_checks */
+    bad_samples += b->echo_bad;
+    bad_n += b->echo_n != m;
+    if (b->echo_n != m) continue;
+    if (memcmp(b->echo_u, t->u, sizeof(double) * (size_t)m)) {
+      if (bad_u++ < 3) printf("  period %d: echo %.17g %.17g, truth %.17g %.17g\n", k, b->echo_u[0], b->echo_u[m > 1],
+                              t->u[0], t->u[m > 1]);
+    }
+    bad_p += b->echo_period != t->applied_period;
+    const bool no_cmd = t->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, wd = t->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG;
+    const bool held = b->echo_flags & SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
+    const bool ewd = b->echo_flags & SMARTBEAM_SENSOR_BATCH_T_APPLIED_WATCHDOG;
+    const bool ecl = b->echo_flags & SMARTBEAM_SENSOR_BATCH_T_APPLIED_CLAMPED;
+    const bool cl = t->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
+    if (held != (no_cmd && !wd) || ewd != wd || ecl != cl || (b->echo_flags & ~7)) {
+      if (bad_f++ < 3) printf("  period %d: echo flags %d, truth flags %d\n", k, b->echo_flags, t->flags);
+    }
+    double want[PLANT_MAX_M] = {0};
+    if (t->applied_period >= 0) held_for(t->applied_period, want);
+    /* observe: beamctl's volts are unknown here, only 0 V for none */
+    const bool check_u = !is("observe") || t->applied_period < 0;
+    if (t->applied_period > k || (check_u && !same_u(t->u, want))) {
+      if (bad_cmd++ < 3) printf("  period %d holds command %lld: %g %g, expected %g %g\n", k, (long long)t->applied_period,
+                                t->u[0], t->u[m > 1], want[0], want[m > 1]);
+    }
+    late_used += L >= 0 && t->applied_period == L;
+    /* latched in time: arrived before the latch (realtime: within the period before it; lockstep:
+     * the wait between arrival and use); 0 when none was latched */
+    if (!no_cmd && t->applied_period == k) {
+      if (realtime_like() ? t->margin_ns <= 0 || t->margin_ns > lead * tau_ns : t->margin_ns < 0 || t->margin_ns > 1000000000)
+        if (bad_margin++ < 3) printf("  period %d: latched with margin %d ns\n", k, t->margin_ns);
+    } else if (t->margin_ns != 0) {
+      if (bad_margin++ < 3) printf("  period %d: nothing latched, margin %d ns\n", k, t->margin_ns);
+    }
+  }
+  CHECK(bad_n == 0, "%d sensor messages with nactuators != %d", bad_n, m);
+  CHECK(bad_samples == 0, "%d sensor messages whose echo differs from another of the same period", bad_samples);
+  CHECK(bad_u == 0, "%d periods whose echoed volts differ from the truth's (bit for bit)", bad_u);
+  CHECK(bad_p == 0, "%d periods whose echoed applied_period differs from the truth's", bad_p);
+  CHECK(bad_f == 0, "%d periods whose echo flags disagree with the truth flags", bad_f);
+  CHECK(bad_cmd == 0, "%d periods whose held volts are not those of the command they name", bad_cmd);
+  if (L >= 0) CHECK(late_used == 0, "the late command for period %lld was applied in %d periods", (long long)L, late_used);
+  CHECK(bad_margin == 0, "%d periods with a wrong command margin", bad_margin);
+}
+
+/* The hold as the truth tells it, against the plant's rules: a period without NO_COMMAND holds its
+ * own command (or, unflagged, what the previous one held: open loop, period 0 without a start
+ * request, after a SHUTDOWN); with NO_COMMAND it holds the previous period's command for up to
+ * --watchdog misses in a row, then the watchdog's 0 V (applied_period -1, FLAG_WATCHDOG). */
+static void hold_checks(int K) {
+  int bad = 0, wd_periods = 0, held_periods = 0;
+  int64_t prev = -1, misses = 0;
+  for (int k = 0; k < K; ++k) {
+    const rec_truth_t *t = &T[k];
+    if (!t->got) continue;
+    const bool nc = t->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, wd = t->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG;
+    int64_t want;
+    bool want_wd = false;
+    if (nc) {
+      misses++;
+      want_wd = misses > WATCHDOG;
+      want = want_wd ? -1 : prev;
+      wd_periods += want_wd;
+      held_periods += !want_wd;
+    } else {
+      misses = 0;
+      want = t->applied_period == k ? k : prev;
+    }
+    if (wd != want_wd || t->applied_period != want) {
+      if (bad++ < 3) printf("  period %d: flags %d, holds %lld; expected %s, holding %lld\n", k, t->flags,
+                            (long long)t->applied_period, want_wd ? "WATCHDOG" : "no WATCHDOG", (long long)want);
+    }
+    prev = t->applied_period;
+  }
+  printf("  hold: %d periods held after a miss, %d at the watchdog's 0 V\n", held_periods, wd_periods);
+  CHECK(bad == 0, "%d periods whose hold or watchdog state breaks the rules (--watchdog %d)", bad, WATCHDOG);
+}
+
+static int64_t median64(int64_t *v, int n) {
+  for (int i = 1; i < n; ++i) /* insertion sort: n <= KMAX */
+    for (int j = i; j > 0 && v[j] < v[j - 1]; --j) {
+      const int64_t x = v[j];
+      v[j] = v[j - 1];
+      v[j - 1] = x;
+    }
+  return n ? v[n / 2] : 0;
+}
+
+/* The command for period L, sent after its latch: never applied; period L holds what L - 1 held
+ * (the watchdog's 0 V instead, should L be the watchdog's miss), flagged NO_COMMAND | LATE, echo
+ * HELD (or WATCHDOG). */
+static void late_checks(void) {
+  const int64_t L = late_period();
+  const rec_truth_t *t = &T[L];
+  const int32_t NC = SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, LATE = SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE,
+                WD = SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG, CL = SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
+  const bool wd = t->flags & WD;
+  const int64_t held = wd ? -1 : T[L - 1].applied_period;
+  const int32_t echo = wd ? SMARTBEAM_SENSOR_BATCH_T_APPLIED_WATCHDOG : SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
+  printf("  late command for period %lld: truth flags %d, holds command %lld (%g %g); echo flags %d, period %lld\n",
+         (long long)L, t->flags, (long long)t->applied_period, t->u[0], t->u[m > 1], B[L].echo_flags,
+         (long long)B[L].echo_period);
+  /* realtime: FLAG_LATE marks a command that came before the period's truth went out (at the latch
+   * of L + 1). The late command is sent before the one for L + 1 (same channel, in order): when
+   * that one was latched in time, the late one arrived inside period L, and LATE is due. */
+  const bool late_due = !realtime_like() || T[L + 1].applied_period == L + 1;
+  if (!late_due) printf("  (the command for period %lld missed its latch too: LATE on period %lld not required)\n",
+                        (long long)L + 1, (long long)L);
+  CHECK((t->flags & NC) && (!late_due || (t->flags & LATE)) && (t->flags & ~(NC | LATE | WD | CL)) == 0,
+        "period %lld: truth flags %d, expected NO_COMMAND | LATE", (long long)L, t->flags);
+  CHECK(t->applied_period == held && (wd || same_u(t->u, T[L - 1].u)),
+        "period %lld does not hold period %lld's command (%lld against %lld)", (long long)L, (long long)L - 1,
+        (long long)t->applied_period, (long long)held);
+  CHECK((B[L].echo_flags & ~SMARTBEAM_SENSOR_BATCH_T_APPLIED_CLAMPED) == echo && B[L].echo_period == held,
+        "batch %lld's echo: flags %d period %lld, expected APPLIED_%s and %lld", (long long)L, B[L].echo_flags,
+        (long long)B[L].echo_period, wd ? "WATCHDOG" : "HELD", (long long)held);
 }
 
 static void common_checks(int K) {
@@ -270,12 +514,150 @@ static void common_checks(int K) {
   CHECK(T[0].nstates == 2 * md->r, "truth carries %d states, expected %d", T[0].nstates, 2 * md->r);
 }
 
+/* Period k's truth and echo: flags, the command held and its volts. */
+static int expect_period(int k, int32_t flags, int64_t held, const char *what) {
+  double u[PLANT_MAX_M] = {0};
+  if (held >= 0) held_for(held, u);
+  const int32_t eflags = (flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG) ? SMARTBEAM_SENSOR_BATCH_T_APPLIED_WATCHDOG
+                         : (flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND) ? SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD
+                                                                              : 0;
+  const int32_t ecl = (flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED) ? SMARTBEAM_SENSOR_BATCH_T_APPLIED_CLAMPED : 0;
+  if (T[k].flags == flags && T[k].applied_period == held && same_u(T[k].u, u) && B[k].echo_flags == (eflags | ecl) &&
+      B[k].echo_period == held)
+    return 0;
+  printf("  period %d (%s): truth flags %d, holds %lld (%g %g), echo flags %d period %lld; expected flags %d, "
+         "holding %lld (%g %g), echo flags %d\n", k, what, T[k].flags, (long long)T[k].applied_period, T[k].u[0],
+         T[k].u[m > 1], B[k].echo_flags, (long long)B[k].echo_period, flags, (long long)held, u[0], u[m > 1],
+         eflags | ecl);
+  return 1;
+}
+
+static void lockstep_checks(int K) {
+  const int32_t NC = SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
+  CHECK(start_requests >= 1, "no start request");
+  int bad = 0;
+  for (int k = 0; k < 70; ++k) {
+    if (k == 30) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED, 30, "500 V clamped");
+    else if (k == 41) bad += expect_period(k, NC, 40, "batch 40 unanswered: 40 held");
+    else if (k == 46) bad += expect_period(k, NC | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, 45, "late: 45 held");
+    else bad += expect_period(k, 0, k, "its own command");
+  }
+  CHECK(bad == 0, "%d periods of 0..69 with wrong flags, held command or echo", bad);
+  CHECK(B[20].copies >= 2, "batch 20 was not re-published after its answer was lost (%d copies)", B[20].copies);
+  CHECK(B[40].copies == 3, "batch 40 arrived %d times, expected 3 (1 + --retries 2)", B[40].copies);
+  CHECK(B[45].copies == 3, "batch 45 arrived %d times, expected 3 (1 + --retries 2)", B[45].copies);
+  int after_err = 0, repeats = 0;
+  for (int k = 70; k < K; ++k) {
+    after_err += expect_period(k, 0, 70, "after SHUTDOWN") != 0;
+    repeats += B[k].copies > 1;
+  }
+  CHECK(after_err == 0, "%d periods after SHUTDOWN did not hold the safe 3 / -3 V unflagged", after_err);
+  CHECK(repeats == 0, "%d periods after SHUTDOWN were re-published (the plant kept waiting)", repeats);
+  const double after_s = (T[K - 1].arrival_ns - T[70].arrival_ns) * 1e-9;
+  printf("  lockstep: start requests %d, batch 20 copies %d, batch 40 copies %d, periods 70..%d took %.3f s\n",
+         start_requests, B[20].copies, B[40].copies, K - 1, after_s);
+  CHECK(after_s < 1.0, "after SHUTDOWN the plant took %.2f s for %d periods: it waited", after_s, K - 71);
+}
+
+static void realtime_checks(int K, bool shm) {
+  const int last_cmd = RT_LAST_ANSWERED + lead, L = (int)late_period();
+  const double span = (B[K - 1].first_arrival_ns - B[0].first_arrival_ns) * 1e-9 / (K - 1);
+  int flagged = 0, on_time = 0, clamped = 0, n = 0, nd = 0;
+  int64_t dev[KMAX], lag[KMAX], spread[KMAX], lat[KMAX], origin[KMAX];
+  int after_latch = 0;
+  for (int k = lead; k < last_cmd; ++k) {
+    if (k == L) continue;
+    flagged += (T[k].flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND) != 0;
+    on_time += T[k].applied_period == k;
+  }
+  /* the latch, seen from here: period k's latch (t0 + k tau) is Delta after the last sample of
+   * period k - 1 (published at or after it) and before the truth of k - 1 goes out; a command
+   * applied over period k must have been sent before then (1 us: utime resolution) */
+  for (int k = 1; k < K; ++k) {
+    if (T[k].applied_period != k || !sent_utime[k]) continue;
+    int64_t latch = (per_sample() ? B[k - 1].last_utime : B[k - 1].utime) + dt_ns / 1000;
+    if (T[k - 1].got && T[k - 1].utime < latch) latch = T[k - 1].utime;
+    if (sent_utime[k] > latch + 1) {
+      if (after_latch++ < 3)
+        printf("  period %d: applied a command sent at %lld us, after its latch (at the latest %lld us)\n", k,
+               (long long)sent_utime[k], (long long)latch);
+    }
+  }
+  for (int k = 0; k < K; ++k) {
+    clamped += (T[k].flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED) != 0;
+    if (!B[k].utime || !T[k].got) continue;
+    const int64_t last = per_sample() ? B[k].last_utime : B[k].utime;
+    origin[n] = B[k].utime - (int64_t)k * tau_ns / 1000;
+    lag[n] = T[k].utime - last;                /* the truth of k: Delta after the period's last sample */
+    lat[n++] = B[k].arrival_utime - last;      /* one way, plant -> this process */
+    if (per_sample() && B[k].last_utime) spread[nd++] = B[k].last_utime - B[k].utime;
+  }
+  /* batch k (or sample 0 of period k) on the grid t0' + k tau, t0' the median origin */
+  int64_t tmp[KMAX];
+  memcpy(tmp, origin, sizeof(int64_t) * (size_t)n);
+  const int64_t t0 = median64(tmp, n);
+  for (int i = 0; i < n; ++i) dev[i] = llabs(origin[i] - t0);
+  const int periods = last_cmd - lead - 1; /* lead..last_cmd - 1 without L */
+  const int64_t dev_med = median64(dev, n), lag_med = median64(lag, n), lat_med = median64(lat, n),
+                lat_p90 = n ? lat[n * 9 / 10] : 0; /* sorted by median64 */
+  printf("  realtime: mean batch interval %.4f ms (tau %.4f ms); publish time against k tau: median deviation %lld us; "
+         "truth of k after the period's last sample: median %lld us (Delta %lld us); periods 1..%d: %d of %d latched "
+         "on their own command, %d NO_COMMAND (each answered with the command for k + %d)\n", span * 1e3,
+         md->tau_s * 1e3, (long long)dev_med, (long long)lag_med, (long long)(dt_ns / 1000), last_cmd - 1, on_time,
+         periods, flagged, lead);
+  printf("  one way, plant -> controller (the batch's utime to its reception): median %lld us, p90 %lld us\n",
+         (long long)lat_med, (long long)lat_p90);
+  CHECK(fabs(span - md->tau_s) < 0.1 * md->tau_s, "batches are not paced at tau: %.4f ms", span * 1e3);
+  CHECK(dev_med <= 100, "batches are published %lld us (median) away from their k tau grid", (long long)dev_med);
+  CHECK(lag_med >= dt_ns / 2000 && lag_med <= 2 * dt_ns / 1000 + 100,
+        "the truth of period k follows its last sample by %lld us (median), expected Delta = %lld us (the batch goes out "
+        "with its last sample, the truth at the latch of k + 1)", (long long)lag_med, (long long)(dt_ns / 1000));
+  if (per_sample()) {
+    const int64_t sp = median64(spread, nd), want = (N - 1) * dt_ns / 1000;
+    printf("  per-sample: sample %d of a period published %lld us after sample 0 (median; (N-1) Delta = %lld us)\n",
+           N - 1, (long long)sp, (long long)want);
+    CHECK(llabs(sp - want) <= 100, "samples are not published as they are taken: last - first %lld us, expected %lld",
+          (long long)sp, (long long)want);
+  }
+  /* a command sent a period ahead has ~tau of slack: nearly always in time; the prompt answer has
+   * Delta = 0.1 ms, which the shm round trip meets most of the time, udpm's rarely (SPEC.md section 8);
+   * the contract itself (never applied before its boundary, nor late) is the replay's and the
+   * hold rules' to check */
+  const int need = lead > 1 ? periods / 2 : shm ? 1 : 0;
+  CHECK(on_time >= need, "only %d of %d periods latched their own command (need %d)", on_time, periods, need);
+  CHECK(after_latch == 0, "%d periods applied a command sent after their latch", after_latch);
+  CHECK(clamped == 0, "%d periods clamped", clamped);
+  CHECK(expect_period(0, 0, -1, "period 0: no command can exist") == 0, "period 0 is not an unflagged 0 V");
+  /* the controller falls silent after batch RT_LAST_ANSWERED: held, then the watchdog's 0 V */
+  int wd_bad = 0;
+  for (int k = last_cmd + WATCHDOG + 1; k < K; ++k)
+    wd_bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG, -1,
+                            "silent: watchdog") != 0;
+  CHECK(wd_bad == 0, "%d of periods %d..%d not at the watchdog's 0 V", wd_bad, last_cmd + WATCHDOG + 1, K - 1);
+  if (T[last_cmd].applied_period == last_cmd) {
+    int held_bad = 0;
+    for (int k = last_cmd + 1; k <= last_cmd + WATCHDOG; ++k)
+      held_bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, last_cmd, "silent: held") != 0;
+    CHECK(held_bad == 0, "periods %d..%d do not hold period %d's command", last_cmd + 1, last_cmd + WATCHDOG, last_cmd);
+  } else {
+    printf("  (period %d's command was not latched in time: the held periods before the watchdog are checked by the "
+           "hold rules only)\n", last_cmd);
+  }
+}
+
 int main(int argc, char **argv) {
   if (argc != 5) {
-    fprintf(stderr, "usage: fake_ctl MODEL.json URL lockstep|sample|openloop|realtime|gone READY_FILE\n");
+    fprintf(stderr, "usage: fake_ctl MODEL.json URL lockstep|delay|sample|openloop|realtime|realtime_sample|realtime_early|"
+                    "gone|observe "
+                    "READY_FILE\n");
     return 2;
   }
   scenario = argv[3];
+  if (is("realtime_early")) lead = 2;
+  if (!(lockstep_like() || realtime_like() || is("sample") || is("openloop") || is("gone") || is("observe"))) {
+    fprintf(stderr, "fake_ctl: unknown scenario %s\n", scenario);
+    return 2;
+  }
   char err[1024];
   if (plant_model_load_file(argv[1], NULL, &md, err, sizeof err)) {
     fprintf(stderr, "fake_ctl: %s\n", err);
@@ -286,15 +668,14 @@ int main(int argc, char **argv) {
   m = md->m;
   tau_ns = llround(md->tau_s * 1e9);
   dt_ns = llround(md->delta_s * 1e9);
-  const bool observe = !strcmp(scenario, "observe");
-  const int K = !strcmp(scenario, "sample") ? 30 : !strcmp(scenario, "realtime") || observe ? 300
-              : !strcmp(scenario, "gone") ? 50 : 100;
+  const bool observe = is("observe"), shm = !strncmp(argv[2], "shm://", 6);
+  const int K = is("sample") ? 30 : realtime_like() || observe ? 300 : is("gone") ? 50 : 100;
   tp = sb_tp_create(argv[2], err, sizeof err);
   if (!tp) {
     fprintf(stderr, "fake_ctl: %s\n", err);
     return 2;
   }
-  if (!strcmp(scenario, "sample")) sb_tp_subscribe(tp, "BEAM_SAMPLES", on_sample, NULL);
+  if (per_sample()) sb_tp_subscribe(tp, "BEAM_SAMPLES", on_sample, NULL);
   else sb_tp_subscribe(tp, "BEAM_SENSORS", on_batch, NULL);
   sb_tp_subscribe(tp, "BEAM_TRUTH", on_truth, NULL);
   FILE *rf = fopen(argv[4], "w");
@@ -306,103 +687,61 @@ int main(int argc, char **argv) {
   while (now_ns() < t_grace) sb_tp_handle(tp, 50);
   CHECK(T[K - 1].got, "the last truth message (period %d) never arrived", K - 1);
   common_checks(K);
-  double u[PLANT_MAX_M];
-  const double zero[PLANT_MAX_M] = {0};
+  echo_checks(K);
+  hold_checks(K);
+  if (late_period() >= 0) late_checks();
 
-  if (!strcmp(scenario, "lockstep")) {
-    CHECK(start_requests >= 1, "no start request");
-    int flag_err = 0, u_err = 0;
-    for (int k = 0; k < 70; ++k) {
-      volts_for(k, u);
-      int32_t want_flags = 0;
-      if (k == 41) {
-        want_flags = SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
-        memcpy(u, zero, sizeof u);
-      }
-      if (k == 30) {
-        want_flags = SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED;
-        u[0] = 200;
-        if (m > 1) u[1] = -200;
-      }
-      if (T[k].flags != want_flags) {
-        if (flag_err++ < 3) printf("  period %d: truth flags %d, expected %d\n", k, T[k].flags, want_flags);
-      }
-      if (!same_u(T[k].u, u)) {
-        if (u_err++ < 3) printf("  period %d: applied %g %g, expected %g %g\n", k, T[k].u[0], T[k].u[m > 1], u[0], u[m > 1]);
-      }
+  if (lockstep_like()) {
+    lockstep_checks(K);
+    if (is("delay")) {
+      replay(K, true, 3);
+      const double e0 = replay(K, false, 0);
+      CHECK(e0 > 1e-6, "the run with --cmd-delay matches a replay that switches at k tau (%.2e): no delay seen", e0);
+    } else {
+      replay(K, true, 0);
     }
-    CHECK(flag_err == 0, "%d periods of 0..69 with wrong truth flags", flag_err);
-    CHECK(u_err == 0, "%d periods of 0..69 with wrong applied voltages (clamp, stale or no-command handling)", u_err);
-    CHECK(B[20].copies >= 2, "batch 20 was not re-published after its answer was lost (%d copies)", B[20].copies);
-    CHECK(B[40].copies == 3, "batch 40 arrived %d times, expected 3 (1 + --retries 2)", B[40].copies);
-    int after_err = 0, repeats = 0;
-    const double safe[PLANT_MAX_M] = {3, -3};
-    for (int k = 70; k < K; ++k) {
-      after_err += T[k].flags != 0 || !same_u(T[k].u, safe);
-      repeats += B[k].copies > 1;
-    }
-    CHECK(after_err == 0, "%d periods after SHUTDOWN did not hold the safe 3 / -3 V unflagged", after_err);
-    CHECK(repeats == 0, "%d periods after SHUTDOWN were re-published (the plant kept waiting)", repeats);
-    const double after_s = (T[K - 1].arrival_ns - T[70].arrival_ns) * 1e-9;
-    printf("  lockstep: start requests %d, batch 20 copies %d, batch 40 copies %d, periods 70..%d took %.3f s\n",
-           start_requests, B[20].copies, B[40].copies, K - 1, after_s);
-    CHECK(after_s < 1.0, "after SHUTDOWN the plant took %.2f s for %d periods: it waited", after_s, K - 71);
-    replay(K, true);
-  } else if (!strcmp(scenario, "sample")) {
+  } else if (is("sample")) {
     int bad = 0;
     for (int k = 0; k < K; ++k) {
-      if (k == 0) memcpy(u, zero, sizeof u);
-      else volts_for(k, u);
-      bad += T[k].flags != 0 || !same_u(T[k].u, u);
+      if (k == 0) bad += expect_period(k, 0, -1, "period 0: no start request, 0 V");
+      else if (k == late_period())
+        bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, k - 1,
+                             "late: previous held");
+      else bad += expect_period(k, 0, k, "its own command");
     }
-    CHECK(bad == 0, "%d periods with wrong applied voltages or flags", bad);
-    replay(K, true);
-  } else if (!strcmp(scenario, "openloop")) {
+    CHECK(bad == 0, "%d periods with wrong flags, held command or echo", bad);
+    replay(K, true, 0);
+  } else if (is("openloop")) {
     int bad = 0, rep = 0;
     for (int k = 0; k < K; ++k) {
-      bad += T[k].flags != 0 || !same_u(T[k].u, zero);
+      bad += expect_period(k, 0, -1, "open loop");
       rep += B[k].copies != 1;
     }
     CHECK(bad == 0, "%d open-loop periods not at 0 V unflagged", bad);
     CHECK(rep == 0 && start_requests == 0, "open loop sent %d repeats and %d start requests", rep, start_requests);
-    replay(K, true);
-  } else if (!strcmp(scenario, "realtime")) {
-    const double span = (B[K - 1].first_arrival_ns - B[0].first_arrival_ns) * 1e-9 / (K - 1);
-    int flagged = 0, on_time = 0, clamped = 0;
-    for (int k = 0; k < K; ++k) {
-      flagged += (T[k].flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND) != 0;
-      volts_for(k, u);
-      on_time += same_u(T[k].u, u);
-      clamped += (T[k].flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED) != 0;
-    }
-    printf("  realtime: mean batch interval %.4f ms (tau %.4f ms), %d of %d periods flagged NO_COMMAND, %d ended on "
-           "their own command\n", span * 1e3, md->tau_s * 1e3, flagged, K, on_time);
-    CHECK(fabs(span - md->tau_s) < 0.1 * md->tau_s, "batches are not paced at tau: %.4f ms", span * 1e3);
-    CHECK(flagged <= K / 5, "%d periods without a command (loaded machine?)", flagged);
-    CHECK(on_time >= K * 4 / 5, "only %d periods ended on their own command", on_time);
-    CHECK(clamped == 0, "%d periods clamped", clamped);
-    /* no replay: commands took effect mid-period, at their arrival */
-  } else if (!strcmp(scenario, "gone")) {
+    replay(K, true, 0);
+  } else if (realtime_like()) {
+    realtime_checks(K, shm);
+    replay(K, true, 0); /* exact: every command took effect at its period's boundary */
+  } else if (is("gone")) {
     int bad = 0, rep_late = 0;
     for (int k = 0; k < K; ++k) {
-      if (k <= 10) {
-        volts_for(k, u);
-        bad += T[k].flags != 0 || !same_u(T[k].u, u);
-      } else {
-        bad += T[k].flags != SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND || !same_u(T[k].u, zero);
-      }
+      if (k <= 10) bad += expect_period(k, 0, k, "its own command");
+      else if (k <= 10 + WATCHDOG) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, 10, "held");
+      else bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG, -1,
+                                "watchdog");
       if (k >= 13) rep_late += B[k].copies != 1;
     }
-    CHECK(bad == 0, "%d periods with wrong voltages or flags", bad);
+    CHECK(bad == 0, "%d periods with wrong voltages, flags or echo", bad);
     CHECK(B[10].copies == 2 && B[11].copies == 2 && B[12].copies == 2, "batches 10..12 arrived %d, %d, %d times, "
           "expected 2 each (1 + --retries 1)", B[10].copies, B[11].copies, B[12].copies);
     CHECK(rep_late == 0, "%d periods after the controller was declared gone were re-published", rep_late);
     const double tail = (T[K - 1].arrival_ns - T[13].arrival_ns) * 1e-9;
     printf("  gone: periods 13..%d without waiting in %.3f s\n", K - 1, tail);
     CHECK(tail < 0.5, "the plant kept waiting after the controller was gone (%.2f s)", tail);
-    replay(K, true);
-  } else if (observe) {
-    /* open loop, in process, for comparison: the default pulse, 0 V */
+    replay(K, true, 0);
+  } else {
+    /* observe: open loop, in process, for comparison: the default pulse, 0 V */
     plant_sim_t *s = plant_sim_create(md, NULL, err, sizeof err);
     plant_dist_config_t dc;
     plant_dist_config_default(&dc);
@@ -429,9 +768,6 @@ int main(int argc, char **argv) {
     CHECK(flagged == 0, "%d periods without a command", flagged);
     CHECK(closed < open, "closed loop %.3e is not below open loop %.3e", closed, open);
     CHECK(umax > 0, "the controller never applied a voltage");
-  } else {
-    fprintf(stderr, "fake_ctl: unknown scenario %s\n", scenario);
-    return 2;
   }
   sb_tp_destroy(tp);
   plant_model_free(md);

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs beamsim against the scripted controller fake_ctl for one scenario, on a private LCM port
 # (20000 + PID % 20000, ttl=0) or, with TRANSPORT shm, a private shared-memory segment; both
-# processes must exit 0. Every process started here is killed on exit, whatever happens, and the
-# segment removed; each process has its own timeout.
+# processes must exit 0, and beamsim's final report must count what the script did on purpose
+# (late commands, periods without a command). Every process started here is killed on exit,
+# whatever happens, and the segment removed; each process has its own timeout.
 # usage: run_bus_test.sh BEAMSIM FAKE_CTL MODEL.json SCENARIO [udpm|shm]
 set -u
 SIM=$1 FAKE=$2 MODEL=$3 SCEN=$4 TRANSPORT=${5:-udpm}
@@ -22,12 +23,24 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
+# report: extended regular expressions the final report of beamsim must match
 case $SCEN in
-  lockstep) args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0) ;;
-  sample)   args=(--integrator zoh --duration 0.03 --output sample --cmd-timeout 0.2) ;;
-  openloop) args=(--integrator zoh --duration 0.1 --open-loop) ;;
-  realtime) args=(--integrator zoh --duration 0.3 --clock realtime) ;;
-  gone)     args=(--integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3) ;;
+  lockstep) args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0)
+            report=("no-command periods 2," "late 1,") ;;
+  delay)    args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0 --cmd-delay 0.0003)
+            report=("no-command periods 2," "late 1,") ;;
+  sample)   args=(--integrator zoh --duration 0.03 --output sample --cmd-timeout 0.2)
+            report=("no-command periods 1," "late 1,") ;;
+  openloop) args=(--integrator zoh --duration 0.1 --open-loop)
+            report=("no-command periods 0," "late 0,") ;;
+  realtime) args=(--integrator zoh --duration 0.3 --clock realtime)
+            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
+  realtime_early) args=(--integrator zoh --duration 0.3 --clock realtime)
+            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
+  realtime_sample) args=(--integrator zoh --duration 0.3 --clock realtime --output sample)
+            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
+  gone)     args=(--integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3)
+            report=("no-command periods 39," "late 0,") ;;
   *) echo "unknown scenario $SCEN"; exit 2 ;;
 esac
 # the receiver asks for a 4 MiB socket buffer (udpm): descheduled on a busy machine, it loses nothing
@@ -45,4 +58,7 @@ echo "--- beamsim stderr:"; cat "$work/sim.err"
 rc=0
 [ "$src" -eq 0 ] || { echo "FAIL: beamsim exit status $src"; rc=1; }
 [ "$frc" -eq 0 ] || { echo "FAIL: fake_ctl exit status $frc"; rc=1; }
+for re in "${report[@]}"; do
+  grep -Eq "beamsim: commands .*$re" "$work/sim.err" || { echo "FAIL: beamsim's final report does not match \"$re\""; rc=1; }
+done
 exit $rc

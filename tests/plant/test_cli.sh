@@ -73,6 +73,12 @@ expect 1 "--url: http://example: expected udpm://, tcpq://, memq://, file:// (LC
 expect 1 "--dist-bandwidth 6000: expected 0 < bandwidth <= 5000 Hz" -f "$M" --disturbance noise --dist-bandwidth 6000 --csv -
 expect 1 "--dist-frequency 0" -f "$M" --disturbance sine --dist-frequency 0 --csv -
 expect 1 "shorter than half a sub-interval" -f "$M" --dist-duration 0.00001 --csv -
+expect 1 "--watchdog 0: expected >= 1 periods" -f "$M" --watchdog 0
+expect 2 "--cmd-delay 1ms: not a number" -f "$M" --cmd-delay 1ms
+expect 1 "--cmd-delay -0.0001: expected 0 <= S < tau" -f "$M" --cmd-delay -0.0001
+# --cmd-delay against the model's tau and Delta (known once the model is loaded)
+expect 1 "--cmd-delay 0.00015: expected a whole number of sub-intervals Delta = 0.0001 s below tau = 0.001 s (0, 0.0001, ..., 0.0009)" -f "$M" --cmd-delay 0.00015 --csv -
+expect 1 "--cmd-delay 0.001: expected a whole number of sub-intervals Delta = 0.0001 s below tau = 0.001 s" -f "$M" --cmd-delay 0.001 --csv -
 
 # 1: bad model files
 expect 1 "refusing to start: $work/none.json: " -f "$work/none.json"
