@@ -51,7 +51,9 @@ import numpy as np
 # actuator_cmd_t / controller_status_t flags
 FLAG_SAFE, FLAG_SATURATED, FLAG_FAULT, FLAG_REACHING, FLAG_SHUTDOWN, FLAG_REJECTED = 1, 2, 4, 8, 16, 32
 # plant_truth_t flags
-TRUTH_NO_COMMAND, TRUTH_CLAMPED, TRUTH_STOPPED = 1, 2, 4
+TRUTH_NO_COMMAND, TRUTH_CLAMPED, TRUTH_STOPPED, TRUTH_WATCHDOG, TRUTH_LATE = 1, 2, 4, 8, 16
+# Item 4 of the verified design (README, "At the voltage limit"): limits of the acceptance check.
+ACCEPT_SETTLE_RATIO, ACCEPT_SATURATED_S = 0.8, 0.2
 STATE_RUNNING = 1
 
 SETTLE_FRACTION = 0.02
@@ -179,6 +181,27 @@ def band_check(periods, S, band, start):
     res["max_abs_S_over_band"] = [float(v) for v in ratio.max(axis=0)]
     res["first_exit_period"] = None if all_in.all() else int(psel[np.argmin(all_in)])
     return res
+
+
+def true_states(truth, model, n):
+    """The design's modal state x = [a; a'] (n = 2 r) at the end of each truth row's period, from the
+    plant's own state: the reduced plant's state is x itself; the full plant's is [d; d'] (2 ndof),
+    projected on the retained mass-normalised modes: a = Phi^T M d. None when not possible."""
+    if truth is None or model is None or "x0" not in truth:
+        return None
+    X = truth.indexed("x")
+    if X.shape[1] == n:
+        return X
+    full = model.get("full") or {}
+    shapes = model.get("mode_shapes")
+    if not full.get("written") or shapes is None:
+        return None
+    Mf, Phi = np.asarray(full["M"], dtype=float), np.asarray(shapes, dtype=float)
+    ndof = Mf.shape[0]
+    if X.shape[1] != 2 * ndof or Phi.shape != (ndof, n // 2):
+        return None
+    W = Phi.T @ Mf  # r x ndof
+    return np.hstack([X[:, :ndof] @ W.T, X[:, ndof:] @ W.T])
 
 
 def sliding_from_samples(sample, y, S_y, N):
@@ -316,6 +339,7 @@ class Run:
         self.truth = self.sensors = self.cmd = self.status = None
         self.gains = None
         self.gains_path = None
+        self.model = None  # model.json beside the gains (full matrices, mode shapes)
         self.tau = None
         self.n_star = None
         self.limit = None
@@ -375,6 +399,9 @@ def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_ov
             break
     if run.gains is None and global_gains is not None:
         run.gains, run.gains_path = global_gains, global_gains_path
+    if run.gains_path:
+        mp = os.path.join(os.path.dirname(run.gains_path), "model.json")
+        run.model = load_json(mp) if os.path.isfile(mp) else None
     g = run.gains or {}
     n_u = run.cmd.indexed("u").shape[1] if run.cmd is not None else None
     n_y = run.sensors.indexed("y").shape[1] if run.sensors is not None else None
@@ -500,6 +527,21 @@ def compute_metrics(run, pulse_end, settle_tail):
             sl.update(band_check(periods, S[use], band[use], start))
         names = run.act_names if len(run.act_names) == S.shape[1] else ["S%d" % (i + 1) for i in range(S.shape[1])]
         sl["components"] = ["S%d (%s)" % (i + 1, n) for i, n in enumerate(names)]
+        # The true S = P x(k tau) from the plant's truth (row k - 1 ends at k tau), checked the same way.
+        P = np.asarray(run.gains.get("P"), dtype=float) if run.gains and run.gains.get("P") else None
+        X = true_states(run.truth, run.model, P.shape[1]) if P is not None else None
+        if X is not None and start is not None:
+            tp = run.truth["period"].astype(np.int64)
+            row_of = {int(k): i for i, k in enumerate(tp)}
+            rows = [row_of.get(int(k) - 1) for k in periods]
+            keep = np.array([r is not None for r in rows], dtype=bool)
+            St = X[[r for r in rows if r is not None]] @ P.T
+            tr = band_check(periods[keep], St, band[use][keep], start)
+            dif = np.abs(St - S[use][keep])
+            tr["max_abs_true_minus_reconstructed"] = [float(v) for v in dif.max(axis=0)] if dif.size else None
+            sl["true"] = tr
+        else:
+            sl["true"] = None
         m["sliding"] = sl
     else:
         m["sliding"] = None
@@ -509,20 +551,64 @@ def compute_metrics(run, pulse_end, settle_tail):
         for k in ("missed", "rejected", "faults", "dropped_samples", "duplicate_samples"):
             dl[k] = int(run.status[k][-1]) if k in run.status else None
         tim = {}
-        for k in ("compute_ns", "wake_latency_ns"):
+        for k in ("late", "echo_mismatch"):
+            if k in run.status:
+                dl[k] = int(run.status[k][-1])
+        for k in ("compute_ns", "wake_latency_ns", "slack_ns"):
             if k in run.status:
                 v = run.status[k]
-                tim[k] = {"median": float(np.median(v)), "p99": float(np.percentile(v, 99)), "max": float(v.max())}
+                tim[k] = {"median": float(np.median(v)), "p1": float(np.percentile(v, 1)),
+                          "p99": float(np.percentile(v, 99)), "min": float(v.min()), "max": float(v.max())}
         m["timing"] = tim
     if run.cmd is not None:
         dl["rejected_commands"] = flagged_periods(run.cmd["flags"], FLAG_REJECTED)
         dl["safe_commands"] = flagged_periods(run.cmd["flags"], FLAG_SAFE)
     if run.truth is not None:
         dl["no_command_periods"] = None if run.is_open else flagged_periods(run.truth["flags"], TRUTH_NO_COMMAND)
+        dl["late_periods"] = None if run.is_open else flagged_periods(run.truth["flags"], TRUTH_LATE)
+        dl["watchdog_periods"] = None if run.is_open else flagged_periods(run.truth["flags"], TRUTH_WATCHDOG)
         p = run.truth["period"]
         dl["truth_period_gaps"] = int((p[-1] - p[0] + 1) - p.size)
     m["deadlines"] = dl
+    ver = (run.gains or {}).get("verification")
+    m["verification"] = None if run.is_open or not isinstance(ver, dict) else {
+        k: ver.get(k) for k in ("passed", "deployable", "max_radius", "worst_case", "worst_radius", "cases")}
     return m
+
+
+def acceptance(summary, open_name):
+    """The verified design's criteria at the voltage limit, per closed-loop run against the open loop:
+    limited runs settle (2 %% envelope) at least 20 %% sooner with a lower RMS tip, raise no sensor's RMS
+    after the pulse above open loop and are saturated at most 0.2 s; unlimited runs settle, sooner,
+    with a lower RMS tip."""
+    runs, out = summary["runs"], []
+    mo = runs.get(open_name) if open_name else None
+    if mo is None:
+        return out
+    for n, m in runs.items():
+        r = m.get("ratios_to_open_loop")
+        if n == open_name or m["structure"] == "open loop" or r is None:
+            continue
+        limited = m["voltage_limit_v"] is not None
+        checks = []
+        st = r.get("settling_time")
+        if limited:
+            checks.append(("settles >= 20% sooner", st is not None and st <= ACCEPT_SETTLE_RATIO,
+                           "settling %s x open loop" % fnum(st)))
+        else:
+            checks.append(("settles sooner", st is not None and st < 1, "settling %s x open loop" % fnum(st)))
+        checks.append(("lower RMS tip", r["rms_tip"] is not None and r["rms_tip"] < 1, "RMS tip %s x" % fnum(r["rms_tip"])))
+        if limited:
+            sr = r.get("rms_sensor_after_pulse") or {}
+            worst = max(sr.values()) if sr and all(v is not None for v in sr.values()) else None
+            checks.append(("no sensor RMS after the pulse above open loop", worst is not None and worst <= 1,
+                           "sensor RMS after the pulse " + chan_list(sr)))
+            sat = m["actuators"]["saturation_time_s"]
+            checks.append(("saturated at most %g s" % ACCEPT_SATURATED_S, sat is not None and sat <= ACCEPT_SATURATED_S,
+                           "saturated %s s" % fnum(sat)))
+        out.append({"run": n, "limited": limited, "passed": all(c[1] for c in checks),
+                    "checks": [{"check": c[0], "passed": bool(c[1]), "measured": c[2]} for c in checks]})
+    return out
 
 
 def ratios_to_open(m, mo):
@@ -1189,6 +1275,65 @@ def write_report(path, summary, plots, args_text):
     unsettled = [n for n, m in runs.items() if m["tip"]["rms_m"] is not None and m["tip"]["settling_time_s"] is None]
     for n in unsettled:
         L += ["", "- %s: settling time null: %s." % (n, runs[n]["tip"]["settling_note"])]
+    vers, seen = [], set()
+    for n, m in runs.items():
+        v = m.get("verification")
+        if v and v.get("cases"):
+            key = json.dumps(v["cases"], sort_keys=True)
+            if key in seen:
+                continue
+            seen.add(key)
+            vers.append((n, m["gains"], v))
+    if vers:
+        L += ["", "## Verification of the gain table (beamgen, SPEC.md section 8)", "",
+              "Spectral radius of the sampled linear closed loop (sliding phase, no saturation) on each truth "
+              "plant; below 1 the loop is stable on that plant, the table is deployable when every radius is "
+              "below verify.max_radius.", ""]
+        for n, gp, v in vers:
+            L += ["Table of `%s` (`%s`): **%s** (worst %s on %s, limit %s)." % (
+                n, gp, "verified, deployable" if v.get("passed") else "NOT verified: not deployable",
+                fnum(v.get("worst_radius"), 4), v.get("worst_case"), fnum(v.get("max_radius"))), "",
+                "| truth plant | command delay [us] | spectral radius | |", "|---|---|---|---|"]
+            for c in v["cases"]:
+                L.append("| %s | %s | %s | %s |" % (c.get("plant"), fnum(1e6 * (c.get("command_delay_s") or 0)),
+                                                    fnum(c.get("radius"), 4),
+                                                    "stable" if (c.get("radius") or 9) < 1 else "**unstable**"))
+            L.append("")
+    acc = summary.get("acceptance") or []
+    if acc:
+        L += ["## At the voltage limit and without it (acceptance of the design)", "",
+              "Limited runs: settle at least %d%% sooner than open loop with a lower RMS tip, no sensor's RMS after "
+              "the pulse above open loop, saturated at most %g s. Unlimited runs: settle sooner with a lower RMS "
+              "tip." % (round(100 * (1 - ACCEPT_SETTLE_RATIO)), ACCEPT_SATURATED_S), ""]
+        for a in acc:
+            L.append("- **%s**: %s - %s" % (a["run"], "PASS" if a["passed"] else "**FAIL**", "; ".join(
+                "%s %s (%s)" % (c["check"], "yes" if c["passed"] else "NO", c["measured"]) for c in a["checks"])))
+        L.append("")
+    tims = [(n, m) for n, m in runs.items() if (m.get("timing") or {}).get("slack_ns")]
+    if tims:
+        L += ["## Timing contract (SPEC.md section 8)", "",
+              "Slack = deadline (the plant's latch at k tau) minus the time the command was sent; late = commands "
+              "after their deadline (the plant held the previous voltages instead).", "",
+              "| run | slack median [us] | slack p1 [us] | slack min [us] | late (controller) | LATE / NO_COMMAND periods (plant) | echo mismatches |",
+              "|---|---|---|---|---|---|---|"]
+        for n, m in tims:
+            t, d = m["timing"]["slack_ns"], m["deadlines"]
+            L.append("| %s | %s | %s | %s | %s | %s / %s | %s |" % (
+                n, fnum(t["median"] / 1e3), fnum(t["p1"] / 1e3), fnum(t["min"] / 1e3), d.get("late", "n/a"),
+                d.get("late_periods", "n/a"), d.get("no_command_periods", "n/a"), d.get("echo_mismatch", "n/a")))
+        L.append("")
+    trues = [(n, m["sliding"]["true"]) for n, m in runs.items() if m.get("sliding") and m["sliding"].get("true")]
+    if trues:
+        L += ["## Band check with the true S = P x (plant truth)", "",
+              "The band check above uses the law's reconstructed S (from the samples); here S = P x from the "
+              "plant's true state at k tau (the full plant's state projected on the retained modes).", "",
+              "| run | inside band (true S) | max abs(S)/band (true) | max abs(true S - reconstructed S) |", "|---|---|---|---|"]
+        for n, tr in trues:
+            L.append("| %s | %s | %s | %s |" % (
+                n, "-" if tr.get("inside") is None else "%s (%.1f%%)" % ("yes" if tr["inside"] else "no", 100 * tr["fraction_inside"]),
+                fnum(max_of(dict(enumerate(tr["max_abs_S_over_band"])))) if tr.get("max_abs_S_over_band") else "-",
+                ", ".join(fnum(v) for v in tr["max_abs_true_minus_reconstructed"]) if tr.get("max_abs_true_minus_reconstructed") else "-"))
+        L.append("")
     L += ["", "## What the paper claims and what we measured", "",
           "Each verdict below is computed from the numbers of this report (criteria stated); nothing is written "
           "in advance.", ""]
@@ -1301,6 +1446,7 @@ def main(argv=None):
             ", ".join("%s %.3g s" % kv for kv in durations.items()))
         log("warning: " + summary["warning"])
     summary["claims"] = claims(summary, open_name)
+    summary["acceptance"] = acceptance(summary, open_name)
     summary["claims_leave_out"] = [n for n, m in summary["runs"].items() if m["status"] != "ok"]
     summary = clean_json(summary)
     plots = []

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One scenario of the main job, as real processes: beamgen -> lcm-logger + beamctl + beamsim
-# (lockstep over LCM) -> beamlog. Everything it starts is stopped when it ends, whatever happens.
+# (lockstep or realtime over LCM) -> beamlog. Everything it starts is stopped when it ends, whatever happens.
 #
 # usage: tools/run_one.sh --out DIR [options] [-- extra beamsim options]
 #   --config FILE         beamgen configuration (default: the shipped tools/config/beam.toml)
@@ -12,11 +12,16 @@
 #   --open-loop           no controller
 #   --model reduced|full  what the plant integrates (default full: shows spillover)
 #   --integrator cvode|zoh (default cvode)
+#   --clock lockstep|realtime  lockstep (default: the plant waits for each command) or both
+#                         processes on their own wall clocks at tau (the DAQ case: the plant latches
+#                         each command at its period boundary; a late one is held over, not applied)
+#   --allow-unverified    generate and run a table whose verification fails (e.g. the paper's design,
+#                         tools/config/beam-paper.toml): for comparison, not for deployment
 #   --build DIR           build folder with the programs (default build-release)
 # Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release
+out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=()
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -30,13 +35,16 @@ while [ $# -gt 0 ]; do
     --model) model=$2; shift 2 ;;
     --integrator) integ=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
+    --clock) clock=$2; shift 2 ;;
+    --allow-unverified) allow=(--allow-unverified); shift ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$out" ] || { echo "run_one.sh: --out DIR is required (see --help)" >&2; exit 2; }
 case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
+case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
 for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog; do
   [ -x "$build/${p#*:}" ] || { echo "run_one.sh: $build/${p#*:} missing: build first (cmake --build $build)" >&2; exit 2; }
@@ -55,7 +63,7 @@ trap 'exit 1' INT TERM
 
 sets=(--set "control.structure=$structure")
 [ -n "$limit" ] && sets+=(--set "control.voltage_limit_v=$limit")
-gen=(--out "$out/gen" --quiet)
+gen=(--out "$out/gen" --quiet "${allow[@]}")
 [ -n "$config" ] && gen+=(--config "$config")
 "$build/tools/beamgen/beamgen" "${gen[@]}" "${sets[@]}"
 
@@ -69,10 +77,12 @@ else
   sleep 0.3
 fi
 if [ "$open" -eq 0 ]; then
-  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 2> "$out/beamctl.log" &
+  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" \
+    2> "$out/beamctl.log" &
   ctl=$!; pids+=($ctl)
 fi
-sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" --duration "$duration" --url "$url")
+sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" --duration "$duration" --url "$url"
+     --clock "$clock")
 [ "$open" -eq 1 ] && sim+=(--open-loop)
 [ -n "$limit" ] && sim+=(--limit "$limit")
 if ! "$build/plant/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
