@@ -15,3 +15,8 @@ add_test(NAME wire.netns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
                  $<TARGET_FILE:beamgen>)
 set_tests_properties(wire.netns PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+
+# beamlog's CSV columns, every message type, against an LCM log written by the test.
+add_executable(test_beamlog test_beamlog.c)
+target_link_libraries(test_beamlog PRIVATE smartbeam_lcmtypes PkgConfig::LCM PkgConfig::CMOCKA)
+add_test(NAME wire.beamlog COMMAND test_beamlog $<TARGET_FILE:beamlog>)

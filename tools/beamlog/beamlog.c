@@ -3,6 +3,14 @@
  * Messages are recognised by their LCM type fingerprint, not by channel name, so logs of renamed
  * channels (a DAQ's) decode too. Undecodable messages are counted, never fatal.
  *
+ * Columns: sensor batches one row per sample (log_utime, period, sample, t_s, y0..), samples
+ * (log_utime, sample, t_s, y0..), both followed by the echo of what the actuators held over the
+ * period (applied_period, applied_flags, applied_u0..); commands (log_utime, utime, period,
+ * answers, flags, u0..); controller status (log_utime, period, state, flags, S, Sd, band,
+ * demanded, counters, wake_latency_ns, compute_ns, slack_ns, late, echo_mismatch); plant truth
+ * (log_utime, period, t_s, tip_w_m, tip_v_m_s, force_n, flags, u0.., applied_period,
+ * cmd_margin_ns).
+ *
  * usage: beamlog LOGFILE --out DIR
  * Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage are
  * converted, and summary.json gives its byte offset) or output directory, 2 bad command line.
@@ -132,6 +140,16 @@ static void vals(FILE *f, const double *v, int n) {
   for (int i = 0; i < n; ++i) fprintf(f, ",%.17g", v[i]);
 }
 
+/* The echo of a sensor message: what the actuators held over its period. */
+static void echo_cols(FILE *f, int n) {
+  fprintf(f, ",applied_period,applied_flags");
+  cols(f, "applied_u", n);
+}
+static void echo_vals(FILE *f, int64_t period, int32_t flags, const double *u, int n) {
+  fprintf(f, ",%" PRId64 ",%d", period, flags);
+  vals(f, u, n);
+}
+
 static void track_period(chan_t *c, int64_t period) {
   if (c->have_period) {
     if (period == c->last_period) c->repeats++;
@@ -180,6 +198,7 @@ static void handle(const lcm_eventlog_event_t *ev) {
         c->csv = open_csv(c);
         fprintf(c->csv, "log_utime,period,sample,t_s");
         cols(c->csv, "y", m.nchannels);
+        echo_cols(c->csv, m.nactuators);
         fprintf(c->csv, "\n");
       }
       if (m.period >= 0) track_period(c, m.period);
@@ -187,6 +206,7 @@ static void handle(const lcm_eventlog_event_t *ev) {
         fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%.9f", ts, m.period, (int64_t)((uint64_t)m.first_sample + (uint64_t)j),
                 ((double)m.t0_ns + (double)j * m.dt_ns) * 1e-9);
         vals(c->csv, m.volts + j * m.nchannels, m.nchannels);
+        echo_vals(c->csv, m.applied_period, m.applied_flags, m.applied_volts, m.nactuators);
         fprintf(c->csv, "\n");
       }
       smartbeam_sensor_batch_t_decode_cleanup(&m);
@@ -204,10 +224,12 @@ static void handle(const lcm_eventlog_event_t *ev) {
         c->csv = open_csv(c);
         fprintf(c->csv, "log_utime,sample,t_s");
         cols(c->csv, "y", m.nchannels);
+        echo_cols(c->csv, m.nactuators);
         fprintf(c->csv, "\n");
       }
       fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%.9f", ts, m.sample, m.t_ns * 1e-9);
       vals(c->csv, m.volts, m.nchannels);
+      echo_vals(c->csv, m.applied_period, m.applied_flags, m.applied_volts, m.nactuators);
       fprintf(c->csv, "\n");
       smartbeam_sensor_sample_t_decode_cleanup(&m);
       break;
@@ -249,7 +271,7 @@ static void handle(const lcm_eventlog_event_t *ev) {
         cols(c->csv, "band", m.m);
         cols(c->csv, "demanded", m.m);
         fprintf(c->csv, ",periods,rejected,missed,saturated,faults,dropped_samples,duplicate_samples,"
-                        "lost_messages,wake_latency_ns,compute_ns\n");
+                        "lost_messages,wake_latency_ns,compute_ns,slack_ns,late,echo_mismatch\n");
       }
       track_period(c, m.period);
       fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%d,%d", ts, m.period, m.state, m.flags);
@@ -258,9 +280,9 @@ static void handle(const lcm_eventlog_event_t *ev) {
       vals(c->csv, m.band, m.m);
       vals(c->csv, m.demanded_volts, m.m);
       fprintf(c->csv, ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64
-                      ",%d,%d\n",
+                      ",%d,%d,%d,%" PRId64 ",%" PRId64 "\n",
               m.periods, m.rejected, m.missed, m.saturated, m.faults, m.dropped_samples, m.duplicate_samples,
-              m.lost_messages, m.wake_latency_ns, m.compute_ns);
+              m.lost_messages, m.wake_latency_ns, m.compute_ns, m.slack_ns, m.late, m.echo_mismatch);
       smartbeam_controller_status_t_decode_cleanup(&m);
       break;
     }
@@ -276,13 +298,13 @@ static void handle(const lcm_eventlog_event_t *ev) {
         c->csv = open_csv(c);
         fprintf(c->csv, "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags");
         cols(c->csv, "u", m.m);
-        fprintf(c->csv, "\n");
+        fprintf(c->csv, ",applied_period,cmd_margin_ns\n");
       }
       track_period(c, m.period);
       fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%.9f,%.17g,%.17g,%.17g,%d", ts, m.period, m.t, m.tip_w, m.tip_v, m.force,
               m.flags);
       vals(c->csv, m.applied_volts, m.m);
-      fprintf(c->csv, "\n");
+      fprintf(c->csv, ",%" PRId64 ",%d\n", m.applied_period, m.cmd_margin_ns);
       smartbeam_plant_truth_t_decode_cleanup(&m);
       break;
     }
