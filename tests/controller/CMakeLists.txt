@@ -1,9 +1,17 @@
 # Controller tests (cmocka). Gain tables made by beamgen at test time (fixture controller_tables)
-# so that the tests always see what the current generator writes.
+# so that the tests always see what the current generator writes: default and nolimit from the
+# shipped (verified) configuration; siso, siso_nolimit and paper from the paper's design
+# (tools/config/beam-paper.toml, written with --allow-unverified: these tables test the law and the
+# loader, not a deployment; no SISO design of the shipped beam passes verification, and with its 6
+# modes one sensor does not even observe the state). paper has the fixed shape (n 6, N 10, p 2)
+# whose dimensions the loader test's messages name.
 
 set(CTL_TABLES ${CMAKE_CURRENT_BINARY_DIR}/tables)
-foreach(variant IN ITEMS default siso nolimit siso_nolimit)
+foreach(variant IN ITEMS default siso nolimit siso_nolimit paper)
   set(_args)
+  if(variant MATCHES "siso|paper")
+    list(APPEND _args --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --allow-unverified)
+  endif()
   if(variant MATCHES "siso")
     list(APPEND _args --set control.structure=siso)
   endif()

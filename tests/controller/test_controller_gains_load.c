@@ -2,7 +2,7 @@
  * The gain-table loader: it accepts what beamgen writes and refuses every kind of damage with a
  * message naming the file, the field and expected vs got, leaving the destination untouched.
  * argv[1]: directory of generated tables (fixture controller_tables); argv[2]: scratch directory.
- * Damaged tables are made from the generated default one, edited with jansson.
+ * Damaged tables are made from the generated paper one (tables/paper), edited with jansson.
  */
 #include <errno.h>
 #include <jansson.h>
@@ -20,7 +20,8 @@ static mrof_gains_t out, sentinel, other;
 
 static int setup(void **state) {
   (void)state;
-  snprintf(g_default_path, sizeof g_default_path, "%s/default/gains.json", g_dir);
+  /* the paper's design: a fixed shape (n 6, m 2, p 2, N 10) that the messages below name */
+  snprintf(g_default_path, sizeof g_default_path, "%s/paper/gains.json", g_dir);
   base_text = read_text_file(g_default_path, &base_len);
   if (!base_text) fail_msg("cannot read %s", g_default_path);
   json_error_t je;
