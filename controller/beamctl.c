@@ -7,11 +7,16 @@
  *   lockstep  each period is triggered by the arrival of that period's sensor data (simulation
  *             and replay; deterministic). A start request (sensor_batch_t with period -1) asks
  *             for u(0).
- *   realtime  wakes at absolute times t0 + k tau (+ offset) with clock_nanosleep on
- *             CLOCK_MONOTONIC and uses the period that arrived since the last wake. With
- *             --sync data (default) t0 follows the data: a slow phase-locked loop on the arrival
- *             times puts each wake --offset after the data, so a source on its own clock (a DAQ,
- *             the plant) is not missed at every phase slip.
+ *   realtime  computes as soon as a period's data is complete (no wake grid): the source (a DAQ,
+ *             the plant) latches u(k) at k tau on its own clock, and the command is due then, Delta
+ *             after the last sample of period k-1 (SPEC.md section 8). A wait for data that
+ *             passes --rt-timeout answers the awaited period with the safe output.
+ * Every sensor message echoes what the actuators held over its period; that echo (validated by
+ * the decoder: m finite volts) is the law's u(k-1), never the command beamctl believes it sent.
+ * An echo that differs from the command sent for that period (held because the command came
+ * late, clamped, the source's watchdog) is counted in echo_mismatch; a message with a bad echo is
+ * rejected like a bad sample. Each status reports slack_ns, the command's deadline minus its
+ * publish time, and late, the commands published after their deadline.
  * In both, a period with missing, stale or rejected data is answered with the safe output;
  * after --fault-after such periods in a row the state is FAULT, and when data returns the law
  * restarts from the reconstructed state with a fresh reaching phase.
@@ -49,8 +54,8 @@ static void on_signal(int sig) {
 
 typedef struct options {
   const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
-  bool per_sample, realtime, mlock, free_run;
-  double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, offset_s;
+  bool per_sample, realtime, mlock, source_monotonic;
+  double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, rt_timeout_s;
   int fault_after, rt_priority, io_priority, cpu, dma_latency_us;
   long periods;
   bool quiet, latency_report;
@@ -62,6 +67,7 @@ static void usage(FILE *f) {
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
           "      --expect-model HEX    refuse a table whose model_sha256 differs\n"
+
           "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
           "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
           "      --input batch|sample  sensor input: one message per period (default) or per sample\n"
@@ -71,12 +77,16 @@ static void usage(FILE *f) {
           "      --clock lockstep|realtime   default lockstep\n"
           "      --timeout S           lockstep: wait for data this long before answering with the\n"
           "                            safe output [s] (default 1.0)\n"
-          "      --offset S            realtime: wake this long after each period boundary [s]\n"
-          "                            (default 0.0002)\n"
-          "      --sync data|free      realtime: data: the period boundary follows the arrival of the\n"
-          "                            sensor data (a phase-locked loop, at most tau/64 per period),\n"
-          "                            so the wake comes --offset after the data; free: a fixed grid\n"
-          "                            (default data)\n"
+          "      --rt-timeout S        realtime: a period is missing (safe output) when its data has\n"
+          "                            not arrived this long after the previous period's [s]\n"
+          "                            (default 1.5 tau)\n"
+          "      --source-clock monotonic|unknown   the sensor messages' times (t0_ns, t_ns) are on\n"
+          "                            this host's CLOCK_MONOTONIC (the simulated plant's realtime\n"
+          "                            clock): the slack is measured to the source's period boundary;\n"
+          "                            unknown: estimated as Delta - (publish - arrival) (default\n"
+          "                            monotonic; a time over 1 s from the arrival is taken as unknown)\n"
+          "      --offset S, --sync M  obsolete (the realtime clock computes on data arrival, with no\n"
+          "                            wake grid): accepted and ignored, with a warning\n"
           "      --fault-after N       missing or rejected periods in a row before FAULT (default 3)\n"
           "      --out-gain G          DAQ volts per actuator volt on the command channel (default 1)\n"
           "      --in-scale G          conditioned sensor volts per received volt (default 1)\n"
@@ -91,7 +101,8 @@ static void usage(FILE *f) {
           "      --cpu N               pin the control loop to CPU N\n"
           "      --cpu-dma-latency US  hold /dev/cpu_dma_latency at US (0: no deep idle states)\n"
           "      --periods N           stop after N commands (default 0: run until a signal)\n"
-          "      --latency-report      realtime: print wake-up latency percentiles at exit (stdout)\n"
+          "      --latency-report      print at exit (stdout) the latency from data arrival to compute\n"
+          "                            start, the wake-up latency of timed-out waits and the slack\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
           "  -h, --help                this text\n\n"
           "Exit status: 0 clean shutdown, 1 refused to start (bad gains or values), 2 bad command\n"
@@ -118,10 +129,12 @@ static int parse_long(const char *s, long *out) {
 static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
                    .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
-                   .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .offset_s = 2e-4, .fault_after = 3,
+                   .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .rt_timeout_s = 0, .fault_after = 3,
+                   .source_monotonic = true,
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
-         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO };
+         O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
+         O_RTTIMEOUT, O_SRCCLOCK };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -134,7 +147,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"rt-priority", required_argument, 0, O_PRIO}, {"mlock", no_argument, 0, O_MLOCK},
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
-      {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO},
+      {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -164,11 +178,16 @@ static int parse_options(int argc, char **argv, options_t *o) {
         else { fprintf(stderr, "beamctl: --clock %s: expected lockstep or realtime\n", optarg); return 2; }
         break;
       case O_TIMEOUT: NEED_D("timeout", d > 0 && d <= 3600); o->timeout_s = d; break;
-      case O_OFFSET: NEED_D("offset", d >= 0 && d < 1); o->offset_s = d; break;
+      case O_OFFSET:
       case O_SYNC:
-        if (!strcmp(optarg, "data")) o->free_run = false;
-        else if (!strcmp(optarg, "free")) o->free_run = true;
-        else { fprintf(stderr, "beamctl: --sync %s: expected data or free\n", optarg); return 2; }
+        fprintf(stderr, "beamctl: warning: --%s is obsolete and ignored: the realtime clock computes as soon as a "
+                        "period's data is complete, with no wake grid (README: beamctl)\n", c == O_OFFSET ? "offset" : "sync");
+        break;
+      case O_RTTIMEOUT: NEED_D("rt-timeout", d > 0 && d <= 3600); o->rt_timeout_s = d; break;
+      case O_SRCCLOCK:
+        if (!strcmp(optarg, "monotonic")) o->source_monotonic = true;
+        else if (!strcmp(optarg, "unknown")) o->source_monotonic = false;
+        else { fprintf(stderr, "beamctl: --source-clock %s: expected monotonic or unknown\n", optarg); return 2; }
         break;
       case O_FAULT:
         if (parse_long(optarg, &l) || l < 1 || l > 1000000) { fprintf(stderr, "beamctl: --fault-after %s: expected 1..1000000\n", optarg); return 2; }
@@ -210,6 +229,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
 /* Everything the loop touches lives here, statically: no allocation after start-up. */
 static mrof_gains_t g_gains;
 static mrof_law_t g_law;
+#define SENT_RING 16 /* commands remembered for the echo check (a power of 2) */
 static struct {
   options_t opt;
   ctl_io_t *io;
@@ -217,9 +237,13 @@ static struct {
   int64_t expect;        /* next sensor period expected */
   int64_t misses_in_row, missed, faults, periods;
   int64_t stale;         /* periods received after a later one was answered (reordered, duplicated) */
+  int64_t echo_mismatch; /* periods whose echo differs from the command sent for them */
+  int64_t clock_implausible; /* --source-clock monotonic, but a deadline over 1 s from the arrival */
+  int64_t delta_ns;      /* Delta: the slack estimate without the source's clock */
   double safe_u[MROF_MAX_M];
   ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
   bool have_last;
+  struct sent { int64_t period; double v[MROF_MAX_M]; } sent[SENT_RING]; /* command-channel volts */
 } S;
 
 static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int64_t answers, int32_t extra_flags,
@@ -252,14 +276,43 @@ static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int6
   o->missed = S.missed;
   o->saturated = (int64_t)g_law.saturated_count;
   o->faults = S.faults;
+  o->echo_mismatch = S.echo_mismatch;
   o->wake_latency_ns = latency;
   o->compute_ns = compute;
+  o->deadline_ns = 0;
+  o->slack_ns = 0;
 }
 
 static void emit(const ctl_out_t *o) {
   S.last = *o;
   S.have_last = true;
+  struct sent *e = &S.sent[(uint64_t)o->period & (SENT_RING - 1)];
+  e->period = o->period;
+  memcpy(e->v, o->out_volts, sizeof e->v);
   ctl_io_push_output(S.io, o);
+}
+
+/* The echo of period j (held over it) against the command sent for period j, if any. Compared
+ * in command-channel units, as sent and as echoed. */
+static void check_echo(const ctl_in_t *in) {
+  const struct sent *e = &S.sent[(uint64_t)in->period & (SENT_RING - 1)];
+  if (e->period != in->period) return; /* nothing sent for it (start, restart, a long gap) */
+  bool same = in->applied_period == in->period;
+  for (int i = 0; i < g_gains.m; ++i) same = same && in->applied[i] == e->v[i];
+  if (!same) S.echo_mismatch++;
+}
+
+/* The CLOCK_MONOTONIC time by which the command answering `in` is due: the source's (k+1) tau
+ * when its clock is this host's CLOCK_MONOTONIC (--source-clock monotonic) and plausible (within
+ * 1 s of the arrival: a source on a simulated or foreign clock is not), else the estimate
+ * arrival + Delta (the slack the contract leaves after the last sample). */
+static int64_t deadline_of(const ctl_in_t *in) {
+  if (S.opt.source_monotonic) {
+    const int64_t d = (int64_t)((uint64_t)in->deadline_ns - (uint64_t)in->arrival_ns);
+    if (in->deadline_ns != 0 && d > -1000000000 && d < 1000000000) return in->deadline_ns;
+    S.clock_implausible++;
+  }
+  return in->arrival_ns + S.delta_ns;
 }
 
 static void note_missing(void) {
@@ -270,51 +323,61 @@ static void note_missing(void) {
   }
 }
 
-/* Fresh start from the state reconstructed from y and the safe output the plant held. */
-static int restart_from(const ctl_in_t *in, mrof_status_t *st) {
+/* Fresh start from the state reconstructed from y and what the plant held over that period
+ * (its echo, actuator volts): x = Ly y + Lu u_held. */
+static int restart_from(const ctl_in_t *in, const double *u_held, mrof_status_t *st) {
   double x0[MROF_MAX_N];
   for (int r = 0; r < g_gains.n; ++r) {
     double acc = 0;
     for (int j = 0; j < g_gains.Np; ++j) acc += g_gains.Ly[r][j] * in->y[j];
-    for (int j = 0; j < g_gains.m; ++j) acc += g_gains.Lu[r][j] * S.safe_u[j];
+    for (int j = 0; j < g_gains.m; ++j) acc += g_gains.Lu[r][j] * u_held[j];
     x0[r] = acc;
   }
   return mrof_law_start(&g_law, x0, (size_t)g_gains.n, st);
 }
 
-/* One input period: computes and emits the command it calls for. */
-static void handle_input(const ctl_in_t *in, int32_t latency) {
+/* One input period: computes and emits the command it calls for. Returns false when the input
+ * was stale and dropped (no command). */
+static bool handle_input(const ctl_in_t *in, int32_t latency) {
   mrof_status_t st;
   const int64_t t0 = rt_now_ns();
+  ctl_out_t o;
   if (in->period == -1) {  /* start request: u(0) with the beam at rest */
     mrof_law_start(&g_law, NULL, 0, &st);
     S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
     S.misses_in_row = 0;
     S.expect = 0;
     S.periods++;
-    ctl_out_t o;
     fill_out(&o, &st, 0, -1, 0, latency, (int32_t)(rt_now_ns() - t0));
+    o.deadline_ns = in->arrival_ns + S.delta_ns; /* no samples, no source time: the estimate */
     emit(&o);
-    return;
+    return true;
   }
   if (S.have_last && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
-    ctl_io_push_output(S.io, &S.last);  /* the same period asked again: same answer */
-    return;
+    o = S.last; /* the same period asked again: same answer */
+    o.deadline_ns = deadline_of(in);
+    ctl_io_push_output(S.io, &o);
+    return true;
   }
   /* Stale (reordered or repeated): already answered. In FAULT the source went away, and a lower
    * period index means it came back with a new count (a restarted plant or DAQ): a fresh start. */
   if (in->period < S.expect - 1 && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
     S.stale++;
-    return;
+    return false;
   }
+  check_echo(in);
+  /* u(k-1) is what the plant says it held over the samples' period (the echo; checked for count
+   * and finiteness by the decoder), in actuator volts */
+  double u_held[MROF_MAX_M];
+  for (int i = 0; i < g_gains.m; ++i) u_held[i] = in->applied[i] / S.opt.out_gain;
   int rc;
   const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect;
   if (fresh) {
     if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING && in->period > S.expect)
       S.missed += in->period - S.expect;  /* periods lost in between */
-    rc = restart_from(in, &st);
+    rc = restart_from(in, u_held, &st);
   } else {
-    rc = mrof_law_step(&g_law, in->y, (size_t)in->nvalues, &st);
+    rc = mrof_law_step_applied(&g_law, in->y, (size_t)in->nvalues, u_held, (size_t)in->nactuators, &st);
   }
   const int32_t compute = (int32_t)(rt_now_ns() - t0);
   S.periods++;
@@ -325,38 +388,48 @@ static void handle_input(const ctl_in_t *in, int32_t latency) {
   } else {
     note_missing();
   }
-  ctl_out_t o;
   fill_out(&o, &st, in->period + 1, in->period, 0, latency, compute);
+  o.deadline_ns = deadline_of(in);
   emit(&o);
+  return true;
 }
 
+/* A safe output without a deadline: for a period whose data never came (it is due at a period
+ * boundary already passed or about to pass; the plant holds what it had) or the last word. */
 static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
   ctl_out_t o;
   fill_out(&o, NULL, period, -1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE | extra_flags, latency, 0);
   emit(&o);
 }
 
-/* Wake-up latency histogram (realtime clock): 1 us bins up to 20 ms, the last bin overflow. */
+/* Latency histograms (--latency-report): 1 us bins up to 20 ms, the last bin overflow. Data:
+ * from the arrival of a period's data (complete batch, or its last sample) to the start of the
+ * computation. Timeout: wake-up after the deadline of a wait that timed out (no data), what
+ * cyclictest measures. */
 #define LAT_BINS 20001
-static uint32_t g_lat_hist[LAT_BINS];
-static int64_t g_lat_count, g_lat_max_ns, g_lat_late, g_lat_late_ns = INT64_MAX, g_lat_skipped;
-static void lat_record(int64_t ns) {
-  if (ns > g_lat_late_ns) g_lat_late++; /* a deadline miss: woke too late to answer this period */
+typedef struct lat_hist {
+  uint32_t bin[LAT_BINS];
+  int64_t count, max_ns;
+} lat_hist_t;
+static lat_hist_t g_lat_data, g_lat_timeout;
+static int64_t g_lat_skipped;
+static void lat_record(lat_hist_t *h, int64_t ns) {
   if (ns < 0) ns = 0;
   const int64_t b = ns / 1000;
-  g_lat_hist[b < LAT_BINS - 1 ? b : LAT_BINS - 1]++;
-  g_lat_count++;
-  if (ns > g_lat_max_ns) g_lat_max_ns = ns;
+  h->bin[b < LAT_BINS - 1 ? b : LAT_BINS - 1]++;
+  h->count++;
+  if (ns > h->max_ns) h->max_ns = ns;
 }
-static double lat_percentile_us(double q) {
-  const int64_t want = (int64_t)ceil(q * (double)g_lat_count);
+static double lat_percentile_us(const lat_hist_t *h, double q) {
+  const int64_t want = (int64_t)ceil(q * (double)h->count);
   int64_t acc = 0;
   for (int b = 0; b < LAT_BINS; ++b) {
-    acc += g_lat_hist[b];
+    acc += h->bin[b];
     if (acc >= want && acc > 0) return b + 0.5;
   }
   return NAN;
 }
+static int32_t clamp32(int64_t v) { return (int32_t)(v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : v); }
 
 static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
 
@@ -372,57 +445,64 @@ static void run_lockstep(void) {
       }
       continue;
     }
-    while (!done() && ctl_io_pop_input(S.io, &in)) handle_input(&in, (int32_t)(rt_now_ns() - in.arrival_ns));
+    while (!done() && ctl_io_pop_input(S.io, &in)) {
+      const int64_t lat = rt_now_ns() - in.arrival_ns;
+      lat_record(&g_lat_data, lat);
+      handle_input(&in, clamp32(lat));
+    }
   }
 }
 
+/* Realtime: computes as soon as a period's data is complete (no wake grid: the source's clock
+ * decides, and the command is due at its next period boundary). Each wait for data has a
+ * deadline: the previous period's arrival + --rt-timeout (1.5 tau: the next data is expected one
+ * period later); when it passes, the awaited period is answered with the safe output (missed,
+ * FAULT after --fault-after in a row), and so is every period after it, one per tau, until data
+ * returns. Before any data the waits are one tau long and publish nothing. */
 static void run_realtime(void) {
-  const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9), off = (int64_t)llround(S.opt.offset_s * 1e9);
-  const int64_t t0 = (rt_now_ns() / tau + 2) * tau;
-  /* Phase lock (--sync data): the grid is shifted so that the data arrives `off` before each
-   * wake. The error of each arrival, wrapped into [-tau/2, tau/2), moves the grid by 1/16 of it,
-   * at most tau/64 per arrival: a late message cannot make the wakes jump. */
-  int64_t shift = 0;
-  const int64_t max_step = tau / 64 > 0 ? tau / 64 : 1;
-  g_lat_late_ns = tau - off; /* the command would be due after the next boundary */
+  const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9);
+  const int64_t after = S.opt.rt_timeout_s > 0 ? (int64_t)llround(S.opt.rt_timeout_s * 1e9) : tau + tau / 2;
+  int64_t deadline = rt_now_ns() + tau;
+  int64_t gap = 0; /* periods timed out since the last data (misses_in_row also counts rejections) */
   ctl_in_t in, newest;
-  /* --periods counts wakes here, so a controller with no data still stops */
-  for (int64_t k = 0; !g_stop && !(S.opt.periods > 0 && k >= S.opt.periods); ++k) {
-    const int64_t target = t0 + k * tau + off + shift;
-    rt_sleep_until(target, &g_stop);
+  /* --periods counts awaited periods here (answered or timed out), so a controller with no data
+   * still stops */
+  for (int64_t waits = 0; !g_stop && !(S.opt.periods > 0 && waits >= S.opt.periods);) {
+    const int64_t left = deadline - rt_now_ns();
+    const int w = left > 0 ? ctl_io_wait_input_until(S.io, deadline) : 0;
     if (g_stop) break;
-    const int64_t lat = rt_now_ns() - target;
-    lat_record(lat);
-    const int32_t latency = (int32_t)(lat < INT32_MAX ? lat : INT32_MAX);
-    if (lat >= tau) { /* woke a whole period or more late: skip the wake-ups already past rather
-                         than run them back to back (as cyclictest does); counted */
-      const int64_t skip = lat / tau;
-      k += skip;
-      g_lat_skipped += skip;
-    }
-    bool have = false;
-    while (ctl_io_pop_input(S.io, &in)) {  /* keep the newest period that arrived */
-      if (in.period >= 0) {
-        newest = in;
-        have = true;
-        if (!S.opt.free_run) {
-          int64_t e = ((in.arrival_ns + off - target) % tau + tau) % tau; /* phase error, [0, tau) */
-          if (e >= tau / 2) e -= tau;
-          int64_t step = e / 16;
-          if (step > max_step) step = max_step;
-          if (step < -max_step) step = -max_step;
-          shift += step;
+    if (w != 0) { /* data (or a signal: look anyway) */
+      bool have = false;
+      while (ctl_io_pop_input(S.io, &in)) /* keep the newest period: an older one is past its deadline */
+        if (in.period >= 0) {
+          newest = in;
+          have = true;
         }
-      }
+      if (!have) continue;
+      const int64_t lat = rt_now_ns() - newest.arrival_ns;
+      if (S.have_last && newest.period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING)
+        continue; /* a repeat of the period already answered: nothing new */
+      lat_record(&g_lat_data, lat);
+      if (!handle_input(&newest, clamp32(lat))) continue; /* stale: the wait goes on */
+      waits++;
+      gap = 0;
+      deadline = newest.arrival_ns + after;
+      continue;
     }
-    const bool in_fault = S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT;
-    if (have && (newest.period >= S.expect - 1 || in_fault) && !(S.have_last && newest.period == S.expect - 1)) {
-      handle_input(&newest, latency);
-    } else if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
-      if (have && newest.period < S.expect - 1) S.stale++;
-      note_missing();  /* missing or stale: the previous period's data did not arrive in time */
+    const int64_t now = rt_now_ns(), late = now - deadline;
+    lat_record(&g_lat_timeout, late);
+    waits++;
+    if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
+      note_missing(); /* the awaited period's data did not arrive in time */
       S.periods++;
-      emit_safe(S.expect + S.misses_in_row, 0, latency);
+      emit_safe(S.expect + ++gap, 0, clamp32(late));
+    }
+    deadline += tau;
+    if (now - deadline >= tau) { /* a stall of a period or more: skip the deadlines already past
+                                    rather than run them back to back (as cyclictest does) */
+      const int64_t skip = (now - deadline) / tau;
+      deadline += skip * tau;
+      g_lat_skipped += skip;
     }
   }
 }
@@ -476,7 +556,10 @@ int main(int argc, char **argv) {
 
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
-                         .p = g_gains.p, .in_scale = o->in_scale};
+                         .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
+                         .in_scale = o->in_scale};
+  S.delta_ns = ioc.delta_ns;
+  for (int i = 0; i < SENT_RING; ++i) S.sent[i].period = INT64_MIN;
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
    * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
    * takes the I/O priority while ctl_io_create starts the I/O thread (and LCM's receive thread),
@@ -520,23 +603,47 @@ int main(int argc, char **argv) {
   /* last word: the safe output */
   S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_SHUTDOWN;
   emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+  ctl_io_stop(S.io); /* everything published: the counters and the slack are final */
   ctl_io_counters_t c;
   ctl_io_get_counters(S.io, &c);
-  if (o->latency_report && g_lat_count > 0)
-    printf("wake-up latency over %lld periods [us]: p50 %.1f p90 %.1f p99 %.1f p99.9 %.1f max %.1f; "
-           "deadline misses (later than tau - offset) %lld, wake-ups skipped (a period or more late) %lld\n",
-           (long long)g_lat_count, lat_percentile_us(0.5), lat_percentile_us(0.9), lat_percentile_us(0.99),
-           lat_percentile_us(0.999), g_lat_max_ns / 1e3, (long long)g_lat_late, (long long)g_lat_skipped);
+  if (o->latency_report) {
+    const lat_hist_t *h = &g_lat_data;
+    if (h->count > 0)
+      printf("wake-up latency over %lld periods [us] (data arrival to compute start): p50 %.1f p90 %.1f p99 %.1f "
+             "p99.9 %.1f max %.1f\n", (long long)h->count, lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9),
+             lat_percentile_us(h, 0.99), lat_percentile_us(h, 0.999), h->max_ns / 1e3);
+    h = &g_lat_timeout;
+    if (h->count > 0)
+      printf("wake-up latency over %lld timed-out waits [us] (wake-up after the deadline, no data): p50 %.1f p90 %.1f "
+             "p99 %.1f p99.9 %.1f max %.1f; wake-ups skipped (a period or more late) %lld\n", (long long)h->count,
+             lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9), lat_percentile_us(h, 0.99),
+             lat_percentile_us(h, 0.999), h->max_ns / 1e3, (long long)g_lat_skipped);
+    if (c.slack_count > 0)
+      printf("slack over %lld commands [us] (%s): median %.1f, 10%% below %.1f, 1%% below %.1f, min %.1f; "
+             "late commands (slack < 0) %lld\n", (long long)c.slack_count,
+             o->source_monotonic && S.clock_implausible < c.slack_count ? "to the source's period boundary"
+                                                                        : "estimated: Delta - (publish - arrival)",
+             ctl_io_slack_percentile_us(S.io, 0.5), ctl_io_slack_percentile_us(S.io, 0.1),
+             ctl_io_slack_percentile_us(S.io, 0.01), c.slack_min_ns / 1e3, (long long)c.late);
+  }
   ctl_io_destroy(S.io);
-  if (!o->quiet)
+  if (!o->quiet) {
+    fprintf(stderr, "beamctl: timing: late commands %lld of %lld with a deadline, slack min %.1f us; echo mismatches %lld",
+            (long long)c.late, (long long)c.slack_count, c.slack_count > 0 ? c.slack_min_ns / 1e3 : NAN,
+            (long long)S.echo_mismatch);
+    if (o->source_monotonic && S.clock_implausible > 0)
+      fprintf(stderr, "; %lld periods with a source time over 1 s from the arrival (not this host's CLOCK_MONOTONIC: "
+                      "slack estimated)", (long long)S.clock_implausible);
+    fprintf(stderr, "\n");
     fprintf(stderr,
             "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
             "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
-            "overflow in %lld out %lld\n",
+            "periods with differing echoes %lld; overflow in %lld out %lld\n",
             (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
             (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)S.stale, (long long)c.rejected_msgs,
-            (long long)c.lost_messages,
-            (long long)c.dropped_samples, (long long)c.duplicate_samples, (long long)c.stale_samples,
-            (long long)c.input_overflow, (long long)c.output_overflow);
+            (long long)c.lost_messages, (long long)c.dropped_samples, (long long)c.duplicate_samples,
+            (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.input_overflow,
+            (long long)c.output_overflow);
+  }
   return 0;
 }

@@ -39,8 +39,12 @@ struct ctl_io {
   uint64_t have_mask;         /* per-sample: samples of `assembling` received (N <= 64) */
   int have_count;
   int64_t next_period;        /* per-sample: lowest period still open */
+  bool echo_differs;          /* per-sample: a sample of `assembling` carried another echo */
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
-      output_overflow;
+      output_overflow, echo_rejected, late, slack_count;
+  _Atomic int32_t slack_min;
+  uint32_t slack_hist[2 * CTL_SLACK_RANGE_US + 1]; /* 1 us bins from -RANGE: written by the one
+                                                      publisher of commands, read after it stopped */
   uint8_t enc[65536];         /* encode buffer for publishing (this thread only) */
   bool direct;                /* shm:// + batches: the control thread reads and publishes itself */
   sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path) */
@@ -48,14 +52,23 @@ struct ctl_io {
   uint8_t rt_enc[4096];       /* its encode buffer */
 };
 
+/* The echo of what was held: m finite values (0 allowed where allow_none), applied_period >= -1. */
+static bool echo_ok(int64_t applied_period, int nact, const double *v, int m, bool allow_none) {
+  if (applied_period < -1) return false;
+  if (nact != m && !(allow_none && nact == 0)) return false;
+  for (int i = 0; i < nact; ++i)
+    if (!isfinite(v[i])) return false;
+  return true;
+}
+
 /* Decodes a sensor_batch_t straight into a ctl_in_t, allocating nothing (the generated decoder
- * mallocs the volts array): the same wire format, read with LCM's own coretypes primitives.
+ * mallocs the volts arrays): the same wire format, read with LCM's own coretypes primitives.
  * Returns 0 for a valid batch or start request of the expected shape, -1 otherwise. */
-int ctl_decode_batch(const void *buf, int len, int N, int p, double in_scale, ctl_in_t *in) {
+int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_scale, ctl_in_t *in) {
   int pos = 0, n;
-  int64_t hash, utime, period, first, t0;
-  int16_t schema, nsamples, nchannels;
-  int32_t dt, nvalues;
+  int64_t hash, utime, period, first, t0, applied_period;
+  int16_t schema, nsamples, nchannels, nact;
+  int32_t dt, nvalues, applied_flags;
 #define GET(type, ptr, count)                                                      \
   do {                                                                             \
     if ((n = __##type##_decode_array(buf, pos, len - pos, ptr, count)) < 0) return -1; \
@@ -77,12 +90,23 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, double in_scale, ct
   if (!start && !(period >= 0 && nsamples == N && nchannels == p && nvalues == N * p)) return -1;
   if (nvalues > MROF_MAX_NP) return -1;
   GET(double, in->y, nvalues);
+  GET(int64_t, &applied_period, 1);
+  GET(int32_t, &applied_flags, 1);
+  GET(int16_t, &nact, 1);
+  if (nact < 0 || nact > MROF_MAX_M || (nact != m && !(start && nact == 0))) return -1;
+  GET(double, in->applied, nact);
 #undef GET
   if (pos != len) return -1;  /* trailing bytes: not this type after all */
+  if (!echo_ok(applied_period, nact, in->applied, m, start)) return -1;
   for (int i = 0; i < nvalues; ++i) in->y[i] *= in_scale;
   in->period = period;
   in->nvalues = nvalues;
-  (void)utime; (void)first; (void)t0; (void)dt;
+  in->applied_period = applied_period;
+  in->applied_flags = applied_flags;
+  in->nactuators = nact;
+  /* (k+1) tau on the source's clock; wraps harmlessly on nonsense (only compared, never slept on) */
+  in->deadline_ns = start ? 0 : (int64_t)((uint64_t)t0 + (uint64_t)N * (uint64_t)(int64_t)dt);
+  (void)utime; (void)first;
   return 0;
 }
 
@@ -98,7 +122,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
   (void)channel;
   ctl_io_t *io = user;
   ctl_in_t *in = &io->assembling; /* batch mode does not use the assembler: reuse its storage */
-  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, in) != 0) {
+  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.m, io->cfg.in_scale, in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -110,7 +134,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
 static void on_batch_direct(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
-  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.in_scale, &io->rt_in) != 0) {
+  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.m, io->cfg.in_scale, &io->rt_in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -118,7 +142,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
   if (!sb_ring_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
 }
 
-int ctl_decode_sample(const void *buf, int len, int p, smartbeam_sensor_sample_t *msg) {
+int ctl_decode_sample(const void *buf, int len, int p, int m, smartbeam_sensor_sample_t *msg) {
   /* the generated decoder allocates volts before it reads them: a message cut short in the
      array fails with the array allocated. Zeroed first, the cleanup frees it (or nothing). */
   memset(msg, 0, sizeof *msg);
@@ -126,7 +150,8 @@ int ctl_decode_sample(const void *buf, int len, int p, smartbeam_sensor_sample_t
     smartbeam_sensor_sample_t_decode_cleanup(msg);
     return -1;
   }
-  if (msg->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg->nchannels != p || msg->sample < 0) {
+  if (msg->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg->nchannels != p || msg->sample < 0 ||
+      !echo_ok(msg->applied_period, msg->nactuators, msg->applied_volts, m, false)) {
     smartbeam_sensor_sample_t_decode_cleanup(msg);
     return -1;
   }
@@ -137,7 +162,7 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
   (void)channel;
   ctl_io_t *io = user;
   smartbeam_sensor_sample_t msg;
-  if (ctl_decode_sample(data, (int)len, io->cfg.p, &msg) != 0) {
+  if (ctl_decode_sample(data, (int)len, io->cfg.p, io->cfg.m, &msg) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
@@ -155,22 +180,36 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
       io->assembling.period = per;
       io->have_mask = 0;
       io->have_count = 0;
+      io->echo_differs = false;
       io->next_period = per;
     }
     if (io->have_mask & (1ull << j)) {
       atomic_fetch_add(&io->duplicate_samples, 1);
     } else {
+      ctl_in_t *a = &io->assembling;
+      if (io->have_count == 0) {  /* the period's echo, from its first sample */
+        a->applied_period = msg.applied_period;
+        a->applied_flags = msg.applied_flags;
+        a->nactuators = msg.nactuators;
+        for (int i = 0; i < msg.nactuators; ++i) a->applied[i] = msg.applied_volts[i];
+      } else if (a->applied_period != msg.applied_period || a->applied_flags != msg.applied_flags ||
+                 memcmp(a->applied, msg.applied_volts, sizeof(double) * (size_t)msg.nactuators) != 0) {
+        io->echo_differs = true;  /* nactuators is m in both (ctl_decode_sample) */
+      }
       io->have_mask |= 1ull << j;
       io->have_count++;
-      for (int c = 0; c < p; ++c) io->assembling.y[j * p + c] = io->cfg.in_scale * msg.volts[c];
+      for (int c = 0; c < p; ++c) a->y[j * p + c] = io->cfg.in_scale * msg.volts[c];
+      if (j == N - 1) a->deadline_ns = (int64_t)((uint64_t)msg.t_ns + (uint64_t)io->cfg.delta_ns);
       if (io->have_count == N) {
-        io->assembling.nvalues = N * p;
-        io->assembling.arrival_ns = rt_now_ns();
-        deliver(io, &io->assembling);
+        a->nvalues = N * p;
+        a->arrival_ns = rt_now_ns();
+        if (io->echo_differs) atomic_fetch_add(&io->echo_rejected, 1);  /* never used */
+        else deliver(io, a);
         io->next_period = per + 1;
         io->have_mask = 0;
         io->have_count = 0;
-        io->assembling.period = per + 1;
+        io->echo_differs = false;
+        a->period = per + 1;
       }
     }
   }
@@ -184,25 +223,46 @@ static int64_t lost(ctl_io_t *io) {
   return st.overruns + st.abandoned + rt.overruns + rt.abandoned;
 }
 
+/* The slack of a command just published (deadline 0: none, reported as 0). */
+static int32_t note_slack(ctl_io_t *io, int64_t deadline_ns, int64_t published_ns) {
+  if (deadline_ns == 0) return 0;
+  int64_t s = deadline_ns - published_ns;
+  if (s < INT32_MIN) s = INT32_MIN;
+  if (s > INT32_MAX) s = INT32_MAX;
+  if (s < 0) atomic_fetch_add(&io->late, 1);
+  if (atomic_fetch_add(&io->slack_count, 1) == 0 || (int32_t)s < atomic_load(&io->slack_min))
+    atomic_store(&io->slack_min, (int32_t)s);
+  int64_t b = s / 1000;  /* floor to 1 us (C divides toward zero): a late command is never in bin 0 */
+  if (s < 0 && s % 1000) b--;
+  b += CTL_SLACK_RANGE_US;
+  if (b < 0) b = 0;
+  if (b > 2 * CTL_SLACK_RANGE_US) b = 2 * CTL_SLACK_RANGE_US;
+  io->slack_hist[b]++;
+  return (int32_t)s;
+}
+
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
   smartbeam_actuator_cmd_t cmd = {
       .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = o->period,
       .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
   int len;
+  int32_t slack = o->slack_ns;
   if (!o->cmd_published) {
     len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
     if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
+    slack = note_slack(io, o->deadline_ns, rt_now_ns());
   }
   if (!io->status_ch[0]) return;
   smartbeam_controller_status_t st = {
       .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = cmd.utime, .period = o->period,
       .state = o->state, .flags = o->flags, .m = o->m, .sliding = (double *)o->S, .sd = (double *)o->Sd,
       .band = (double *)o->band, .n_star = (int32_t *)o->n_star, .demanded_volts = (double *)o->demanded,
-      .periods = o->periods, .rejected = o->rejected + atomic_load(&io->rejected_msgs), .missed = o->missed,
+      .periods = o->periods, .rejected = o->rejected + atomic_load(&io->rejected_msgs) + atomic_load(&io->echo_rejected), .missed = o->missed,
       .saturated = o->saturated, .faults = o->faults, .dropped_samples = atomic_load(&io->dropped_samples),
       .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost(io),
       .wake_latency_ns = o->wake_latency_ns,
-      .compute_ns = o->compute_ns};
+      .compute_ns = o->compute_ns, .slack_ns = slack, .late = atomic_load(&io->late),
+      .echo_mismatch = o->echo_mismatch};
   len = smartbeam_controller_status_t_encode(io->enc, 0, sizeof io->enc, &st);
   if (len > 0) sb_tp_publish(io->tp, io->status_ch, io->enc, (size_t)len);
 }
@@ -272,40 +332,53 @@ fail:
   return NULL;
 }
 
+void ctl_io_stop(ctl_io_t *io) {
+  if (!io || !io->thread_started) return;
+  atomic_store(&io->stop, 1);
+  sb_tp_wake(io->tp);
+  pthread_join(io->thread, NULL);
+  io->thread_started = false;
+}
+
 void ctl_io_destroy(ctl_io_t *io) {
   if (!io) return;
-  if (io->thread_started) {
-    atomic_store(&io->stop, 1);
-    sb_tp_wake(io->tp);
-    pthread_join(io->thread, NULL);
-  }
+  ctl_io_stop(io);
   sb_tp_destroy(io->rt_tp);
   sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
   free(io);
 }
 
-int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
+int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
   if (io->direct) {
     /* the doorbell rings for every message on the segment (status, truth, other channels):
-       wait again until input arrives or the deadline passes */
-    const int64_t deadline = rt_now_ns() + timeout_ns;
+       wait again until input arrives or the deadline passes. sb_tp_handle counts in whole ms:
+       whole ms are waited on the doorbell, the rest polled in 20 us sleeps (a deadline is then
+       kept to ~20 us, and data that arrives meanwhile is seen within as long) */
     for (;;) {
       if (!sb_ring_empty(&io->inq)) return 1;
       const int64_t left = deadline - rt_now_ns();
       if (left <= 0) return 0;
-      if (sb_tp_handle(io->rt_tp, (int)((left + 999999) / 1000000)) < 0) return -1;
+      if (left >= 1000000) {
+        if (sb_tp_handle(io->rt_tp, (int)(left / 1000000)) < 0) return -1;
+      } else {
+        if (sb_tp_handle(io->rt_tp, 0) < 0) return -1;
+        if (!sb_ring_empty(&io->inq)) return 1;
+        const struct timespec ts = {0, left < 20000 ? (long)left : 20000L};
+        nanosleep(&ts, NULL);
+      }
     }
   }
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);  /* sem_timedwait takes CLOCK_REALTIME */
-  const int64_t t = (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec + timeout_ns;
-  ts = rt_ts(t);
-  if (sem_timedwait(&io->in_ready, &ts) == 0) {
+  const struct timespec ts = rt_ts(deadline);
+  if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
     sem_post(&io->in_ready);  /* the count stays equal to the queued inputs; pop consumes */
     return 1;
   }
   return errno == ETIMEDOUT ? 0 : -1;
+}
+
+int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
+  return ctl_io_wait_input_until(io, rt_now_ns() + timeout_ns);
 }
 
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
@@ -328,6 +401,7 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
         .answers = out->answers, .flags = out->flags, .nchannels = out->m, .volts = (double *)out->out_volts};
     const int len = smartbeam_actuator_cmd_t_encode(io->rt_enc, 0, sizeof io->rt_enc, &cmd);
     if (len > 0) sb_tp_publish(io->rt_tp, io->cmd_ch, io->rt_enc, (size_t)len);
+    copy.slack_ns = note_slack(io, out->deadline_ns, rt_now_ns());
     copy.cmd_published = true;
   }
   if (!sb_ring_push(&io->outq, &copy)) {
@@ -346,4 +420,20 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->input_overflow = atomic_load(&io->input_overflow);
   c->output_overflow = atomic_load(&io->output_overflow);
   c->lost_messages = lost(io);
+  c->echo_rejected = atomic_load(&io->echo_rejected);
+  c->late = atomic_load(&io->late);
+  c->slack_count = atomic_load(&io->slack_count);
+  c->slack_min_ns = atomic_load(&io->slack_min);
+}
+
+double ctl_io_slack_percentile_us(ctl_io_t *io, double q) {
+  const int64_t total = atomic_load(&io->slack_count);
+  if (total <= 0) return NAN;
+  int64_t want = (int64_t)ceil(q * (double)total), acc = 0;
+  if (want < 1) want = 1;
+  for (int b = 0; b <= 2 * CTL_SLACK_RANGE_US; ++b) {
+    acc += io->slack_hist[b];
+    if (acc >= want) return (double)(b - CTL_SLACK_RANGE_US) + 0.5;
+  }
+  return NAN;
 }

@@ -10,6 +10,15 @@
  *
  * Start request: a sensor_batch_t with period = -1 and no samples asks for u(0) (lockstep).
  *
+ * The echo: every sensor message carries what the actuators held over its period
+ * (applied_period, applied_flags, nactuators = m, applied_volts). A batch with nactuators != m
+ * (0 is allowed in a start request) or a non-finite applied volt is rejected like a bad sample;
+ * per-sample input takes the echo of a period from its samples, which must all carry the same
+ * one (a period whose samples disagree is dropped, counted in echo_rejected).
+ *
+ * Slack: the publisher of a command (this thread, or the control thread on the direct path)
+ * takes the time right after publishing it and reports deadline_ns minus that time.
+ *
  * Direct path (shm:// with batched input): the control thread itself waits on the shared-memory
  * ring (ctl_io_wait_input, with its timeout), decodes without allocating, and publishes each
  * command from ctl_io_push_output (lock-free); only the status goes through this thread. It
@@ -27,8 +36,15 @@
 typedef struct ctl_in {
   int64_t period;      /* k of the samples ([k tau, (k+1) tau)); -1 = start request */
   int64_t arrival_ns;  /* CLOCK_MONOTONIC when the period became complete */
+  int64_t deadline_ns; /* (k+1) tau on the source's clock: t0_ns + N dt_ns of a batch, the last
+                          sample's t_ns + Delta of per-sample input (0 in a start request) */
   int32_t nvalues;     /* N * p (0 for a start request) */
   double y[MROF_MAX_NP]; /* conditioned sensor volts, sample-major, scaled by in_scale */
+  /* the echo (SPEC.md section 8): what the actuators held over period k */
+  int64_t applied_period; /* command period held, -1 none */
+  int32_t applied_flags;  /* sensor_batch_t APPLIED_* */
+  int16_t nactuators;     /* m (0 allowed only in a start request) */
+  double applied[MROF_MAX_M]; /* command-channel units, as received (not scaled) */
 } ctl_in_t;
 
 typedef struct ctl_out {
@@ -42,8 +58,12 @@ typedef struct ctl_out {
   double demanded[MROF_MAX_M];
   double S[MROF_MAX_M], Sd[MROF_MAX_M], band[MROF_MAX_M];
   int32_t n_star[MROF_MAX_M];
-  int64_t periods, rejected, missed, saturated, faults;
+  int64_t periods, rejected, missed, saturated, faults, echo_mismatch;
   int32_t wake_latency_ns, compute_ns;
+  int64_t deadline_ns; /* CLOCK_MONOTONIC of this host by which the command is due, 0 = none (safe
+                          outputs for missing periods, the shutdown command): the publisher
+                          reports deadline - publish time as slack_ns and counts negatives late */
+  int32_t slack_ns;    /* set by the publisher */
   bool cmd_published;  /* set by ctl_io_push_output when the command already went out directly */
 } ctl_out_t;
 
@@ -53,7 +73,8 @@ typedef struct ctl_io_config {
   const char *cmd_channel;
   const char *status_channel;  /* NULL or "" = no status messages */
   bool per_sample;             /* sensor_sample_t (one per Delta) instead of sensor_batch_t */
-  int N, p;                    /* expected samples per period and channels */
+  int N, p, m;                 /* expected samples per period, channels and actuators (echo) */
+  int64_t delta_ns;            /* Delta, for the deadline of per-sample input */
   double in_scale;             /* conditioned volts per received volt */
 } ctl_io_config_t;
 
@@ -65,21 +86,34 @@ typedef struct ctl_io_counters {
   int64_t input_overflow;      /* periods dropped because the loop did not keep up */
   int64_t output_overflow;     /* commands or status dropped because this thread did not keep up */
   int64_t lost_messages;       /* transport: lost before decoding (shm ring overrun, dead writer) */
+  int64_t echo_rejected;       /* per-sample: periods dropped because their samples' echoes differ */
+  int64_t late;                /* commands published after their deadline (slack < 0) */
+  int64_t slack_count;         /* commands with a deadline */
+  int32_t slack_min_ns;        /* smallest slack of those */
 } ctl_io_counters_t;
 
 typedef struct ctl_io ctl_io_t;
 
 /* Creates the LCM instance, subscribes and starts the thread. NULL on failure (reason in err). */
 ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen);
-/* Publishes every queued output, stops the thread, frees everything. NULL is a no-op. */
+/* Publishes every queued output and stops the thread (idempotent); counters and the slack
+ * histogram stay readable until ctl_io_destroy. */
+void ctl_io_stop(ctl_io_t *io);
+/* Stops (ctl_io_stop) and frees everything. NULL is a no-op. */
 void ctl_io_destroy(ctl_io_t *io);
 /* Sleeps until an input period is queued or timeout_ns passes. 1 input ready, 0 timeout,
  * -1 interrupted by a signal. */
 int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns);
+/* The same up to the absolute CLOCK_MONOTONIC time deadline_ns. */
+int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline_ns);
 /* Non-blocking: copies the oldest queued input period out. */
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in);
 /* Non-blocking: queues a command (and its status) for publication; false if the ring is full. */
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out);
 void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c);
+/* Slack quantile q (0..1) over the commands with a deadline [us], 1 us bins, clipped to
+ * +-CTL_SLACK_RANGE_US; NAN when there are none. Read after the loop stopped. */
+#define CTL_SLACK_RANGE_US 10000
+double ctl_io_slack_percentile_us(ctl_io_t *io, double q);
 
 #endif /* SMARTBEAM_CTL_IO_H */

@@ -48,19 +48,20 @@ target_link_options(test_controller_noalloc PRIVATE
 set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_tables)
 
 # The beamctl process against a lockstep test peer over LCM (private udpm port per run):
-# commands bit-identical to an in-process law, fault and recovery, per-sample input with a
-# duplicated and a missing sample, the realtime clock, garbage on the sensor channel, and SIGTERM
-# with the safe output last.
+# commands bit-identical to an in-process law fed the plant's echo, fault and recovery, per-sample
+# input with a duplicated and a missing sample and a period of two echoes, a plant that holds the
+# previous command or clamps (echo), the realtime clock computing on data arrival with the slack,
+# garbage and bad echoes on the sensor channel, and SIGTERM with the safe output last.
 add_executable(fake_plant fake_plant.c)
 target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport m)
-foreach(scenario IN ITEMS basic fault sample realtime garbage)
+foreach(scenario IN ITEMS basic fault sample echo realtime garbage)
   add_test(NAME controller.process.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})
   set_tests_properties(controller.process.${scenario} PROPERTIES TIMEOUT 120)
 endforeach()
 # the same over the shared-memory transport
-foreach(scenario IN ITEMS basic fault sample garbage)
+foreach(scenario IN ITEMS basic fault sample echo garbage)
   add_test(NAME controller.process.${scenario}.shm
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)

@@ -1,16 +1,29 @@
 /*
  * fake_plant - a lockstep test peer for beamctl. It simulates the sampled beam at the period
  * level with the gain table's own exact matrices (x(k+1) = Phi_tau x(k) + Gamma_tau u(k),
- * y_{k+1} = C0 x(k) + D0 u(k)), publishes each period's samples, waits for the command, and
- * checks it bit for bit against an in-process copy of the law fed the same samples.
+ * y_{k+1} = C0 x(k) + D0 u(k)), publishes each period's samples with the echo of what it held
+ * over the period (SPEC.md section 8), waits for the command, and checks it bit for bit against
+ * an in-process copy of the law fed the same samples and the same echo.
  *
  * usage: fake_plant GAINS URL SCENARIO CTL_PID
  *   basic   300 periods from a displaced state: commands identical, the vibration decays
  *   fault   as basic, but the plant goes silent for 10 periods' worth of controller timeouts:
- *           the controller must answer with the safe output and FAULT, then restart
- *   sample  per-sample input with one duplicated and one missing sample
- *   realtime  beamctl on its realtime clock, batches paced at tau, a 40-period silence
- *   garbage   random, truncated and wrong-sized messages, then a non-finite batch
+ *           the controller must answer with the safe output and FAULT, then restart from the
+ *           echoed 0 V of the plant's watchdog
+ *   sample  per-sample input with one duplicated and one missing sample, and a period whose
+ *           samples carry two different echoes (dropped)
+ *   echo    beamctl --out-gain 0.5; the plant holds the previous command at every 7th period
+ *           and clamps at every 11th: beamctl must use the echo (bit-identical to the in-process
+ *           law fed the same echo) and count each differing period in echo_mismatch. The batch
+ *           times are on CLOCK_MONOTONIC, the deadline 20 ms ahead, but 3 ms past for the
+ *           periods whose command the plant then holds (a late command): beamctl must report
+ *           slack_ns < 0 and count them in late, and slack_ns > 0 for the others
+ * In basic, fault and sample the batch times are simulated: every status must carry a slack of
+ * at most Delta (estimated: Delta - (publish - arrival)), positive in most of them.
+ *   realtime  beamctl on its realtime clock, batches at irregular times stamped on
+ *           CLOCK_MONOTONIC: each command follows its batch within a bound (no wake grid), the
+ *           slack is reported and sane; then a 40-period silence (safe output, FAULT, recovery)
+ *   garbage   random, truncated and wrong-sized messages, bad echoes, then a non-finite batch
  * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
@@ -65,16 +78,43 @@ static void advance(double *x, const double *u) {
   memcpy(x, xn, sizeof(double) * (size_t)G.n);
 }
 /* The in-process law restarted as beamctl restarts: from x0 = Ly y + Lu u_held, with u_held the
- * 0 V safe output the plant held (same summation order, so the results are bit-identical). */
-static void restart_ref(const double *y, mrof_status_t *st) {
+ * plant's echo in actuator volts (same summation order, so the results are bit-identical). */
+static void restart_ref(const double *y, const double *u_held, mrof_status_t *st) {
   double x0[MROF_MAX_N];
   for (int r = 0; r < G.n; ++r) {
     double acc = 0;
     for (int j = 0; j < G.Np; ++j) acc += G.Ly[r][j] * y[j];
-    for (int j = 0; j < G.m; ++j) acc += G.Lu[r][j] * 0.0;
+    for (int j = 0; j < G.m; ++j) acc += G.Lu[r][j] * u_held[j];
     x0[r] = acc;
   }
   mrof_law_start(&ref, x0, (size_t)G.n, st);
+}
+
+/* The echo the next sensor messages carry: what the plant held over their period, in
+ * command-channel units (the plant's), and the source time of the period's first sample. */
+static struct {
+  int64_t period;  /* applied_period */
+  int32_t flags;   /* APPLIED_* */
+  int n;           /* nactuators */
+  double v[MROF_MAX_M];
+  int64_t t0_ns;   /* 0: the period's index times tau (a simulated clock) */
+} E = {.period = -1};
+static double out_gain = 1.0; /* beamctl's --out-gain in this scenario: command volts per actuator volt */
+
+/* The echo of the command cmd_volts latched for `period` (command units), and the actuator volts
+ * the plant applies for it. */
+static void latch(int64_t period, int32_t flags, const double *cmd_volts, double *u) {
+  E.period = period;
+  E.flags = flags;
+  E.n = G.m;
+  for (int i = 0; i < G.m; ++i) {
+    E.v[i] = cmd_volts[i];
+    u[i] = cmd_volts[i] / out_gain;
+  }
+}
+/* u(k-1) as beamctl must take it: the echo converted to actuator volts. */
+static void echo_actuator(double *u) {
+  for (int i = 0; i < G.m; ++i) u[i] = E.v[i] / out_gain;
 }
 
 static int64_t mono_ns(void) {
@@ -88,6 +128,8 @@ static double last_volts[MROF_MAX_M];
 static int have_cmd;
 static smartbeam_controller_status_t last_status;
 static int have_status;
+
+static void (*cmd_hook)(void), (*status_hook)(void); /* run on every message (a handle may run several) */
 
 static FILE *dump;  /* FAKE_PLANT_DUMP=FILE: every command received, 17 digits (determinism tests) */
 
@@ -105,6 +147,7 @@ static void on_cmd(const char *ch, const void *data, size_t len, void *u) {
   last_cmd.volts = last_volts;
   smartbeam_actuator_cmd_t_decode_cleanup(&m);
   have_cmd = 1;
+  if (cmd_hook) cmd_hook();
 }
 static void on_status(const char *ch, const void *data, size_t len, void *u) {
   (void)ch; (void)u;
@@ -115,6 +158,7 @@ static void on_status(const char *ch, const void *data, size_t len, void *u) {
   last_status.sliding = last_status.sd = last_status.band = last_status.demanded_volts = NULL;
   last_status.n_star = NULL;
   have_status = 1;
+  if (status_hook) status_hook();
 }
 static uint8_t enc[65536];
 
@@ -153,20 +197,34 @@ static int wait_status(sb_tp_t *l, int64_t period, int ms) {
   }
 }
 
+static int64_t delta_ns(void) { return llround(G.delta_s * 1e9); }
+
+/* A batch with the echo E (a start request, nvalues 0, carries none). */
 static void publish_batch(sb_tp_t *l, int64_t period, const double *y, int nvalues) {
+  const int64_t tau_ns = llround(G.tau_s * 1e9);
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = period,
-                                .first_sample = period * G.N, .dt_ns = (int32_t)llround(G.delta_s * 1e9),
+                                .first_sample = period * G.N, .t0_ns = E.t0_ns ? E.t0_ns : period * tau_ns,
+                                .dt_ns = (int32_t)delta_ns(),
                                 .nsamples = (int16_t)(nvalues ? G.N : 0), .nchannels = (int16_t)(nvalues ? G.p : 0),
-                                .nvalues = nvalues, .volts = (double *)y};
+                                .nvalues = nvalues, .volts = (double *)y, .applied_period = nvalues ? E.period : -1,
+                                .applied_flags = nvalues ? E.flags : 0, .nactuators = (int16_t)(nvalues ? E.n : 0),
+                                .applied_volts = E.v};
   const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &b);
   if (n > 0) sb_tp_publish(l, "BEAM_SENSORS", enc, (size_t)n);
 }
 
-static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j) {
+/* The samples of a period with the echo E; sample odd_j (>= 0) carries another echo. */
+static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j, int odd_j) {
+  const int64_t tau_ns = llround(G.tau_s * 1e9);
   for (int j = 0; j < G.N; ++j) {
     if (j == skip_j) continue;
+    double other[MROF_MAX_M];
+    for (int i = 0; i < E.n; ++i) other[i] = E.v[i] + 1.0;
     smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .sample = period * G.N + j,
-                                   .nchannels = (int16_t)G.p, .volts = (double *)(y + j * G.p)};
+                                   .t_ns = period * tau_ns + j * delta_ns(),
+                                   .nchannels = (int16_t)G.p, .volts = (double *)(y + j * G.p),
+                                   .applied_period = E.period, .applied_flags = E.flags, .nactuators = (int16_t)E.n,
+                                   .applied_volts = j == odd_j ? other : E.v};
     const int n = smartbeam_sensor_sample_t_encode(enc, 0, sizeof enc, &s);
     if (n > 0) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
     if (n > 0 && j == dup_j) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
@@ -179,40 +237,154 @@ static double norm(const double *x, int n) {
   return sqrt(s);
 }
 
-/* Realtime: publish one batch per tau of wall-clock time, go silent for 40 periods, resume.
- * The controller must fall back to the safe output and FAULT while the data is missing, and
- * control again soon after it returns. Limits are generous: this checks behaviour, not timing. */
+static int cmp_i64(const void *a, const void *b);
+static int cmp_i32(const void *a, const void *b);
+
+/* The slack of every status received in the lockstep scenarios, by command period. */
+enum { LS_K = 512 };
+static struct {
+  int32_t slack[LS_K];
+  char has[LS_K], safe[LS_K];
+} LS;
+static void ls_on_status(void) {
+  const int64_t pk = last_status.period;
+  if (pk < 0 || pk >= LS_K) return;
+  LS.slack[pk] = last_status.slack_ns;
+  LS.has[pk] = 1;
+  LS.safe[pk] = (last_status.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE) != 0;
+}
+
+/* Realtime: batches at irregular times (0.6 to 1.4 tau apart, a source whose clock beamctl does
+ * not know in advance), each stamped on CLOCK_MONOTONIC as if its last sample had just been
+ * taken (t0_ns = now - (N-1) Delta, so the deadline is now + Delta). beamctl must answer each
+ * batch as soon as it arrives: the command follows the batch within a bound whatever the
+ * spacing (a wake grid would answer up to a period later), and its status carries slack_ns =
+ * deadline - publish time, at most Delta. The plant latches the command for period k + 1 when
+ * it has arrived before the next batch and echoes what it held. Then 40 periods of silence: the
+ * safe output, FAULT, and control again soon after the data returns. Timing bounds are generous
+ * (two cores, other tests beside): this checks behaviour, not latency figures. */
+enum { RT_K = 1500, RT_P0 = 600, RT_P1 = 640 };
+static struct {
+  int k; /* the period whose batch is next */
+  int64_t sent_at[RT_K], rtt[RT_K];
+  int32_t slack[RT_K];
+  char has_slack[RT_K];
+  int law_cmds, all_cmds, k_fault, k_back;
+  int64_t got_period; /* newest command for period k (latched at its end) */
+  double got_v[MROF_MAX_M];
+} R;
+static void rt_on_cmd(void) {
+  const int k = R.k;
+  R.all_cmds++;
+  const int64_t pk = last_cmd.period;
+  const int safe = last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
+  if (!safe && pk <= RT_P0) R.law_cmds++;
+  if (k >= RT_P0 && k <= RT_P1 && R.k_fault < 0 && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT) && safe)
+    R.k_fault = k;
+  if (k > RT_P1 && R.k_back < 0 && !safe) R.k_back = k;
+  if (k >= 1 && last_cmd.answers == k - 1 && R.rtt[k - 1] < 0) R.rtt[k - 1] = mono_ns() - R.sent_at[k - 1];
+  if (pk == k) {
+    R.got_period = pk;
+    memcpy(R.got_v, last_cmd.volts, sizeof(double) * (size_t)G.m);
+  }
+}
+static void rt_on_status(void) {
+  const int64_t pk = last_status.period; /* answers pk - 1 */
+  if (pk >= 1 && pk <= RT_K && !(last_status.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE)) {
+    R.slack[pk - 1] = last_status.slack_ns;
+    R.has_slack[pk - 1] = 1;
+  }
+}
+
 static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
-  const int n = G.n, m = G.m, Np = G.Np, K = 1500, p0 = 600, p1 = 640;
-  const int64_t tau = (int64_t)llround(G.tau_s * 1e9), t0 = mono_ns() + 50 * tau;
+  const int n = G.n, Np = G.Np, K = RT_K, p0 = RT_P0, p1 = RT_P1;
+  const int64_t tau = (int64_t)llround(G.tau_s * 1e9), dt = delta_ns();
   double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP];
   for (int i = 0; i < n / 2; ++i) x[i] = 1e-7 / (1 + i);
-  int law_cmds = 0, all_cmds = 0, k_fault = -1, k_back = -1;
+  R.k_fault = R.k_back = -1;
+  R.got_period = -1;
+  for (int k = 0; k < K; ++k) R.rtt[k] = -1;
+  cmd_hook = rt_on_cmd;
+  status_hook = rt_on_status;
+  int followed = 0, late_seen = 0, bad_slack = 0;
+  unsigned seed = 4242;
+  int64_t next = mono_ns() + 50 * tau, held_period = -1;
   for (int k = 0; k < K; ++k) {
-    const struct timespec ts = {.tv_sec = (t0 + (int64_t)(k + 1) * tau) / 1000000000,
-                                .tv_nsec = (t0 + (int64_t)(k + 1) * tau) % 1000000000};
-    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
+    R.k = k;
     const int silent = k >= p0 && k < p1;
-    if (!silent) {
-      sample_period(x, u, y);
-      publish_batch(l, k, y, Np);
+    /* until the next send time, take what arrives (rt_on_cmd: the newest command for period k
+       came before the period's end and is latched for it) */
+    for (;;) {
+      const int64_t left = next - mono_ns();
+      if (left <= 0) break;
+      if (left > 1000000) {
+        sb_tp_handle(l, 1);
+      } else { /* the last ms: poll in 20 us steps */
+        sb_tp_handle(l, 0);
+        const struct timespec ts = {0, left < 20000 ? (long)left : 20000L};
+        nanosleep(&ts, NULL);
+      }
     }
-    have_cmd = 0;
-    while (sb_tp_handle(l, 0) > 0) {
-      if (!have_cmd) continue;
-      have_cmd = 0;
-      all_cmds++;
-      const int safe = last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
-      if (!safe && k < p0) law_cmds++;
-      if (silent && k_fault < 0 && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT) && safe) k_fault = k;
-      if (k >= p1 && k_back < 0 && !safe) k_back = k;
-      memcpy(u, last_cmd.volts, sizeof(double) * m);  /* applied on arrival, like a DAQ */
+    /* period k ends: what was held over it */
+    if (R.got_period == k) {
+      latch(k, 0, R.got_v, u);
+      held_period = k;
+    } else if (held_period >= 0) {
+      E.flags = SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
     }
+    sample_period(x, u, y);
+    const int64_t now = mono_ns();
+    E.t0_ns = now - (G.N - 1) * dt;
+    if (!silent) publish_batch(l, k, y, Np);
+    R.sent_at[k] = now;
     advance(x, u);
+    next = now + (int64_t)((double)tau * (0.6 + 0.8 * (rand_r(&seed) / (double)RAND_MAX)));
   }
+  R.k = K;
+  for (int w = 0; w < 20; ++w) sb_tp_handle(l, 10); /* the statuses of the last commands */
+  cmd_hook = status_hook = NULL;
+  const int64_t late_reported = have_status ? last_status.late : -1;
+  int64_t *rtt = R.rtt;
+  int32_t *slack = R.slack;
+  char *has_slack = R.has_slack;
+  const int law_cmds = R.law_cmds, all_cmds = R.all_cmds, k_fault = R.k_fault, k_back = R.k_back;
+  /* command latency after each batch, and the slack */
+  static int64_t lat[1500];
+  int nl = 0, nslack = 0;
+  const int64_t bound = tau / 2; /* a grid would put about half the commands beyond tau / 2 */
+  for (int k = 0; k < K; ++k) {
+    if (k >= p0 - 1 && k <= p1 + 5) continue; /* around the pause */
+    if (k < 5) continue;                      /* beamctl's start (the first batches may be lost) */
+    if (rtt[k] >= 0) {
+      lat[nl++] = rtt[k];
+      followed += rtt[k] <= bound;
+    }
+    if (has_slack[k]) {
+      nslack++;
+      late_seen += slack[k] < 0;
+      bad_slack += !(slack[k] <= dt && slack[k] > -20 * tau);
+    }
+  }
+  qsort(lat, (size_t)nl, sizeof lat[0], cmp_i64);
   printf("  realtime: %d commands, %d of %d periods before the pause from the law; FAULT %d periods into the pause, "
          "control %d periods after it\n", all_cmds, law_cmds, p0, k_fault - p0, k_back - p1);
+  if (nl > 0)
+    printf("  batch to command [us] over %d periods: median %.1f, p90 %.1f, p99 %.1f, max %.1f; %d within tau/2\n", nl,
+           lat[nl / 2] / 1e3, lat[(int)(0.9 * (nl - 1))] / 1e3, lat[(int)(0.99 * (nl - 1))] / 1e3, lat[nl - 1] / 1e3,
+           followed);
+  printf("  slack over %d statuses: %d negative (late), %d outside (-20 tau, Delta]; status reports late %lld\n", nslack,
+         late_seen, bad_slack, (long long)late_reported);
   CHECK(law_cmds > p0 / 2, "most periods before the pause should be controlled (%d of %d)", law_cmds, p0);
+  CHECK(nl > 0.9 * (K - (p1 - p0) - 10), "only %d of the batches were answered", nl);
+  /* a wake grid would answer uniformly over the period: about half beyond tau/2, median tau/2
+     (the median bound leaves room for a loaded machine: 0.2-0.25 tau seen over udpm) */
+  CHECK(nl > 0 && followed >= 0.9 * nl && lat[nl / 2] < 2 * tau / 5,
+        "commands do not follow their batch: %d of %d within tau/2, median %.1f us", followed, nl,
+        nl > 0 ? lat[nl / 2] / 1e3 : 0.0);
+  CHECK(nslack > 0.9 * nl, "slack_ns in only %d statuses", nslack);
+  CHECK(bad_slack == 0, "%d statuses with a slack outside (-20 tau, Delta]", bad_slack);
+  CHECK(late_reported >= late_seen && late_reported <= late_seen + (K - nslack) + 20,
+        "status late %lld, %d negative slacks seen", (long long)late_reported, late_seen);
   CHECK(k_fault >= 0 && k_fault - p0 <= 20, "safe FAULT output did not follow the missing data");
   CHECK(k_back >= 0 && k_back - p1 <= 20, "control did not resume after the data returned");
   kill(ctl, SIGTERM);
@@ -223,6 +395,10 @@ static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
   return 0;
 }
 
+static int cmp_i32(const void *a, const void *b) {
+  const int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+  return x < y ? -1 : x > y;
+}
 static int cmp_i64(const void *a, const void *b) {
   const int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
   return x < y ? -1 : x > y;
@@ -248,6 +424,10 @@ static int bench_scenario(sb_tp_t *l, pid_t ctl, int K) {
     publish_batch(l, k, y, G.Np);
     got = wait_cmd(l, k + 1, 1000);
     rtt[k] = mono_ns() - t0;
+    if (got) {
+      double u[MROF_MAX_M];
+      latch(k + 1, 0, last_cmd.volts, u);
+    }
     done += got;
   }
   const double wall = (mono_ns() - t_start) * 1e-9;
@@ -317,6 +497,27 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
     const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &bad);
     gpublish(l, enc, (size_t)n);
   }
+  /* bad echoes, refused like bad samples: m - 1 or no values, m + 1 values, NaN or Inf, an
+     applied_period below -1 */
+  double av[MROF_MAX_M + 1] = {0};
+  for (int kind = 0; kind < 6; ++kind) {
+    bad = b;
+    bad.applied_period = 0;
+    bad.nactuators = (int16_t)G.m;
+    bad.applied_volts = av;
+    for (int i = 0; i <= G.m; ++i) av[i] = 0.5;
+    if (kind == 0) bad.nactuators = (int16_t)(G.m - 1);
+    if (kind == 1) bad.nactuators = 0;
+    if (kind == 2) bad.nactuators = (int16_t)(G.m + 1);
+    if (kind == 3) av[G.m - 1] = NAN;
+    if (kind == 4) av[0] = INFINITY;
+    if (kind == 5) bad.applied_period = -2;
+    for (int i = 0; i < 2; ++i, ++sent) {
+      const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &bad);
+      gpublish(l, enc, (size_t)n);
+    }
+  }
+  CHECK(!wait_cmd(l, -1, 100), "a batch with a bad echo was answered (command %lld)", (long long)last_cmd.period);
   /* the controller still answers a start request */
   got = 0;
   for (int tries = 0; tries < 20 && !got; ++tries) {
@@ -373,15 +574,21 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
 
 int main(int argc, char **argv) {
   if (argc != 5 && argc != 6) {
-    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|realtime|garbage|bench CTL_PID [PERIODS]\n");
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|echo|realtime|garbage|bench CTL_PID [PERIODS]\n");
     return 2;
   }
   const char *scenario = argv[3];
   const pid_t ctl = (pid_t)atol(argv[4]);
   const int per_sample = !strcmp(scenario, "sample"), fault = !strcmp(scenario, "fault");
+  if (strcmp(scenario, "basic") && strcmp(scenario, "echo") && !per_sample && !fault && strcmp(scenario, "realtime") &&
+      strcmp(scenario, "garbage") && strcmp(scenario, "bench")) {
+    fprintf(stderr, "fake_plant: unknown scenario %s\n", scenario);
+    return 2;
+  }
   char err[512];
   if (mrof_gains_load_file(argv[1], NULL, &G, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
   if (mrof_law_init(&ref, &G, NULL, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 2; }
+  E.n = G.m; /* every data message carries an echo of m volts (0 V, applied_period -1 at first) */
   if (getenv("FAKE_PLANT_DUMP")) dump = fopen(getenv("FAKE_PLANT_DUMP"), "w");
   const long pace_us = getenv("FAKE_PLANT_PACE_US") ? atol(getenv("FAKE_PLANT_PACE_US")) : 0;
   sb_tp_t *l = sb_tp_create(argv[2], err, sizeof err);
@@ -403,7 +610,10 @@ int main(int argc, char **argv) {
   }
 
   const int n = G.n, m = G.m, Np = G.Np;
-  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP];
+  const int echo = !strcmp(scenario, "echo");
+  status_hook = ls_on_status;
+  if (echo) out_gain = 0.5; /* run_process_test.sh starts beamctl with --out-gain 0.5 */
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], uh[MROF_MAX_M];
   /* a displaced beam: modal displacements of a few micrometres */
   for (int i = 0; i < n / 2; ++i) x[i] = 1e-6 / (1 + i);
   const double x_start = norm(x, n);
@@ -420,14 +630,22 @@ int main(int argc, char **argv) {
     CHECK(got, "no answer to the start request");
     if (!got) goto out;
     mrof_law_start(&ref, NULL, 0, &st);
-    CHECK(!memcmp(last_cmd.volts, st.u, sizeof(double) * m), "u(0) differs from the in-process law");
+    double want[MROF_MAX_M];
+    for (int i = 0; i < m; ++i) want[i] = out_gain * st.u[i];
+    CHECK(!memcmp(last_cmd.volts, want, sizeof(double) * m), "u(0) differs from the in-process law");
     CHECK(last_cmd.answers == -1, "u(0) answers %lld", (long long)last_cmd.answers);
-    memcpy(u, last_cmd.volts, sizeof(double) * m);
+    latch(0, 0, last_cmd.volts, u);
   }
-  int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1, resent = 0;
+  int mismatches = 0, timeouts = 0, saw_fault = 0, recovered_at = -1, resent = 0, differing = 0;
+  /* echo: the periods whose command is late (the plant then holds the previous one, see below):
+     their batch is stamped on CLOCK_MONOTONIC with the deadline 3 ms in the past; the others
+     with the deadline 20 ms ahead. beamctl must report slack_ns < 0 and count them in late. */
+  const int64_t late_by = 3000000, ahead = 20000000, t_per = (int64_t)G.N * delta_ns();
+#define LATE_PERIOD(k) (echo && ((k) + 1) % 7 == 3)
+  int planned_late = 0;
   const int K = 300, pause_at = 100;
   for (; k < K; ++k) {
-    sample_period(x, u, y);  /* samples of period k */
+    sample_period(x, u, y);  /* samples of period k, under the u held over it (echoed in E) */
     if (fault && k == pause_at) {
       /* go silent: the controller times out and must say so, with the safe output */
       saw_fault = 0;
@@ -437,50 +655,76 @@ int main(int argc, char **argv) {
           saw_fault = 1;
       CHECK(saw_fault, "no safe FAULT command while the plant was silent");
       for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "safe output is not 0 V");
-      /* the plant held 0 V for 5 periods, then resumes with period k + 5 */
-      for (int i = 0; i < m; ++i) u[i] = 0;
+      /* the plant's watchdog: 0 V for 5 periods (no command), then it resumes with period k + 5,
+         echoing the watchdog's 0 V */
+      const double zero[MROF_MAX_M] = {0};
+      latch(-1, SMARTBEAM_SENSOR_BATCH_T_APPLIED_WATCHDOG, zero, u);
       for (int s = 0; s < 5; ++s) advance(x, u);
       k += 5;
       sample_period(x, u, y);
     }
+    double uk[MROF_MAX_M]; /* u(k), held over period k: the latch below sets u to u(k+1) */
+    memcpy(uk, u, sizeof uk);
     if (pace_us > 0) {  /* FAKE_PLANT_PACE_US: a logger on UDP keeps up with a paced loop */
       const struct timespec ts = {0, pace_us * 1000L};
       nanosleep(&ts, NULL);
     }
+    /* per-sample: period 50 misses a sample, period 70 has one sample with another echo; neither
+       may be answered */
+    const int unanswered = per_sample && (k == 50 || k == 70);
     int got = 0;
     for (int tries = 0; tries < 5 && !got; ++tries) {  /* UDP may drop: ask again */
       if (tries > 0) resent++;
-      if (per_sample) publish_samples(l, k, y, k == 50 ? 3 : -1, k == 60 ? 4 : -1);
-      else publish_batch(l, k, y, Np);
-      got = wait_cmd(l, k + 1, per_sample && k == 50 ? 50 : 500);
-      if (per_sample && k == 50) break;  /* the incomplete period gets no answer */
+      if (per_sample) publish_samples(l, k, y, k == 50 ? 3 : -1, k == 60 ? 4 : -1, k == 70 ? 6 : -1);
+      else {
+        if (echo) E.t0_ns = mono_ns() - t_per + (LATE_PERIOD(k) ? -late_by : ahead);
+        publish_batch(l, k, y, Np);
+      }
+      got = wait_cmd(l, k + 1, unanswered ? 50 : 500);
+      if (unanswered) break;  /* the unusable period gets no answer */
     }
-    if (per_sample && k == 50) {
-      CHECK(!got, "a period with a missing sample was answered");
-      /* the plant holds the safe output (0 V) for period 51 */
-      for (int i = 0; i < m; ++i) u[i] = 0;
+    echo_actuator(uh); /* u(k-1) of this step: what the plant says it held over period k */
+    if (unanswered) {
+      CHECK(!got, "period %lld (a %s) was answered", (long long)k, k == 50 ? "missing sample" : "period of two echoes");
+      /* no command for period k + 1: the plant holds the previous one (echo HELD) */
+      E.flags = SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
     } else if (!got) {
       timeouts++;
       break;
     } else {
       if (fault && k == pause_at + 5) {
-        restart_ref(y, &st);  /* a fresh start from the reconstructed state, as beamctl must do */
+        restart_ref(y, uh, &st);  /* a fresh start from the reconstructed state, as beamctl must do */
         recovered_at = (int)k;
         CHECK(!(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control right after the plant returned");
-      } else if (per_sample && (k == 51 || k == 0)) {
-        /* after the incomplete period 50, and at the start (per-sample input has no start
-           request), beamctl restarts from the reconstructed state */
-        restart_ref(y, &st);
+      } else if (per_sample && (k == 51 || k == 71 || k == 0)) {
+        /* after an unusable period, and at the start (per-sample input has no start request),
+           beamctl restarts from the reconstructed state and the echoed held voltages */
+        restart_ref(y, uh, &st);
       } else {
-        mrof_law_step(&ref, y, (size_t)Np, &st);
+        mrof_law_step_applied(&ref, y, (size_t)Np, uh, (size_t)m, &st);
       }
-      if (memcmp(last_cmd.volts, st.u, sizeof(double) * m)) {
-        if (mismatches < 3) printf("  period %lld: controller %.17g, in-process %.17g\n", (long long)k + 1, last_cmd.volts[0], st.u[0]);
+      double want[MROF_MAX_M];
+      for (int i = 0; i < m; ++i) want[i] = out_gain * st.u[i];
+      if (memcmp(last_cmd.volts, want, sizeof(double) * m)) {
+        if (mismatches < 3) printf("  period %lld: controller %.17g, in-process %.17g\n", (long long)k + 1, last_cmd.volts[0], want[0]);
         mismatches++;
       }
-      memcpy(u, last_cmd.volts, sizeof(double) * m);
+      /* the latch for period k + 1: the command, except in the echo scenario where the plant
+         sometimes holds the previous one (as when a command comes late) or clamps it */
+      if (LATE_PERIOD(k)) { /* the command came after the latch: held, never applied inside the period */
+        E.flags = SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD; /* E.period, E.v and u stay */
+        differing++;
+        planned_late++;
+      } else if (echo && (k + 1) % 11 == 5) {
+        double c[MROF_MAX_M];
+        for (int i = 0; i < m; ++i) c[i] = 0.9 * last_cmd.volts[i];
+        latch(k + 1, SMARTBEAM_SENSOR_BATCH_T_APPLIED_CLAMPED, c, u);
+        differing++;
+      } else {
+        latch(k + 1, 0, last_cmd.volts, u);
+      }
     }
-    advance(x, u);  /* x(k+1) = Phi_tau x(k) + Gamma_tau u(k) */
+    advance(x, uk);  /* x(k+1) = Phi_tau x(k) + Gamma_tau u(k) (not u(k+1), latched above) */
   }
   CHECK(timeouts == 0, "controller stopped answering at period %lld", (long long)k);
   CHECK(mismatches == 0, "%d commands differ from the in-process law", mismatches);
@@ -488,7 +732,51 @@ int main(int argc, char **argv) {
   printf("  %s: %lld periods, state norm %.3e of the start\n", scenario, (long long)k, decay);
   CHECK(decay < 1e-3, "the vibration did not decay (%.3e)", decay);
   if (fault) CHECK(recovered_at == pause_at + 5, "no recovery");
+  if (echo) printf("  echo: %d periods held the previous command or clamped it\n", differing);
   wait_status(l, last_cmd.period, 1000);  /* the counters below as of the last command */
+  {
+    /* The slack, in every status of a law command. With the batch times on a simulated clock
+       (basic, fault, sample) beamctl estimates it as Delta - (publish - arrival): at most Delta,
+       and positive when it keeps up (lockstep on a loaded machine may miss a few). echo: the
+       deadline on CLOCK_MONOTONIC, 20 ms ahead or 3 ms past. */
+    static int32_t sl[LS_K];
+    int ns = 0, pos = 0, above = 0, neg = 0, absent = 0, late_seen = 0, late_ok = 0, ahead_bad = 0;
+    const int32_t dt = (int32_t)delta_ns();
+    for (int pk = 2; pk <= K && pk < LS_K; ++pk) {
+      if (!LS.has[pk]) { absent++; continue; }
+      if (LS.safe[pk]) continue;
+      const int32_t sv = LS.slack[pk];
+      neg += sv < 0;
+      if (LATE_PERIOD(pk - 1)) {
+        late_seen++;
+        late_ok += sv < -late_by + dt && sv > -late_by - 500000000;
+        continue;
+      }
+      sl[ns++] = sv;
+      pos += sv > 0;
+      if (echo) ahead_bad += !(sv > 0 && sv <= ahead);
+      else above += sv > dt;
+    }
+    qsort(sl, (size_t)ns, sizeof sl[0], cmp_i32);
+    if (ns > 0)
+      printf("  slack over %d law commands [us]: median %.1f, min %.1f, max %.1f, %d positive; %d late commands "
+             "reported as late: %d of %d; status late %lld\n", ns, sl[ns / 2] / 1e3, sl[0] / 1e3, sl[ns - 1] / 1e3, pos,
+             late_seen, late_ok, late_seen, have_status ? (long long)last_status.late : -1LL);
+    CHECK(ns > K / 2, "slack_ns in only %d statuses", ns);
+    if (echo) {
+      CHECK(late_seen >= planned_late - 3 && late_ok == late_seen,
+            "late commands: %d of %d statuses (of %d planned) with slack_ns near -%lld us", late_ok, late_seen,
+            planned_late, (long long)(late_by / 1000));
+      CHECK(ahead_bad == 0, "%d statuses of commands due 20 ms ahead with a slack outside (0, 20 ms]", ahead_bad);
+    } else {
+      CHECK(above == 0, "%d statuses with a slack above Delta = %d ns", above, dt);
+      CHECK(pos >= (per_sample ? 0.5 : 0.8) * ns, "slack positive in only %d of %d statuses (median %d ns)", pos, ns,
+            ns > 0 ? sl[ns / 2] : 0);
+    }
+    CHECK(have_status && last_status.late >= neg && last_status.late <= neg + absent + 2, /* + commands 0 and 1 */
+          "status late %lld, %d negative slacks seen (%d statuses missing)", have_status ? (long long)last_status.late : -1LL,
+          neg, absent);
+  }
   if (have_status) {
     printf("  status: periods %lld, missed %lld, faults %lld, dropped %lld, duplicate %lld, compute %d ns; "
            "periods sent again %d\n",
@@ -496,6 +784,12 @@ int main(int argc, char **argv) {
            (long long)last_status.dropped_samples, (long long)last_status.duplicate_samples, last_status.compute_ns,
            resent);
     if (fault) CHECK(last_status.faults >= 1, "fault not counted");
+    if (echo)  /* the last period's echo is counted when its batch arrives, after the last status */
+      CHECK(last_status.echo_mismatch == differing - (K % 7 == 3 || K % 11 == 5),
+            "echo_mismatch %lld, expected %d", (long long)last_status.echo_mismatch, differing);
+    else
+      CHECK(last_status.echo_mismatch == 0, "echo_mismatch %lld with a plant that latched every command",
+            (long long)last_status.echo_mismatch);
     if (per_sample) {
       CHECK(last_status.dropped_samples >= 1, "missing sample not counted");
       /* the one sent twice on purpose, plus those of periods sent again after a lost datagram

@@ -15,6 +15,7 @@ trap 'exit 1' INT TERM
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
 [ "$SCEN" = sample ] && args+=(--input sample)
 [ "$SCEN" = realtime ] && args+=(--clock realtime)
+[ "$SCEN" = echo ] && args+=(--out-gain 0.5)   # the fake plant converts with the same gain
 "$BEAMCTL" "${args[@]}" 2> "$work/ctl.err" &
 ctl=$!
 timeout 60 "$FAKE" "$work/g/gains.json" "$url" "$SCEN" "$ctl"
@@ -26,5 +27,7 @@ else wait "$ctl"; crc=$?; ctl=""
 fi
 # the stale period the garbage scenario sent is counted in beamctl's exit report
 if [ "$SCEN" = garbage ] && ! grep -q "stale periods 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 stale period"; rc=1; fi
+# the period whose samples carried two echoes was dropped and counted
+if [ "$SCEN" = sample ] && ! grep -q "periods with differing echoes 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 period with differing echoes"; rc=1; fi
 echo "--- beamctl stderr:"; cat "$work/ctl.err"
 exit $rc

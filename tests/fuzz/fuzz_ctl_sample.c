@@ -5,7 +5,8 @@
  * compiled into this harness so that its handler runs on a context set up as ctl_io_create
  * does, minus the transport and the thread.
  * Input: byte 0 gives N - 1 (mod 64: 1..64 samples per period), byte 1 p - 1 (mod 8: 1..8
- * channels), then messages, each a 2-byte big-endian length and that many bytes.
+ * channels) and, in (byte 1 / 8) mod 8, m - 1 (the actuators of the echo), then messages, each
+ * a 2-byte big-endian length and that many bytes.
  * Verdict: accepted when there is at least one message and none was rejected.
  */
 #include "ctl_io.c"
@@ -19,18 +20,21 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (!io || sem_init(&io->in_ready, 0, 0) != 0) abort();
   }
   if (size < 2) return 0;
-  const int N = data[0] % MROF_MAX_SAMPLES + 1, p = data[1] % MROF_MAX_P + 1;
+  const int N = data[0] % MROF_MAX_SAMPLES + 1, p = data[1] % MROF_MAX_P + 1,
+            m = data[1] / MROF_MAX_P % MROF_MAX_M + 1;
   /* the state ctl_io_create leaves (calloc), for this configuration */
   memset(&io->assembling, 0, sizeof io->assembling);
   io->have_mask = 0;
   io->have_count = 0;
+  io->echo_differs = false;
   io->next_period = 0;
   atomic_store(&io->rejected_msgs, 0);
   atomic_store(&io->dropped_samples, 0);
   atomic_store(&io->duplicate_samples, 0);
   atomic_store(&io->stale_samples, 0);
   atomic_store(&io->input_overflow, 0);
-  io->cfg = (ctl_io_config_t){.per_sample = true, .N = N, .p = p, .in_scale = 1.0};
+  atomic_store(&io->echo_rejected, 0);
+  io->cfg = (ctl_io_config_t){.per_sample = true, .N = N, .p = p, .m = m, .delta_ns = 100000, .in_scale = 1.0};
   sb_ring_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
   while (sem_trywait(&io->in_ready) == 0) {
   }
@@ -54,6 +58,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     while (sb_ring_pop(&io->inq, &out)) {
       FUZZ_CHECK(sem_trywait(&io->in_ready) == 0);
       FUZZ_CHECK(out.nvalues == N * p);
+      FUZZ_CHECK(out.nactuators == m);
+      for (int i = 0; i < m; ++i) FUZZ_CHECK(isfinite(out.applied[i]));
       FUZZ_CHECK(out.period > last_period); /* periods are delivered once, in order */
       last_period = out.period;
     }

@@ -54,16 +54,25 @@ static void put_msg(const char *harness, const char *file, const uint8_t *prefix
 
 static double volts[4096];
 
+/* The echo the sensor messages carry (what the actuators held): its actuator count (the
+ * harness's m; 0 in a start request) and volts, from echo_v. */
+static int echo_m = 2;
+static double echo_v[8] = {1.5, -2.5, 0.25, 0, 0, 0, 0, 0};
+
 static int batch(int64_t period, int N, int p, int16_t schema) {
+  const int start = period == -1 && N == 0;
   smartbeam_sensor_batch_t b = {.schema = schema, .utime = 1700000000000000, .period = period,
                                 .first_sample = period * N, .t0_ns = period * 1000000, .dt_ns = 1000000 / (N ? N : 1),
-                                .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = volts};
+                                .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = volts,
+                                .applied_period = start ? -1 : period, .applied_flags = 0,
+                                .nactuators = (int16_t)(start ? 0 : echo_m), .applied_volts = echo_v};
   return smartbeam_sensor_batch_t_encode(buf, 0, sizeof buf, &b);
 }
 
 static int sample(int64_t k, int p, int16_t schema) {
   smartbeam_sensor_sample_t s = {.schema = schema, .utime = 1700000000000000 + k, .sample = k, .t_ns = k * 100000,
-                                 .nchannels = (int16_t)p, .volts = volts};
+                                 .nchannels = (int16_t)p, .volts = volts, .applied_period = k / 4,
+                                 .applied_flags = 0, .nactuators = (int16_t)echo_m, .applied_volts = echo_v};
   return smartbeam_sensor_sample_t_encode(buf, 0, sizeof buf, &s);
 }
 
@@ -88,33 +97,51 @@ static int truth(int m, int nstates) {
   return smartbeam_plant_truth_t_encode(buf, 0, sizeof buf, &t);
 }
 
-/* ---- ctl_batch: [N - 1][p - 1] message ---- */
+/* ---- ctl_batch: [N - 1][(m - 1) << 4 | (p - 1)] message ---- */
 static void ctl_batch(void) {
   const char *h = "ctl_batch";
-  const uint8_t p10x2[2] = {9, 1};
-  put_msg(h, "ok-batch-N10-p2", p10x2, 2, buf, batch(5, 10, 2, 1));
-  put_msg(h, "ok-start-request", p10x2, 2, buf, batch(-1, 0, 0, 1));
-  put_msg(h, "ok-batch-N1-p1", (const uint8_t[]){0, 0}, 2, buf, batch(0, 1, 1, 1));
-  put_msg(h, "ok-batch-N64-p8", (const uint8_t[]){63, 7}, 2, buf, batch(123456789, 64, 8, 1));
-  put_msg(h, "bad-wrong-N", p10x2, 2, buf, batch(5, 9, 2, 1));
-  put_msg(h, "bad-wrong-p", p10x2, 2, buf, batch(5, 10, 3, 1));
-  put_msg(h, "bad-schema", p10x2, 2, buf, batch(5, 10, 2, 2));
-  put_msg(h, "bad-negative-period", p10x2, 2, buf, batch(-2, 10, 2, 1));
-  put_msg(h, "bad-start-with-samples", p10x2, 2, buf, batch(-1, 10, 2, 1));
-  int len = batch(5, 10, 2, 1);
+  const int S = SMARTBEAM_SENSOR_BATCH_T_SCHEMA;
+  const uint8_t p10x2[2] = {9, 0x11}; /* N 10, p 2, m 2 */
+  echo_m = 2;
+  put_msg(h, "ok-batch-N10-p2", p10x2, 2, buf, batch(5, 10, 2, S));
+  put_msg(h, "ok-start-request", p10x2, 2, buf, batch(-1, 0, 0, S));
+  echo_m = 1;
+  put_msg(h, "ok-batch-N1-p1", (const uint8_t[]){0, 0}, 2, buf, batch(0, 1, 1, S));
+  echo_m = 8;
+  put_msg(h, "ok-batch-N64-p8", (const uint8_t[]){63, 0x77}, 2, buf, batch(123456789, 64, 8, S));
+  echo_m = 2;
+  put_msg(h, "bad-wrong-N", p10x2, 2, buf, batch(5, 9, 2, S));
+  put_msg(h, "bad-wrong-p", p10x2, 2, buf, batch(5, 10, 3, S));
+  put_msg(h, "bad-schema", p10x2, 2, buf, batch(5, 10, 2, 1));
+  put_msg(h, "bad-negative-period", p10x2, 2, buf, batch(-2, 10, 2, S));
+  put_msg(h, "bad-start-with-samples", p10x2, 2, buf, batch(-1, 10, 2, S));
+  int len = batch(5, 10, 2, S);
   put_msg(h, "bad-truncated", p10x2, 2, buf, len - 1);
   buf[len] = 0;
   put_msg(h, "bad-trailing-byte", p10x2, 2, buf, len + 1);
-  put_msg(h, "bad-over-MROF_MAX_NP", (const uint8_t[]){64, 7}, 2, buf, batch(1, 65, 8, 1));
-  put_msg(h, "bad-sample-message", p10x2, 2, buf, sample(3, 2, 1));
+  put_msg(h, "bad-over-MROF_MAX_NP", (const uint8_t[]){64, 0x17}, 2, buf, batch(1, 65, 8, S));
+  put_msg(h, "bad-sample-message", p10x2, 2, buf, sample(3, 2, SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA));
+  /* the echo: m values, finite, applied_period >= -1 */
+  echo_m = 1;
+  put_msg(h, "bad-echo-count", p10x2, 2, buf, batch(5, 10, 2, S));
+  echo_m = 0;
+  put_msg(h, "bad-echo-missing", p10x2, 2, buf, batch(5, 10, 2, S));
+  echo_m = 2;
+  echo_v[1] = NAN;
+  put_msg(h, "bad-echo-nan", p10x2, 2, buf, batch(5, 10, 2, S));
+  echo_v[1] = -2.5;
+  smartbeam_sensor_batch_t b = {.schema = (int16_t)S, .period = 5, .first_sample = 50, .dt_ns = 100000,
+                                .nsamples = 10, .nchannels = 2, .nvalues = 20, .volts = volts,
+                                .applied_period = -2, .nactuators = 2, .applied_volts = echo_v};
+  put_msg(h, "bad-applied-period", p10x2, 2, buf, smartbeam_sensor_batch_t_encode(buf, 0, sizeof buf, &b));
 }
 
-/* ---- ctl_sample: [N - 1][p - 1] then (u16 length, message)... ---- */
+/* ---- ctl_sample: [N - 1][(m - 1) * 8 + (p - 1)] then (u16 length, message)... ---- */
 static uint8_t stream[65536];
 static size_t slen;
 static void s_begin(int N, int p) {
   stream[0] = (uint8_t)(N - 1);
-  stream[1] = (uint8_t)(p - 1);
+  stream[1] = (uint8_t)((echo_m - 1) * 8 + (p - 1));
   slen = 2;
 }
 static void s_add(int len) {
@@ -125,34 +152,56 @@ static void s_add(int len) {
 }
 static void ctl_sample(void) {
   const char *h = "ctl_sample";
+  const int S = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA;
+  echo_m = 2;
   s_begin(4, 2);
-  for (int k = 0; k < 8; ++k) s_add(sample(k, 2, 1));
+  for (int k = 0; k < 8; ++k) s_add(sample(k, 2, S));
   put(h, "ok-two-periods", stream, slen);
   s_begin(4, 2); /* duplicate, a missing sample, a stale one, a period skipped */
   const int64_t ks[] = {0, 1, 1, 2, 3, 4, 6, 7, 5, 12, 13, 14, 15};
-  for (size_t i = 0; i < sizeof ks / sizeof ks[0]; ++i) s_add(sample(ks[i], 2, 1));
+  for (size_t i = 0; i < sizeof ks / sizeof ks[0]; ++i) s_add(sample(ks[i], 2, S));
   put(h, "ok-duplicate-gap-stale", stream, slen);
+  s_begin(4, 2); /* a period whose samples carry two echoes (dropped, not a bad message), then a good one */
+  for (int k = 0; k < 8; ++k) {
+    echo_v[0] = k == 2 ? 9.0 : 1.5;
+    s_add(sample(k, 2, S));
+  }
+  echo_v[0] = 1.5;
+  put(h, "ok-period-of-two-echoes", stream, slen);
+  echo_m = 1;
   s_begin(1, 8);
-  for (int k = 0; k < 3; ++k) s_add(sample(k, 8, 1));
+  for (int k = 0; k < 3; ++k) s_add(sample(k, 8, S));
   put(h, "ok-N1-p8", stream, slen);
+  echo_m = 8;
   s_begin(64, 1);
-  for (int k = 60; k < 70; ++k) s_add(sample(k, 1, 1));
+  for (int k = 60; k < 70; ++k) s_add(sample(k, 1, S));
   put(h, "ok-N64-p1", stream, slen);
+  echo_m = 2;
   s_begin(4, 2);
-  s_add(sample(0, 2, 2));
+  s_add(sample(0, 2, 1));
   put(h, "bad-schema", stream, slen);
   s_begin(4, 2);
-  s_add(sample(0, 3, 1));
+  s_add(sample(0, 3, S));
   put(h, "bad-channels", stream, slen);
   s_begin(4, 2);
-  s_add(sample(-1, 2, 1));
+  s_add(sample(-1, 2, S));
   put(h, "bad-negative-sample", stream, slen);
   s_begin(4, 2);
-  s_add(sample(0, 2, 1) - 1);
+  s_add(sample(0, 2, S) - 1);
   put(h, "bad-truncated", stream, slen);
   s_begin(4, 2);
-  s_add(batch(0, 4, 2, 1));
+  s_add(batch(0, 4, 2, SMARTBEAM_SENSOR_BATCH_T_SCHEMA));
   put(h, "bad-batch-message", stream, slen);
+  s_begin(4, 2); /* the harness expects an echo of 2 volts: one is a bad message */
+  echo_m = 1;
+  s_add(sample(0, 2, S));
+  put(h, "bad-echo-count", stream, slen);
+  echo_m = 2;
+  s_begin(4, 2);
+  echo_v[0] = INFINITY;
+  s_add(sample(0, 2, S));
+  echo_v[0] = 1.5;
+  put(h, "bad-echo-inf", stream, slen);
 }
 
 /* ---- plant_cmd: [m - 1] message ---- */
