@@ -22,8 +22,9 @@
  * restarts from the reconstructed state with a fresh reaching phase.
  *
  * Exit status: 0 clean shutdown (SIGINT, SIGTERM or --periods reached; the safe output is the
- * last command published), 1 refused to start (bad gain table or option values), 2 bad command
- * line, 3 run-time failure (LCM or thread creation).
+ * last command published), 1 refused to start (bad gain table, a table whose verification failed
+ * or is missing without --allow-unverified, or option values), 2 bad command line, 3 run-time
+ * failure (LCM or thread creation).
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -58,7 +59,7 @@ typedef struct options {
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, rt_timeout_s;
   int fault_after, rt_priority, io_priority, cpu, dma_latency_us;
   long periods;
-  bool quiet, latency_report;
+  bool quiet, latency_report, allow_unverified;
 } options_t;
 
 static void usage(FILE *f) {
@@ -67,7 +68,9 @@ static void usage(FILE *f) {
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
           "      --expect-model HEX    refuse a table whose model_sha256 differs\n"
-
+          "      --allow-unverified    run a table whose verification failed (not deployable: the\n"
+          "                            paper's design, for comparison) or that has none (an older\n"
+          "                            beamgen), with a warning; refused without it\n"
           "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
           "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
           "      --input batch|sample  sensor input: one message per period (default) or per sample\n"
@@ -105,7 +108,7 @@ static void usage(FILE *f) {
           "                            start, the wake-up latency of timed-out waits and the slack\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
           "  -h, --help                this text\n\n"
-          "Exit status: 0 clean shutdown, 1 refused to start (bad gains or values), 2 bad command\n"
+          "Exit status: 0 clean shutdown, 1 refused to start (bad gains, unverified gains or values), 2 bad command\n"
           "line, 3 run-time failure (LCM, threads).\n");
 }
 
@@ -134,7 +137,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
          O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
-         O_RTTIMEOUT, O_SRCCLOCK };
+         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
@@ -148,7 +151,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"cpu", required_argument, 0, O_CPU}, {"periods", required_argument, 0, O_PERIODS},
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
       {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO},
-      {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK},
+      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -211,6 +215,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
         if (parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
         o->periods = l; break;
       case O_LATREP: o->latency_report = true; break;
+      case O_UNVERIFIED: o->allow_unverified = true; break;
       case O_DMA:
         if (parse_long(optarg, &l) || l < 0 || l > 1000000) { fprintf(stderr, "beamctl: --cpu-dma-latency %s: expected 0..1000000\n", optarg); return 2; }
         o->dma_latency_us = (int)l; break;
@@ -507,6 +512,33 @@ static void run_realtime(void) {
   }
 }
 
+/* The deployment policy on the table's verification (SPEC.md section 8): only a table whose
+ * verification ran and passed (beamgen's "deployable") runs; a failed one or one without a
+ * "verification" object (an older beamgen) is refused, or with --allow-unverified run with a
+ * warning. Returns false to refuse. */
+static bool verification_ok(const char *path, const mrof_verification_t *v, bool allow) {
+  char why[512];
+  if (!v->present)
+    snprintf(why, sizeof why, "%s: no \"verification\" object: the table comes from an older beamgen and was never "
+                              "checked against the truth plants; regenerate it with the current beamgen", path);
+  else if (!v->verified)
+    snprintf(why, sizeof why, "%s: verification.verified is false: the table was never checked against the truth "
+                              "plants; regenerate it with the current beamgen", path);
+  else if (!v->passed || !v->deployable)
+    snprintf(why, sizeof why, "%s: verification failed, not deployable: worst case \"%s\" has spectral radius %.4g%s "
+                              "(verify.max_radius %.4g, %d cases); beamgen wrote it only because of its "
+                              "--allow-unverified; choose a design that passes (README: beamgen)", path,
+             v->worst_case, v->worst_radius, v->worst_radius >= 1 ? " (unstable)" : "", v->max_radius, v->ncases);
+  else
+    return true;
+  if (!allow) {
+    fprintf(stderr, "beamctl: refusing to start: %s, or pass --allow-unverified to run it anyway\n", why);
+    return false;
+  }
+  fprintf(stderr, "beamctl: warning: %s; running it anyway (--allow-unverified)\n", why);
+  return true;
+}
+
 int main(int argc, char **argv) {
   int rc = parse_options(argc, argv, &S.opt);
   if (rc) return rc;
@@ -529,6 +561,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
     return 1;
   }
+  if (!verification_ok(o->gains, &g_gains.verification, o->allow_unverified)) return 1;
   if (o->limit_v < g_gains.voltage_limit_v) g_gains.voltage_limit_v = o->limit_v;
   else if (isfinite(o->limit_v) && o->limit_v > g_gains.voltage_limit_v) {
     fprintf(stderr, "beamctl: refusing to start: --limit %g V is above the table's limit %g V\n", o->limit_v,

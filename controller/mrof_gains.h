@@ -52,6 +52,23 @@ typedef enum mrof_structure {
   MROF_STRUCTURE_SISO = 1  /* one actuator, one sensor: requires m == 1 and p == 1 */
 } mrof_structure_t;
 
+#define MROF_CASE_NAME_MAX 64 /* verification case name buffer, including the NUL (longer: truncated) */
+
+/* What the generator's verification (gains.json "verification", SPEC.md section 8) says about
+ * the table: the spectral radius of the sampled closed loop on each truth plant. The loader only
+ * reads it; whether a table may run is the caller's policy (beamctl refuses one that is not
+ * present && verified && passed && deployable unless --allow-unverified). */
+typedef struct mrof_verification {
+  bool present;      /* the table has a "verification" object (tables of older generators do not) */
+  bool verified;     /* the generator ran the verification */
+  bool passed;       /* every case's radius <= max_radius */
+  bool deployable;   /* the generator's verdict for deployment */
+  double max_radius;   /* the limit the cases were held to; NAN when not given */
+  double worst_radius; /* the largest radius; INFINITY when written as null (not finite), NAN when not given */
+  char worst_case[MROF_CASE_NAME_MAX]; /* name of the case with the largest radius, "" if none */
+  int ncases;        /* entries of "cases" */
+} mrof_verification_t;
+
 /*
  * The gain table. Field names follow gains.json. The control law uses
  *   u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1)      for k >= 1,
@@ -101,6 +118,8 @@ typedef struct mrof_gains {
   int n_star;             /* reaching-phase length n* [periods], >= 1 (clamped per component) */
   bool rearm;             /* re-arm the reaching phase after a new large disturbance */
   double voltage_limit_v; /* |u_i| limit [V], > 0; INFINITY = no limit (JSON null) */
+
+  mrof_verification_t verification; /* the generator's verdict (read by the loader, not used by the law) */
 } mrof_gains_t;
 
 /*

@@ -164,6 +164,79 @@ static int check_dim(const ctx_t *c, int v, int max, const char *label, const ch
   return 0;
 }
 
+static int read_bool(const ctx_t *c, const json_t *obj, const char *key, const char *label, bool *out) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (!json_is_boolean(v)) return fail(c, "%s: expected true or false, got %s", label, type_name(v));
+  *out = json_is_true(v);
+  return 0;
+}
+
+/* A radius: a finite number >= 0, or null (the generator writes a non-finite radius as null:
+ * an unstable or undefined loop), stored as INFINITY. */
+static int read_radius(const ctx_t *c, const json_t *obj, const char *key, const char *label, double *out) {
+  const json_t *v = field(c, obj, key, label);
+  if (!v) return -1;
+  if (json_is_null(v)) {
+    *out = INFINITY;
+    return 0;
+  }
+  if (number(c, v, label, out) != 0) return -1;
+  if (*out < 0) return fail(c, "%s: a spectral radius must be >= 0, got %g", label, *out);
+  return 0;
+}
+
+/* "verification" (optional: tables of older generators have none; the caller decides what that
+ * means). When present: an object with the boolean "verified"; when verified, also the booleans
+ * "passed" and "deployable", the radii "max_radius" (> 0) and "worst_radius", the string
+ * "worst_case" and the array "cases" of objects with a string "name" and a "radius". A table
+ * that says passed or deployable while its worst radius exceeds the limit contradicts itself
+ * and is refused. Other members (check, command_delay_s, per-case plant, states, ...) are ignored. */
+static int read_verification(const ctx_t *c, const json_t *root, mrof_verification_t *ver) {
+  *ver = (mrof_verification_t){.max_radius = NAN, .worst_radius = NAN};
+  const json_t *v = json_object_get(root, "verification");
+  if (!v) return 0;
+  if (!json_is_object(v)) return fail(c, "verification: expected an object, got %s", type_name(v));
+  ver->present = true;
+  if (read_bool(c, v, "verified", "verification.verified", &ver->verified)) return -1;
+  if (!ver->verified) return 0;
+  if (read_bool(c, v, "passed", "verification.passed", &ver->passed) ||
+      read_bool(c, v, "deployable", "verification.deployable", &ver->deployable) ||
+      read_radius(c, v, "max_radius", "verification.max_radius", &ver->max_radius) ||
+      read_radius(c, v, "worst_radius", "verification.worst_radius", &ver->worst_radius))
+    return -1;
+  if (!(ver->max_radius > 0 && isfinite(ver->max_radius)))
+    return fail(c, "verification.max_radius: expected a finite limit > 0, got %g", ver->max_radius);
+  const json_t *w = field(c, v, "worst_case", "verification.worst_case");
+  if (!w) return -1;
+  if (!json_is_string(w)) return fail(c, "verification.worst_case: expected a string, got %s", type_name(w));
+  snprintf(ver->worst_case, sizeof ver->worst_case, "%s", json_string_value(w)); /* truncated to fit */
+  const json_t *cases = field(c, v, "cases", "verification.cases");
+  if (!cases) return -1;
+  if (!json_is_array(cases)) return fail(c, "verification.cases: expected an array, got %s", type_name(cases));
+  if (json_array_size(cases) > 10000)
+    return fail(c, "verification.cases: %zu entries, at most 10000", json_array_size(cases));
+  for (size_t i = 0; i < json_array_size(cases); ++i) {
+    const json_t *k = json_array_get(cases, i);
+    char label[64];
+    (void)snprintf(label, sizeof label, "verification.cases[%zu]", i);
+    if (!json_is_object(k)) return fail(c, "%s: expected an object, got %s", label, type_name(k));
+    char sub[80];
+    (void)snprintf(sub, sizeof sub, "%s.name", label);
+    const json_t *name = field(c, k, "name", sub);
+    if (!name) return -1;
+    if (!json_is_string(name)) return fail(c, "%s: expected a string, got %s", sub, type_name(name));
+    double r;
+    (void)snprintf(sub, sizeof sub, "%s.radius", label);
+    if (read_radius(c, k, "radius", sub, &r)) return -1;
+  }
+  ver->ncases = (int)json_array_size(cases);
+  if ((ver->passed || ver->deployable) && !(ver->worst_radius <= ver->max_radius))
+    return fail(c, "verification: %s is true, but worst_radius %g (case \"%s\") exceeds max_radius %g",
+                ver->passed ? "passed" : "deployable", ver->worst_radius, ver->worst_case, ver->max_radius);
+  return 0;
+}
+
 /* Fills t from root; t was zeroed by the caller. */
 static int parse(const ctx_t c_in, const json_t *root, const char *expected_model_sha256, mrof_gains_t *t) {
   const ctx_t c = c_in;
@@ -245,7 +318,7 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 
   char why[256];
   if (mrof_gains_check(t, why, sizeof why) != 0) return fail(&c, "%s", why);
-  return 0;
+  return read_verification(&c, root, &t->verification);
 }
 
 static int finish_load(const ctx_t *c, json_t *root, const json_error_t *jerr,

@@ -16,8 +16,15 @@
  *   or real) and finite, the integers ("observability_index", "n_star") are JSON integers,
  *   "rearm" is a boolean, "voltage_limit_v" is a number or null (null = no limit, stored as
  *   INFINITY); then everything mrof_gains_check verifies (n_star >= 1, delta >= 0,
- *   P Gamma_tau PGamma_inv == I to MROF_PGAMMA_TOL, ...). Fields not listed in mrof_gains_t
- *   (units, poles, notes) are ignored.
+ *   P Gamma_tau PGamma_inv == I to MROF_PGAMMA_TOL, ...); last the optional "verification" object
+ *   (into out->verification; absent: verification.present = false): "verified" a boolean and,
+ *   when true, "passed" / "deployable" booleans, "max_radius" a finite number > 0,
+ *   "worst_radius" a number >= 0 or null (stored as INFINITY), "worst_case" a string, "cases" an
+ *   array of objects with a string "name" and a "radius"; passed or deployable with
+ *   worst_radius > max_radius is refused as contradictory. The loader does not decide whether a
+ *   table that failed its verification (or has none) may run: that is the caller's policy
+ *   (beamctl: refused unless --allow-unverified). Fields not listed in mrof_gains_t (units,
+ *   poles, notes, the rest of "verification") are ignored.
  *
  * Messages are one line and start with the file (or buffer) name, then the field, then the
  * problem with expected vs got, e.g.

@@ -67,3 +67,10 @@ foreach(scenario IN ITEMS basic fault sample echo garbage)
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)
   set_tests_properties(controller.process.${scenario}.shm PROPERTIES TIMEOUT 120)
 endforeach()
+# The deployment policy: a table that failed its verification (the paper's design) or has none (an
+# older beamgen) is refused, naming the file, the worst case and its radius; --allow-unverified
+# runs it with a warning.
+add_test(NAME controller.process.unverified
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_unverified_test.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamgen>
+                 ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml)
+set_tests_properties(controller.process.unverified PROPERTIES TIMEOUT 120)

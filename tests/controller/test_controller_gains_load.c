@@ -377,6 +377,144 @@ static void test_rejects_hash(void **state) {
                 "config_sha256: expected 64 hex digits");
 }
 
+/* ---- the "verification" object (read, not judged: beamctl's policy decides) --------------- */
+
+/* The default table with "verification" replaced by v (NULL: removed). */
+static json_t *with_verification(json_t *v) {
+  json_t *j = json_deep_copy(base);
+  assert_non_null(j);
+  if (v) assert_int_equal(json_object_set_new(j, "verification", v), 0);
+  else json_object_del(j, "verification");
+  return j;
+}
+
+/* A verification object as beamgen writes it, with the given verdict and worst case. */
+static json_t *verification(int passed, const char *worst, json_t *worst_radius) {
+  json_t *cases = json_pack("[{s:s, s:s, s:i, s:f, s:f}, {s:s, s:s, s:i, s:f, s:O}]", "name", "design", "plant",
+                            "design model (3 modes)", "states", 10, "command_delay_s", 0.0, "radius", 0.708, "name",
+                            worst, "plant", "full order (20 DOF)", "states", 44, "command_delay_s", 0.0, "radius",
+                            worst_radius);
+  assert_non_null(cases);
+  json_t *v = json_pack("{s:b, s:b, s:b, s:f, s:o, s:s, s:s, s:[f,f], s:o}", "verified", 1, "passed", passed,
+                        "deployable", passed, "max_radius", 0.98, "worst_radius", worst_radius, "worst_case", worst,
+                        "check", "spectral radius", "command_delay_s", 0.0, 0.0, "cases", cases);
+  assert_non_null(v);
+  return v;
+}
+
+static mrof_verification_t load_verification(json_t *j) {
+  char *text = json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(17));
+  json_decref(j);
+  assert_non_null(text);
+  char err[512];
+  const int rc = mrof_gains_load_buffer(text, strlen(text), "gains.json", NULL, &out, err, sizeof err);
+  free(text);
+  if (rc != 0) fail_msg("refused: %s", err);
+  return out.verification;
+}
+
+static void test_reads_verification(void **state) {
+  (void)state;
+  /* What beamgen writes today: present and verified, whatever the verdict. */
+  const json_t *bv = json_object_get(base, "verification");
+  assert_non_null(bv);
+  char err[512];
+  assert_int_equal(mrof_gains_load_file(g_default_path, NULL, &out, err, sizeof err), 0);
+  assert_true(out.verification.present);
+  assert_true(out.verification.verified);
+  assert_int_equal(out.verification.passed, json_is_true(json_object_get(bv, "passed")));
+  assert_int_equal(out.verification.deployable, json_is_true(json_object_get(bv, "deployable")));
+  assert_string_equal(out.verification.worst_case, json_string_value(json_object_get(bv, "worst_case")));
+  ASSERT_NEAR(out.verification.max_radius, json_number_value(json_object_get(bv, "max_radius")), 0.0);
+  ASSERT_NEAR(out.verification.worst_radius, json_number_value(json_object_get(bv, "worst_radius")), 0.0);
+  assert_int_equal(out.verification.ncases, (int)json_array_size(json_object_get(bv, "cases")));
+  assert_true(out.verification.ncases >= 6); /* design, full, stiffness x2, finer mesh, damping */
+  assert_false(out.verification.passed); /* the paper's design fails on the full-order beam */
+  /* The shipped configuration's table passes: beamctl runs it without --allow-unverified. */
+  char path[4096];
+  snprintf(path, sizeof path, "%s/default/gains.json", g_dir);
+  assert_int_equal(mrof_gains_load_file(path, NULL, &other, err, sizeof err), 0);
+  assert_true(other.verification.present && other.verification.verified);
+  assert_true(other.verification.passed && other.verification.deployable);
+  assert_true(other.verification.worst_radius <= other.verification.max_radius);
+
+  /* A failed verification loads (beamctl refuses it unless --allow-unverified), with the facts
+     the refusal names: the worst case and its radius. */
+  mrof_verification_t v = load_verification(with_verification(verification(0, "beta_x0.5", json_real(6.02))));
+  assert_true(v.present && v.verified);
+  assert_false(v.passed);
+  assert_false(v.deployable);
+  assert_string_equal(v.worst_case, "beta_x0.5");
+  ASSERT_NEAR(v.worst_radius, 6.02, 0.0);
+  ASSERT_NEAR(v.max_radius, 0.98, 0.0);
+  assert_int_equal(v.ncases, 2);
+  /* A passing one. */
+  v = load_verification(with_verification(verification(1, "full", json_real(0.95))));
+  assert_true(v.present && v.verified && v.passed && v.deployable);
+  ASSERT_NEAR(v.worst_radius, 0.95, 0.0);
+  /* A radius written as null (beamgen's non-finite): infinite. */
+  v = load_verification(with_verification(verification(0, "full", json_null())));
+  assert_false(v.passed);
+  assert_true(isinf(v.worst_radius));
+  /* A table of an older beamgen: no verification object; loads, marked absent. */
+  v = load_verification(with_verification(NULL));
+  assert_false(v.present);
+  assert_false(v.verified || v.passed || v.deployable);
+  /* The generator says it did not verify. */
+  v = load_verification(with_verification(json_pack("{s:b}", "verified", 0)));
+  assert_true(v.present);
+  assert_false(v.verified || v.passed || v.deployable);
+  /* A worst-case name longer than the buffer is truncated, not refused. */
+  v = load_verification(with_verification(
+      verification(0, "a-case-name-of-more-than-sixty-four-characters-which-is-longer-than-the-buffer", json_real(2.0))));
+  assert_int_equal(strlen(v.worst_case), MROF_CASE_NAME_MAX - 1);
+}
+
+static void test_rejects_bad_verification(void **state) {
+  (void)state;
+  expect_reject(with_verification(json_true()), "verification: expected an object, got true");
+  expect_reject(with_verification(json_object()), "missing field \"verification.verified\"");
+  expect_reject(with_verification(json_pack("{s:s}", "verified", "yes")),
+                "verification.verified: expected true or false, got a string");
+  json_t *v = verification(0, "full", json_real(1.19));
+  json_object_del(v, "passed");
+  expect_reject(with_verification(v), "missing field \"verification.passed\"");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "deployable", json_integer(0));
+  expect_reject(with_verification(v), "verification.deployable: expected true or false, got an integer");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "max_radius", json_string("0.98"));
+  expect_reject(with_verification(v), "verification.max_radius: expected a number, got a string");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "max_radius", json_real(0.0));
+  expect_reject(with_verification(v), "verification.max_radius: expected a finite limit > 0, got 0");
+  expect_reject(with_verification(verification(0, "full", json_real(-0.5))),
+                "verification.worst_radius: a spectral radius must be >= 0, got -0.5");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "worst_case", json_null());
+  expect_reject(with_verification(v), "verification.worst_case: expected a string, got null");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "cases", json_object());
+  expect_reject(with_verification(v), "verification.cases: expected an array, got an object");
+  v = verification(0, "full", json_real(1.19));
+  json_object_del(json_array_get(json_object_get(v, "cases"), 1), "name");
+  expect_reject(with_verification(v), "missing field \"verification.cases[1].name\"");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(json_array_get(json_object_get(v, "cases"), 0), "radius", json_string("big"));
+  expect_reject(with_verification(v), "verification.cases[0].radius: expected a number, got a string");
+  v = verification(0, "full", json_real(1.19));
+  json_array_set_new(json_object_get(v, "cases"), 0, json_integer(3));
+  expect_reject(with_verification(v), "verification.cases[0]: expected an object, got an integer");
+  /* Passed (or deployable) with the worst radius above the limit: a contradiction, refused. */
+  expect_reject(with_verification(verification(1, "mesh_x4", json_real(1.58))),
+                "verification: passed is true, but worst_radius 1.58 (case \"mesh_x4\") exceeds max_radius 0.98");
+  expect_reject(with_verification(verification(1, "mesh_x4", json_null())),
+                "verification: passed is true, but worst_radius inf");
+  v = verification(0, "full", json_real(1.19));
+  json_object_set_new(v, "deployable", json_true());
+  expect_reject(with_verification(v), "verification: deployable is true, but worst_radius 1.19");
+}
+
 static void test_error_buffer_handling(void **state) {
   (void)state;
   /* A short buffer is truncated and terminated; no buffer at all still refuses. */
@@ -413,6 +551,8 @@ int main(int argc, char **argv) {
       cmocka_unit_test(test_rejects_bad_values),
       cmocka_unit_test(test_rejects_hash),
       cmocka_unit_test(test_error_buffer_handling),
+      cmocka_unit_test(test_reads_verification),
+      cmocka_unit_test(test_rejects_bad_verification),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
