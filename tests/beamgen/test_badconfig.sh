@@ -48,14 +48,14 @@ case_ patch-reversed     1 's/^to_m = 0.08$/to_m = 0.02/'      'actuators[0].to_
 case_ patch-empty        1 's/^to_m = 0.08$/to_m = 0.0400000001/' 'actuators[0].to_m|covers no element'
 case_ patch-overlap      1 's/^from_m = 0.16 /from_m = 0.04 /; s/^to_m = 0.20$/to_m = 0.08/' "actuators[1].from_m|overlaps patch 'A1'"
 case_ siso-unknown-patch 1 's/^siso_sensor = "S1"/siso_sensor = "S9"/' 'control.siso_sensor|"S9"|names no patch'
-case_ N-below-nu         1 's/^samples_per_period = 10 /samples_per_period = 5 /; s/^structure = "mimo"/structure = "siso"/' 'sampling.samples_per_period = 5|observability index nu = 6'
-case_ singular-PGamma    1 's/^modes = 3 /modes = 1 /'          'model.modes = 1|P^T Gamma_tau is singular'
+case_ N-below-nu         1 's/^samples_per_period = 16 /samples_per_period = 5 /; s/^tau_s = 0.00296 /tau_s = 0.000925 /' 'sampling.samples_per_period = 5|observability index nu = 6'
+case_ singular-PGamma    1 's/^modes = 6 /modes = 1 /'          'model.modes = 1|P^T Gamma_tau is singular'
 case_ no-piezo-effect    1 's/^d15_m_per_v = 1.34e-9/d15_m_per_v = 0.0/' 'materials.piezo.d15_m_per_v = 0|not observable'
 case_ zero-voltage-limit 1 's/^voltage_limit_v = 200.0/voltage_limit_v = 0.0/' 'control.voltage_limit_v|0.0|> 0'
 case_ pole-outside       1 's/^poles = \[\]/poles = [[1.2, 0.0], [0.5, 0.1]]/' 'surface.poles|not inside the unit circle'
-case_ pole-count         1 's/^poles = \[\]/poles = [[0.5, 0.1]]/' 'surface.poles|gives 2 poles|n - m = 4'
+case_ pole-count         1 's/^poles = \[\]/poles = [[0.5, 0.1]]/; s/^method = "lqr" /method = "poles" /' 'surface.poles|gives 2 poles|n - m = 10'
 case_ bounds-reversed    1 's/^r_max_n = 10.0/r_max_n = -20.0/' 'disturbance.r_max_n|-20.0|>= r_min_n'
-case_ too-many-modes     1 's/^modes = 3 /modes = 21 /'         'model.modes|21|20 DOF'
+case_ too-many-modes     1 's/^modes = 6 /modes = 21 /'         'model.modes|21|20 DOF'
 case_ malformed-toml     1 's/^length_m = 0.4/length_m = = 0.4/' 'line'
 case_ set-unknown-key    1 -                                    '--set beam.colour|unknown key' --set beam.colour=red
 case_ set-bad-value      1 -                                    'beam.elements|-3' --set beam.elements=-3

@@ -15,7 +15,7 @@ rm -f "$corpus"/*/ok-* "$corpus"/*/bad-*
 "$build/tests/fuzz/fuzz_gen_seeds" "$corpus"
 
 # A small beam (4 elements, one actuator, one sensor, 1 or 2 modes) keeps the files small.
-python3 - "$here/../../tools/config/beam.toml" "$tmp/small.toml" <<'PY'
+/usr/bin/python3 - "$here/../../tools/config/beam.toml" "$tmp/small.toml" <<'PY'
 import re, sys
 s = open(sys.argv[1]).read()
 s = s.replace('elements = 10 ', 'elements = 4 ')
@@ -23,15 +23,16 @@ s = re.sub(r'\[\[actuators\]\]\nname = "A1"\n.*?\n\n\[\[actuators\]\]\nname = "A
            '[[actuators]]\nname = "A1"\nfrom_m = 0.0\nto_m = 0.1\n', s, flags=re.S)
 s = re.sub(r'\[\[sensors\]\]\nname = "S1"\n.*?\n\n\[\[sensors\]\]\nname = "S2"\n.*?\nto_m = 0.40\n',
            '[[sensors]]\nname = "S1"\nfrom_m = 0.3\nto_m = 0.4\n', s, flags=re.S)
-s = s.replace('modes = 3 ', 'modes = 1 ').replace('samples_per_period = 10 ', 'samples_per_period = 2 ')
+s = s.replace('modes = 6 ', 'modes = 1 ').replace('samples_per_period = 16 ', 'samples_per_period = 2 ')
 open(sys.argv[2], 'w').write(s)
 PY
-"$beamgen" -q -c "$tmp/small.toml" -o "$tmp/m1"
+# Seeds, not deployments: written whether or not the small beam's tables pass verification.
+"$beamgen" -q -c "$tmp/small.toml" -o "$tmp/m1" --allow-unverified
 "$beamgen" -q -c "$tmp/small.toml" -o "$tmp/m2" --set model.modes=2 --set sampling.samples_per_period=4 \
-  --set control.voltage_limit_v=inf
-"$beamgen" -q -c "$tmp/small.toml" -o "$tmp/nofull" --set model.full_matrices_max_dof=0
+  --set control.voltage_limit_v=inf --allow-unverified
+"$beamgen" -q -c "$tmp/small.toml" -o "$tmp/nofull" --set model.full_matrices_max_dof=0 --allow-unverified
 
-python3 - "$tmp" "$corpus" "$here/../../tools/config/beam.toml" <<'PY'
+/usr/bin/python3 - "$tmp" "$corpus" "$here/../../tools/config/beam.toml" <<'PY'
 import copy, json, os, sys
 tmp, corpus, default_toml = sys.argv[1:4]
 
