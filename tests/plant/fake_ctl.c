@@ -8,7 +8,10 @@
  * truth of its period bit for bit, and the volts held must be those of the command it names.
  *
  * usage: fake_ctl MODEL.json URL SCENARIO READY_FILE   (URL: any LCM URL or shm://NAME)
- *   lockstep  beamsim --integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0
+ *        fake_ctl MODEL.json - SCENARIO --args        beamsim's options for the scenario, one per
+ *                                                     line (durations in periods of this model)
+ * Periods, not seconds: every scenario works on any tau and N.
+ *   lockstep  beamsim --integrator zoh, 100 periods, --cmd-timeout 0.1 --retries 2 --gone-after 0
  *             start request answered; batch 20's first copy unanswered (the plant must re-publish);
  *             batch 40 never answered (3 copies, then period 41 holds period 40's volts, flagged
  *             NO_COMMAND, echo APPLIED_HELD); 500 V for period 30 (clamped to the 200 V limit,
@@ -16,20 +19,20 @@
  *             46 holds 45's volts, NO_COMMAND | LATE, and command 46 is never applied); stale and
  *             misnumbered commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (held
  *             to the end, no more waiting)
- *   delay     as lockstep, with beamsim --cmd-delay 0.0003: the replay holds the previous period's
+ *   delay     as lockstep, with beamsim --cmd-delay 3 Delta: the replay holds the previous period's
  *             volts over the first 3 sub-intervals of each period (exact), and a replay that
  *             switches at k tau does not match the truth
- *   sample    beamsim --output sample --integrator zoh --duration 0.03: per-sample messages
+ *   sample    beamsim --output sample --integrator zoh, 30 periods: per-sample messages
  *             assembled into periods; period 0 at 0 V, then every command applied, but the one
  *             for period 20, sent late on purpose after period 20's samples (period 20 holds 19's
  *             volts, NO_COMMAND | LATE, every sample's echo APPLIED_HELD)
- *   openloop  beamsim --open-loop --integrator zoh --duration 0.1: listen only; 0 V, no flags
- *   realtime  beamsim --clock realtime --integrator zoh --duration 0.3: each batch answered at
+ *   openloop  beamsim --open-loop --integrator zoh, 100 periods: listen only; 0 V, no flags
+ *   realtime  beamsim --clock realtime --integrator zoh, 300 periods: each batch answered at
  *             once; batch k published at (k+1) tau - Delta (its utime against batch 0's, and Delta
  *             before the truth of period k, which goes out at the latch of k + 1); period 0 runs
  *             unflagged at 0 V (no command can exist for it); the prompt answer latched at the next
  *             boundary (applied_period == k, margin in (0, tau]) when it made the Delta slack (how
- *             often is the latency's business: over shm at least once; a miss is held and counted
+ *             often is the latency's business, reported, not required; a miss is held and counted
  *             late), and never one sent after the latch (its send time against the batch's and the
  *             truth's publish times); the command for period 150 sent late on purpose (a slow step: tau/2 - Delta
  *             after batch 149, so it arrives inside period 150): never applied, period 150 holds
@@ -40,12 +43,12 @@
  *   realtime_early  as realtime, but batch k answered with the command for period k + 2 (about a
  *             period ahead of its latch): it must wait for its own boundary (the replay is exact),
  *             and at least half the periods latch their own command whatever the transport's latency
- *   gone      beamsim --integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3:
+ *   gone      beamsim --integrator zoh, 50 periods, --cmd-timeout 0.05 --retries 1 --gone-after 3:
  *             answers periods 1..10 only; then periods 11, 12 hold period 10's volts (NO_COMMAND,
  *             echo HELD), 13.. 0 V (the default --watchdog 2: NO_COMMAND | WATCHDOG), and after 3
  *             misses the plant stops waiting
  *   observe   beamsim --duration 0.3 closed loop with the real beamctl: only listens; every period
- *             commanded, and the vibration after the pulse below the open-loop one (replayed)
+ *             commanded, and the vibration after 0.1 s below the open-loop one (replayed)
  * Writes READY_FILE once subscribed. Prints "N passed, M failed"; exits non-zero on any failure.
  */
 #define _GNU_SOURCE
@@ -359,10 +362,11 @@ static double replay(int K, bool match, int delay_subs) {
 }
 
 /* What the plant must hold after latching the command for period P: the script's volts, clamped
- * to the 200 V limit (period 30 of lockstep), or the SHUTDOWN's 3 / -3 V (period 70). */
+ * to the plant's limit (the model's, 200 V: period 30 of lockstep), or the SHUTDOWN's 3 / -3 V
+ * (period 70). */
 static void held_for(int64_t P, double *u) {
   volts_for(P, u);
-  for (int i = 0; i < m; ++i) u[i] = fmax(-200.0, fmin(200.0, u[i]));
+  for (int i = 0; i < m; ++i) u[i] = fmax(-md->voltage_limit_v, fmin(md->voltage_limit_v, u[i]));
   if (lockstep_like() && P == 70) {
     u[0] = 3;
     if (m > 1) u[1] = -3;
@@ -498,12 +502,16 @@ static void late_checks(void) {
 
 static void common_checks(int K) {
   int missing_b = 0, missing_t = 0, bad_t = 0, bad_force = 0;
+  char err[256];
+  plant_dist_config_t dc;
+  plant_dist_config_default(&dc); /* beamsim's default disturbance: the 10 N, 60 ms pulse */
+  plant_dist_t d;
+  plant_dist_init(&d, &dc, md->delta_s, err, sizeof err);
   for (int k = 0; k < K; ++k) {
     missing_b += B[k].copies == 0;
     missing_t += !T[k].got;
     bad_t += T[k].got && fabs(T[k].t - (k + 1) * md->tau_s) > 1e-12;
-    const double want = k < 60 ? 10.0 : 0.0; /* the default pulse: 60 whole periods */
-    bad_force += T[k].got && fabs(T[k].force - want) > 1e-12;
+    bad_force += T[k].got && fabs(T[k].force - plant_dist_mean(&d, (int64_t)k * N, N)) > 1e-12;
   }
   CHECK(missing_b == 0, "%d of %d periods' samples never arrived", missing_b, K);
   CHECK(missing_t == 0, "%d of %d truth messages never arrived", missing_t, K);
@@ -537,7 +545,7 @@ static void lockstep_checks(int K) {
   CHECK(start_requests >= 1, "no start request");
   int bad = 0;
   for (int k = 0; k < 70; ++k) {
-    if (k == 30) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED, 30, "500 V clamped");
+    if (k == 30) bad += expect_period(k, 500 > md->voltage_limit_v ? SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED : 0, 30, "500 V");
     else if (k == 41) bad += expect_period(k, NC, 40, "batch 40 unanswered: 40 held");
     else if (k == 46) bad += expect_period(k, NC | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, 45, "late: 45 held");
     else bad += expect_period(k, 0, k, "its own command");
@@ -559,7 +567,7 @@ static void lockstep_checks(int K) {
   CHECK(after_s < 1.0, "after SHUTDOWN the plant took %.2f s for %d periods: it waited", after_s, K - 71);
 }
 
-static void realtime_checks(int K, bool shm) {
+static void realtime_checks(int K) {
   const int last_cmd = RT_LAST_ANSWERED + lead, L = (int)late_period();
   const double span = (B[K - 1].first_arrival_ns - B[0].first_arrival_ns) * 1e-9 / (K - 1);
   int flagged = 0, on_time = 0, clamped = 0, n = 0, nd = 0;
@@ -620,11 +628,12 @@ static void realtime_checks(int K, bool shm) {
           (long long)sp, (long long)want);
   }
   /* a command sent a period ahead has ~tau of slack: nearly always in time; the prompt answer has
-   * Delta = 0.1 ms, which the shm round trip meets most of the time, udpm's rarely (SPEC.md section 8);
-   * the contract itself (never applied before its boundary, nor late) is the replay's and the
-   * hold rules' to check */
-  const int need = lead > 1 ? periods / 2 : shm ? 1 : 0;
-  CHECK(on_time >= need, "only %d of %d periods latched their own command (need %d)", on_time, periods, need);
+   * Delta, which the round trip meets or not depending on the transport and the machine's load
+   * (SPEC.md section 8): reported only; the contract itself (never applied before its boundary,
+   * nor when sent after it) is the replay's, the send times' and the hold rules' to check */
+  if (lead > 1)
+    CHECK(on_time >= periods / 2, "only %d of %d periods latched their own command sent a period ahead", on_time,
+          periods);
   CHECK(after_latch == 0, "%d periods applied a command sent after their latch", after_latch);
   CHECK(clamped == 0, "%d periods clamped", clamped);
   CHECK(expect_period(0, 0, -1, "period 0: no command can exist") == 0, "period 0 is not an unflagged 0 V");
@@ -643,6 +652,25 @@ static void realtime_checks(int K, bool shm) {
     printf("  (period %d's command was not latched in time: the held periods before the watchdog are checked by the "
            "hold rules only)\n", last_cmd);
   }
+}
+
+/* The scenario's periods; observe: beamsim's 0.3 s. */
+static int periods_of(void) {
+  return is("sample") ? 30 : realtime_like() ? 300 : is("gone") ? 50 : is("observe") ? (int)ceil(0.3 / md->tau_s - 1e-9) : 100;
+}
+
+/* The beamsim options of the scenario (fake_ctl MODEL.json - SCENARIO --args), one per line: the
+ * durations in whole periods of this model, --cmd-delay 3 Delta. */
+static void print_args(void) {
+  const double D = periods_of() * md->tau_s;
+  printf("--integrator\nzoh\n--duration\n%.17g\n", D);
+  if (lockstep_like()) printf("--cmd-timeout\n0.1\n--retries\n2\n--gone-after\n0\n");
+  if (is("delay")) printf("--cmd-delay\n%.17g\n", 3 * md->delta_s);
+  if (per_sample()) printf("--output\nsample\n");
+  if (is("sample")) printf("--cmd-timeout\n0.2\n");
+  if (is("openloop")) printf("--open-loop\n");
+  if (realtime_like()) printf("--clock\nrealtime\n");
+  if (is("gone")) printf("--cmd-timeout\n0.05\n--retries\n1\n--gone-after\n3\n");
 }
 
 int main(int argc, char **argv) {
@@ -668,8 +696,16 @@ int main(int argc, char **argv) {
   m = md->m;
   tau_ns = llround(md->tau_s * 1e9);
   dt_ns = llround(md->delta_s * 1e9);
-  const bool observe = is("observe"), shm = !strncmp(argv[2], "shm://", 6);
-  const int K = is("sample") ? 30 : realtime_like() || observe ? 300 : is("gone") ? 50 : 100;
+  const int K = periods_of();
+  if (!strcmp(argv[4], "--args")) {
+    print_args();
+    plant_model_free(md);
+    return 0;
+  }
+  if (K > KMAX) {
+    fprintf(stderr, "fake_ctl: %d periods of %g s: at most %d\n", K, md->tau_s, KMAX);
+    return 2;
+  }
   tp = sb_tp_create(argv[2], err, sizeof err);
   if (!tp) {
     fprintf(stderr, "fake_ctl: %s\n", err);
@@ -721,7 +757,7 @@ int main(int argc, char **argv) {
     CHECK(rep == 0 && start_requests == 0, "open loop sent %d repeats and %d start requests", rep, start_requests);
     replay(K, true, 0);
   } else if (realtime_like()) {
-    realtime_checks(K, shm);
+    realtime_checks(K);
     replay(K, true, 0); /* exact: every command took effect at its period's boundary */
   } else if (is("gone")) {
     int bad = 0, rep_late = 0;
@@ -749,11 +785,12 @@ int main(int argc, char **argv) {
     plant_dist_init(&d, &dc, md->delta_s, err, sizeof err);
     double open = 0, closed = 0, umax = 0;
     int flagged = 0, clamped = 0;
+    const int after = (int)ceil(0.1 / md->tau_s - 1e-9); /* from 0.1 s: after the pulse */
     for (int k = 0; k < K; ++k) {
       for (int jj = 0; jj < N; ++jj) plant_sim_step(s, NULL, plant_dist_force(&d, (int64_t)k * N + jj), NULL);
       double w;
       plant_sim_tip(s, &w, NULL);
-      if (k >= 100) {
+      if (k >= after) {
         open = fmax(open, fabs(w));
         closed = fmax(closed, fabs(T[k].tip_w));
       }

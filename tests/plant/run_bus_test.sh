@@ -23,26 +23,18 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
+# the scenario's beamsim options come from fake_ctl (durations in periods of this model);
 # report: extended regular expressions the final report of beamsim must match
 case $SCEN in
-  lockstep) args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0)
-            report=("no-command periods 2," "late 1,") ;;
-  delay)    args=(--integrator zoh --duration 0.1 --cmd-timeout 0.1 --retries 2 --gone-after 0 --cmd-delay 0.0003)
-            report=("no-command periods 2," "late 1,") ;;
-  sample)   args=(--integrator zoh --duration 0.03 --output sample --cmd-timeout 0.2)
-            report=("no-command periods 1," "late 1,") ;;
-  openloop) args=(--integrator zoh --duration 0.1 --open-loop)
-            report=("no-command periods 0," "late 0,") ;;
-  realtime) args=(--integrator zoh --duration 0.3 --clock realtime)
-            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
-  realtime_early) args=(--integrator zoh --duration 0.3 --clock realtime)
-            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
-  realtime_sample) args=(--integrator zoh --duration 0.3 --clock realtime --output sample)
-            report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
-  gone)     args=(--integrator zoh --duration 0.05 --cmd-timeout 0.05 --retries 1 --gone-after 3)
-            report=("no-command periods 39," "late 0,") ;;
+  lockstep|delay) report=("no-command periods 2," "late 1,") ;;
+  sample)   report=("no-command periods 1," "late 1,") ;;
+  openloop) report=("no-command periods 0," "late 0,") ;;
+  realtime|realtime_early|realtime_sample) report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
+  gone)     report=("no-command periods 39," "late 0,") ;;
   *) echo "unknown scenario $SCEN"; exit 2 ;;
 esac
+mapfile -t args < <("$FAKE" "$MODEL" - "$SCEN" --args) || true
+[ "${#args[@]}" -gt 0 ] || { echo "FAIL: fake_ctl $SCEN --args gave no options"; exit 1; }
 # the receiver asks for a 4 MiB socket buffer (udpm): descheduled on a busy machine, it loses nothing
 furl=$url; [ "$TRANSPORT" = shm ] || furl="$url&recv_buf_size=4194304"
 timeout 60 "$FAKE" "$MODEL" "$furl" "$SCEN" "$work/ready" > "$work/fake.out" 2>&1 &
