@@ -4,19 +4,30 @@
 #   model_undamped  Rayleigh alpha = beta = 0 (energy conservation)
 #   model_nofull    full matrices not written (only the reduced model is available)
 #   model_sparse    sparse eigensolver: full matrices but no full.zoh
-#   model_siso      SISO structure (m = p = 1)
+#   model_siso      SISO structure (m = p = 1), from the paper's configuration
+# model_undamped, model_siso and paper/ are written with --allow-unverified: they test the
+# simulator and the loader, not a deployment (no design keeps the undamped full-order beam's loop below the radius limit, and
+# one sensor does not observe the shipped beam's 6 modes: tools/config/beam-paper.toml, as in
+# tests/controller).
 set(PLANT_MODELS ${CMAKE_CURRENT_BINARY_DIR})
 add_test(NAME plant.model COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/model -q)
 add_test(NAME plant.model_undamped COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/model_undamped -q
-         --set damping.rayleigh_alpha=0 --set damping.rayleigh_beta=0)
+         --set damping.rayleigh_alpha=0 --set damping.rayleigh_beta=0 --allow-unverified)
 add_test(NAME plant.model_nofull COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/model_nofull -q
          --set model.full_matrices_max_dof=10)
 add_test(NAME plant.model_sparse COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/model_sparse -q
          --set model.eigensolver=sparse)
 add_test(NAME plant.model_siso COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/model_siso -q
-         --set control.structure=siso)
+         --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --set control.structure=siso --allow-unverified)
+# the loader's refusals are written against the paper's model (3 modes, tau 1 ms, N 10), with and
+# without full matrices, in paper/
+add_test(NAME plant.model_paper COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/paper/model -q
+         --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --allow-unverified)
+add_test(NAME plant.model_paper_nofull COMMAND $<TARGET_FILE:beamgen> --out ${PLANT_MODELS}/paper/model_nofull -q
+         --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --allow-unverified
+         --set model.full_matrices_max_dof=10)
 set_tests_properties(plant.model plant.model_undamped plant.model_nofull plant.model_sparse plant.model_siso
-                     PROPERTIES FIXTURES_SETUP plant_model)
+                     plant.model_paper plant.model_paper_nofull PROPERTIES FIXTURES_SETUP plant_model)
 
 function(plant_test name)
   add_executable(test_plant_${name} test_plant_${name}.c)
@@ -29,7 +40,7 @@ plant_test(sim ${PLANT_MODELS})
 set_tests_properties(plant.sim PROPERTIES FIXTURES_REQUIRED plant_model TIMEOUT 300)
 
 # Every refusal of the model loader (corrupted copies of a generated model.json).
-plant_test(model_load ${PLANT_MODELS})
+plant_test(model_load ${PLANT_MODELS}/paper)
 set_tests_properties(plant.model_load PROPERTIES FIXTURES_REQUIRED plant_model)
 
 # Disturbances, random numbers, sensor noise, ADC, voltage clamp (no model needed).

@@ -9,6 +9,10 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 # every run gets a private LCM port and a short start timeout, in case one reaches the bus
 SAFE=(--url "udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0" --start-timeout 1)
+# the model's sampling, for the messages and counts that depend on it
+read -r TAU DELTA N NYQ < <(python3 -c 'import json, sys
+s = json.load(open(sys.argv[1]))["sampling"]
+print("%g %g %d %g" % (s["tau_s"], s["delta_s"], s["N"], 1 / (2 * s["delta_s"])))' "$M")
 pass=0 fail=0
 
 # expect RC "substring of stderr" args...
@@ -70,15 +74,16 @@ expect 1 "expected tcpq://HOST:PORT" -f "$M" --url "tcpq://localhost"
 expect 1 "URL contains a space or control character" -f "$M" --url "udpm://239.255.76.67:7667?ttl=0 "
 expect 1 "shm:// names use only" -f "$M" --url "shm://../etc"
 expect 1 "--url: http://example: expected udpm://, tcpq://, memq://, file:// (LCM) or shm://NAME" -f "$M" --url http://example
-expect 1 "--dist-bandwidth 6000: expected 0 < bandwidth <= 5000 Hz" -f "$M" --disturbance noise --dist-bandwidth 6000 --csv -
+expect 1 "--dist-bandwidth 60000: expected 0 < bandwidth <= $NYQ Hz" -f "$M" --disturbance noise --dist-bandwidth 60000 --csv -
 expect 1 "--dist-frequency 0" -f "$M" --disturbance sine --dist-frequency 0 --csv -
 expect 1 "shorter than half a sub-interval" -f "$M" --dist-duration 0.00001 --csv -
 expect 1 "--watchdog 0: expected >= 1 periods" -f "$M" --watchdog 0
 expect 2 "--cmd-delay 1ms: not a number" -f "$M" --cmd-delay 1ms
 expect 1 "--cmd-delay -0.0001: expected 0 <= S < tau" -f "$M" --cmd-delay -0.0001
 # --cmd-delay against the model's tau and Delta (known once the model is loaded)
-expect 1 "--cmd-delay 0.00015: expected a whole number of sub-intervals Delta = 0.0001 s below tau = 0.001 s (0, 0.0001, ..., 0.0009)" -f "$M" --cmd-delay 0.00015 --csv -
-expect 1 "--cmd-delay 0.001: expected a whole number of sub-intervals Delta = 0.0001 s below tau = 0.001 s" -f "$M" --cmd-delay 0.001 --csv -
+half=$(python3 -c "print('%g' % (1.5 * $DELTA))") last=$(python3 -c "print('%g' % (($N - 1) * $DELTA))")
+expect 1 "--cmd-delay $half: expected a whole number of sub-intervals Delta = $DELTA s below tau = $TAU s (0, $DELTA, ..., $last)" -f "$M" --cmd-delay "$half" --csv -
+expect 1 "--cmd-delay $TAU: expected a whole number of sub-intervals Delta = $DELTA s below tau = $TAU s" -f "$M" --cmd-delay "$TAU" --csv -
 
 # 1: bad model files
 expect 1 "refusing to start: $work/none.json: " -f "$work/none.json"
@@ -95,10 +100,12 @@ expect 1 "has no full.zoh" -f "$DIR/model_sparse/model.json" --model full --inte
 expect 0 "offline open loop" -f "$M" --csv "$work/a.csv" --duration 0.05 --csv-every 10
 rows=$(grep -vc '^#' "$work/a.csv")
 header=$(grep -v '^#' "$work/a.csv" | head -1)
-if [ "$rows" -eq 51 ] && [ "$header" = "t_s,tip_w_m,tip_v_m_per_s,force_n,y_S1_v,y_S2_v" ] && head -1 "$work/a.csv" | grep -q '^# beamsim: .*model_sha256'; then
-  echo "  ok  CSV: banner, header and 50 rows (0.05 s every 1 ms)"; pass=$((pass + 1))
+# 0.05 s rounded up to whole periods, one row every 10 sub-intervals, and the header
+want=$(python3 -c "import math; print(1 + -(-math.ceil(0.05 / $TAU - 1e-9) * $N // 10))")
+if [ "$rows" -eq "$want" ] && [ "$header" = "t_s,tip_w_m,tip_v_m_per_s,force_n,y_S1_v,y_S2_v" ] && head -1 "$work/a.csv" | grep -q '^# beamsim: .*model_sha256'; then
+  echo "  ok  CSV: banner, header and $((want - 1)) rows (0.05 s in whole periods, every 10 Delta)"; pass=$((pass + 1))
 else
-  echo "FAIL: CSV has $rows lines after the banner, header \"$header\""; fail=$((fail + 1))
+  echo "FAIL: CSV has $rows lines after the banner (expected $want), header \"$header\""; fail=$((fail + 1))
 fi
 # the same run on stdout, quiet: byte-identical
 "$SIM" -f "$M" --csv - --duration 0.05 --csv-every 10 -q > "$work/b.csv" 2>"$work/err"

@@ -458,7 +458,9 @@ static void test_refusals(void **st) {
   assert_int_equal(plant_sim_step(s, NULL, INFINITY, NULL), -1);
   double x[3] = {0};
   assert_int_equal(plant_sim_reset(s, x, 3), -1);
-  assert_non_null(strstr(plant_sim_error(s), "expected 6"));
+  char want[32];
+  snprintf(want, sizeof want, "expected %d", 2 * g_def->r);
+  assert_non_null(strstr(plant_sim_error(s), want));
   plant_sim_destroy(s);
 }
 

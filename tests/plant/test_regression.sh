@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Stored-answer regression of the default open-loop run: tip displacement, tip velocity, force
-# and sensor volts every 1 ms over 0.2 s of the shipped model (answers/default_open_loop.csv),
+# and sensor volts every 10 sub-intervals over 0.2 s (whole periods) of the shipped model
+# (answers/default_open_loop.csv),
 # checked with CVODE (the default integrator that made the answer) and with the exact ZOH.
 # Tolerance: every column within REL_TOL = 1e-6 of that column's peak.
 #
