@@ -3,7 +3,7 @@
  * request, a sensor batch, a sensor sample, two truths, a controller status, a command), each
  * field a distinct, exactly printable value, converted by the beamlog binary; every CSV must be
  * exactly the expected text: the columns in their order, the sensor echo (applied_period,
- * applied_flags, applied_u*) on every sample row, the truth's applied_period and cmd_margin_ns,
+ * applied_flags, applied_u*) on every sample row, the truth's applied_period, cmd_margin_ns and state,
  * the status's slack_ns, late and echo_mismatch.
  * usage: test_beamlog BEAMLOG
  */
@@ -118,9 +118,9 @@ static void test_columns(void **state) {
                       "log_utime,sample,t_s,y0,y1,applied_period,applied_flags,applied_u0,applied_u1\n"
                       "3000,11,0.005100000,0.5,-0.5,-1,2,0,0\n");
   assert_string_equal(slurp("BEAM_TRUTH.csv"),
-                      "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags,u0,u1,applied_period,cmd_margin_ns\n"
-                      "4000,5,0.006000000,0.25,-0.5,10,17,200,-0.125,4,0\n"
-                      "5000,6,0.007000000,0.25,-0.5,10,0,7.5,-8,6,73125\n");
+                      "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags,u0,u1,applied_period,cmd_margin_ns,x0,x1\n"
+                      "4000,5,0.006000000,0.25,-0.5,10,17,200,-0.125,4,0,1,2\n"
+                      "5000,6,0.007000000,0.25,-0.5,10,0,7.5,-8,6,73125,1,2\n");
   assert_string_equal(slurp("BEAM_CTRL_STATUS.csv"),
                       "log_utime,period,state,flags,S0,S1,Sd0,Sd1,band0,band1,demanded0,demanded1,periods,rejected,"
                       "missed,saturated,faults,dropped_samples,duplicate_samples,lost_messages,wake_latency_ns,"

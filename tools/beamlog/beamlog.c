@@ -9,7 +9,7 @@
  * answers, flags, u0..); controller status (log_utime, period, state, flags, S, Sd, band,
  * demanded, counters, wake_latency_ns, compute_ns, slack_ns, late, echo_mismatch); plant truth
  * (log_utime, period, t_s, tip_w_m, tip_v_m_s, force_n, flags, u0.., applied_period,
- * cmd_margin_ns).
+ * cmd_margin_ns, x0..: the plant's state at the period's end).
  *
  * usage: beamlog LOGFILE --out DIR
  * Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage are
@@ -91,6 +91,7 @@ typedef struct chan {
   int64_t messages, undecodable, gaps, repeats;
   int64_t last_period;
   int have_period;
+  int nstates; /* truth: the state columns of the header */
 } chan_t;
 static chan_t chans[MAX_CH];
 static int nchans;
@@ -298,13 +299,22 @@ static void handle(const lcm_eventlog_event_t *ev) {
         c->csv = open_csv(c);
         fprintf(c->csv, "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags");
         cols(c->csv, "u", m.m);
-        fprintf(c->csv, ",applied_period,cmd_margin_ns\n");
+        fprintf(c->csv, ",applied_period,cmd_margin_ns");
+        cols(c->csv, "x", m.nstates);
+        fputc('\n', c->csv);
+        c->nstates = m.nstates;
       }
       track_period(c, m.period);
       fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%.9f,%.17g,%.17g,%.17g,%d", ts, m.period, m.t, m.tip_w, m.tip_v, m.force,
               m.flags);
       vals(c->csv, m.applied_volts, m.m);
-      fprintf(c->csv, ",%" PRId64 ",%d\n", m.applied_period, m.cmd_margin_ns);
+      fprintf(c->csv, ",%" PRId64 ",%d", m.applied_period, m.cmd_margin_ns);
+      /* the plant's state at the period's end, as many columns as the header has (a message with
+       * another count is a different plant: its extra values dropped, missing ones empty) */
+      for (int i = 0; i < c->nstates; ++i)
+        if (i < m.nstates) fprintf(c->csv, ",%.17g", m.state[i]);
+        else fputc(',', c->csv);
+      fputc('\n', c->csv);
       smartbeam_plant_truth_t_decode_cleanup(&m);
       break;
     }
