@@ -111,7 +111,7 @@ v() { echo "$work/v.$1"; }  # the file of per-run values of a quantity
 log "gain tables and models: default, 10-mode 4-actuator (tools/config/beam-10mode-4act.toml), 10 kHz"
 "$GEN" -q --out "$work/g-default"
 "$GEN" -q --config tools/config/beam-10mode-4act.toml --allow-unverified --out "$work/g-10mode"  # a size benchmark: not a deployable design
-"$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001
+"$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001 --allow-unverified  # a 10 kHz timing table, not a design
 dims() { "$STEP" --machine "$1" 100 | awk '{for (i=1;i<=NF;i++) {split($i,a,"="); d[a[1]]=a[2]}}
                                           END {printf "n %s, m %s, p %s, N %s", d["n"], d["m"], d["p"], d["N"]}'; }
 dims_default=$(dims "$work/g-default/gains.json") dims_10mode=$(dims "$work/g-10mode/gains.json")
@@ -251,7 +251,7 @@ for r in $(seq "$R"); do
   for per in 1000 100; do
     g=$work/g-default; [ "$per" = 100 ] && g=$work/g-10k
     n=$((lat_secs * 1000000 / per))
-    T "$work/rt.kb" timeout -s INT $((lat_secs + 30)) "$CTL" --gains "$g/gains.json" --clock realtime --periods "$n" --latency-report \
+    T "$work/rt.kb" timeout -s INT $((lat_secs + 30)) "$CTL" --gains "$g/gains.json" --allow-unverified --clock realtime --periods "$n" --latency-report \
       --rt-priority "$prio" --mlock --cpu "$cpu" --cpu-dma-latency 0 --url "$(next_url)" --quiet > "$work/lat.txt" ||
       warn "beamctl realtime at $per us failed"
     line=$(grep -m1 '^wake-up latency' "$work/lat.txt" || true)
