@@ -187,11 +187,13 @@ def true_states(truth, model, n):
     """The design's modal state x = [a; a'] (n = 2 r) at the end of each truth row's period, from the
     plant's own state: the reduced plant's state is x itself; the full plant's is [d; d'] (2 ndof),
     projected on the retained mass-normalised modes: a = Phi^T M d. None when not possible."""
-    if truth is None or model is None or "x0" not in truth:
+    if truth is None or "x0" not in truth:
         return None
     X = truth.indexed("x")
     if X.shape[1] == n:
         return X
+    if model is None:
+        return None
     full = model.get("full") or {}
     shapes = model.get("mode_shapes")
     if not full.get("written") or shapes is None:

@@ -175,6 +175,44 @@ class MetricTests(unittest.TestCase):
             open(os.path.join(d, "empty.csv"), "w").close()
             self.assertEqual(rp.read_csv(os.path.join(d, "empty.csv")).n, 0)
 
+    def test_true_states_projects_the_full_state_on_the_retained_modes(self):
+        # A 3-DOF "full plant" with M-orthonormal modes Phi (Phi^T M Phi = I); a state built from
+        # known modal coordinates a, a' must come back exactly (1e-12): a = Phi_r^T M d.
+        rng = np.random.default_rng(3)
+        A = rng.standard_normal((3, 3))
+        M = A @ A.T + 3 * np.eye(3)
+        L = np.linalg.cholesky(M)
+        Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+        Phi = np.linalg.solve(L.T, Q)  # M-orthonormal columns
+        np.testing.assert_allclose(Phi.T @ M @ Phi, np.eye(3), atol=1e-12)
+        a, ad = rng.standard_normal((5, 3)), rng.standard_normal((5, 3))
+        d, dd = a @ Phi.T, ad @ Phi.T
+        names = ["period"] + ["x%d" % i for i in range(6)]
+        rows = np.hstack([np.arange(5)[:, None], d, dd])
+        truth = rp.Table(names, rows, 0)
+        model = {"full": {"written": True, "M": M.tolist()}, "mode_shapes": Phi[:, :2].tolist()}
+        X = rp.true_states(truth, model, 4)
+        np.testing.assert_allclose(X, np.hstack([a[:, :2], ad[:, :2]]), atol=1e-12)
+        # the reduced plant's state is x itself; a state of another size is not guessed at
+        np.testing.assert_array_equal(rp.true_states(rp.Table(names, rows, 0), None, 6), rows[:, 1:])
+        self.assertIsNone(rp.true_states(truth, model, 8))
+
+    def test_acceptance_criteria(self):
+        def run(structure, limit, rms_tip, settle, sens, sat):
+            return {"structure": structure, "voltage_limit_v": limit, "actuators": {"saturation_time_s": sat},
+                    "ratios_to_open_loop": None if structure == "open loop" else
+                    {"rms_tip": rms_tip, "settling_time": settle, "rms_sensor_after_pulse": sens}}
+        s = {"runs": {"open_loop": run("open loop", None, 1, 1, {}, None),
+                      "good": run("mimo", 200.0, 0.97, 0.79, {"S1": 0.9, "S2": 1.0}, 0.2),
+                      "slow": run("mimo", 200.0, 0.97, 0.81, {"S1": 0.9, "S2": 0.9}, 0.1),
+                      "ringing": run("mimo", 200.0, 0.97, 0.7, {"S1": 0.9, "S2": 1.001}, 0.1),
+                      "cycling": run("mimo", 200.0, 0.97, 0.7, {"S1": 0.9, "S2": 0.9}, 0.25),
+                      "free": run("mimo", None, 0.9, 0.99, {"S2": 3.0}, 0.0),
+                      "diverged": run("mimo", None, 1.5, None, {"S2": 3.0}, 0.0)}}
+        got = {a["run"]: a["passed"] for a in rp.acceptance(s, "open_loop")}
+        self.assertEqual(got, {"good": True, "slow": False, "ringing": False, "cycling": False, "free": True,
+                               "diverged": False})
+
 
 # ------------------------------------------------------------------------------------------------
 # Synthetic run folders, in beamlog's columns
