@@ -21,7 +21,7 @@ rc=$?
 [ -e "$work/refused/gains.json" ] && fail "beamgen wrote a refused table"
 "$BEAMGEN" -q --out "$work/g" "${paper[@]}" --allow-unverified || { echo "FAIL: beamgen --allow-unverified"; exit 1; }
 gains=$work/g/gains.json
-read -r worst radius passed < <(python3 -c '
+read -r worst radius passed < <(/usr/bin/python3 -c '
 import json, sys
 v = json.load(open(sys.argv[1]))["verification"]
 print(v["worst_case"], "%.4g" % v["worst_radius"], v["passed"])' "$gains")
@@ -30,37 +30,40 @@ print(v["worst_case"], "%.4g" % v["worst_radius"], v["passed"])' "$gains")
 # lockstep with no data would wait for ever: the realtime clock stops after --periods waits
 run=(--url memq:// --clock realtime --periods 3 --status-channel "")
 
-"$BEAMCTL" --gains "$gains" "${run[@]}" 2> "$work/ctl.err"
-rc=$?
-[ "$rc" -eq 1 ] || fail "beamctl ran a table that failed verification (exit $rc)"
-for want in "refusing to start" "$gains" "verification failed" "worst case \"$worst\"" "spectral radius $radius" \
-            "--allow-unverified"; do
-  grep -qF -- "$want" "$work/ctl.err" || fail "refusal message lacks \"$want\""
-done
-echo "--- refused:"; cat "$work/ctl.err"
+# refused TABLE WHAT WANT...: exit 1, every WANT in the message; allowed TABLE WHAT PATTERN: with
+# --allow-unverified exit 0 and a warning matching PATTERN
+refused() {
+  local table=$1 what=$2 rc want
+  shift 2
+  "$BEAMCTL" --gains "$table" "${run[@]}" 2> "$work/ctl.err"
+  rc=$?
+  [ "$rc" -eq 1 ] || fail "beamctl ran $what (exit $rc)"
+  for want in "$@"; do
+    grep -qF -- "$want" "$work/ctl.err" || fail "refusal message lacks \"$want\""
+  done
+  echo "--- $what refused:"; cat "$work/ctl.err"
+}
+allowed() {
+  local table=$1 what=$2 pattern=$3 rc
+  "$BEAMCTL" --gains "$table" "${run[@]}" --allow-unverified 2> "$work/ctl.err"
+  rc=$?
+  [ "$rc" -eq 0 ] || fail "beamctl --allow-unverified on $what: exit $rc"
+  grep -q -- "$pattern" "$work/ctl.err" || fail "no warning for $what with --allow-unverified"
+  echo "--- $what allowed:"; cat "$work/ctl.err"
+}
 
-"$BEAMCTL" --gains "$gains" "${run[@]}" --allow-unverified 2> "$work/ctl.err"
-rc=$?
-[ "$rc" -eq 0 ] || fail "beamctl --allow-unverified exit $rc"
-grep -q "warning: .*verification failed.*running it anyway" "$work/ctl.err" || fail "no warning with --allow-unverified"
-echo "--- allowed:"; cat "$work/ctl.err"
+refused "$gains" "a table that failed verification" "refusing to start" "$gains" "verification failed" \
+  "worst case \"$worst\"" "spectral radius $radius" "--allow-unverified"
+allowed "$gains" "a table that failed verification" "warning: .*verification failed.*running it anyway"
 
 # a table of an older beamgen: no "verification" object
-python3 -c '
+/usr/bin/python3 -c '
 import json, sys
 g = json.load(open(sys.argv[1])); del g["verification"]
 json.dump(g, open(sys.argv[2], "w"))' "$gains" "$work/old.json"
-"$BEAMCTL" --gains "$work/old.json" "${run[@]}" 2> "$work/ctl.err"
-rc=$?
-[ "$rc" -eq 1 ] || fail "beamctl ran a table without verification (exit $rc)"
-for want in "refusing to start" "$work/old.json" "no \"verification\" object" "regenerate" "--allow-unverified"; do
-  grep -qF -- "$want" "$work/ctl.err" || fail "refusal message lacks \"$want\""
-done
-echo "--- old table refused:"; cat "$work/ctl.err"
-"$BEAMCTL" --gains "$work/old.json" "${run[@]}" --allow-unverified 2> "$work/ctl.err"
-rc=$?
-[ "$rc" -eq 0 ] || fail "beamctl --allow-unverified on the old table: exit $rc"
-grep -q "warning: .*no \"verification\" object" "$work/ctl.err" || fail "no warning for the old table"
+refused "$work/old.json" "a table without verification" "refusing to start" "$work/old.json" \
+  "no \"verification\" object" "regenerate" "--allow-unverified"
+allowed "$work/old.json" "a table without verification" "warning: .*no \"verification\" object"
 
 [ "$fails" -eq 0 ] && echo "all passed" || echo "$fails failed"
 [ "$fails" -eq 0 ]
