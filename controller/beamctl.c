@@ -36,6 +36,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 
 #include "ctl_io.h"
 #include "mrof_gains_load.h"
@@ -467,6 +468,9 @@ static void run_lockstep(void) {
 static void run_realtime(void) {
   const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9);
   const int64_t after = S.opt.rt_timeout_s > 0 ? (int64_t)llround(S.opt.rt_timeout_s * 1e9) : tau + tau / 2;
+  /* the short waits near the data's arrival (ctl_io.h) are not stretched by the default 50 us
+     timer slack; nothing to do if refused */
+  (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
   int64_t deadline = rt_now_ns() + tau;
   int64_t gap = 0; /* periods timed out since the last data (misses_in_row also counts rejections) */
   ctl_in_t in, newest;

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include "rt_util.h"
@@ -48,9 +49,28 @@ struct ctl_io {
   uint8_t enc[65536];         /* encode buffer for publishing (this thread only) */
   bool direct;                /* shm:// + batches: the control thread reads and publishes itself */
   sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path) */
+  sb_tp_t *pub_tp;            /* a publish-only instance of the control thread (udpm://, or
+                                 shm:// with per-sample input): its commands go out directly */
+  sb_tp_t *cmd_tp;            /* rt_tp, pub_tp or NULL (commands through this thread) */
   ctl_in_t rt_in;             /* its decode buffer */
   uint8_t rt_enc[4096];       /* its encode buffer */
+  int64_t tau_ns;             /* N Delta */
+  _Atomic int64_t next_expected_ns; /* the last input's arrival + tau (0: none yet) */
 };
+
+/* The next wait of a receiving thread, at most `limit` ns: from CTL_POLL_LEAD_NS before the next
+ * period's data is expected (one tau after the last arrival) to tau/2 after, in steps of at
+ * most CTL_POLL_STEP_NS (see ctl_io.h: a thread that sleeps for milliseconds is woken late). */
+static int64_t wait_step(const ctl_io_t *io, int64_t now, int64_t limit) {
+  const int64_t e = atomic_load_explicit(&io->next_expected_ns, memory_order_relaxed);
+  if (e == 0 || now >= e + io->tau_ns / 2) return limit;
+  if (now < e - CTL_POLL_LEAD_NS) return e - CTL_POLL_LEAD_NS - now < limit ? e - CTL_POLL_LEAD_NS - now : limit;
+  return limit < CTL_POLL_STEP_NS ? limit : CTL_POLL_STEP_NS;
+}
+
+static void expect_next(ctl_io_t *io, int64_t arrival_ns) {
+  atomic_store_explicit(&io->next_expected_ns, arrival_ns + io->tau_ns, memory_order_relaxed);
+}
 
 /* The echo of what was held: m finite values (0 allowed where allow_none), applied_period >= -1. */
 static bool echo_ok(int64_t applied_period, int nact, const double *v, int m, bool allow_none) {
@@ -127,6 +147,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
     return;
   }
   in->arrival_ns = rt_now_ns();
+  if (in->period >= 0) expect_next(io, in->arrival_ns);
   deliver(io, in);
 }
 
@@ -139,6 +160,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
     return;
   }
   io->rt_in.arrival_ns = rt_now_ns();
+  if (io->rt_in.period >= 0) expect_next(io, io->rt_in.arrival_ns);
   if (!sb_ring_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
 }
 
@@ -203,6 +225,7 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
       if (io->have_count == N) {
         a->nvalues = N * p;
         a->arrival_ns = rt_now_ns();
+        expect_next(io, a->arrival_ns);
         if (io->echo_differs) atomic_fetch_add(&io->echo_rejected, 1);  /* never used */
         else deliver(io, a);
         io->next_period = per + 1;
@@ -274,8 +297,11 @@ static void drain_outputs(ctl_io_t *io) {
 
 static void *io_thread(void *arg) {
   ctl_io_t *io = arg;
+  /* the short waits near the data's arrival: not stretched by the default 50 us timer slack */
+  (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
   while (!atomic_load(&io->stop)) {
-    if (sb_tp_handle(io->tp, 50) < 0) break;  /* returns on messages, sb_tp_wake or timeout */
+    /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data */
+    if (sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000)) < 0) break;
     drain_outputs(io);
   }
   drain_outputs(io);
@@ -305,6 +331,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   (void)__smartbeam_sensor_batch_t_get_hash();  /* computed once here, not in a handler */
   io->tp = sb_tp_create(io->url, err, errlen);
   if (!io->tp) goto fail;
+  io->tau_ns = (int64_t)cfg->N * cfg->delta_ns;
   io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
   if (io->direct) {
     io->rt_tp = sb_tp_create(io->url, err, errlen);
@@ -313,7 +340,15 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
       snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
       goto fail;
     }
-  } else if (sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
+    io->cmd_tp = io->rt_tp;
+  } else if (!strncmp(io->url, "shm://", 6) || !strncmp(io->url, "udpm://", 7)) {
+    /* a second instance publishes on the same bus (not for tcpq://, memq:// or file://, where a
+       second instance is another connection, another queue or a second writer of the file) */
+    io->pub_tp = sb_tp_create(io->url, err, errlen);
+    if (!io->pub_tp) goto fail;
+    io->cmd_tp = io->pub_tp;
+  }
+  if (!io->direct && sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
     snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
     goto fail;
   }
@@ -325,6 +360,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   io->thread_started = true;
   return io;
 fail:
+  sb_tp_destroy(io->pub_tp);
   sb_tp_destroy(io->rt_tp);
   sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
@@ -343,6 +379,7 @@ void ctl_io_stop(ctl_io_t *io) {
 void ctl_io_destroy(ctl_io_t *io) {
   if (!io) return;
   ctl_io_stop(io);
+  sb_tp_destroy(io->pub_tp);
   sb_tp_destroy(io->rt_tp);
   sb_tp_destroy(io->tp);
   sem_destroy(&io->in_ready);
@@ -352,29 +389,24 @@ void ctl_io_destroy(ctl_io_t *io) {
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
   if (io->direct) {
     /* the doorbell rings for every message on the segment (status, truth, other channels):
-       wait again until input arrives or the deadline passes. sb_tp_handle counts in whole ms:
-       whole ms are waited on the doorbell, the rest polled in 20 us sleeps (a deadline is then
-       kept to ~20 us, and data that arrives meanwhile is seen within as long) */
+       wait again until input arrives or the deadline passes; near the next data in short steps */
     for (;;) {
       if (!sb_ring_empty(&io->inq)) return 1;
-      const int64_t left = deadline - rt_now_ns();
+      const int64_t now = rt_now_ns(), left = deadline - now;
       if (left <= 0) return 0;
-      if (left >= 1000000) {
-        if (sb_tp_handle(io->rt_tp, (int)(left / 1000000)) < 0) return -1;
-      } else {
-        if (sb_tp_handle(io->rt_tp, 0) < 0) return -1;
-        if (!sb_ring_empty(&io->inq)) return 1;
-        const struct timespec ts = {0, left < 20000 ? (long)left : 20000L};
-        nanosleep(&ts, NULL);
-      }
+      if (sb_tp_handle_ns(io->rt_tp, wait_step(io, now, left)) < 0) return -1;
     }
   }
-  const struct timespec ts = rt_ts(deadline);
-  if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
-    sem_post(&io->in_ready);  /* the count stays equal to the queued inputs; pop consumes */
-    return 1;
+  for (;;) {
+    const int64_t now = rt_now_ns();
+    if (deadline - now <= 0) return sem_trywait(&io->in_ready) == 0 ? (sem_post(&io->in_ready), 1) : 0;
+    const struct timespec ts = rt_ts(now + wait_step(io, now, deadline - now));
+    if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
+      sem_post(&io->in_ready);  /* the count stays equal to the queued inputs; pop consumes */
+      return 1;
+    }
+    if (errno != ETIMEDOUT) return -1;
   }
-  return errno == ETIMEDOUT ? 0 : -1;
 }
 
 int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
@@ -395,12 +427,12 @@ bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   ctl_out_t copy = *out;
   copy.cmd_published = false;
-  if (io->direct) {  /* the command goes out now, from this thread; the status follows via the ring */
+  if (io->cmd_tp) {  /* the command goes out now, from this thread; the status follows via the ring */
     smartbeam_actuator_cmd_t cmd = {
         .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = out->period,
         .answers = out->answers, .flags = out->flags, .nchannels = out->m, .volts = (double *)out->out_volts};
     const int len = smartbeam_actuator_cmd_t_encode(io->rt_enc, 0, sizeof io->rt_enc, &cmd);
-    if (len > 0) sb_tp_publish(io->rt_tp, io->cmd_ch, io->rt_enc, (size_t)len);
+    if (len > 0) sb_tp_publish(io->cmd_tp, io->cmd_ch, io->rt_enc, (size_t)len);
     copy.slack_ns = note_slack(io, out->deadline_ns, rt_now_ns());
     copy.cmd_published = true;
   }

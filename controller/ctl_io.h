@@ -22,8 +22,20 @@
  * Direct path (shm:// with batched input): the control thread itself waits on the shared-memory
  * ring (ctl_io_wait_input, with its timeout), decodes without allocating, and publishes each
  * command from ctl_io_push_output (lock-free); only the status goes through this thread. It
- * saves two thread hand-offs per period. LCM URLs and per-sample input always use this thread.
+ * saves two thread hand-offs per period. LCM URLs and per-sample input are received by this
+ * thread; their commands still go out directly from ctl_io_push_output, through a publish-only
+ * instance of the control thread's own (udpm:// and shm:// only: for tcpq://, memq:// and file://
+ * a second instance is another connection, queue or writer, and this thread publishes).
+ *
+ * Waking near the data: a thread that sleeps for milliseconds is woken 30-60 us late (hundreds
+ * at p90) on a virtual machine whose idle CPUs halt, ~10 us late after sleeps below ~0.2 ms.
+ * So the receiving thread (the control thread on the direct path, else this thread and the
+ * control thread's wait for it) waits in steps of at most CTL_POLL_STEP_NS from
+ * CTL_POLL_LEAD_NS before the next period's data is expected (the last arrival + tau) to tau/2
+ * after it; otherwise as long as the caller's timeout (50 ms for this thread).
  */
+#define CTL_POLL_LEAD_NS 250000
+#define CTL_POLL_STEP_NS 50000
 #ifndef SMARTBEAM_CTL_IO_H
 #define SMARTBEAM_CTL_IO_H
 

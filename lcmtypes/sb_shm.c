@@ -14,7 +14,10 @@
  * if seq is unchanged after the copy (seqlock); a larger seq means this reader fell a ring
  * behind (overrun: it jumps forward and counts); a slot left odd by a writer that died is
  * skipped once the next slot is complete (abandoned, counted). Waiting is FUTEX_WAIT on the
- * doorbell with a timeout, after re-checking the rings, so no wake-up is lost.
+ * doorbell with a timeout, after re-checking the rings, so no wake-up is lost. A handle with no
+ * subscription (a publishing thread's, or one that only waits for sb_shm_wake) waits on a word of
+ * its own instead: its sb_shm_wake then wakes only it, not every reader of the segment (each
+ * doorbell ring wakes them all, which on 2 CPUs delays the ones the message is for).
  * No locks anywhere: a process that dies at any point cannot block the others, and the
  * segment left behind is simply attached again. An attacher refuses a segment of another
  * owner, with group/other permissions, of another layout or size, naming the file; a segment
@@ -53,7 +56,8 @@ struct sb_shm {
   int nsubs;
   _Atomic int64_t published, received, overruns, abandoned, too_large, stuck_claims;
   _Atomic uint32_t stuck_mask; /* table entries this handle found stuck in CLAIMING */
-  _Atomic int woken;  /* a sb_shm_wake not yet seen by sb_shm_handle (kept like an eventfd) */
+  _Atomic uint32_t woken; /* a sb_shm_wake not yet seen by sb_shm_handle (kept like an eventfd);
+                             the futex word of a handle without subscriptions */
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
 
@@ -351,21 +355,30 @@ static int poll_rings(sb_shm_t *s) {
   return handled;
 }
 
-int sb_shm_handle(sb_shm_t *s, int timeout_ms) {
+int sb_shm_handle(sb_shm_t *s, int timeout_ms) { return sb_shm_handle_ns(s, (int64_t)timeout_ms * 1000000); }
+
+int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns) {
   /* doorbell first, then the pending flag: a wake after this load changes the doorbell and
      makes FUTEX_WAIT return at once; a wake before it is seen in the flag */
   const uint32_t bell = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
-  const int woken = atomic_exchange(&s->woken, 0);
+  const uint32_t woken = atomic_exchange(&s->woken, 0);
   int n = poll_rings(s);
-  if (n > 0 || timeout_ms == 0 || woken) return n;
-  struct timespec ts = {.tv_sec = timeout_ms / 1000, .tv_nsec = (long)(timeout_ms % 1000) * 1000000};
-  if (futex(&s->h->doorbell, FUTEX_WAIT, bell, &ts) != 0 && errno != EAGAIN && errno != ETIMEDOUT && errno != EINTR)
-    return -1;
+  if (n > 0 || timeout_ns <= 0 || woken) return n;
+  struct timespec ts = {.tv_sec = timeout_ns / 1000000000, .tv_nsec = (long)(timeout_ns % 1000000000)};
+  /* no subscription: nothing on the segment is for this handle; only sb_shm_wake (woken 0 -> 1
+     after the exchange above makes FUTEX_WAIT return at once) */
+  const long rc = s->nsubs == 0 ? futex(&s->woken, FUTEX_WAIT_PRIVATE, 0, &ts)
+                                : futex(&s->h->doorbell, FUTEX_WAIT, bell, &ts);
+  if (rc != 0 && errno != EAGAIN && errno != ETIMEDOUT && errno != EINTR) return -1;
   return poll_rings(s);
 }
 
 void sb_shm_wake(sb_shm_t *s) {
   atomic_store(&s->woken, 1);
+  if (s->nsubs == 0) { /* its waiter sleeps on s->woken (subscriptions are made before any wait) */
+    futex(&s->woken, FUTEX_WAKE_PRIVATE, INT32_MAX, NULL);
+    return;
+  }
   atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
   futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
 }

@@ -13,6 +13,7 @@ void sb_shm_close(sb_shm_t *s);
 int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *user, char *err, size_t errlen);
 int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t len);
 int sb_shm_handle(sb_shm_t *s, int timeout_ms);
+int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns);
 void sb_shm_wake(sb_shm_t *s);
 void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
 

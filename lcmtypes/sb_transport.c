@@ -259,8 +259,11 @@ int sb_tp_publish(sb_tp_t *t, const char *channel, const void *data, size_t len)
   return lcm_publish(t->lcm, channel, data, (unsigned)len) == 0 ? 0 : -1;
 }
 
-int sb_tp_handle(sb_tp_t *t, int timeout_ms) {
-  if (t->shm) return sb_shm_handle(t->shm, timeout_ms);
+int sb_tp_handle(sb_tp_t *t, int timeout_ms) { return sb_tp_handle_ns(t, (int64_t)timeout_ms * 1000000); }
+
+int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns) {
+  if (timeout_ns < 0) timeout_ns = 0;
+  if (t->shm) return sb_shm_handle_ns(t->shm, timeout_ns);
   const int lfd = lcm_get_fileno(t->lcm);
   int handled = 0;
   for (int round = 0; round < 64; ++round) {
@@ -268,8 +271,8 @@ int sb_tp_handle(sb_tp_t *t, int timeout_ms) {
     FD_ZERO(&rd);
     FD_SET(lfd, &rd);
     FD_SET(t->wake_fd, &rd);
-    const int ms = round == 0 ? timeout_ms : 0;  /* then drain what is already there */
-    struct timeval tv = {.tv_sec = ms / 1000, .tv_usec = (ms % 1000) * 1000};
+    const int64_t us = round == 0 ? (timeout_ns + 999) / 1000 : 0;  /* then drain what is already there */
+    struct timeval tv = {.tv_sec = (time_t)(us / 1000000), .tv_usec = (suseconds_t)(us % 1000000)};
     const int rc = select((lfd > t->wake_fd ? lfd : t->wake_fd) + 1, &rd, NULL, NULL, &tv);
     if (rc < 0) return errno == EINTR ? handled : -1;
     if (rc == 0) break;

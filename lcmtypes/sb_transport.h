@@ -52,6 +52,8 @@ int sb_tp_publish(sb_tp_t *t, const char *channel, const void *data, size_t len)
 /* Waits up to timeout_ms for messages (or sb_tp_wake), runs the handlers of everything that
  * arrived. Returns the number of messages handled (0: timeout or woken), -1 on error. */
 int sb_tp_handle(sb_tp_t *t, int timeout_ms);
+/* The same with a timeout in nanoseconds (0..2^31 ms), for waits shorter than a millisecond. */
+int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns);
 
 /* Makes a concurrent or the next sb_tp_handle return promptly. Async-signal-safe. */
 void sb_tp_wake(sb_tp_t *t);

@@ -20,6 +20,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/prctl.h>
 
 #include "plant_daq.h"
@@ -48,7 +50,8 @@ typedef struct options {
   const char *model_file, *expect, *url, *sensor_ch, *cmd_ch, *truth_ch, *csv;
   plant_sim_config_t sim;
   double duration_s;
-  bool realtime, open_loop, per_sample, quiet;
+  bool realtime, open_loop, per_sample, quiet, mlock;
+  int rt_priority, io_priority; /* SCHED_FIFO of the loop and of the I/O thread (0 normal, -1 default) */
   double cmd_timeout_s, start_timeout_s;
   int retries, gone_after, watchdog;
   double pub_gap_us, cmd_delay_s;
@@ -117,7 +120,11 @@ static void usage(FILE *f) {
           "                            that cannot latch); a multiple of Delta below tau (default 0)\n"
           "      --pub-gap US          lockstep: at least US microseconds between two published\n"
           "                            messages, so that receivers keep up with a free-running plant\n"
-          "                            (default 50; 0 = none)\n\n"
+          "                            (default 50; 0 = none)\n"
+          "      --rt-priority P       SCHED_FIFO priority of the simulation loop (1..99; default normal)\n"
+          "      --io-priority P       SCHED_FIFO priority of the I/O thread that receives the commands\n"
+          "                            (0..99, 0 = normal; default P - 1 with --rt-priority, else normal)\n"
+          "      --mlock               lock all memory (mlockall)\n\n"
           "Offline:\n"
           "      --csv FILE|-          run open loop without the bus and write CSV (t, tip_w, tip_v,\n"
           "                            force, y...) to FILE or stdout\n"
@@ -153,14 +160,14 @@ static int parse_long(const char *s, long *out) {
 static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
                    .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
-                   .pub_gap_us = 50,
+                   .pub_gap_us = 50, .io_priority = -1,
                    .limit_v = INFINITY, .seed = 1, .csv_every = 1};
   plant_sim_config_default(&o->sim);
   plant_dist_config_default(&o->dist);
   o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
   enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
          O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
-         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY };
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK };
   static const struct option lo[] = {
       {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
@@ -179,6 +186,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"gone-after", required_argument, 0, O_GONE}, {"start-timeout", required_argument, 0, O_STO},
       {"watchdog", required_argument, 0, O_WDOG}, {"pub-gap", required_argument, 0, O_GAP},
       {"cmd-delay", required_argument, 0, O_CDELAY},
+      {"rt-priority", required_argument, 0, O_PRIO}, {"io-priority", required_argument, 0, O_IOPRIO},
+      {"mlock", no_argument, 0, O_MLOCK},
       {"csv", required_argument, 0, O_CSV},
       {"csv-every", required_argument, 0, O_CSVE}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
       {0, 0, 0, 0}};
@@ -262,6 +271,9 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_STO: NUM(o->start_timeout_s); break;
       case O_WDOG: INT(o->watchdog); break;
       case O_GAP: NUM(o->pub_gap_us); break;
+      case O_PRIO: INT(o->rt_priority); break;
+      case O_IOPRIO: INT(o->io_priority); break;
+      case O_MLOCK: o->mlock = true; break;
       case O_CDELAY: NUM(o->cmd_delay_s); break;
       case O_CSV: o->csv = optarg; break;
       case O_CSVE: INT(o->csv_every); break;
@@ -309,6 +321,8 @@ static int check_values(const options_t *o) {
   if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
   if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
   if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
+  if (o->rt_priority < 0 || o->rt_priority > 99) BAD("--rt-priority %d: expected 1..99", o->rt_priority);
+  if (o->io_priority < -1 || o->io_priority > 99) BAD("--io-priority %d: expected 0..99", o->io_priority);
   if (!(o->cmd_delay_s >= 0 && o->cmd_delay_s < 1e3)) BAD("--cmd-delay %g: expected 0 <= S < tau", o->cmd_delay_s);
   if (o->csv_every < 1) BAD("--csv-every %ld: expected >= 1", o->csv_every);
   char err[256];
@@ -707,11 +721,11 @@ static int run_realtime(run_t *R) {
     if (sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
     if (R->per_sample) {
       for (int j = 0; j < R->N && !g_stop; ++j) {
-        plant_sleep_until(latch_ns + j * R->delta_ns, &g_stop);
+        plant_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
         publish_sample(R, k, j, Ek);
       }
     } else {
-      plant_sleep_until(due_ns, &g_stop);
+      plant_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
       publish_sensors(R, k, Ek);
     }
     if (plant_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
@@ -889,15 +903,37 @@ int main(int argc, char **argv) {
       rc = EXIT_RUNTIME;
       goto out;
     }
+    /* realtime: the loop publishes itself (no hand-off to the I/O thread on the way to the bus) */
     plant_io_config_t ioc = {.url = o->url, .cmd_channel = o->open_loop ? "" : o->cmd_ch, .m = R.m,
                              .max_msg_bytes = R.enc_cap, .out_slots = (size_t)(4 * (R.N + 2)) + 256,
                              .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
+                             .direct_publish = o->realtime, .period_ns = o->realtime ? R.tau_ns : 0,
                              .tick = o->quiet ? NULL : progress_tick, .tick_user = &R};
+    /* real-time set-up, as beamctl's: stacks before any thread exists; the I/O thread (and LCM's
+       receive thread, which it starts) inherit the policy this thread has while it is created */
+    char msg[160];
+    if (o->mlock) {
+      if (plant_rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (plant_rt_lock_memory(msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      else if (!o->quiet) fprintf(stderr, "beamsim: %s\n", msg);
+    }
+    const int io_prio = o->io_priority >= 0 ? o->io_priority : (o->rt_priority > 1 ? o->rt_priority - 1 : 0);
+    if (io_prio > 0) {
+      if (plant_rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
+      else if (!o->quiet) fprintf(stderr, "beamsim: I/O thread: %s\n", msg);
+    }
     R.io = plant_io_create(&ioc, err, sizeof err);
     if (!R.io) {
       fprintf(stderr, "beamsim: %s\n", err);
       rc = EXIT_RUNTIME;
       goto out;
+    }
+    if (o->rt_priority > 0) {
+      if (plant_rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      else if (!o->quiet) fprintf(stderr, "beamsim: simulation loop: %s\n", msg);
+    } else if (io_prio > 0) {
+      const struct sched_param sp = {.sched_priority = 0};
+      pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); /* the loop itself stays normal */
     }
     R.ch_sensor = plant_io_add_channel(R.io, o->sensor_ch);
     if (o->truth_ch[0]) R.ch_truth = plant_io_add_channel(R.io, o->truth_ch);

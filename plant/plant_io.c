@@ -10,6 +10,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
 
@@ -30,6 +32,7 @@ struct plant_io {
   char channels[PLANT_IO_MAX_CHANNELS][64];
   int nchannels;
   sb_tp_t *tp;
+  sb_tp_t *pub_tp;         /* direct_publish: the publishing thread's own instance */
   pthread_t thread;
   bool thread_started, sem_ok;
   atomic_int stop;
@@ -39,6 +42,7 @@ struct plant_io {
   unsigned char *out_slots;
   size_t out_slot_size;
   int64_t last_publish_ns; /* I/O thread only */
+  int64_t next_cmd_ns;     /* I/O thread only: the last command's arrival + period_ns (0: none) */
   _Atomic int64_t received, rejected, in_overflow, out_overflow, published, publish_errors;
 };
 
@@ -63,6 +67,57 @@ void plant_sleep_until(int64_t t_ns, const volatile int *stop) {
   const struct timespec ts = to_ts(t_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
     if (stop && *stop) return;
+}
+
+void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop) {
+  int64_t now = plant_now_ns();
+  if (t_ns - now > PLANT_PRECISE_LEAD_NS) {
+    plant_sleep_until(t_ns - PLANT_PRECISE_LEAD_NS, stop);
+    now = plant_now_ns();
+  }
+  while (t_ns - now > PLANT_PRECISE_SPIN_NS && !(stop && *stop)) {
+    const int64_t step = t_ns - PLANT_PRECISE_SPIN_NS - now;
+    plant_sleep_until(now + (step < PLANT_PRECISE_STEP_NS ? step : PLANT_PRECISE_STEP_NS), stop);
+    now = plant_now_ns();
+  }
+  while (plant_now_ns() < t_ns && !(stop && *stop)) {
+  }
+}
+
+int plant_rt_set_fifo(int priority, char *msg, size_t len) {
+  const struct sched_param sp = {.sched_priority = priority};
+  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  if (rc != 0) {
+    (void)snprintf(msg, len, "SCHED_FIFO %d failed: %s", priority, strerror(rc));
+    return -1;
+  }
+  (void)snprintf(msg, len, "SCHED_FIFO %d: ok", priority);
+  return 0;
+}
+
+int plant_rt_lock_memory(char *msg, size_t len) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    (void)snprintf(msg, len, "mlockall failed: %s", strerror(errno));
+    return -1;
+  }
+  volatile unsigned char buf[64 * 1024]; /* the loop's first deep call does not page-fault */
+  for (size_t i = 0; i < sizeof buf; i += 4096) buf[i] = 0;
+  (void)snprintf(msg, len, "mlockall: ok");
+  return 0;
+}
+
+int plant_rt_set_thread_stack(size_t bytes, char *msg, size_t len) {
+  pthread_attr_t a;
+  int rc = pthread_attr_init(&a);
+  if (rc == 0) rc = pthread_attr_setstacksize(&a, bytes);
+  if (rc == 0) rc = pthread_setattr_default_np(&a);
+  pthread_attr_destroy(&a);
+  if (rc != 0) {
+    (void)snprintf(msg, len, "thread stack %zu KiB: %s", bytes / 1024, strerror(rc));
+    return -1;
+  }
+  (void)snprintf(msg, len, "thread stacks %zu KiB", bytes / 1024);
+  return 0;
 }
 
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
@@ -94,6 +149,7 @@ static void on_cmd(const char *channel, const void *data, size_t len, void *user
     return;
   }
   c.arrival_ns = arrival;
+  if (io->cfg.period_ns > 0) io->next_cmd_ns = arrival + io->cfg.period_ns;
   if (sb_ring_push(&io->cmdq, &c)) {
     atomic_fetch_add(&io->received, 1);
     sem_post(&io->cmd_ready);
@@ -109,8 +165,9 @@ static void drain_outputs(plant_io_t *io) {
     if (io->cfg.min_gap_ns > 0) plant_sleep_until(io->last_publish_ns + io->cfg.min_gap_ns, NULL);
     io->last_publish_ns = plant_now_ns();
     if (h->channel >= 0 && h->channel < io->nchannels &&
-        sb_tp_publish(io->tp, io->channels[h->channel], (const unsigned char *)s + sizeof *h, h->len) == 0)
+        sb_tp_publish(io->tp, io->channels[h->channel], (const unsigned char *)s + sizeof *h, h->len) == 0) {
       atomic_fetch_add(&io->published, 1);
+    }
     else
       atomic_fetch_add(&io->publish_errors, 1);
     sb_ring_release(&io->outq);
@@ -124,8 +181,16 @@ static void *io_thread(void *arg) {
   int64_t next_tick = plant_now_ns() + 1000000000;
   while (!atomic_load(&io->stop)) {
     drain_outputs(io);
-    /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms */
-    if (sb_tp_handle(io->tp, 50) < 0) {
+    /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms; near the next
+       command after a short step */
+    int64_t wait = 50000000;
+    const int64_t now0 = plant_now_ns(), e = io->next_cmd_ns;
+    if (e > 0 && now0 < e + io->cfg.period_ns / 2) {
+      if (now0 < e - PLANT_PRECISE_LEAD_NS) wait = e - PLANT_PRECISE_LEAD_NS - now0;
+      else wait = PLANT_PRECISE_STEP_NS;
+      if (wait > 50000000) wait = 50000000;
+    }
+    if (sb_tp_handle_ns(io->tp, wait) < 0) {
       const struct timespec nap = {.tv_sec = 0, .tv_nsec = 1000000}; /* provider error: do not spin */
       nanosleep(&nap, NULL);
     }
@@ -172,6 +237,13 @@ plant_io_t *plant_io_create(const plant_io_config_t *cfg, char *err, size_t errl
     (void)snprintf(err, errlen, "transport %s: %s", io->url, why);
     goto fail;
   }
+  if (cfg->direct_publish) {
+    io->pub_tp = sb_tp_create(io->url, why, sizeof why);
+    if (!io->pub_tp) {
+      (void)snprintf(err, errlen, "transport %s (publishing instance): %s", io->url, why);
+      goto fail;
+    }
+  }
   if (io->cmd_ch[0] && sb_tp_subscribe(io->tp, io->cmd_ch, on_cmd, io) != 0) {
     (void)snprintf(err, errlen, "subscribing to \"%s\" on %s failed", io->cmd_ch, io->url);
     goto fail;
@@ -212,6 +284,7 @@ void plant_io_destroy(plant_io_t *io) {
     pthread_join(io->thread, NULL);
   }
   if (io->tp) sb_tp_destroy(io->tp);
+  if (io->pub_tp) sb_tp_destroy(io->pub_tp);
   if (io->sem_ok) sem_destroy(&io->cmd_ready);
   free(io->out_slots);
   free(io);
@@ -226,6 +299,14 @@ int plant_io_add_channel(plant_io_t *io, const char *name) {
 bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len, int64_t wait_ns) {
   if (len > io->cfg.max_msg_bytes) {
     atomic_fetch_add(&io->out_overflow, 1);
+    return false;
+  }
+  if (io->pub_tp) { /* direct: no ring, no wake-up of the I/O thread */
+    if (channel >= 0 && channel < io->nchannels && sb_tp_publish(io->pub_tp, io->channels[channel], data, len) == 0) {
+      atomic_fetch_add(&io->published, 1);
+      return true;
+    }
+    atomic_fetch_add(&io->publish_errors, 1);
     return false;
   }
   void *slot = sb_ring_claim(&io->outq);

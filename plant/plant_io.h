@@ -10,6 +10,13 @@
  * its wait argument); this thread publishes them in order. It also calls an optional `tick`
  * callback about once a second (progress reports are printed from here, not from the loop).
  *
+ * Direct publishing (`direct_publish`, the realtime loop): plant_io_publish hands the message to
+ * the transport at once, from the calling thread, through a transport instance of its own that
+ * nothing else uses (shm: lock-free, allocation-free; LCM: a publish-only instance, one sendmsg,
+ * no lock shared with the receiving instance). That saves the hand-off to this thread (a futex
+ * or eventfd wake-up, measured 40-120 us median on a 2-CPU VM) between the sample and the bus.
+ * Only one thread may publish then; there is no pacing (min_gap_ns) and no outgoing ring.
+ *
  * Ownership: plant_io_create copies the configuration strings; everything is freed by
  * plant_io_destroy, which first publishes whatever is still queued.
  */
@@ -45,6 +52,11 @@ typedef struct plant_io_config {
   size_t out_slots;        /* outgoing ring capacity (rounded up to a power of two, >= 16) */
   int64_t min_gap_ns;      /* at least this long between two published messages (0 = none): a
                               burst faster than the receivers' LCM loops is lost in their UDP buffers */
+  bool direct_publish;     /* plant_io_publish publishes from the caller's thread (one thread only) */
+  int64_t period_ns;       /* > 0: commands come once per period; this thread then waits in steps of at
+                              most PLANT_PRECISE_STEP_NS from PLANT_PRECISE_LEAD_NS before the next
+                              is expected (the last arrival + period) to half a period after, so
+                              that it is awake to take it (see plant_sleep_until_precise) */
   void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
   void *tick_user;
 } plant_io_config_t;
@@ -88,6 +100,23 @@ int64_t plant_now_ns(void);
 int64_t plant_utime(void);
 /* clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) until t_ns; returns early only if *stop. */
 void plant_sleep_until(int64_t t_ns, const volatile int *stop);
+/* The same, on time: a thread woken after a sleep of milliseconds is late by 30-60 us median
+ * (hundreds at p90) on a virtual machine whose idle CPU halts, against ~10 us after a sleep
+ * below ~0.2 ms. So this sleeps until t_ns - PLANT_PRECISE_LEAD_NS, then in steps of at most
+ * PLANT_PRECISE_STEP_NS to t_ns - PLANT_PRECISE_SPIN_NS, then reads the clock until t_ns (a
+ * spin of at most that long, nothing when already late). */
+#define PLANT_PRECISE_LEAD_NS 250000
+#define PLANT_PRECISE_STEP_NS 50000
+#define PLANT_PRECISE_SPIN_NS 15000
+void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop);
+
+/* Real-time set-up of the calling thread (threads created afterwards inherit the policy),
+ * each 0 / -1 with a one-line result in msg: SCHED_FIFO at priority 1..99; mlockall with the
+ * stack pre-faulted; the default stack size of threads created afterwards (with mlockall each
+ * thread's whole stack is resident: 8 MiB each at the default). */
+int plant_rt_set_fifo(int priority, char *msg, size_t len);
+int plant_rt_lock_memory(char *msg, size_t len);
+int plant_rt_set_thread_stack(size_t bytes, char *msg, size_t len);
 
 #ifdef __cplusplus
 }

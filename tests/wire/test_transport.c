@@ -11,6 +11,7 @@
 #include <setjmp.h>
 #include <signal.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -173,6 +174,43 @@ static void test_waits_time_out(void **st) {
     assert_true((now_ns() - t1) / 1e6 < 500);
     sb_tp_destroy(a);
   }
+}
+
+/* A handle without subscriptions (a publisher's, or one that only waits for sb_tp_wake) is woken
+ * by its own sb_tp_wake without ringing the segment's doorbell, which would wake every reader;
+ * its publishes still ring it. sb_tp_handle_ns takes a timeout below a millisecond. */
+static void test_private_wake_and_ns_wait(void **st) {
+  (void)st;
+  char err[256];
+  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err), *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(a);
+  assert_non_null(b);
+  rx_t r = {0};
+  assert_int_equal(sb_tp_subscribe(b, "T.PW", on_msg, &r), 0);
+  const int fd = open(shm_path, O_RDWR);
+  assert_true(fd >= 0);
+  shm_header_t *h = mmap(NULL, sizeof *h, PROT_READ, MAP_SHARED, fd, 0);
+  close(fd);
+  assert_true(h != MAP_FAILED);
+  const uint32_t bell = atomic_load(&h->doorbell);
+  sb_tp_wake(a);
+  assert_int_equal(atomic_load(&h->doorbell), bell);
+  const int64_t t0 = now_ns();
+  assert_int_equal(sb_tp_handle(a, 1000), 0); /* the pending wake-up: at once */
+  assert_true((now_ns() - t0) / 1e6 < 500);
+  const int64_t t1 = now_ns();
+  assert_int_equal(sb_tp_handle_ns(a, 200000), 0); /* 0.2 ms, nothing pending */
+  const double el = (now_ns() - t1) / 1e6;
+  printf("  a wait of 0.2 ms on a handle without subscriptions returned after %.3f ms\n", el);
+  assert_true(el >= 0.15 && el < 500);
+  uint32_t v = 7;
+  assert_int_equal(sb_tp_publish(a, "T.PW", &v, sizeof v), 0);
+  assert_true(atomic_load(&h->doorbell) != bell);
+  for (int i = 0; i < 50 && r.count == 0; ++i) sb_tp_handle_ns(b, 10000000);
+  assert_int_equal(r.count, 1);
+  munmap(h, sizeof *h);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
 }
 
 static void test_created_0600_and_refusals(void **st) {
@@ -411,6 +449,7 @@ int main(void) {
       cmocka_unit_test(test_round_trip_udpm),
       cmocka_unit_test_teardown(test_overrun_and_oversize, teardown),
       cmocka_unit_test_teardown(test_waits_time_out, teardown),
+      cmocka_unit_test_teardown(test_private_wake_and_ns_wait, teardown),
       cmocka_unit_test_teardown(test_created_0600_and_refusals, teardown),
       cmocka_unit_test_teardown(test_recovery, teardown),
       cmocka_unit_test_teardown(test_channel_table, teardown),
