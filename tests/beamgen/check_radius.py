@@ -6,8 +6,8 @@ The simulation is a second method, written from the model's matrices alone: the 
 from model.json's full-order M, K (Cholesky and a symmetric eigensolver, numpy), each mode sampled
 exactly over Delta on its own (2x2 blocks, Rayleigh damping), stepped sample by sample with the
 table's linear sliding-phase law u(k) = F_y y_k + F_u u(k-1) (f0 = 0 for symmetric bounds, no limit)
-and, for a declared command delay d = j Delta, the previous command held over the first j samples
-of each period. The growth factor per period of the state norm over a window after the transient is
+and, for a declared command delay d, the previous command held over [0, d) of each period (the
+sample interval that holds d split there, each piece sampled exactly). The growth factor per period of the state norm over a window after the transient is
 compared with the radius: |measured / radius - 1| <= --rtol (default 0.01).
 
 usage: check_radius.py --gains G.json --model M.json [--model-fine M40.json] [--rtol 0.01]
@@ -62,14 +62,28 @@ class Modal:
         gm = phi.T @ g  # r x m
         self.cy = b @ phi  # p x r (on the modal velocities)
         beta = beta * beta_scale
-        self.E = np.zeros((r, 2, 2))
-        self.G = np.zeros((r, 2, g.shape[1]))
+        self.blocks = []
         for i, w in enumerate(self.w):
             c = alpha + beta * w * w
             a = np.array([[0.0, w], [-w, -c]])  # on (w eta, eta')
             bb = np.vstack([np.zeros((1, g.shape[1])), gm[i:i + 1, :]])
-            self.E[i], self.G[i] = zoh(a, bb, dt)
+            self.blocks.append((a, bb))
         self.r, self.m, self.p = r, g.shape[1], b.shape[0]
+        self.cache = {}
+        self.E, self.G = self.sampled(dt)
+
+    def sampled(self, dt):
+        if dt not in self.cache:
+            E = np.zeros((self.r, 2, 2))
+            G = np.zeros((self.r, 2, self.m))
+            for i, (a, bb) in enumerate(self.blocks):
+                E[i], G[i] = zoh(a, bb, dt)
+            self.cache[dt] = (E, G)
+        return self.cache[dt]
+
+    def step_dt(self, x, u, dt):
+        E, G = self.sampled(dt)
+        return np.einsum('rij,rj->ri', E, x) + G @ u
 
     def init(self, rng):
         return rng.standard_normal((self.r, 2))
@@ -85,6 +99,7 @@ class Dense:
     """The design model as beamgen wrote it (state_space A, B, C), sampled exactly over Delta."""
 
     def __init__(self, A, B, C, dt):
+        self.A, self.B = A, B
         self.E, self.G = zoh(A, B, dt)
         self.C = C
         self.m, self.p = B.shape[1], C.shape[0]
@@ -98,8 +113,12 @@ class Dense:
     def output(self, x):
         return self.C @ x
 
+    def step_dt(self, x, u, dt):
+        E, G = zoh(self.A, self.B, dt)
+        return E @ x + G @ u
 
-def growth(plant, Fy, Fu, N, delay_samples, periods, rng):
+
+def growth(plant, Fy, Fu, N, delay, dt, periods, rng):
     """Per-period growth factor of the closed loop's state norm, from the transient's end on."""
     x = plant.init(rng)
     u_prev = np.zeros(plant.m)  # u(k-1)
@@ -109,8 +128,13 @@ def growth(plant, Fy, Fu, N, delay_samples, periods, rng):
         y = np.empty(N * plant.p)
         for j in range(N):
             y[j * plant.p:(j + 1) * plant.p] = plant.output(x)
-            u = u_prev2 if j < delay_samples else u_prev
-            x = plant.step(x, u)
+            t0, t1 = j * dt, (j + 1) * dt
+            if delay >= t1 - 1e-15 * dt:  # u(k-2) over the whole sample interval
+                x = plant.step(x, u_prev2)
+            elif delay <= t0 + 1e-15 * dt:  # u(k-1)
+                x = plant.step(x, u_prev)
+            else:  # the command changes inside: u(k-2) until the delay, then u(k-1)
+                x = plant.step_dt(plant.step_dt(x, u_prev2, delay - t0), u_prev, t1 - delay)
         # y holds the samples of this period; the command for the next period
         u_new = Fy @ y + Fu @ u_prev
         u_prev2, u_prev = u_prev, u_new
@@ -168,12 +192,6 @@ def main():
     print(f'{"case":26s} {"radius":>10s} {"simulated":>10s} {"ratio":>7s}')
     for c in ver['cases']:
         name, rho, d = c['name'], c['radius'], c.get('command_delay_s', 0.0)
-        js = d / dt
-        if abs(js - round(js)) > 1e-6:
-            print(f'{name:26s} delay {d} s is not a multiple of Delta: not simulated')
-            bad += 1
-            continue
-        js = int(round(js))
         if name == 'design' or (name.startswith('delay') and c['plant'].startswith('design')):
             plant = Dense(np.array(ss['A']), np.array(ss['B']), np.array(ss['C']), dt)
         elif name.startswith('mesh'):
@@ -188,7 +206,7 @@ def main():
             ks = float(name.split('_x')[1]) if name.startswith('stiffness_x') else 1.0
             bs = float(name.split('_x')[1]) if name.startswith('beta_x') else 1.0
             plant = Modal(M, K, gg, bb, alpha, beta, dt, kscale=ks, beta_scale=bs)
-        sim = growth(plant, Fy, Fu, N, js, a.periods, rng)
+        sim = growth(plant, Fy, Fu, N, d, dt, a.periods, rng)
         ok = abs(sim / rho - 1) <= a.rtol
         bad += not ok
         print(f'{name:26s} {rho:10.4f} {sim:10.4f} {sim / rho:7.4f} {"ok" if ok else "MISMATCH"}')

@@ -5,8 +5,8 @@
 #   message names the case, its radius and the knobs; with --allow-unverified it is written and
 #   marked not deployable;
 # - analysis against simulation: every radius of both tables (with a declared command delay range
-#   of 0..4 Delta on the default) matches the growth factor of a closed loop simulated by an
-#   independent method (check_radius.py) within 1 %.
+#   of 0..2 Delta on the default, the peaks just before the sample instants included) matches the
+#   growth factor of a closed loop simulated by an independent method (check_radius.py) within 1 %.
 # usage: test_verify.sh BEAMGEN CONFIG_DIR
 set -u
 BEAMGEN=$1
@@ -52,7 +52,7 @@ else
 fi
 
 # 4. analysis against simulation, for both tables (growth and decay)
-d=$(field "$work/def/gains.json" "4 * g['tau_s'] / g['N']")
+d=$(field "$work/def/gains.json" "2 * g['tau_s'] / g['N']")
 "$BEAMGEN" -q --out "$work/dl" --allow-unverified --set "verify.command_delay_s=[0.0, $d]" > /dev/null 2>&1 \
   || bad "default with a delay range: beamgen failed"
 "$BEAMGEN" -q --out "$work/fine" --allow-unverified --set beam.elements=40 > /dev/null 2>&1 || bad "40-element model: beamgen failed"

@@ -191,16 +191,33 @@ std::vector<TruthPlant> truth_plants(const Config &c, const BeamModel &design_be
     t.what = label(t) + ", Rayleigh beta x" + fmt(bs) + " (" + fmt(c.beta * bs) + " s)";
     out.push_back(t);
   }
-  // Declared command-delay range, on the full-order plant of the design mesh (0 is "full").
+  // Declared command-delay range, on the full-order plant of the design mesh (0 is "full"):
+  // delay_points across it, and just before every sample instant j Delta inside it. A command that
+  // takes effect shortly before a sample changes that sample through the fast modes, which the
+  // large F_y amplifies: the radius has a narrow peak there (measured on the default: 0.75 just
+  // below Delta, 3.8 at 2 Delta - 0.1 us, 0.60 at 2 Delta itself), which a uniform grid misses.
+  std::vector<double> delays;
   const int np = c.verify_delay_max > c.verify_delay_min ? std::max(2, c.verify_delay_points) : 1;
-  for (int i = 0; i < np; ++i) {
-    const double dly = np == 1 ? c.verify_delay_min
-                               : c.verify_delay_min + (c.verify_delay_max - c.verify_delay_min) * i / (np - 1);
+  for (int i = 0; i < np; ++i)
+    delays.push_back(np == 1 ? c.verify_delay_min
+                             : c.verify_delay_min + (c.verify_delay_max - c.verify_delay_min) * i / (np - 1));
+  const double dl = c.tau / c.N;
+  for (int j = 1; j < c.N && np > 1; ++j) {
+    const double sj = j * dl;
+    if (sj <= c.verify_delay_min || sj > c.verify_delay_max * (1 + 1e-12)) continue;
+    for (double e : {1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0}) {
+      const double dly = sj - dl * std::pow(10.0, -e);
+      if (dly >= c.verify_delay_min) delays.push_back(dly);
+    }
+  }
+  std::sort(delays.begin(), delays.end());
+  delays.erase(std::unique(delays.begin(), delays.end()), delays.end());
+  for (double dly : delays) {
     if (dly == 0) continue;
     TruthPlant t = f;
     t.delay_s = dly;
-    t.name = "delay_" + fmt(dly * 1e6) + "us";
-    t.what = label(t) + ", command delay " + fmt(dly * 1e6) + " us";
+    t.name = "delay_" + fmt(dly * 1e6, 9) + "us";
+    t.what = label(t) + ", command delay " + fmt(dly * 1e6, 9) + " us";
     out.push_back(t);
   }
   return out;
