@@ -47,6 +47,7 @@
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
+#define START_LEAD_NS 50000000 /* realtime: after a start request, the data may take this long */
 
 static volatile int g_stop = 0;
 static void on_signal(int sig) {
@@ -249,6 +250,7 @@ static struct {
   double safe_u[MROF_MAX_M];
   ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
   bool have_last;
+  bool have_last_data; /* realtime: a period of data has arrived (start requests are answered only before) */
   struct sent { int64_t period; double v[MROF_MAX_M]; } sent[SENT_RING]; /* command-channel volts */
 } S;
 
@@ -357,6 +359,9 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
     fill_out(&o, &st, 0, -1, 0, latency, (int32_t)(rt_now_ns() - t0));
     o.deadline_ns = in->arrival_ns + S.delta_ns; /* no samples, no source time: the estimate */
     emit(&o);
+    /* a realtime plant's warm-up request: its beam may be moving at period 0, so the first data
+       starts the law afresh from the state it reconstructs (a reaching phase when needed) */
+    if (in->warmup) S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
     return true;
   }
   if (S.have_last && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
@@ -481,13 +486,26 @@ static void run_realtime(void) {
     const int w = left > 0 ? ctl_io_wait_input_until(S.io, deadline) : 0;
     if (g_stop) break;
     if (w != 0) { /* data (or a signal: look anyway) */
-      bool have = false;
+      bool have = false, start = false;
+      ctl_in_t req;
       while (ctl_io_pop_input(S.io, &in)) /* keep the newest period: an older one is past its deadline */
         if (in.period >= 0) {
           newest = in;
           have = true;
+        } else if (in.period == -1 && !S.have_last_data) {
+          req = in; /* a start request before any data (beamsim sends two before period 0) */
+          start = true;
         }
+      if (start && !have) {
+        /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
+           then warm for u(1). No period is awaited before the data: the deadline moves past the
+           plant's start lead. */
+        handle_input(&req, clamp32(rt_now_ns() - req.arrival_ns));
+        deadline = req.arrival_ns + START_LEAD_NS;
+        continue;
+      }
       if (!have) continue;
+      S.have_last_data = true;
       const int64_t lat = rt_now_ns() - newest.arrival_ns;
       if (S.have_last && newest.period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING)
         continue; /* a repeat of the period already answered: nothing new */

@@ -126,6 +126,7 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
   in->nactuators = nact;
   /* (k+1) tau on the source's clock; wraps harmlessly on nonsense (only compared, never slept on) */
   in->deadline_ns = start ? 0 : (int64_t)((uint64_t)t0 + (uint64_t)N * (uint64_t)(int64_t)dt);
+  in->warmup = start && t0 > 0;
   (void)utime; (void)first;
   return 0;
 }

@@ -51,6 +51,8 @@ typedef struct ctl_in {
   int64_t deadline_ns; /* (k+1) tau on the source's clock: t0_ns + N dt_ns of a batch, the last
                           sample's t_ns + Delta of per-sample input (0 in a start request) */
   int32_t nvalues;     /* N * p (0 for a start request) */
+  bool warmup;         /* a start request with t0_ns > 0: a realtime plant's, before its period 0
+                          at t0_ns; the first data then starts the law from the reconstructed state */
   double y[MROF_MAX_NP]; /* conditioned sensor volts, sample-major, scaled by in_scale */
   /* the echo (SPEC.md section 8): what the actuators held over period k */
   int64_t applied_period; /* command period held, -1 none */

@@ -142,7 +142,10 @@ sb_shm_t *sb_shm_open(const char *name, char *err, size_t errlen) {
         return NULL;
       }
     }
-    void *p = mmap(NULL, TOTAL_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    /* MAP_POPULATE: every page of the segment mapped now, not at its first touch inside a control
+       period (a fresh ring slot was a page fault per message until the ring wrapped: a restarted
+       controller's first ~8 commands missed the Delta deadline) */
+    void *p = mmap(NULL, TOTAL_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE, fd, 0);
     close(fd);
     if (p == MAP_FAILED) {
       snprintf(err, errlen, "%s: mmap: %s", s->path, strerror(errno));

@@ -415,9 +415,11 @@ typedef struct hold {
   bool clamped, shutdown;
 } hold_t;
 
-static void publish_start_request(run_t *R) {
+/* t0_ns: 0 in lockstep; in realtime the plant's period-0 time (a warm-up request: the controller
+ * answers u(0) and starts its law afresh on the first data). */
+static void publish_start_request(run_t *R, int64_t t0_ns) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = -1,
-                                .first_sample = 0, .t0_ns = 0, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
+                                .first_sample = 0, .t0_ns = t0_ns, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
                                 .nchannels = 0, .nvalues = 0, .volts = R->y, .applied_period = -1,
                                 .applied_flags = 0, .nactuators = 0, .applied_volts = R->y};
   publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
@@ -529,7 +531,7 @@ typedef void (*republish_fn)(run_t *R, int64_t k);
 static void republish_sensors(run_t *R, int64_t k) { publish_sensors(R, k, R->echo_published); }
 static void republish_start(run_t *R, int64_t k) {
   (void)k;
-  publish_start_request(R);
+  publish_start_request(R, 0);
 }
 
 /* Lockstep: waits for the command for period `want`: `attempts` slices of slice_ns, re-publishing
@@ -588,7 +590,7 @@ static int run_lockstep(run_t *R) {
   const int64_t start_attempts = (int64_t)ceil(o->start_timeout_s * 1e9 / START_REPEAT_NS);
   if (!o->open_loop && !R->per_sample) {
     /* start request until the command for period 0 arrives */
-    publish_start_request(R);
+    publish_start_request(R, 0);
     const int rc = await_cmd(R, &H, 0, START_REPEAT_NS, (int)start_attempts, republish_start, 0, NULL, &c);
     if (rc < 0) return EXIT_DONE;
     if (rc == 0) {
@@ -703,6 +705,14 @@ static int run_realtime(run_t *R) {
   if (prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL) != 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: prctl(PR_SET_TIMERSLACK) failed: %s\n", strerror(errno));
   const int64_t t0 = plant_now_ns() + 20000000; /* 20 ms to settle */
+  /* A start request 20 and 10 ms before period 0 (batched output): the controller starts its law
+   * and answers with u(0), which is latched at t0 when it is there; its first command on data,
+   * u(1), then runs on warm paths (without this, u(1) was late in every realtime run measured). */
+  if (!o->open_loop && !R->per_sample) {
+    publish_start_request(R, t0);
+    plant_sleep_until(t0 - 10000000, &g_stop);
+    publish_start_request(R, t0);
+  }
   int64_t k = 0;
   for (; k < R->periods && !g_stop; ++k) {
     echo_t *Ek = &E[cur], *Eprev = &E[cur ^ 1];

@@ -73,7 +73,9 @@ def main():
         p_back, t_back = periods[cut]
         print("  plant gone after period %d, back at period %d after %.1f ms" % (p_last, p_back, (t_back - t_last) / 1e3))
         # the controller's last use of the dead plant's data: its last law command before the return
-        before = [c for c in cmd if c["log_utime"] < t_back]
+        # (the answers to the returning plant's warm-up start requests, u(0) before its period 0,
+        # are neither: left out)
+        before = [c for c in cmd if c["log_utime"] < t_back and (int(c["answers"]) != -1 or int(c["flags"]) & SAFE)]
         i_law = max(i for i, c in enumerate(before) if not int(c["flags"]) & SAFE)
         t_stop = before[i_law]["log_utime"]
         print("  last law command %.2f periods of log time after the last data (answers period %d)"

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Fault tests with the real programs, both on the realtime clock (1 kHz), recorded with lcm-logger
-# on a private udpm port and checked from the log by check_faults.py:
+# Fault tests with the real programs, both on the realtime clock (the default table's tau), over
+# shm:// (the transport that meets the timing contract's Delta slack on one host: udpm's round trip
+# does not, so a realtime plant would hold nearly every command over; SPEC.md section 8), recorded
+# with beamrec and checked from the log by check_faults.py:
 #   plant    kill -9 beamsim mid-run; start it again; then SIGTERM beamsim and beamctl
 #   ctl      kill -9 beamctl mid-run; start it again; then SIGTERM both
 #   shm      the same two kills over shared memory: kill -9 both, start both again on the
 #            segment the dead processes left behind; the loop must run again
-#   plant_lockstep  as plant, with beamctl on the lockstep clock (--timeout 1.5 periods) against
+#   plant_lockstep  as plant, with beamctl on the lockstep clock (--timeout 1.5 tau) against
 #            the realtime plant: the data-triggered configuration for a DAQ on its own clock
 # usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO
 # Everything started is stopped (and the shm segment removed) whatever happens.
@@ -18,8 +20,11 @@ shm_name=$name
 fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- $f"; tail -5 "$f"; }; done; exit 1; }
 
 "$GEN" --out "$work/g" -q || fail "beamgen"
-[ "$SCEN" = shm ] && url="shm://$name"  # else lib.sh's private udpm port
-clock=(--clock realtime); [ "$SCEN" = plant_lockstep ] && clock=(--clock lockstep --timeout 0.0015)
+url="shm://$name"
+REC=$(dirname "$LOG")/beamrec
+tau=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['tau_s'])" "$work/g/gains.json")
+clock=(--clock realtime)
+[ "$SCEN" = plant_lockstep ] && clock=(--clock lockstep --timeout "$(/usr/bin/python3 -c "print(1.5 * $tau)")")
 ctl_args=(--gains "$work/g/gains.json" --url "$url" "${clock[@]}" --fault-after 3)
 sim_args=(-f "$work/g/model.json" --url "$url" --clock realtime --duration 60 --model reduced --integrator zoh
           --disturbance noise --dist-amplitude 2 --watchdog 2)
@@ -36,7 +41,7 @@ stop() {
 
 case "$SCEN" in
   plant|ctl|plant_lockstep)
-    lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
+    "$REC" --url "$url" --out "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
     sleep 0.3
     start_ctl 1; start_sim 1
     sleep 1.5

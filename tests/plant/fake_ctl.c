@@ -29,8 +29,9 @@
  *   openloop  beamsim --open-loop --integrator zoh, 100 periods: listen only; 0 V, no flags
  *   realtime  beamsim --clock realtime --integrator zoh, 300 periods: each batch answered at
  *             once; batch k published at (k+1) tau - Delta (its utime against batch 0's, and Delta
- *             before the truth of period k, which goes out at the latch of k + 1); period 0 runs
- *             unflagged at 0 V (no command can exist for it); the prompt answer latched at the next
+ *             before the truth of period k, which goes out at the latch of k + 1); period 0 holds
+ *             u(0), the answer to the start requests the plant sends 20 and 10 ms before it; the
+ *             prompt answer latched at the next
  *             boundary (applied_period == k, margin in (0, tau]) when it made the Delta slack (how
  *             often is the latency's business, reported, not required; a miss is held and counted
  *             late), and never one sent after the latch (its send time against the batch's and the
@@ -411,7 +412,9 @@ static void echo_checks(int K) {
     /* latched in time: arrived before the latch (realtime: within the period before it; lockstep:
      * the wait between arrival and use); 0 when none was latched */
     if (!no_cmd && t->applied_period == k) {
-      if (realtime_like() ? t->margin_ns <= 0 || t->margin_ns > lead * tau_ns : t->margin_ns < 0 || t->margin_ns > 1000000000)
+      /* period 0's command answers a start request sent 20 and 10 ms before it */
+      const int64_t most = k == 0 ? 25000000 : lead * tau_ns;
+      if (realtime_like() ? t->margin_ns <= 0 || t->margin_ns > most : t->margin_ns < 0 || t->margin_ns > 1000000000)
         if (bad_margin++ < 3) printf("  period %d: latched with margin %d ns\n", k, t->margin_ns);
     } else if (t->margin_ns != 0) {
       if (bad_margin++ < 3) printf("  period %d: nothing latched, margin %d ns\n", k, t->margin_ns);
@@ -636,7 +639,14 @@ static void realtime_checks(int K) {
           periods);
   CHECK(after_latch == 0, "%d periods applied a command sent after their latch", after_latch);
   CHECK(clamped == 0, "%d periods clamped", clamped);
-  CHECK(expect_period(0, 0, -1, "period 0: no command can exist") == 0, "period 0 is not an unflagged 0 V");
+  if (per_sample()) { /* no start request with per-sample output: period 0 at 0 V, unflagged */
+    CHECK(start_requests == 0, "%d start requests with per-sample output", start_requests);
+    CHECK(expect_period(0, 0, -1, "period 0: no command can exist") == 0, "period 0 is not an unflagged 0 V");
+  } else { /* the plant's start requests before period 0 are answered with u(0), latched at t0 */
+    CHECK(start_requests >= 1, "no start request before period 0");
+    CHECK(expect_period(0, 0, 0, "period 0: u(0), the answer to the start request") == 0,
+          "period 0 does not hold u(0), unflagged");
+  }
   /* the controller falls silent after batch RT_LAST_ANSWERED: held, then the watchdog's 0 V */
   int wd_bad = 0;
   for (int k = last_cmd + WATCHDOG + 1; k < K; ++k)
