@@ -1,9 +1,16 @@
 #!/usr/bin/env bash
 # The main job on a fresh Debian 12 machine: installs what is missing (apt), builds, and runs the
 # paper's scenario as real processes (beamsim plant + beamctl controller over LCM, every run
-# recorded with lcm-logger): open loop, SISO and MIMO MROF-DSMC with the +-200 V limit, and both
-# without the limit (the paper's unconstrained simulation), on the reduced plant as the paper
-# simulated it; then open loop and MIMO against the full 20-DOF FE plant; plots and two reports.
+# recorded with lcm-logger), in three stories side by side, each with plots and a report:
+#  1. the paper's design (tools/config/beam-paper.toml) on the paper's 3-mode model: open loop,
+#     SISO and MIMO with the +-200 V limit and without it, as the paper simulated it;
+#  2. the paper's design on the full 20-DOF beam: unstable there (its spectral radius is in the report);
+#  3. the verified design (tools/config/beam.toml) on the full beam: open loop, MIMO at +-200 V and
+#     without the limit in lockstep, and MIMO at +-200 V with both processes on their own realtime
+#     clocks (the DAQ case: the plant latches each command at its period boundary), over shm://
+#     (recorded with beamrec) with the exact-ZOH integrator: udpm's round trip exceeds the Delta
+#     slack on one host, and CVODE on the full 40-state model runs slower than real time.
+# The two paper tables fail verification: they are generated and run with --allow-unverified.
 #   tools/run_demo.sh [OUTDIR] [DURATION_S]     defaults out/demo-YYYYmmdd-HHMMSS, 1.0
 # Any single run again, with other options: tools/run_one.sh --help
 set -euo pipefail
@@ -19,49 +26,92 @@ step "2/4 build (Release)"
 cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build build-release
 mkdir -p "$out"
-step "3/4 model and gains from the default configuration (the paper's tables)"
-build-release/tools/beamgen/beamgen --out "$out/gains-mimo" | tee "$out/beamgen-summary.txt"
+step "3/4 model and gains: the verified default and the paper's design"
+build-release/tools/beamgen/beamgen --out "$out/gains-verified" | tee "$out/beamgen-summary.txt"
+build-release/tools/beamgen/beamgen --config tools/config/beam-paper.toml --allow-unverified \
+  --out "$out/gains-paper" > "$out/beamgen-summary-paper.txt" || true
+grep -A12 "verification:" "$out/beamgen-summary-paper.txt" || true
 
-# The paper's set: its MATLAB simulation used the reduced 3-mode model as the plant.
-paper=(open_loop siso mimo siso_unlimited mimo_unlimited)
-# The same controller against the full 20-DOF FE plant: the 17 modes it does not model show.
-full=(open_loop_full mimo_full mimo_unlimited_full)
-total=$(( ${#paper[@]} + ${#full[@]} ))
+paper_cfg=(--config tools/config/beam-paper.toml --allow-unverified)
+# story: run name: options
+runs=(
+  "paper:open_loop:--model reduced --open-loop"
+  "paper:siso:--model reduced --structure siso"
+  "paper:mimo:--model reduced --structure mimo"
+  "paper:siso_unlimited:--model reduced --structure siso --limit inf"
+  "paper:mimo_unlimited:--model reduced --structure mimo --limit inf"
+  "paper-full:open_loop:--model full --open-loop"
+  "paper-full:mimo:--model full --structure mimo"
+  "paper-full:mimo_unlimited:--model full --structure mimo --limit inf"
+  "verified:open_loop:--model full --open-loop"
+  "verified:mimo:--model full --structure mimo"
+  "verified:mimo_unlimited:--model full --structure mimo --limit inf"
+  "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport shm --integrator zoh"
+)
 i=0
-for r in "${paper[@]}" "${full[@]}"; do
+for spec in "${runs[@]}"; do
   i=$((i + 1))
-  case "$r" in *_full) model=full ;; *) model=reduced ;; esac
-  step "4/4 run $i/$total: $r ($model plant, CVODE), ${dur} s, 10 N tip pulse for 60 ms"
-  args=(--out "$out/$r" --duration "$dur" --model "$model" --integrator cvode)
-  case "$r" in
-    open_loop*) args+=(--open-loop) ;;
-    siso) args+=(--structure siso) ;;
-    mimo|mimo_full) args+=(--structure mimo) ;;
-    siso_unlimited) args+=(--structure siso --limit inf) ;;
-    mimo_unlimited*) args+=(--structure mimo --limit inf) ;;
-  esac
-  tools/run_one.sh "${args[@]}" || echo "  run $r failed: see $out/$r/*.log (the report marks it)"
+  story=${spec%%:*} rest=${spec#*:}
+  name=${rest%%:*} opts=${rest#*:}
+  read -r -a args <<< "$opts"
+  [ "$story" = verified ] || args+=("${paper_cfg[@]}")
+  step "4/4 run $i/${#runs[@]}: $story/$name (${opts}), CVODE, ${dur} s, 10 N tip pulse for 60 ms"
+  tools/run_one.sh --out "$out/$story/$name" --duration "$dur" --integrator cvode "${args[@]}" \
+    || echo "  run $story/$name failed: see $out/$story/$name/*.log (the report marks it)"
 done
 
 step "reports"
-rargs=()
-for r in "${paper[@]}"; do rargs+=(--run "$r=$out/$r/csv"); done
-/usr/bin/python3 tools/report.py "${rargs[@]}" --gains "$out/mimo/gen/gains.json" --out "$out/report"
-/usr/bin/python3 tools/report.py --run "open_loop=$out/open_loop_full/csv" --run "mimo=$out/mimo_full/csv" \
-  --run "mimo_unlimited=$out/mimo_unlimited_full/csv" --gains "$out/mimo_full/gen/gains.json" --out "$out/report-full-plant"
-cat > "$out/README.md" <<EOM
-# MROF-DSMC demo run ($(date -u +%Y-%m-%dT%H:%M:%SZ), ${dur} s per run)
+report() {  # report STORY RUN...
+  local story=$1; shift
+  local rargs=()
+  for r in "$@"; do rargs+=(--run "$r=$out/$story/$r/csv"); done
+  /usr/bin/python3 tools/report.py "${rargs[@]}" --out "$out/report-$story"
+}
+report paper open_loop siso mimo siso_unlimited mimo_unlimited
+report paper-full open_loop mimo mimo_unlimited
+report verified open_loop mimo mimo_unlimited mimo_realtime
 
-- [report/report.md](report/report.md): the paper's scenario on the reduced 3-mode plant, as the
-  paper simulated it: open loop, SISO and MIMO with the +-200 V limit and without it.
-- [report-full-plant/report.md](report-full-plant/report.md): the same MIMO controller against the
-  full 20-DOF FE plant, whose 17 unmodelled modes the law does not see (spillover).
-- Per run: \`gen/\` (model.json, gains.json from beamgen), \`run.lcmlog\` (lcm-logger, all channels),
-  \`csv/\` (beamlog), and the stderr of each process (\`beamsim.log\`, \`beamctl.log\`).
-- Model and gains summary: [beamgen-summary.txt](beamgen-summary.txt). Rerun one scenario:
-  \`tools/run_one.sh --help\`.
-EOM
+/usr/bin/python3 - "$out" "$dur" > "$out/README.md" <<'PY'
+import json, os, sys, time
+out, dur = sys.argv[1], sys.argv[2]
+stories = [("paper", "the paper's design on the paper's 3-mode model (as the paper simulated it)"),
+           ("paper-full", "the paper's design on the full 20-DOF beam"),
+           ("verified", "the verified design on the full 20-DOF beam (lockstep, and realtime: the DAQ case)")]
+def f(x, d=3):
+    return "n/a" if x is None else ("%.*g" % (d, x))
+print("# MROF-DSMC demo run (%s, %s s per run)\n" % (time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), dur))
+print("Three stories side by side; each has its report (plots, metrics, the verification table of its gains).\n")
+print("| story | run | worst spectral radius (truth plants) | RMS tip / open loop | settling / open loop | "
+      "sensor RMS after the pulse / open loop | saturated [s] | late / NO_COMMAND periods | acceptance |")
+print("|---|---|---|---|---|---|---|---|---|")
+for key, what in stories:
+    try:
+        s = json.load(open(os.path.join(out, "report-" + key, "summary.json")))
+    except (OSError, ValueError):
+        print("| %s | report missing | | | | | | | |" % key)
+        continue
+    acc = {a["run"]: a for a in s.get("acceptance", [])}
+    for n, m in s["runs"].items():
+        if m["structure"] == "open loop":
+            continue
+        r, v, d = m.get("ratios_to_open_loop") or {}, m.get("verification") or {}, m["deadlines"]
+        rad = "n/a" if not v else "%s on %s (%s)" % (f(v.get("worst_radius"), 4), v.get("worst_case"),
+                                                    "deployable" if v.get("passed") else "NOT deployable")
+        sens = ", ".join("%s %s" % (k, f(x)) for k, x in (r.get("rms_sensor_after_pulse") or {}).items())
+        a = acc.get(n)
+        print("| [%s](report-%s/report.md) | %s%s | %s | %s | %s | %s | %s | %s / %s | %s |" % (
+            key, key, n, "" if m["status"] == "ok" else " (FAILED)", rad, f(r.get("rms_tip")), f(r.get("settling_time")),
+            sens, f(m["actuators"]["saturation_time_s"]), d.get("late_periods", "n/a"), d.get("no_command_periods", "n/a"),
+            "-" if a is None else ("PASS" if a["passed"] else "FAIL")))
+print()
+for key, what in stories:
+    print("- [report-%s/report.md](report-%s/report.md): %s." % (key, key, what))
+print("""- Per run: `<story>/<run>/gen/` (model.json, gains.json from beamgen), `run.lcmlog` (lcm-logger, all
+  channels), `csv/` (beamlog), and the stderr of each process (`beamsim.log`, `beamctl.log`).
+- beamgen summaries (with the verification table): [beamgen-summary.txt](beamgen-summary.txt) (verified),
+  [beamgen-summary-paper.txt](beamgen-summary-paper.txt) (the paper's design). Rerun one scenario:
+  `tools/run_one.sh --help`.""")
+PY
 step "done"
 echo "output folder: $(cd "$out" && pwd)"
-echo "  report, the paper's scenario (reduced plant): $(cd "$out" && pwd)/report/report.md"
-echo "  report, the full 20-DOF plant (spillover):     $(cd "$out" && pwd)/report-full-plant/report.md"
+cat "$out/README.md" | sed -n '5,20p'

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # One scenario of the main job, as real processes: beamgen -> lcm-logger + beamctl + beamsim
-# (lockstep or realtime over LCM) -> beamlog. Everything it starts is stopped when it ends, whatever happens.
+# (lockstep or realtime over LCM or shm) -> beamlog. Everything it starts is stopped when it ends, whatever happens.
 #
 # usage: tools/run_one.sh --out DIR [options] [-- extra beamsim options]
 #   --config FILE         beamgen configuration (default: the shipped tools/config/beam.toml)
 #   --structure mimo|siso (default mimo)
 #   --limit V|inf         actuator limit for the controller and the plant (default: the config's)
 #   --duration S          simulated seconds (default 1.0)
-#   --transport udpm|shm  udpm (default; logged with lcm-logger) or shm://, which lcm-logger
-#                         cannot record: then only the plant's CSV of the truth is kept
+#   --transport udpm|shm  udpm (default; logged with lcm-logger) or shm:// (logged with beamrec,
+#                         since lcm-logger reaches only LCM's own transports)
+#   --rt-priority P       SCHED_FIFO priority P for both processes' loops and I/O threads (root)
 #   --open-loop           no controller
 #   --model reduced|full  what the plant integrates (default full: shows spillover)
 #   --integrator cvode|zoh (default cvode)
@@ -21,7 +22,7 @@
 # Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=()
+out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=() prio=()
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -36,6 +37,7 @@ while [ $# -gt 0 ]; do
     --integrator) integ=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --clock) clock=$2; shift 2 ;;
+    --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); shift 2 ;;
     --allow-unverified) allow=(--allow-unverified); shift ;;
     --) shift; extra=("$@"); break ;;
     -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
@@ -46,7 +48,8 @@ done
 case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
 case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
-for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog; do
+for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog \
+         beamrec:tools/beamlog/beamrec; do
   [ -x "$build/${p#*:}" ] || { echo "run_one.sh: $build/${p#*:} missing: build first (cmake --build $build)" >&2; exit 2; }
 done
 mkdir -p "$out"
@@ -69,6 +72,9 @@ gen=(--out "$out/gen" --quiet "${allow[@]}")
 
 if [ "$transport" = shm ]; then
   url="shm://$name"
+  "$build/tools/beamlog/beamrec" --url "$url" --out "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
+  logger=$!
+  sleep 0.3
 else
   url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
   # a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
@@ -77,12 +83,13 @@ else
   sleep 0.3
 fi
 if [ "$open" -eq 0 ]; then
-  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" \
+  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
     2> "$out/beamctl.log" &
   ctl=$!; pids+=($ctl)
+  sleep 0.3  # subscribed before the plant's first message (realtime: its start request before period 0)
 fi
 sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" --duration "$duration" --url "$url"
-     --clock "$clock")
+     --clock "$clock" "${prio[@]}")
 [ "$open" -eq 1 ] && sim+=(--open-loop)
 [ -n "$limit" ] && sim+=(--limit "$limit")
 if ! "$build/plant/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
@@ -92,10 +99,8 @@ if [ "$open" -eq 0 ]; then
   kill -TERM "$ctl"
   wait "$ctl" || { echo "run_one.sh: beamctl exit status $?" >&2; tail -3 "$out/beamctl.log" >&2; }
 fi
-if [ "$transport" = udpm ]; then
-  sleep 0.3
-  kill -INT "$logger"; wait "$logger" || true
-  "$build/tools/beamlog/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
-  cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
-fi
+sleep 0.3
+kill -INT "$logger"; wait "$logger" || true
+"$build/tools/beamlog/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
+cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
