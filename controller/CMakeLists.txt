@@ -15,9 +15,14 @@ add_executable(controller_bench_step bench_step.c)
 set_target_properties(controller_bench_step PROPERTIES OUTPUT_NAME bench_step)
 target_link_libraries(controller_bench_step PRIVATE controller_law controller_gains_load)
 
+# Real-time set-up helpers (SCHED_FIFO, mlockall, thread stacks, clocks), shared with beamsim.
+add_library(smartbeam_rt STATIC rt_util.c)
+target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
+
 # The service: control loop + I/O thread over LCM.
-add_executable(beamctl beamctl.c ctl_io.c rt_util.c)
+add_executable(beamctl beamctl.c ctl_io.c)
 target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
-                      Threads::Threads m)
+                      smartbeam_rt Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

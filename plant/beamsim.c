@@ -27,6 +27,7 @@
 #include "plant_daq.h"
 #include "plant_dist.h"
 #include "plant_io.h"
+#include "rt_util.h"
 #include "plant_model.h"
 #include "plant_sim.h"
 #include "sb_transport.h"
@@ -723,7 +724,13 @@ static int run_realtime(run_t *R) {
     late_pending = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, latch_ns, truth_due ? Eprev : NULL, &late_k);
     const int s = (int)(k % RT_SLOTS);
-    const bool have = !o->open_loop && !H.shutdown && P.used[s] && P.c[s].period == k;
+    bool have = !o->open_loop && !H.shutdown && P.used[s] && P.c[s].period == k;
+    if (have && P.c[s].arrival_ns > latch_ns) { /* kept for a later period, but it came after this
+                                                    latch (the loop ran late): never applied */
+      have = false;
+      late_k = true;
+      atomic_fetch_add(&R->late, 1);
+    }
     latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && !H.shutdown && k > 0, latch_ns, Ek);
     P.used[s] = false;
     if (late_k) Ek->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
@@ -923,13 +930,13 @@ int main(int argc, char **argv) {
        receive thread, which it starts) inherit the policy this thread has while it is created */
     char msg[160];
     if (o->mlock) {
-      if (plant_rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
-      if (plant_rt_lock_memory(msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (rt_lock_memory(64 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: %s\n", msg);
     }
     const int io_prio = o->io_priority >= 0 ? o->io_priority : (o->rt_priority > 1 ? o->rt_priority - 1 : 0);
     if (io_prio > 0) {
-      if (plant_rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
+      if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: I/O thread: %s\n", msg);
     }
     R.io = plant_io_create(&ioc, err, sizeof err);
@@ -939,7 +946,7 @@ int main(int argc, char **argv) {
       goto out;
     }
     if (o->rt_priority > 0) {
-      if (plant_rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: simulation loop: %s\n", msg);
     } else if (io_prio > 0) {
       const struct sched_param sp = {.sched_priority = 0};

@@ -84,42 +84,6 @@ void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop) {
   }
 }
 
-int plant_rt_set_fifo(int priority, char *msg, size_t len) {
-  const struct sched_param sp = {.sched_priority = priority};
-  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-  if (rc != 0) {
-    (void)snprintf(msg, len, "SCHED_FIFO %d failed: %s", priority, strerror(rc));
-    return -1;
-  }
-  (void)snprintf(msg, len, "SCHED_FIFO %d: ok", priority);
-  return 0;
-}
-
-int plant_rt_lock_memory(char *msg, size_t len) {
-  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    (void)snprintf(msg, len, "mlockall failed: %s", strerror(errno));
-    return -1;
-  }
-  volatile unsigned char buf[64 * 1024]; /* the loop's first deep call does not page-fault */
-  for (size_t i = 0; i < sizeof buf; i += 4096) buf[i] = 0;
-  (void)snprintf(msg, len, "mlockall: ok");
-  return 0;
-}
-
-int plant_rt_set_thread_stack(size_t bytes, char *msg, size_t len) {
-  pthread_attr_t a;
-  int rc = pthread_attr_init(&a);
-  if (rc == 0) rc = pthread_attr_setstacksize(&a, bytes);
-  if (rc == 0) rc = pthread_setattr_default_np(&a);
-  pthread_attr_destroy(&a);
-  if (rc != 0) {
-    (void)snprintf(msg, len, "thread stack %zu KiB: %s", bytes / 1024, strerror(rc));
-    return -1;
-  }
-  (void)snprintf(msg, len, "thread stacks %zu KiB", bytes / 1024);
-  return 0;
-}
-
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
   if (m < 0 || m > PLANT_MAX_M || len > 65536) return -1;
   /* the generated decoder allocates volts before it reads them: a message cut short in the

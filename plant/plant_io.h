@@ -110,13 +110,7 @@ void plant_sleep_until(int64_t t_ns, const volatile int *stop);
 #define PLANT_PRECISE_SPIN_NS 15000
 void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop);
 
-/* Real-time set-up of the calling thread (threads created afterwards inherit the policy),
- * each 0 / -1 with a one-line result in msg: SCHED_FIFO at priority 1..99; mlockall with the
- * stack pre-faulted; the default stack size of threads created afterwards (with mlockall each
- * thread's whole stack is resident: 8 MiB each at the default). */
-int plant_rt_set_fifo(int priority, char *msg, size_t len);
-int plant_rt_lock_memory(char *msg, size_t len);
-int plant_rt_set_thread_stack(size_t bytes, char *msg, size_t len);
+/* Real-time set-up (SCHED_FIFO, mlockall, thread stacks): rt_util.h, shared with beamctl. */
 
 #ifdef __cplusplus
 }
