@@ -67,6 +67,10 @@ foreach(scenario IN ITEMS basic fault sample echo garbage)
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)
   set_tests_properties(controller.process.${scenario}.shm PROPERTIES TIMEOUT 120)
 endforeach()
+# the timed scenarios (slack against Delta, late commands on purpose, the realtime clock): alone on
+# the machine, not beside the rest of the suite on 2 cores (their figures were off under that load)
+set_tests_properties(controller.process.echo controller.process.echo.shm controller.process.realtime
+                     controller.process.sample controller.process.sample.shm PROPERTIES RUN_SERIAL TRUE)
 # The deployment policy: a table that failed its verification (the paper's design) or has none (an
 # older beamgen) is refused, naming the file, the worst case and its radius; --allow-unverified
 # runs it with a warning.

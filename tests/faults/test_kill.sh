@@ -43,7 +43,7 @@ case "$SCEN" in
   plant|ctl|plant_lockstep)
     "$REC" --url "$url" --out "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
     sleep 0.3
-    start_ctl 1; start_sim 1
+    start_ctl 1; sleep 0.3; start_sim 1
     sleep 1.5
     if [ "$SCEN" != ctl ]; then
       alive "$sim" || fail "beamsim died on its own"
@@ -70,13 +70,13 @@ case "$SCEN" in
     echo "--- beamsim: $(tail -1 "$work/sim1.err" | cut -c1-200)"
     ;;
   shm)
-    start_ctl 1; start_sim 1
+    start_ctl 1; sleep 0.3; start_sim 1
     sleep 1.0
     alive "$ctl" && alive "$sim" || fail "a process died on its own"
     kill -9 "$ctl" "$sim"; wait 2>/dev/null
     [ -e "/dev/shm/smartbeam.$name" ] || fail "the segment is gone after kill -9 (expected it left behind)"
     echo "left behind: $(stat -c '%n %a %U %s bytes' "/dev/shm/smartbeam.$name")"
-    start_ctl 2; start_sim 2
+    start_ctl 2; sleep 0.3; start_sim 2
     sleep 1.5
     stop TERM "$sim"; rc_sim=$rc; sleep 0.2
     stop TERM "$ctl"; rc_ctl=$rc
