@@ -571,6 +571,18 @@ def compute_metrics(run, pulse_end, settle_tail):
         dl["watchdog_periods"] = None if run.is_open else flagged_periods(run.truth["flags"], TRUTH_WATCHDOG)
         p = run.truth["period"]
         dl["truth_period_gaps"] = int((p[-1] - p[0] + 1) - p.size)
+        # the plant's clock, from the spacing of its truth messages in log time: tau on its own
+        # period clock (realtime), else as fast as the commands come (lockstep)
+        if "log_utime" in run.truth and run.truth.n > 10 and run.tau:
+            gap = float(np.median(np.diff(run.truth["log_utime"]))) * 1e-6
+            dl["plant_clock"] = "realtime" if abs(gap / run.tau - 1) < 0.05 else "lockstep"
+        if "cmd_margin_ns" in run.truth and not run.is_open:
+            own = (run.truth["applied_period"] == run.truth["period"]) & (run.truth["cmd_margin_ns"] > 0)
+            v = run.truth["cmd_margin_ns"][own]
+            if v.size:
+                m.setdefault("timing", {})["cmd_margin_ns"] = {
+                    "median": float(np.median(v)), "p1": float(np.percentile(v, 1)), "min": float(v.min()),
+                    "latched_own": int(own.sum()), "periods": int(run.truth.n)}
     m["deadlines"] = dl
     ver = (run.gains or {}).get("verification")
     m["verification"] = None if run.is_open or not isinstance(ver, dict) else {
@@ -1316,13 +1328,23 @@ def write_report(path, summary, plots, args_text):
         L += ["## Timing contract (SPEC.md section 8)", "",
               "Slack = deadline (the plant's latch at k tau) minus the time the command was sent; late = commands "
               "after their deadline (the plant held the previous voltages instead).", "",
-              "| run | slack median [us] | slack p1 [us] | slack min [us] | late (controller) | LATE / NO_COMMAND periods (plant) | echo mismatches |",
-              "|---|---|---|---|---|---|---|"]
+              "| run | plant clock | slack median [us] | slack p1 [us] | slack min [us] | late (controller) | "
+              "latched on time (plant) | latch margin median / p1 [us] (plant) | LATE / NO_COMMAND periods (plant) | "
+              "echo mismatches |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
         for n, m in tims:
             t, d = m["timing"]["slack_ns"], m["deadlines"]
-            L.append("| %s | %s | %s | %s | %s | %s / %s | %s |" % (
-                n, fnum(t["median"] / 1e3), fnum(t["p1"] / 1e3), fnum(t["min"] / 1e3), d.get("late", "n/a"),
+            rt = d.get("plant_clock") != "lockstep"
+            cm = m["timing"].get("cmd_margin_ns")
+            L.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s / %s | %s |" % (
+                n, d.get("plant_clock", "?"), fnum(t["median"] / 1e3) if rt else "-", fnum(t["p1"] / 1e3) if rt else "-",
+                fnum(t["min"] / 1e3) if rt else "-", d.get("late", "n/a") if rt else "-",
+                "%d of %d" % (cm["latched_own"], cm["periods"]) if cm else "n/a",
+                "%s / %s" % (fnum(cm["median"] / 1e3), fnum(cm["p1"] / 1e3)) if cm and rt else "-",
                 d.get("late_periods", "n/a"), d.get("no_command_periods", "n/a"), d.get("echo_mismatch", "n/a")))
+        L += ["", "In lockstep the plant waits for each command: the controller's slack there is an estimate against "
+              "a deadline nobody enforces (left out). The controller's slack is itself an estimate (from the data's "
+              "arrival, without the transport's time); the plant's counts and latch margins are the measurement."]
         L.append("")
     trues = [(n, m["sliding"]["true"]) for n, m in runs.items() if m.get("sliding") and m["sliding"].get("true")]
     if trues:
