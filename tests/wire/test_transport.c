@@ -53,6 +53,16 @@ static void on_msg(const char *ch, const void *data, size_t len, void *user) {
   r->count++;
 }
 
+/* Two handles on the test segment; b subscribed to ch with on_msg counting into r. */
+static void shm_pair(sb_tp_t **a, sb_tp_t **b, const char *ch, rx_t *r) {
+  char err[256];
+  *a = sb_tp_create(shm_url, err, sizeof err);
+  *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(*a);
+  assert_non_null(*b);
+  assert_int_equal(sb_tp_subscribe(*b, ch, on_msg, r), 0);
+}
+
 static void make_msg(uint8_t *buf, uint32_t seq, size_t len) {
   memcpy(buf, &seq, sizeof seq);
   for (size_t i = 4; i < len; ++i) buf[i] = (uint8_t)(seq + i);
@@ -123,12 +133,9 @@ static void test_round_trip_udpm(void **st) {
 
 static void test_overrun_and_oversize(void **st) {
   (void)st;
-  char err[256];
-  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err), *b = sb_tp_create(shm_url, err, sizeof err);
-  assert_non_null(a);
-  assert_non_null(b);
+  sb_tp_t *a, *b;
   rx_t r = {0};
-  assert_int_equal(sb_tp_subscribe(b, "T.O", on_msg, &r), 0);
+  shm_pair(&a, &b, "T.O", &r);
   uint8_t buf[SB_SHM_SLOT_BYTES + 16];
   const int K = 5 * SB_SHM_SLOTS;
   for (int k = 0; k < K; ++k) {  /* B does not read: the ring wraps several times */
@@ -181,12 +188,9 @@ static void test_waits_time_out(void **st) {
  * its publishes still ring it. sb_tp_handle_ns takes a timeout below a millisecond. */
 static void test_private_wake_and_ns_wait(void **st) {
   (void)st;
-  char err[256];
-  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err), *b = sb_tp_create(shm_url, err, sizeof err);
-  assert_non_null(a);
-  assert_non_null(b);
+  sb_tp_t *a, *b;
   rx_t r = {0};
-  assert_int_equal(sb_tp_subscribe(b, "T.PW", on_msg, &r), 0);
+  shm_pair(&a, &b, "T.PW", &r);
   const int fd = open(shm_path, O_RDWR);
   assert_true(fd >= 0);
   shm_header_t *h = mmap(NULL, sizeof *h, PROT_READ, MAP_SHARED, fd, 0);
