@@ -619,7 +619,7 @@ int main(int argc, char **argv) {
    * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
    * takes the I/O priority while ctl_io_create starts the I/O thread (and LCM's receive thread),
    * then its own. */
-  const int io_prio = o->io_priority >= 0 ? o->io_priority : (o->rt_priority > 1 ? o->rt_priority - 1 : 0);
+  const int io_prio = rt_io_priority(o->io_priority, o->rt_priority);
   if (io_prio > 0) {
     if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: I/O thread: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: I/O thread: %s\n", msg);
@@ -629,13 +629,9 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
   }
-  if (o->rt_priority > 0) {
-    if (rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
-    else if (!o->quiet) fprintf(stderr, "beamctl: control loop: %s\n", msg);
-  } else if (io_prio > 0) {
-    const struct sched_param sp = {.sched_priority = 0};
-    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); /* the loop itself stays normal */
-  }
+  const int lp = rt_set_loop_policy(o->rt_priority, io_prio, msg, sizeof msg);
+  if (lp < 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+  else if (lp == 0 && !o->quiet) fprintf(stderr, "beamctl: control loop: %s\n", msg);
   if (o->cpu >= 0) {
     if (rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);

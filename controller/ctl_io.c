@@ -58,14 +58,10 @@ struct ctl_io {
   _Atomic int64_t next_expected_ns; /* the last input's arrival + tau (0: none yet) */
 };
 
-/* The next wait of a receiving thread, at most `limit` ns: from CTL_POLL_LEAD_NS before the next
- * period's data is expected (one tau after the last arrival) to tau/2 after, in steps of at
- * most CTL_POLL_STEP_NS (see ctl_io.h: a thread that sleeps for milliseconds is woken late). */
+/* The next wait of a receiving thread, at most `limit` ns, near the next period's data (one tau
+ * after the last arrival): rt_wait_step. */
 static int64_t wait_step(const ctl_io_t *io, int64_t now, int64_t limit) {
-  const int64_t e = atomic_load_explicit(&io->next_expected_ns, memory_order_relaxed);
-  if (e == 0 || now >= e + io->tau_ns / 2) return limit;
-  if (now < e - CTL_POLL_LEAD_NS) return e - CTL_POLL_LEAD_NS - now < limit ? e - CTL_POLL_LEAD_NS - now : limit;
-  return limit < CTL_POLL_STEP_NS ? limit : CTL_POLL_STEP_NS;
+  return rt_wait_step(now, atomic_load_explicit(&io->next_expected_ns, memory_order_relaxed), io->tau_ns, limit);
 }
 
 static void expect_next(ctl_io_t *io, int64_t arrival_ns) {
@@ -113,7 +109,7 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
   GET(int64_t, &applied_period, 1);
   GET(int32_t, &applied_flags, 1);
   GET(int16_t, &nact, 1);
-  if (nact < 0 || nact > MROF_MAX_M || (nact != m && !(start && nact == 0))) return -1;
+  if (nact < 0 || nact > MROF_MAX_M) return -1; /* the count against m: echo_ok below */
   GET(double, in->applied, nact);
 #undef GET
   if (pos != len) return -1;  /* trailing bytes: not this type after all */

@@ -30,12 +30,10 @@
  * Waking near the data: a thread that sleeps for milliseconds is woken 30-60 us late (hundreds
  * at p90) on a virtual machine whose idle CPUs halt, ~10 us late after sleeps below ~0.2 ms.
  * So the receiving thread (the control thread on the direct path, else this thread and the
- * control thread's wait for it) waits in steps of at most CTL_POLL_STEP_NS from
- * CTL_POLL_LEAD_NS before the next period's data is expected (the last arrival + tau) to tau/2
- * after it; otherwise as long as the caller's timeout (50 ms for this thread).
+ * control thread's wait for it) waits in steps of at most RT_POLL_STEP_NS from
+ * RT_POLL_LEAD_NS before the next period's data is expected (the last arrival + tau) to tau/2
+ * after it (rt_wait_step); otherwise as long as the caller's timeout (50 ms for this thread).
  */
-#define CTL_POLL_LEAD_NS 250000
-#define CTL_POLL_STEP_NS 50000
 #ifndef SMARTBEAM_CTL_IO_H
 #define SMARTBEAM_CTL_IO_H
 

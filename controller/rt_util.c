@@ -95,6 +95,26 @@ struct timespec rt_ts(int64_t ns) {
   return ts;
 }
 
+int rt_io_priority(int io_priority, int rt_priority) {
+  return io_priority >= 0 ? io_priority : (rt_priority > 1 ? rt_priority - 1 : 0);
+}
+
+int rt_set_loop_policy(int rt_priority, int io_prio, char *msg, size_t len) {
+  if (rt_priority > 0) return rt_set_fifo(rt_priority, msg, len);
+  if (io_prio > 0) {
+    const struct sched_param sp = {.sched_priority = 0};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); /* the loop itself stays normal */
+  }
+  return 1;
+}
+
+int64_t rt_wait_step(int64_t now, int64_t expected, int64_t period, int64_t limit) {
+  if (expected == 0 || now >= expected + period / 2) return limit;
+  const int64_t to_lead = expected - RT_POLL_LEAD_NS - now;
+  if (to_lead > 0) return to_lead < limit ? to_lead : limit;
+  return limit < RT_POLL_STEP_NS ? limit : RT_POLL_STEP_NS;
+}
+
 void rt_sleep_until(int64_t t_ns, const volatile int *stop) {
   const struct timespec ts = rt_ts(t_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)

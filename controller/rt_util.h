@@ -32,4 +32,21 @@ int64_t rt_utime(void);
 void rt_sleep_until(int64_t t_ns, const volatile int *stop);
 struct timespec rt_ts(int64_t ns);
 
+/* The priority of an I/O thread on the control path: io_priority when given (>= 0), else one
+ * below the loop's rt_priority (0: normal). */
+int rt_io_priority(int io_priority, int rt_priority);
+/* The calling loop's policy once its I/O thread is started (that thread inherited io_prio):
+ * SCHED_FIFO rt_priority when > 0 (0 / -1 with the result in msg), else back to SCHED_OTHER when
+ * it took io_prio for the I/O thread. 1 when nothing was asked (msg untouched). */
+int rt_set_loop_policy(int rt_priority, int io_prio, char *msg, size_t len);
+
+/* Waking near a message expected once a period: a thread that sleeps for milliseconds is woken
+ * 30-60 us late (hundreds at p90) on a virtual machine whose idle CPUs halt, ~10 us late after
+ * sleeps below ~0.2 ms. The next wait of a receiving thread, at most `limit` ns: from
+ * RT_POLL_LEAD_NS before `expected` (CLOCK_MONOTONIC; 0: none yet) to period/2 after it in steps
+ * of at most RT_POLL_STEP_NS, otherwise `limit`. */
+#define RT_POLL_LEAD_NS 250000
+#define RT_POLL_STEP_NS 50000
+int64_t rt_wait_step(int64_t now, int64_t expected, int64_t period, int64_t limit);
+
 #endif /* SMARTBEAM_RT_UTIL_H */

@@ -934,7 +934,7 @@ int main(int argc, char **argv) {
       if (rt_lock_memory(64 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: %s\n", msg);
     }
-    const int io_prio = o->io_priority >= 0 ? o->io_priority : (o->rt_priority > 1 ? o->rt_priority - 1 : 0);
+    const int io_prio = rt_io_priority(o->io_priority, o->rt_priority);
     if (io_prio > 0) {
       if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: I/O thread: %s\n", msg);
@@ -945,13 +945,9 @@ int main(int argc, char **argv) {
       rc = EXIT_RUNTIME;
       goto out;
     }
-    if (o->rt_priority > 0) {
-      if (rt_set_fifo(o->rt_priority, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
-      else if (!o->quiet) fprintf(stderr, "beamsim: simulation loop: %s\n", msg);
-    } else if (io_prio > 0) {
-      const struct sched_param sp = {.sched_priority = 0};
-      pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); /* the loop itself stays normal */
-    }
+    const int lp = rt_set_loop_policy(o->rt_priority, io_prio, msg, sizeof msg);
+    if (lp < 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+    else if (lp == 0 && !o->quiet) fprintf(stderr, "beamsim: simulation loop: %s\n", msg);
     R.ch_sensor = plant_io_add_channel(R.io, o->sensor_ch);
     if (o->truth_ch[0]) R.ch_truth = plant_io_add_channel(R.io, o->truth_ch);
     if (!o->quiet)

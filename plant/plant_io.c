@@ -1,6 +1,8 @@
 #define _GNU_SOURCE
 #include "plant_io.h"
 
+#include "rt_util.h"
+
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
@@ -147,13 +149,7 @@ static void *io_thread(void *arg) {
     drain_outputs(io);
     /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms; near the next
        command after a short step */
-    int64_t wait = 50000000;
-    const int64_t now0 = plant_now_ns(), e = io->next_cmd_ns;
-    if (e > 0 && now0 < e + io->cfg.period_ns / 2) {
-      if (now0 < e - PLANT_PRECISE_LEAD_NS) wait = e - PLANT_PRECISE_LEAD_NS - now0;
-      else wait = PLANT_PRECISE_STEP_NS;
-      if (wait > 50000000) wait = 50000000;
-    }
+    const int64_t wait = rt_wait_step(plant_now_ns(), io->next_cmd_ns, io->cfg.period_ns, 50000000);
     if (sb_tp_handle_ns(io->tp, wait) < 0) {
       const struct timespec nap = {.tv_sec = 0, .tv_nsec = 1000000}; /* provider error: do not spin */
       nanosleep(&nap, NULL);

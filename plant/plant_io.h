@@ -53,10 +53,9 @@ typedef struct plant_io_config {
   int64_t min_gap_ns;      /* at least this long between two published messages (0 = none): a
                               burst faster than the receivers' LCM loops is lost in their UDP buffers */
   bool direct_publish;     /* plant_io_publish publishes from the caller's thread (one thread only) */
-  int64_t period_ns;       /* > 0: commands come once per period; this thread then waits in steps of at
-                              most PLANT_PRECISE_STEP_NS from PLANT_PRECISE_LEAD_NS before the next
-                              is expected (the last arrival + period) to half a period after, so
-                              that it is awake to take it (see plant_sleep_until_precise) */
+  int64_t period_ns;       /* > 0: commands come once per period; this thread then waits near the
+                              next (the last arrival + period: rt_wait_step) so that it is awake
+                              to take it */
   void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
   void *tick_user;
 } plant_io_config_t;
