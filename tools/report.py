@@ -226,6 +226,12 @@ def sliding_from_samples(sample, y, S_y, N):
     return np.flatnonzero(full) + k0 + 1, Yk @ S_y.T
 
 
+def spread(v):
+    """median, p1, p99, min, max of a non-empty array, as floats."""
+    return {"median": float(np.median(v)), "p1": float(np.percentile(v, 1)), "p99": float(np.percentile(v, 99)),
+            "min": float(v.min()), "max": float(v.max())}
+
+
 def ratio(a, b):
     """a / b, None when either is missing or b is zero."""
     if a is None or b is None or b == 0:
@@ -558,9 +564,7 @@ def compute_metrics(run, pulse_end, settle_tail):
                 dl[k] = int(run.status[k][-1])
         for k in ("compute_ns", "wake_latency_ns", "slack_ns"):
             if k in run.status:
-                v = run.status[k]
-                tim[k] = {"median": float(np.median(v)), "p1": float(np.percentile(v, 1)),
-                          "p99": float(np.percentile(v, 99)), "min": float(v.min()), "max": float(v.max())}
+                tim[k] = spread(run.status[k])
         m["timing"] = tim
     if run.cmd is not None:
         dl["rejected_commands"] = flagged_periods(run.cmd["flags"], FLAG_REJECTED)
@@ -580,9 +584,8 @@ def compute_metrics(run, pulse_end, settle_tail):
             own = (run.truth["applied_period"] == run.truth["period"]) & (run.truth["cmd_margin_ns"] > 0)
             v = run.truth["cmd_margin_ns"][own]
             if v.size:
-                m.setdefault("timing", {})["cmd_margin_ns"] = {
-                    "median": float(np.median(v)), "p1": float(np.percentile(v, 1)), "min": float(v.min()),
-                    "latched_own": int(own.sum()), "periods": int(run.truth.n)}
+                m.setdefault("timing", {})["cmd_margin_ns"] = dict(spread(v), latched_own=int(own.sum()),
+                                                                    periods=int(run.truth.n))
     m["deadlines"] = dl
     ver = (run.gains or {}).get("verification")
     m["verification"] = None if run.is_open or not isinstance(ver, dict) else {
@@ -592,7 +595,7 @@ def compute_metrics(run, pulse_end, settle_tail):
 
 def acceptance(summary, open_name):
     """The verified design's criteria at the voltage limit, per closed-loop run against the open loop:
-    limited runs settle (2 %% envelope) at least 20 %% sooner with a lower RMS tip, raise no sensor's RMS
+    limited runs settle (2 % envelope) at least 20 % sooner with a lower RMS tip, raise no sensor's RMS
     after the pulse above open loop and are saturated at most 0.2 s; unlimited runs settle, sooner,
     with a lower RMS tip."""
     runs, out = summary["runs"], []

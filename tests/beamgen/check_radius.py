@@ -100,9 +100,15 @@ class Dense:
 
     def __init__(self, A, B, C, dt):
         self.A, self.B = A, B
-        self.E, self.G = zoh(A, B, dt)
+        self.cache = {}
+        self.E, self.G = self.sampled(dt)
         self.C = C
         self.m, self.p = B.shape[1], C.shape[0]
+
+    def sampled(self, dt):
+        if dt not in self.cache:
+            self.cache[dt] = zoh(self.A, self.B, dt)
+        return self.cache[dt]
 
     def init(self, rng):
         return rng.standard_normal(self.E.shape[0])
@@ -114,7 +120,7 @@ class Dense:
         return self.C @ x
 
     def step_dt(self, x, u, dt):
-        E, G = zoh(self.A, self.B, dt)
+        E, G = self.sampled(dt)
         return E @ x + G @ u
 
 
@@ -123,7 +129,7 @@ def growth(plant, Fy, Fu, N, delay, dt, periods, rng):
     x = plant.init(rng)
     u_prev = np.zeros(plant.m)  # u(k-1)
     u_prev2 = np.zeros(plant.m)  # u(k-2)
-    norms = []
+    logs = []  # log of the state norm's growth over each period
     for k in range(periods):
         y = np.empty(N * plant.p)
         for j in range(N):
@@ -139,13 +145,12 @@ def growth(plant, Fy, Fu, N, delay, dt, periods, rng):
         u_new = Fy @ y + Fu @ u_prev
         u_prev2, u_prev = u_prev, u_new
         nrm = np.linalg.norm(x)
-        norms.append(nrm)
         scale = nrm if nrm > 0 else 1.0  # renormalise: only the ratios matter
         x = x / scale
         u_prev = u_prev / scale
         u_prev2 = u_prev2 / scale
-        norms[-1] = np.log(scale)
-    logs = np.cumsum(norms)  # log of the norm after each period
+        logs.append(np.log(scale))
+    logs = np.cumsum(logs)  # log of the norm after each period
     a, b = periods // 3, periods
     # Least squares slope of log |x| over [a, b): the per-period growth factor; the dominant
     # eigenvalue's oscillation averages out over many periods.
