@@ -6,7 +6,8 @@
 #   plant    kill -9 beamsim mid-run; start it again; then SIGTERM beamsim and beamctl
 #   ctl      kill -9 beamctl mid-run; start it again; then SIGTERM both
 #   shm      the same two kills over shared memory: kill -9 both, start both again on the
-#            segment the dead processes left behind; the loop must run again
+#            segment the dead processes left behind; the loop must run again, in lockstep so
+#            that every period must have its command
 #   plant_lockstep  as plant, with beamctl on the lockstep clock (--timeout 1.5 tau) against
 #            the realtime plant: the data-triggered configuration for a DAQ on its own clock
 # usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO
@@ -76,19 +77,26 @@ case "$SCEN" in
     kill -9 "$ctl" "$sim"; wait 2>/dev/null
     [ -e "/dev/shm/smartbeam.$name" ] || fail "the segment is gone after kill -9 (expected it left behind)"
     echo "left behind: $(stat -c '%n %a %U %s bytes' "/dev/shm/smartbeam.$name")"
-    start_ctl 2; sleep 0.3; start_sim 2
-    sleep 1.5
-    stop TERM "$sim"; rc_sim=$rc; sleep 0.2
+    # the second pair runs in lockstep on the recovered segment: the plant waits for every
+    # period's command, so every message the segment carries must arrive, whatever the host's
+    # scheduling does (the realtime deadlines are the other scenarios' subject)
+    ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock lockstep --fault-after 3)
+    start_ctl 2; sleep 0.3
+    start_sim 2 --clock lockstep --duration 1.5
+    for _ in $(seq 300); do alive "$sim" || break; sleep 0.1; done
+    alive "$sim" && fail "beamsim in lockstep on the recovered segment did not finish 1.5 s in 30 s"
+    wait "$sim"; rc_sim=$?
     stop TERM "$ctl"; rc_ctl=$rc
-    [ "$rc_sim" = 0 ] || fail "beamsim: exit status $rc_sim after SIGTERM"
+    [ "$rc_sim" = 0 ] || fail "beamsim: exit status $rc_sim on the recovered segment"
     [ "$rc_ctl" = 0 ] || fail "beamctl: exit status $rc_ctl after SIGTERM"
-    # the second pair ran the loop: count the plant's applied commands and no-command periods
+    # the second pair ran the loop: every period of the plant's run had its command
     line=$(grep "beamsim: commands" "$work/sim2.err") || fail "no beamsim report"
     cmds=$(sed -E 's/.*commands ([0-9]+),.*/\1/' <<<"$line")
     nocmd=$(sed -E 's/.*no-command periods ([0-9]+),.*/\1/' <<<"$line")
     done_k=$(grep -oE "after [0-9]+ of" "$work/sim2.err" | grep -oE "[0-9]+" | head -1)
     echo "second run on the recovered segment: $done_k periods, $cmds commands applied, $nocmd without a command"
-    [ "$cmds" -ge $((done_k * 9 / 10)) ] || fail "only $cmds commands for $done_k periods on the recovered segment"
+    [ "$done_k" -ge 500 ] || fail "the lockstep run stopped after $done_k periods (expected 506)"
+    [ "$nocmd" = 0 ] && [ "$cmds" = "$done_k" ] || fail "$cmds commands for $done_k periods on the recovered segment (expected one per period)"
     grep -q "FLAG_SHUTDOWN\|stopped after" "$work/ctl2.err" || fail "no beamctl report"
     echo "--- beamctl: $(tail -1 "$work/ctl2.err" | cut -c1-200)"
     ;;
