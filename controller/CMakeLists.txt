@@ -25,4 +25,4 @@ add_executable(beamctl beamctl.c ctl_io.c)
 target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       smartbeam_rt Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES beamctl.service DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)
+install(FILES beamctl.service smartbeam.sysusers DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

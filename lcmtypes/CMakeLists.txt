@@ -28,6 +28,6 @@ install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam/lcmty
 install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtypes)
 
 # The transport interface of the plant and the controller: LCM providers, or shm://NAME.
-add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c)
+add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
 target_include_directories(smartbeam_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)

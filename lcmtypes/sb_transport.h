@@ -82,6 +82,11 @@ int sb_tp_valid_url(const char *url, char *err, size_t errlen);
 /* The multicast TTL a udpm:// URL asks for (LCM's default 0 when it gives none); -1 for any
  * other scheme. Above 0 the messages leave this host: callers warn (README, threat model). */
 int sb_tp_udpm_ttl(const char *url);
+/* For a udpm:// URL with ttl 0: 1 when the kernel routes its group through an interface other
+ * than the loopback (out: its name), 0 when through the loopback or for any other URL,
+ * -1 when no route (out: the reason). Callers warn on 1: LCM issue 158 reports ttl=0 datagrams
+ * leaking to the network when that interface changes (README, threat model). Sends nothing. */
+int sb_tp_udpm_route(const char *url, char *out, size_t outlen);
 
 #ifdef __cplusplus
 }

@@ -335,6 +335,10 @@ static int check_values(const options_t *o) {
   if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: --url %s: ttl %d: sensor data leaves this host and commands are accepted from "
                     "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
+  if (!o->csv && sb_tp_udpm_route(o->url, err, sizeof err) == 1 && !o->quiet)
+    fprintf(stderr, "beamsim: warning: --url %s: the group is routed via %s, not the loopback: ttl=0 datagrams "
+                    "have reached the network when that interface changed (LCM issue 158); pin the group to this "
+                    "host with `ip route add GROUP/32 dev lo`, or use shm:// (README: threat model)\n", o->url, err);
   if (o->csv && o->realtime) BAD("--csv runs offline as fast as it can: it cannot be combined with --clock realtime");
   return 0;
 #undef BAD

@@ -20,3 +20,9 @@ set_tests_properties(wire.netns PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 add_executable(test_beamlog test_beamlog.c)
 target_link_libraries(test_beamlog PRIVATE smartbeam_lcmtypes PkgConfig::LCM PkgConfig::CMOCKA)
 add_test(NAME wire.beamlog COMMAND test_beamlog $<TARGET_FILE:beamlog>)
+# The threat model's ttl=0 route check (LCM issue 158): a warning naming the interface when the
+# group is not routed to the loopback, none once it is pinned there (in a namespace of its own)
+add_test(NAME wire.route
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_route.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim>
+                 $<TARGET_FILE:beamgen>)
+set_tests_properties(wire.route PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
