@@ -24,7 +24,8 @@
  * Exit status: 0 clean shutdown (SIGINT, SIGTERM or --periods reached; the safe output is the
  * last command published), 1 refused to start (bad gain table, a table whose verification failed
  * or is missing without --allow-unverified, or option values), 2 bad command line, 3 run-time
- * failure (LCM or thread creation).
+ * failure (LCM or thread creation; the shm:// segment lost mid-run: truncated, removed, replaced or
+ * overwritten, after the safe output where its command ring still reaches the plant).
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -111,7 +112,7 @@ static void usage(FILE *f) {
           "  -q, --quiet               no start-up and exit report on stderr\n"
           "  -h, --help                this text\n\n"
           "Exit status: 0 clean shutdown, 1 refused to start (bad gains, unverified gains or values), 2 bad command\n"
-          "line, 3 run-time failure (LCM, threads).\n");
+          "line, 3 run-time failure (LCM, threads, the shm segment lost mid-run).\n");
 }
 
 static int parse_double(const char *s, double *out) {
@@ -612,7 +613,7 @@ int main(int argc, char **argv) {
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
-                         .in_scale = o->in_scale};
+                         .in_scale = o->in_scale, .stop_flag = &g_stop};
   S.delta_ns = ioc.delta_ns;
   for (int i = 0; i < SENT_RING; ++i) S.sent[i].period = INT64_MIN;
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
@@ -651,9 +652,19 @@ int main(int argc, char **argv) {
   if (o->realtime) run_realtime();
   else run_lockstep();
 
-  /* last word: the safe output */
+  /* last word: the safe output (a lost transport: where its command ring still reaches the plant) */
   S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_SHUTDOWN;
-  emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+  char lost[320], why[320];
+  const bool tp_lost = ctl_io_lost(S.io, lost, sizeof lost);
+  if (tp_lost) fprintf(stderr, "beamctl: transport lost: %s\n", lost);
+  if (!tp_lost || ctl_io_cmd_usable(S.io, why, sizeof why)) {
+    emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+    if (tp_lost) fprintf(stderr, "beamctl: published the safe output (%g V, SAFE and SHUTDOWN) for period %lld on the "
+                                 "plant's behalf before exiting\n", o->safe_v, (long long)S.expect + 1);
+  } else {
+    fprintf(stderr, "beamctl: the safe output could not be published: %s; the plant goes to 0 V on its own (it sees "
+                    "the same loss, or its watchdog)\n", why);
+  }
   ctl_io_stop(S.io); /* everything published: the counters and the slack are final */
   ctl_io_counters_t c;
   ctl_io_get_counters(S.io, &c);
@@ -696,5 +707,5 @@ int main(int argc, char **argv) {
             (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.input_overflow,
             (long long)c.output_overflow);
   }
-  return 0;
+  return tp_lost ? 3 : 0;
 }

@@ -56,7 +56,13 @@ struct ctl_io {
   uint8_t rt_enc[4096];       /* its encode buffer */
   int64_t tau_ns;             /* N Delta */
   _Atomic int64_t next_expected_ns; /* the last input's arrival + tau (0: none yet) */
+  /* the transport's health (sb_tp_check): checked by this thread every CHECK_NS */
+  _Atomic int lost;           /* 0 healthy, 1 the reason being written, 2 lost (lost_why set) */
+  char lost_why[320];
+  int64_t next_check_ns;      /* this thread only */
 };
+
+#define CHECK_NS 20000000 /* 20 ms */
 
 /* The next wait of a receiving thread, at most `limit` ns, near the next period's data (one tau
  * after the last arrival): rt_wait_step. */
@@ -243,6 +249,14 @@ static int64_t lost(ctl_io_t *io) {
   return st.overruns + st.abandoned + rt.overruns + rt.abandoned;
 }
 
+static int64_t corrupt_words(ctl_io_t *io) {
+  sb_tp_stats_t st, rt = {0}, pub = {0};
+  sb_tp_get_stats(io->tp, &st);
+  if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
+  if (io->pub_tp) sb_tp_get_stats(io->pub_tp, &pub);
+  return st.corrupt + rt.corrupt + pub.corrupt;
+}
+
 /* The slack of a command just published (deadline 0: none, reported as 0). */
 static int32_t note_slack(ctl_io_t *io, int64_t deadline_ns, int64_t published_ns) {
   if (deadline_ns == 0) return 0;
@@ -282,9 +296,27 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
       .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost(io),
       .wake_latency_ns = o->wake_latency_ns,
       .compute_ns = o->compute_ns, .slack_ns = slack, .late = atomic_load(&io->late),
-      .echo_mismatch = o->echo_mismatch};
+      .echo_mismatch = o->echo_mismatch, .shm_corrupt = corrupt_words(io)};
   len = smartbeam_controller_status_t_encode(io->enc, 0, sizeof io->enc, &st);
   if (len > 0) sb_tp_publish(io->tp, io->status_ch, io->enc, (size_t)len);
+}
+
+/* Every instance's health: a lost one ends the run (the loop's stop flag; the wait for input is
+ * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
+static void check_transport(ctl_io_t *io) {
+  sb_tp_t *const tps[3] = {io->tp, io->rt_tp, io->pub_tp};
+  for (int i = 0; i < 3 && atomic_load(&io->lost) == 0; ++i) {
+    char why[320];
+    const int rc = tps[i] ? sb_tp_check(tps[i], why, sizeof why) : 0;
+    if (rc > 0) fprintf(stderr, "beamctl: warning: %s\n", why);
+    int expect = 0;
+    if (rc < 0 && atomic_compare_exchange_strong(&io->lost, &expect, 1)) {
+      snprintf(io->lost_why, sizeof io->lost_why, "%s", why);
+      atomic_store(&io->lost, 2);
+      if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
+      sem_post(&io->in_ready); /* a waiting loop looks at once (the direct path's wait times out) */
+    }
+  }
 }
 
 static void drain_outputs(ctl_io_t *io) {
@@ -300,6 +332,10 @@ static void *io_thread(void *arg) {
     /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data */
     if (sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000)) < 0) break;
     drain_outputs(io);
+    if (rt_now_ns() >= io->next_check_ns) {
+      check_transport(io);
+      io->next_check_ns = rt_now_ns() + CHECK_NS;
+    }
   }
   drain_outputs(io);
   return NULL;
@@ -453,6 +489,17 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->late = atomic_load(&io->late);
   c->slack_count = atomic_load(&io->slack_count);
   c->slack_min_ns = atomic_load(&io->slack_min);
+}
+
+bool ctl_io_lost(ctl_io_t *io, char *why, size_t n) {
+  if (atomic_load(&io->lost) == 0) check_transport(io); /* what happened since this thread's last look */
+  if (atomic_load(&io->lost) != 2) return false;
+  snprintf(why, n, "%s", io->lost_why);
+  return true;
+}
+
+bool ctl_io_cmd_usable(ctl_io_t *io, char *why, size_t n) {
+  return sb_tp_can_publish(io->cmd_tp ? io->cmd_tp : io->tp, io->cmd_ch, why, n) == 1;
 }
 
 double ctl_io_slack_percentile_us(ctl_io_t *io, double q) {

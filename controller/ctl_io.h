@@ -88,6 +88,7 @@ typedef struct ctl_io_config {
   int N, p, m;                 /* expected samples per period, channels and actuators (echo) */
   int64_t delta_ns;            /* Delta, for the deadline of per-sample input */
   double in_scale;             /* conditioned volts per received volt */
+  volatile int *stop_flag;     /* set to 1 when the transport is lost (may be NULL) */
 } ctl_io_config_t;
 
 typedef struct ctl_io_counters {
@@ -127,5 +128,11 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c);
  * +-CTL_SLACK_RANGE_US; NAN when there are none. Read after the loop stopped. */
 #define CTL_SLACK_RANGE_US 10000
 double ctl_io_slack_percentile_us(ctl_io_t *io, double q);
+/* Whether the transport was lost (shm://: the segment truncated, removed, replaced, overwritten
+ * or faulted; found by the I/O thread every 20 ms, or now), with the reason in why. Then the
+ * stop flag was set and the loop ends: call after it, before the last word. */
+bool ctl_io_lost(ctl_io_t *io, char *why, size_t n);
+/* Whether a command published now still reaches the plant (sb_tp_can_publish); else why not. */
+bool ctl_io_cmd_usable(ctl_io_t *io, char *why, size_t n);
 
 #endif /* SMARTBEAM_CTL_IO_H */

@@ -16,6 +16,13 @@ int sb_shm_handle(sb_shm_t *s, int timeout_ms);
 int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns);
 void sb_shm_wake(sb_shm_t *s);
 void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
+/* The segment's health (sb_tp_check): 0 healthy, 1 healthy but inconsistent ring words were
+ * skipped since the last call (warning in err), -1 lost (reason in err). */
+int sb_shm_check(sb_shm_t *s, char *err, size_t errlen);
+/* 1 when a publish on channel still reaches the other processes of the segment, else 0 (why). */
+int sb_shm_can_publish(sb_shm_t *s, const char *channel, char *why, size_t n);
+/* The segment's path (/dev/shm/smartbeam.NAME). */
+const char *sb_shm_path(const sb_shm_t *s);
 
 /* Layout constants (checked on attach). */
 #define SB_SHM_MAGIC 0x534253484d303031ull /* "SBSHM001" */
@@ -23,6 +30,9 @@ void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
 #define SB_SHM_CHANNELS 16
 #define SB_SHM_SLOTS 64
 #define SB_SHM_SLOT_BYTES 8192
+/* A head more than this many positions past a reader's cursor (or behind it) was not moved by
+ * publishing (2^32 messages between two polls): the reader resynchronises at the head. */
+#define SB_SHM_MAX_JUMP (1ull << 32)
 
 /* Segment layout (shared by every process; checked on attach). Exposed for the tests, which
  * play a writer that dies mid-write. */

@@ -304,3 +304,9 @@ void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s) {
   memset(s, 0, sizeof *s);
   if (t->shm) sb_shm_stats(t->shm, s);
 }
+
+int sb_tp_check(sb_tp_t *t, char *err, size_t errlen) { return t->shm ? sb_shm_check(t->shm, err, errlen) : 0; }
+
+int sb_tp_can_publish(sb_tp_t *t, const char *channel, char *why, size_t n) {
+  return t->shm ? sb_shm_can_publish(t->shm, channel, why, n) : 1;
+}

@@ -37,6 +37,9 @@ typedef struct sb_tp_stats {
   int64_t stuck_claims;  /* shm: lookups that waited out the whole spin on a channel-table
                             entry half-claimed by a dead process (once per entry and handle;
                             the entry is then passed over) */
+  int64_t corrupt;       /* shm: words of the segment no transport wrote (a head moved back or
+                            jumped, a sequence word foreign to its slot, a length over a slot):
+                            skipped or resynchronised; a header or an entry in use overwritten */
 } sb_tp_stats_t;
 
 /* Creates a transport from url. NULL on failure, with the reason in err. */
@@ -57,6 +60,19 @@ int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns);
 
 /* Makes a concurrent or the next sb_tp_handle return promptly. Async-signal-safe. */
 void sb_tp_wake(sb_tp_t *t);
+
+/* The transport's health, for a thread outside the control period to call every few tens of
+ * milliseconds (shm://: an fstat and an lstat; LCM: nothing, always 0). 0 healthy; 1 healthy,
+ * but inconsistent ring words were skipped since the last call (a warning in err, say so); -1
+ * lost (the reason in err, naming the segment): its file truncated, removed or replaced, its
+ * header or a channel entry in use overwritten, or its memory faulted (the SIGBUS is caught:
+ * the mapping then reads zeros and nothing published reaches the others). A lost transport
+ * stays lost; the caller ends the run (README: failure table). */
+int sb_tp_check(sb_tp_t *t, char *err, size_t errlen);
+/* 1 when a publish on channel still reaches the other processes (shm://: this mapping did not
+ * fault, the file still holds that channel's ring, which this handle already published on; so
+ * also after an unlink or an overwritten header), else 0 with the reason in why. LCM: 1. */
+int sb_tp_can_publish(sb_tp_t *t, const char *channel, char *why, size_t n);
 
 /* "lcm" or "shm". */
 const char *sb_tp_kind(const sb_tp_t *t);

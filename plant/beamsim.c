@@ -8,7 +8,8 @@
  *
  * Exit status: 0 done (duration reached, or SIGINT / SIGTERM: clean stop), 1 bad model file or
  * option values, 2 bad command line, 3 run-time failure (LCM, integrator, no controller answered
- * the start request, output file).
+ * the start request, output file; the shm:// segment lost mid-run: truncated, removed, replaced or
+ * overwritten, the run stopped with the actuators at 0 V).
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -133,7 +134,8 @@ static void usage(FILE *f) {
           "  -q, --quiet               no start-up line, progress or final report on stderr\n"
           "  -h, --help                this text\n\n"
           "Exit status: 0 done (or stopped by SIGINT/SIGTERM), 1 bad model file or option values,\n"
-          "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file).\n",
+          "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file; the\n"
+          "shm segment lost mid-run).\n",
           PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL, PLANT_DEFAULT_HMAX_DIV, PLANT_DIST_DEFAULT_AMPLITUDE_N,
           PLANT_DIST_DEFAULT_PULSE_S, PLANT_DIST_DEFAULT_FREQUENCY_HZ, PLANT_DIST_DEFAULT_BANDWIDTH_HZ,
           PLANT_ADC_DEFAULT_RANGE_V);
@@ -925,7 +927,7 @@ int main(int argc, char **argv) {
                              .max_msg_bytes = R.enc_cap, .out_slots = (size_t)(4 * (R.N + 2)) + 256,
                              .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
                              .direct_publish = o->realtime, .period_ns = o->realtime ? R.tau_ns : 0,
-                             .tick = o->quiet ? NULL : progress_tick, .tick_user = &R};
+                             .tick = o->quiet ? NULL : progress_tick, .tick_user = &R, .stop_flag = &g_stop};
     /* real-time set-up, as beamctl's: stacks before any thread exists; the I/O thread (and LCM's
        receive thread, which it starts) inherit the policy this thread has while it is created */
     char msg[160];
@@ -963,6 +965,11 @@ int main(int argc, char **argv) {
     /* last word, however the run ended: the actuators are left at 0 V */
     const echo_t stopped = {.applied_period = -1, .truth_flags = SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED};
     publish_truth(&R, atomic_load(&R.k_done), &stopped);
+    char lost[320];
+    if (plant_io_lost(R.io, lost, sizeof lost)) {
+      fprintf(stderr, "beamsim: transport lost: %s: stopped with the actuators at 0 V\n", lost);
+      rc = EXIT_RUNTIME;
+    }
   }
 
   if (R.io && !plant_io_flush(R.io, 5000000000LL))

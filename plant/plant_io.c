@@ -46,7 +46,11 @@ struct plant_io {
   int64_t last_publish_ns; /* I/O thread only */
   int64_t next_cmd_ns;     /* I/O thread only: the last command's arrival + period_ns (0: none) */
   _Atomic int64_t received, rejected, in_overflow, out_overflow, published, publish_errors;
+  _Atomic int lost;        /* the transport's health: 0 healthy, 1 the reason being written, 2 lost */
+  char lost_why[320];
 };
+
+#define CHECK_NS 20000000 /* the transport's health every 20 ms */
 
 int64_t plant_now_ns(void) {
   struct timespec ts;
@@ -140,12 +144,42 @@ static void drain_outputs(plant_io_t *io) {
   }
 }
 
+/* Both instances' health: a lost one ends the run (the loop's stop flag; a waiting loop is
+ * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
+static void check_transport(plant_io_t *io) {
+  sb_tp_t *const tps[2] = {io->tp, io->pub_tp};
+  for (int i = 0; i < 2 && atomic_load(&io->lost) == 0; ++i) {
+    char why[320];
+    const int rc = tps[i] ? sb_tp_check(tps[i], why, sizeof why) : 0;
+    if (rc > 0) fprintf(stderr, "beamsim: warning: %s\n", why);
+    int expect = 0;
+    if (rc < 0 && atomic_compare_exchange_strong(&io->lost, &expect, 1)) {
+      snprintf(io->lost_why, sizeof io->lost_why, "%s", why);
+      atomic_store(&io->lost, 2);
+      if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
+      sem_post(&io->cmd_ready);
+    }
+  }
+}
+
+bool plant_io_lost(plant_io_t *io, char *why, size_t n) {
+  if (!io) return false;
+  if (atomic_load(&io->lost) == 0) check_transport(io); /* what happened since the thread's last look */
+  if (atomic_load(&io->lost) != 2) return false;
+  (void)snprintf(why, n, "%s", io->lost_why);
+  return true;
+}
+
 static void *io_thread(void *arg) {
   plant_io_t *io = arg;
   /* the default 50 us timer slack would stretch every publish gap; nothing to do if refused */
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
-  int64_t next_tick = plant_now_ns() + 1000000000;
+  int64_t next_tick = plant_now_ns() + 1000000000, next_check = 0;
   while (!atomic_load(&io->stop)) {
+    if (plant_now_ns() >= next_check) {
+      check_transport(io);
+      next_check = plant_now_ns() + CHECK_NS;
+    }
     drain_outputs(io);
     /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms; near the next
        command after a short step */

@@ -58,6 +58,7 @@ typedef struct plant_io_config {
                               to take it */
   void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
   void *tick_user;
+  volatile int *stop_flag; /* set to 1 when the transport is lost (may be NULL) */
 } plant_io_config_t;
 
 typedef struct plant_io_counters {
@@ -88,6 +89,10 @@ bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd);
 /* Waits up to timeout_ns for the I/O thread to publish everything queued. true if it did. */
 bool plant_io_flush(plant_io_t *io, int64_t timeout_ns);
 void plant_io_get_counters(plant_io_t *io, plant_io_counters_t *c);
+/* Whether the transport was lost (shm://: the segment truncated, removed, replaced, overwritten or
+ * faulted; found by the I/O thread every 20 ms, or now), with the reason in why. Then the stop
+ * flag was set: the loop ends as after SIGTERM, and the caller exits naming the cause. */
+bool plant_io_lost(plant_io_t *io, char *why, size_t n);
 
 /* Decodes and validates one actuator_cmd_t as the I/O thread does for every message received:
  * at most 64 KiB, the schema, exactly m channels (0 <= m <= PLANT_MAX_M), period >= 0, finite

@@ -14,7 +14,9 @@
  *   0 CHANNEL idx state head(8) namelen name[namelen <= 64]   write a channel-table entry
  *   1 SLOT chan slot seq(8) len(4) dlen(2) data[dlen]         write a slot
  *   2 PUBLISH ch(0..3) dlen(2) data[dlen]                     sb_shm_publish on S<ch>
- *   3 POLL                                                    sb_shm_handle(reader, 0)
+ *   3 POLL                                                    sb_shm_handle(reader, 0), then
+ *                                                             sb_shm_check(reader) (0, 1 or -1
+ *                                                             with a reason)
  * Operations before the first POLL apply before the reader attaches and subscribes; a final
  * POLL follows the last operation. Verdict: accepted when the reader attached and at least one
  * message reached its handler.
@@ -151,6 +153,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
       if (attached) {
         const int n = sb_shm_handle(reader, 0);
         FUZZ_CHECK(n >= 0);
+        char why[512] = "";
+        const int c = sb_shm_check(reader, why, sizeof why);
+        FUZZ_CHECK(c >= -1 && c <= 1);
+        FUZZ_CHECK(c == 0 || why[0] != '\0');
       }
       if (end) break;
     } else if (op == 0) {

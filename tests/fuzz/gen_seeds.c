@@ -334,11 +334,13 @@ static void shm(void) {
   op_pub(0, buf, (size_t)len);
   op_poll();
   put(h, "ok-publish-poll", in, n);
-  /* a channel entry left by another process (S1, head 5), then its slot 5 written by hand */
+  /* a channel entry left by another process (S1, head 5), then its slot 5 written by hand and
+     the head moved past it (a reader never takes a slot at or beyond the head) */
   op_begin(2);
   op_chan(1, CH_READY, 5, "S1");
   op_poll();
   op_slot(1, 5, 2 * 5 + 2, (uint32_t)len, buf, (size_t)len);
+  op_chan(1, CH_READY, 6, "S1");
   op_poll();
   put(h, "ok-prefilled-slot", in, n);
   /* the writer of position 2 died mid-write (odd seq) while position 3 completed: 2 is
@@ -367,7 +369,7 @@ static void shm(void) {
      gets a C string (the name subscribed to) */
   op_begin(1);
   op_poll();
-  op_chan(0, CH_READY, 0, "0123456789012345678901234567890123456789012345678901234567890123");
+  op_chan(0, CH_READY, 1, "0123456789012345678901234567890123456789012345678901234567890123");
   op_slot(0, 0, 2, 4, "abcd", 4);
   op_poll();
   put(h, "ok-channel-name-overwritten", in, n);

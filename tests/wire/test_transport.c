@@ -4,10 +4,16 @@
  * the shm segment is created 0600, refuses another layout, open permissions or another owner,
  * and recovers from a creator that died, a process killed with SIGKILL and a writer that died
  * in the middle of a message; a channel table with a dead claim and a duplicated name works,
- * and a slow claim is waited for.
+ * and a slow claim is waited for. Hostile segments (issue 13): what is at the path and not a
+ * segment of ours (FIFO, symlink, device, directory, empty or half-initialised file) is refused
+ * by name and left alone; creation allocates the whole segment or fails cleanly (a file size
+ * limit, a full tmpfs); a segment truncated, removed or replaced while attached, or whose header
+ * or channel table is overwritten, is reported lost without a SIGBUS; heads moved back or near
+ * 2^64, foreign sequence words and lengths are skipped, counted, never replayed.
  */
 #define _GNU_SOURCE
 #include <fcntl.h>
+#include <sched.h>
 #include <setjmp.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -18,6 +24,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/mount.h>
+#include <sys/resource.h>
+#include <sys/sysmacros.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -270,19 +279,29 @@ static void test_created_0600_and_refusals(void **st) {
 static void test_recovery(void **st) {
   (void)st;
   char err[256];
-  /* a creator that died between shm_open and ftruncate left an empty file */
+  /* the path only ever holds a complete segment (created unnamed, linked when initialised): an
+     empty file (an older creator that died before ftruncate) or a header never marked
+     initialised is not one of ours to remove; refused, left in place */
   unlink(shm_path);
   int fd = open(shm_path, O_CREAT | O_RDWR, 0600);
   assert_true(fd >= 0);
   close(fd);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "an empty regular file"));
+  assert_int_equal(access(shm_path, F_OK), 0);
+  unlink(shm_path);
   sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
   assert_non_null(a);
   sb_tp_destroy(a);
-  /* a creator that died before marking the header initialised */
   fd = open(shm_path, O_RDWR);
   shm_header_t *h = mmap(NULL, sizeof *h, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
   close(fd);
   atomic_store(&h->init_done, 0);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "not initialised"));
+  atomic_store(&h->init_done, 1);
   munmap(h, sizeof *h);
   a = sb_tp_create(shm_url, err, sizeof err);
   assert_non_null(a);
@@ -437,6 +456,362 @@ static void test_slow_claim(void **st) {
   sb_tp_destroy(b);
 }
 
+/* ---- hostile segments (issue 13) ---- */
+
+/* Item 3: a FIFO, a symlink, an empty file, a directory or a device at the path is refused with
+ * a message naming the path and what is there, and left exactly as it was (a symlink's target
+ * is never created). */
+static void test_hostile_path(void **st) {
+  (void)st;
+  char err[512], victim[128];
+  struct stat sb;
+  snprintf(victim, sizeof victim, "/tmp/sb_victim.%d", (int)getpid());
+  unlink(shm_path);
+  unlink(victim);
+  assert_int_equal(mkfifo(shm_path, 0600), 0);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, shm_path));
+  assert_non_null(strstr(err, "is a FIFO"));
+  assert_int_equal(lstat(shm_path, &sb), 0);
+  assert_true(S_ISFIFO(sb.st_mode));
+  unlink(shm_path);
+  assert_int_equal(symlink(victim, shm_path), 0);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "is a symbolic link to"));
+  assert_non_null(strstr(err, victim));
+  assert_int_equal(lstat(shm_path, &sb), 0);
+  assert_true(S_ISLNK(sb.st_mode));
+  assert_int_not_equal(access(victim, F_OK), 0); /* not created through the link */
+  unlink(shm_path);
+  const int fd = open(shm_path, O_CREAT | O_EXCL | O_RDWR, 0600);
+  assert_true(fd >= 0);
+  close(fd);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "an empty regular file"));
+  assert_int_equal(stat(shm_path, &sb), 0);
+  assert_int_equal(sb.st_size, 0);
+  unlink(shm_path);
+  assert_int_equal(mkdir(shm_path, 0700), 0);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  assert_non_null(strstr(err, "is a directory"));
+  rmdir(shm_path);
+  if (mknod(shm_path, S_IFCHR | 0600, makedev(1, 3)) == 0) { /* /dev/null's numbers; needs CAP_MKNOD */
+    assert_null(sb_tp_create(shm_url, err, sizeof err));
+    printf("  refused: %s\n", err);
+    assert_non_null(strstr(err, "is a character device 1:3"));
+    assert_int_equal(lstat(shm_path, &sb), 0);
+    assert_true(S_ISCHR(sb.st_mode));
+    unlink(shm_path);
+  } else {
+    printf("  a device at the path: not checked (mknod needs CAP_MKNOD)\n");
+  }
+}
+
+/* Item 1: the creator allocates the whole segment (no holes to fault in later), or fails with a
+ * message naming the segment and its size: under a file size limit (SIGXFSZ does not kill it),
+ * and on a tmpfs too small for it when a private mount is permitted. Nothing is left behind. */
+static void test_allocation(void **st) {
+  (void)st;
+  char size[32];
+  snprintf(size, sizeof size, "%zu bytes", TOTAL_BYTES);
+  unlink(shm_path);
+  for (int variant = 0; variant < 2; ++variant) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      if (variant == 0) {
+        const struct rlimit rl = {1 << 20, 1 << 20};
+        if (setrlimit(RLIMIT_FSIZE, &rl) != 0) _exit(10);
+      } else if (unshare(CLONE_NEWNS) != 0 || mount("none", "/", NULL, MS_REC | MS_PRIVATE, NULL) != 0 ||
+                 mount("tmpfs", "/dev/shm", "tmpfs", 0, "size=4m") != 0) {
+        _exit(77); /* no private mount here */
+      }
+      char err[512];
+      sb_tp_t *t = sb_tp_create(shm_url, err, sizeof err);
+      if (t) _exit(1);
+      printf("  refused (%s): %s\n", variant == 0 ? "RLIMIT_FSIZE 1 MiB" : "a 4 MiB tmpfs", err);
+      fflush(stdout);
+      if (!strstr(err, shm_path) || !strstr(err, "cannot allocate") || !strstr(err, size)) _exit(2);
+      if (variant == 1 && !strstr(err, "No space left")) _exit(3);
+      _exit(access(shm_path, F_OK) == 0 ? 4 : 0); /* nothing left at the path */
+    }
+    int status = 0;
+    assert_int_equal(waitpid(pid, &status, 0), pid);
+    assert_true(WIFEXITED(status)); /* not killed by SIGXFSZ or SIGBUS */
+    if (variant == 1 && WEXITSTATUS(status) == 77) {
+      printf("  a full tmpfs: not checked (no private mount permitted; the file size limit checks the same path)\n");
+      continue;
+    }
+    assert_int_equal(WEXITSTATUS(status), 0);
+  }
+  char err[256];
+  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(a);
+  struct stat sb;
+  assert_int_equal(stat(shm_path, &sb), 0);
+  printf("  a new segment: %lld of %zu bytes allocated\n", (long long)sb.st_blocks * 512, TOTAL_BYTES);
+  assert_true((size_t)sb.st_blocks * 512 >= TOTAL_BYTES);
+  sb_tp_destroy(a);
+}
+
+/* Item 1: a segment truncated while attached: the check names it; an access that faults is
+ * caught (zero pages over that mapping), the process lives, and the loss is reported; a SIGBUS
+ * outside any segment still gets the default action. */
+static void test_truncated_while_attached(void **st) {
+  (void)st;
+  sb_tp_t *a, *b;
+  rx_t r = {0};
+  shm_pair(&a, &b, "T.TR", &r);
+  uint8_t buf[64];
+  char why[512];
+  make_msg(buf, 0, sizeof buf);
+  assert_int_equal(sb_tp_publish(a, "T.TR", buf, sizeof buf), 0);
+  for (int i = 0; i < 20 && r.count == 0; ++i) sb_tp_handle(b, 10);
+  assert_int_equal(r.count, 1);
+  assert_int_equal(sb_tp_check(a, why, sizeof why), 0);
+  assert_int_equal(sb_tp_can_publish(a, "T.TR", why, sizeof why), 1);
+  assert_int_equal(truncate(shm_path, (off_t)(TOTAL_BYTES / 2)), 0);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "truncated to"));
+  assert_int_equal(truncate(shm_path, 0), 0);
+  make_msg(buf, 1, sizeof buf);
+  assert_int_equal(sb_tp_publish(a, "T.TR", buf, sizeof buf), 0); /* faults, caught: into zeros */
+  assert_true(sb_tp_handle(b, 10) >= 0);                          /* the same */
+  assert_int_equal(sb_tp_check(a, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "faulted (SIGBUS, caught)"));
+  assert_int_equal(sb_tp_can_publish(a, "T.TR", why, sizeof why), 0);
+  printf("  cannot publish: %s\n", why);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), -1);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+  unlink(shm_path);
+  const pid_t pid = fork();
+  if (pid == 0) { /* the handler chains: a fault in another mapping kills as before */
+    signal(SIGBUS, SIG_DFL); /* not cmocka's handler, in this child */
+    char err[256], tmp[64];
+    sb_tp_t *t = sb_tp_create(shm_url, err, sizeof err);
+    if (!t) _exit(1);
+    snprintf(tmp, sizeof tmp, "/tmp/sb_bus.%d", (int)getpid());
+    const int fd = open(tmp, O_CREAT | O_RDWR | O_TRUNC, 0600);
+    if (fd < 0 || ftruncate(fd, 4096) != 0) _exit(2);
+    volatile uint8_t *m = mmap(NULL, 4096, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    unlink(tmp);
+    if (m == MAP_FAILED || ftruncate(fd, 0) != 0) _exit(3);
+    m[0] = 1; /* SIGBUS */
+    _exit(4);
+  }
+  int status = 0;
+  assert_int_equal(waitpid(pid, &status, 0), pid);
+  assert_true(WIFSIGNALED(status));
+  assert_int_equal(WTERMSIG(status), SIGBUS);
+}
+
+/* Item 5: a segment removed while attached: lost (no new process can join), but the processes
+ * attached still share it, so a last command still reaches them; replaced by another file (a
+ * hard link keeps the old one alive): lost as well. */
+static void test_removed_while_attached(void **st) {
+  (void)st;
+  sb_tp_t *a, *b;
+  rx_t r = {0};
+  shm_pair(&a, &b, "T.RM", &r);
+  uint8_t buf[64];
+  char why[512], err[256];
+  make_msg(buf, 0, sizeof buf);
+  assert_int_equal(sb_tp_publish(a, "T.RM", buf, sizeof buf), 0);
+  assert_int_equal(sb_tp_check(a, why, sizeof why), 0);
+  assert_int_equal(unlink(shm_path), 0);
+  assert_int_equal(sb_tp_check(a, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "removed while in use"));
+  assert_int_equal(sb_tp_can_publish(a, "T.RM", why, sizeof why), 1);
+  make_msg(buf, 1, sizeof buf);
+  assert_int_equal(sb_tp_publish(a, "T.RM", buf, sizeof buf), 0);
+  for (int i = 0; i < 20 && r.count < 2; ++i) sb_tp_handle(b, 10);
+  assert_int_equal(r.count, 2);
+  sb_tp_t *c = sb_tp_create(shm_url, err, sizeof err); /* a new segment at the path */
+  assert_non_null(c);
+  assert_int_equal(sb_tp_check(c, why, sizeof why), 0);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), -1);
+  char keep[160], other[160];
+  snprintf(keep, sizeof keep, "%s.keep", shm_path);
+  snprintf(other, sizeof other, "%s.other", shm_path);
+  assert_int_equal(link(shm_path, keep), 0);
+  const int fd = open(other, O_CREAT | O_EXCL | O_RDWR, 0600);
+  assert_true(fd >= 0);
+  close(fd);
+  assert_int_equal(rename(other, shm_path), 0);
+  assert_int_equal(sb_tp_check(c, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "replaced by another file"));
+  unlink(keep);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+  sb_tp_destroy(c);
+}
+
+static uint64_t lcg(uint64_t *x) {
+  *x = *x * 6364136223846793005ull + 1442695040888963407ull;
+  return *x ^ (*x >> 29);
+}
+
+/* Item 2: random bytes over the header: an attacher refuses it, a handle attached reports it
+ * lost (the rings still carry a last command); a corrupted table entry is refused; every entry
+ * CLAIMING mid-run: publishes on established channels neither wait nor fail, and the check
+ * reports it; a new channel then fails naming the stuck entries. */
+static void test_header_overwritten(void **st) {
+  (void)st;
+  char err[512], why[512];
+  sb_tp_t *a;
+  shm_header_t *h = fresh_segment(&a);
+  rx_t r = {0};
+  assert_int_equal(sb_tp_subscribe(a, "T.H", on_msg, &r), 0);
+  sb_tp_t *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(b);
+  uint8_t buf[64];
+  make_msg(buf, 0, sizeof buf);
+  assert_int_equal(sb_tp_publish(b, "T.H", buf, sizeof buf), 0);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), 0);
+  static uint8_t saved[HEADER_BYTES];
+  memcpy(saved, (void *)h, HEADER_BYTES);
+  uint64_t x = 42;
+  for (size_t i = 0; i < HEADER_BYTES; ++i) ((volatile uint8_t *)h)[i] = (uint8_t)lcg(&x);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "header overwritten"));
+  sb_tp_stats_t s;
+  sb_tp_get_stats(b, &s);
+  assert_true(s.corrupt >= 1);
+  assert_int_equal(sb_tp_can_publish(b, "T.H", why, sizeof why), 1); /* its ring: intact */
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "another layout"));
+  memcpy((void *)h, saved, HEADER_BYTES);
+  atomic_store(&h->chan[2].state, 0x5a);
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "channel table entry 2 corrupted"));
+  atomic_store(&h->chan[2].state, CH_FREE);
+  /* every entry CLAIMING, mid-run */
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i) atomic_store(&h->chan[i].state, CH_CLAIMING);
+  const int64_t t0 = now_ns();
+  for (int k = 1; k <= 50; ++k) {
+    make_msg(buf, (uint32_t)k, sizeof buf);
+    assert_int_equal(sb_tp_publish(b, "T.H", buf, sizeof buf), 0);
+  }
+  const double ms = (now_ns() - t0) / 1e6;
+  for (int i = 0; i < 20 && r.count < 51; ++i) sb_tp_handle(a, 10);
+  printf("  every table entry CLAIMING: 50 publishes in %.2f ms, %d of 51 received\n", ms, r.count);
+  assert_true(ms < 40); /* no 50 ms claim wait */
+  assert_int_equal(r.count, 51);
+  assert_int_equal(sb_tp_check(b, why, sizeof why), -1);
+  printf("  lost: %s\n", why);
+  assert_non_null(strstr(why, "channel table entry"));
+  sb_tp_t *c = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(c);
+  assert_int_equal(sb_tp_subscribe(c, "T.NEW", on_msg, &r), -1); /* the reason: below */
+  munmap(h, HEADER_BYTES);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+  sb_tp_destroy(c);
+}
+
+/* Item 2: ring words no writer wrote: a head moved near 2^64 or back is resynchronised (counted,
+ * nothing replayed, the messages after it arrive, across the wrap of 2^64); a foreign sequence
+ * word ahead of a reader does not send it back over the ring; a length over a slot and
+ * reserved slots with random words are skipped and counted; the check warns once. */
+static void test_ring_words_corrupted(void **st) {
+  (void)st;
+  sb_tp_t *a, *b;
+  rx_t r = {0};
+  shm_pair(&a, &b, "T.RW", &r);
+  const int fd = open(shm_path, O_RDWR);
+  assert_true(fd >= 0);
+  uint8_t *base = mmap(NULL, TOTAL_BYTES, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  assert_true(base != MAP_FAILED);
+  shm_header_t *h = (shm_header_t *)base;
+  int ch = -1;
+  for (int i = 0; i < SB_SHM_CHANNELS; ++i)
+    if (!strcmp(h->chan[i].name, "T.RW")) ch = i;
+  assert_true(ch >= 0);
+  uint8_t buf[64];
+  uint32_t k = 0;
+#define PUB(n)                                                          \
+  for (int i_ = 0; i_ < (n); ++i_) {                                    \
+    make_msg(buf, k++, sizeof buf);                                     \
+    assert_int_equal(sb_tp_publish(a, "T.RW", buf, sizeof buf), 0);     \
+  }
+#define DRAIN() for (int i_ = 0; i_ < 5; ++i_) sb_tp_handle(b, 2)
+  PUB(5);
+  DRAIN();
+  assert_int_equal(r.count, 5);
+  char why[512];
+  assert_int_equal(sb_tp_check(b, why, sizeof why), 0);
+  sb_tp_stats_t s;
+  /* a head near 2^64 */
+  atomic_store(&h->chan[ch].head, UINT64_MAX - 2);
+  DRAIN();
+  PUB(10);
+  DRAIN();
+  sb_tp_get_stats(b, &s);
+  printf("  head near 2^64: %d of 15 received (the one at 2^64 - 1 abandoned), %lld corrupt, head now %llu\n", r.count, (long long)s.corrupt,
+         (unsigned long long)atomic_load(&h->chan[ch].head));
+  assert_int_equal(r.count, 14);
+  assert_int_equal(s.corrupt, 1);
+  assert_int_equal(s.abandoned, 1);
+  /* a head moved back */
+  atomic_store(&h->chan[ch].head, atomic_load(&h->chan[ch].head) - 3);
+  DRAIN();
+  PUB(3);
+  DRAIN();
+  assert_int_equal(r.count, 17);
+  sb_tp_get_stats(b, &s);
+  assert_int_equal(s.corrupt, 2);
+  /* a foreign sequence word just ahead of the reader */
+  uint64_t hd = atomic_load(&h->chan[ch].head);
+  atomic_store(&sb_shm_slot_at(base, ch, hd + 1)->seq, 0x9e3779b97f4a7c16ull);
+  PUB(1);
+  DRAIN();
+  PUB(1);
+  DRAIN();
+  assert_int_equal(r.count, 19);
+  /* a length over a slot on a complete slot */
+  hd = atomic_load(&h->chan[ch].head);
+  PUB(1);
+  sb_shm_slot_at(base, ch, hd)->len = 0xffffffffu;
+  PUB(1);
+  DRAIN();
+  assert_int_equal(r.count, 20);
+  sb_tp_get_stats(b, &s);
+  assert_int_equal(s.corrupt, 3);
+  /* three reserved slots with random sequence words, then a message */
+  hd = atomic_fetch_add(&h->chan[ch].head, 3);
+  uint64_t x = 7;
+  for (uint64_t j = hd; j != hd + 3; ++j) atomic_store(&sb_shm_slot_at(base, ch, j)->seq, lcg(&x) | 2);
+  k += 3; /* the positions the reader loses */
+  PUB(1);
+  DRAIN();
+  sb_tp_get_stats(b, &s);
+  printf("  ring words: %d received, %d out of order, %lld corrupt, %lld abandoned\n", r.count, r.bad_order,
+         (long long)s.corrupt, (long long)s.abandoned);
+  assert_int_equal(r.count, 21);
+  assert_int_equal(s.corrupt + s.abandoned, 7);
+  assert_int_equal(r.bad_order + r.bad_content, 0); /* nothing replayed */
+  assert_int_equal(sb_tp_check(b, why, sizeof why), 1);
+  printf("  warning: %s\n", why);
+  assert_non_null(strstr(why, "inconsistent ring words"));
+  assert_int_equal(sb_tp_check(b, why, sizeof why), 0); /* said once */
+#undef PUB
+#undef DRAIN
+  munmap(base, TOTAL_BYTES);
+  sb_tp_destroy(a);
+  sb_tp_destroy(b);
+}
+
 static int teardown(void **st) {
   (void)st;
   unlink(shm_path);
@@ -458,6 +833,12 @@ int main(void) {
       cmocka_unit_test_teardown(test_recovery, teardown),
       cmocka_unit_test_teardown(test_channel_table, teardown),
       cmocka_unit_test_teardown(test_slow_claim, teardown),
+      cmocka_unit_test_teardown(test_hostile_path, teardown),
+      cmocka_unit_test_teardown(test_allocation, teardown),
+      cmocka_unit_test_teardown(test_truncated_while_attached, teardown),
+      cmocka_unit_test_teardown(test_removed_while_attached, teardown),
+      cmocka_unit_test_teardown(test_header_overwritten, teardown),
+      cmocka_unit_test_teardown(test_ring_words_corrupted, teardown),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
