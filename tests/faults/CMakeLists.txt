@@ -28,3 +28,15 @@ set_tests_properties(faults.refusals PROPERTIES TIMEOUT 180)
 add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})
 # alone: its stress-ng would disturb every other test
 set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# hostile shared memory (issue 13): the segment truncated, removed, its header, table or ring words
+# overwritten while the pair runs; a FIFO, symlink, device or empty file at its path; creation
+# with too little room. The mid-run scenarios run the realtime pair: alone.
+foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink device empty full)
+  add_test(NAME faults.shm_hostile.${scenario}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_shm_hostile.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>
+                   $<TARGET_FILE:beamsim> ${scenario})
+  set_tests_properties(faults.shm_hostile.${scenario} PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77)
+endforeach()
+set_tests_properties(faults.shm_hostile.truncate faults.shm_hostile.unlink faults.shm_hostile.header
+                     faults.shm_hostile.claiming faults.shm_hostile.rings PROPERTIES RUN_SERIAL TRUE)
