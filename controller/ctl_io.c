@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <semaphore.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -493,6 +494,7 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
 
 bool ctl_io_lost(ctl_io_t *io, char *why, size_t n) {
   if (atomic_load(&io->lost) == 0) check_transport(io); /* what happened since this thread's last look */
+  while (atomic_load(&io->lost) == 1) sched_yield(); /* the other thread is writing the reason */
   if (atomic_load(&io->lost) != 2) return false;
   snprintf(why, n, "%s", io->lost_why);
   return true;

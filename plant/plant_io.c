@@ -165,6 +165,7 @@ static void check_transport(plant_io_t *io) {
 bool plant_io_lost(plant_io_t *io, char *why, size_t n) {
   if (!io) return false;
   if (atomic_load(&io->lost) == 0) check_transport(io); /* what happened since the thread's last look */
+  while (atomic_load(&io->lost) == 1) sched_yield(); /* the other thread is writing the reason */
   if (atomic_load(&io->lost) != 2) return false;
   (void)snprintf(why, n, "%s", io->lost_why);
   return true;
