@@ -11,6 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/random.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "rt_util.h"
@@ -56,7 +58,21 @@ struct ctl_io {
   uint8_t rt_enc[4096];       /* its encode buffer */
   int64_t tau_ns;             /* N Delta */
   _Atomic int64_t next_expected_ns; /* the last input's arrival + tau (0: none yet) */
+  uint64_t source;            /* this process's id in every command (the plant takes one source) */
 };
+
+/* A random id, never 0, drawn once per process: the plant locks its command channel onto the
+ * first source it hears. Uniqueness, not secrecy: without the kernel's entropy (getrandom
+ * failing), the time and the process id. */
+static uint64_t draw_source(void) {
+  uint64_t id = 0;
+  if (getrandom(&id, sizeof id, GRND_NONBLOCK) != (ssize_t)sizeof id) {
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    id = ((uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec) * 0x9e3779b97f4a7c15u ^ (uint64_t)getpid();
+  }
+  return id ? id : 1;
+}
 
 /* The next wait of a receiving thread, at most `limit` ns, near the next period's data (one tau
  * after the last arrival): rt_wait_step. */
@@ -263,8 +279,8 @@ static int32_t note_slack(ctl_io_t *io, int64_t deadline_ns, int64_t published_n
 
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
   smartbeam_actuator_cmd_t cmd = {
-      .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = o->period,
-      .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
+      .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .source = (int64_t)io->source,
+      .period = o->period, .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
   int len;
   int32_t slack = o->slack_ns;
   if (!o->cmd_published) {
@@ -314,6 +330,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
     return NULL;
   }
   io->cfg = *cfg;
+  io->source = draw_source();
   copy_str(io->url, sizeof io->url, cfg->url);
   copy_str(io->sensor_ch, sizeof io->sensor_ch, cfg->sensor_channel);
   copy_str(io->cmd_ch, sizeof io->cmd_ch, cfg->cmd_channel);
@@ -426,7 +443,8 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   copy.cmd_published = false;
   if (io->cmd_tp) {  /* the command goes out now, from this thread; the status follows via the ring */
     smartbeam_actuator_cmd_t cmd = {
-        .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = out->period,
+        .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .source = (int64_t)io->source,
+        .period = out->period,
         .answers = out->answers, .flags = out->flags, .nchannels = out->m, .volts = (double *)out->out_volts};
     const int len = smartbeam_actuator_cmd_t_encode(io->rt_enc, 0, sizeof io->rt_enc, &cmd);
     if (len > 0) sb_tp_publish(io->cmd_tp, io->cmd_ch, io->rt_enc, (size_t)len);

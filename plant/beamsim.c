@@ -360,14 +360,38 @@ typedef struct run {
   /* counters (the progress tick reads them from the I/O thread) */
   atomic_bool finished; /* no more progress lines */
   _Atomic int64_t k_done, commands, no_command, stale, clamped, republished, late, overruns, adc_clipped;
+  /* one controller per command channel: the owner's source id (0: none), the owners in turn (a
+   * source that takes the channel back after a pause is not counted again), commands refused from
+   * other sources (the first of them), and commands refused for their data's age */
+  _Atomic uint64_t owner, foreign_source, foreign_owner;
+  _Atomic int64_t owners, foreign, outdated;
+  _Atomic uint64_t warned_foreign; /* the foreign source last reported (0: none) */
+  _Atomic int64_t seen_owners;     /* owners already reported */
   int64_t publish_wait_ns;
   int cmd_delay_subs;           /* --cmd-delay in sub-intervals */
   const struct echo *echo_published; /* the echo of the batch a lockstep wait re-publishes */
 } run_t;
 
+/* The command channel's ownership, reported from the I/O thread (the loop never prints): the
+ * first command refused from a second source (once per source; counted in the final report), and
+ * a new source taking over after the first owner shut down or fell silent. Warnings: even with -q. */
+static void report_sources(run_t *R) {
+  const uint64_t f = atomic_load(&R->foreign_source), own = atomic_load(&R->owner);
+  if (f && atomic_exchange(&R->warned_foreign, f) != f)
+    fprintf(stderr, "beamsim: warning: %s: commands from a second source %016" PRIx64 " while source %016" PRIx64
+                    " owns the channel: refused (one controller per command channel; is another beamctl "
+                    "publishing on it?)\n", R->o->cmd_ch, f, atomic_load(&R->foreign_owner));
+  const int64_t n = atomic_load(&R->owners), seen = atomic_exchange(&R->seen_owners, n);
+  if (n > seen && seen > 0 && own && !R->o->quiet)
+    fprintf(stderr, "beamsim: source %016" PRIx64 " now owns %s (the previous one shut down or fell silent)\n",
+            own, R->o->cmd_ch);
+}
+
 static void progress_tick(void *user) {
   run_t *R = user;
   if (atomic_load(&R->finished)) return;
+  report_sources(R);
+  if (R->o->quiet) return;
   const int64_t k = atomic_load(&R->k_done);
   const double wall = (plant_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
   if (k == 0 && !R->o->open_loop && !R->o->csv && !R->o->realtime) {
@@ -413,8 +437,24 @@ typedef struct hold {
   int64_t period;       /* the command held, -1 none */
   int64_t last_latched; /* the newest command period ever latched (-1 none): older ones are stale */
   int64_t misses;       /* periods in a row at whose latch no command was there */
-  bool clamped, shutdown;
+  uint64_t owner;       /* the source whose commands are taken, 0: none yet, or released (its
+                           SHUTDOWN was latched, or nothing came from it for more than --watchdog
+                           periods and OWNER_SILENCE_NS): the next one claims it */
+  uint64_t last_owner;  /* the previous owner (0: none yet) */
+  bool owner_heard;     /* a command from the owner came since the last latch (in time or not) */
+  int64_t owner_quiet;  /* latches in a row without one */
+  int64_t owner_heard_ns; /* the arrival of its last command */
+  int64_t heard;        /* commands that passed screen(), SHUTDOWNs left out: a controller is there */
+  bool clamped;
 } hold_t;
+
+/* The owner fell silent: nothing from it for more than --watchdog latches and at least this long
+ * (a loaded host stalls a live controller for milliseconds, a restart takes longer) */
+#define OWNER_SILENCE_NS 250000000LL
+
+/* A command's data are at most CMD_MAX_LEAD periods before the period it names (beamctl: 1, the
+ * period just before; 2: a controller that answers a period ahead) */
+#define CMD_MAX_LEAD 2
 
 /* t0_ns: 0 in lockstep; in realtime the plant's period-0 time (a warm-up request: the controller
  * answers u(0) and starts its law afresh on the first data). */
@@ -479,20 +519,81 @@ static int sim_period(run_t *R, int64_t k, const double *u_prev, const double *u
   return 0;
 }
 
+static void release_owner(run_t *R, hold_t *H) {
+  H->owner = 0;
+  atomic_store(&R->owner, 0);
+}
+static void claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns) {
+  H->owner = source;
+  H->owner_heard = true;
+  H->owner_heard_ns = arrival_ns;
+  atomic_store(&R->owner, source);
+  if (source != H->last_owner) atomic_fetch_add(&R->owners, 1); /* not the same one back after a pause */
+  H->last_owner = source;
+}
+
+/* Every command the loop takes off the queue passes here first, with `next` the period whose
+ * command the loop collects (every period before it has been published). Refused: a command from
+ * a source other than the channel's owner (counted foreign, FLAG_FOREIGN on E_last, the period
+ * whose truth is still to be published, when given); one whose data are older than CMD_MAX_LEAD
+ * periods before the period it names, or not yet published (answers >= next), counted outdated
+ * (answers -1: no data, u(0) or a safe output). The first command that passes claims an unowned
+ * channel; the owner's SHUTDOWN for a period already past releases it. */
+static bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
+  if (H->owner && c->source == H->owner) { /* alive, whatever its data */
+    H->owner_heard = true;
+    H->owner_heard_ns = c->arrival_ns;
+  }
+  if (H->owner && c->source != H->owner) {
+    if (atomic_fetch_add(&R->foreign, 1) == 0 || atomic_load(&R->foreign_source) != c->source) {
+      atomic_store(&R->foreign_owner, H->owner);
+      atomic_store(&R->foreign_source, c->source);
+    }
+    if (E_last) E_last->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_FOREIGN;
+    return false;
+  }
+  if (c->answers != -1 &&
+      !(c->answers < c->period && c->period - c->answers <= CMD_MAX_LEAD && c->answers < next)) {
+    atomic_fetch_add(&R->outdated, 1);
+    return false;
+  }
+  if ((c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) && c->period < next) {
+    /* the owner leaving, too late for its period (the caller counts it): the channel is free at
+       once, the watchdog brings 0 V */
+    if (H->owner == c->source) release_owner(R, H);
+    return true;
+  }
+  if (!H->owner) claim_owner(R, H, c->source, c->arrival_ns);
+  if (!(c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) H->heard++;
+  return true;
+}
+
 /* The latch of period k, on the plant's period clock: c is the command for period k that was there
- * at latch_ns (NULL: none); `expect` false when none was due (open loop, after a SHUTDOWN, period
- * 0 of the per-sample output). Updates the hold and fills E for period k. */
+ * at latch_ns (NULL: none); `expect` false when none was due (open loop, period 0 of the
+ * per-sample output). The owner is released when nothing came from it for more than --watchdog
+ * latches and OWNER_SILENCE_NS. A SHUTDOWN is latched as 0 V, whatever volts it carries, and releases the channel; the
+ * watchdog stays armed (the periods after it expect a command: a new controller may
+ * take over). Updates the hold and fills E for period k. */
 static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
   E->applied_flags = E->truth_flags = E->margin_ns = 0;
+  if (c || expect) { /* an owner that sent nothing for more than --watchdog periods fell silent (late
+                        commands are not silence: a loaded host must not hand the channel over) */
+    H->owner_quiet = H->owner_heard ? 0 : H->owner_quiet + 1;
+    H->owner_heard = false;
+    if (H->owner && H->owner_quiet > R->o->watchdog && latch_ns - H->owner_heard_ns >= OWNER_SILENCE_NS)
+      release_owner(R, H);
+  }
   if (c) {
-    H->clamped = plant_clamp_volts(c->volts, H->u, R->m, R->limit) > 0;
+    static const double zero[PLANT_MAX_M] = {0};
+    const bool shutdown = (c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) != 0;
+    H->clamped = plant_clamp_volts(shutdown ? zero : c->volts, H->u, R->m, R->limit) > 0;
     H->period = c->period;
     if (c->period > H->last_latched) H->last_latched = c->period;
     H->misses = 0;
     const int64_t margin = latch_ns - c->arrival_ns;
     E->margin_ns = margin > INT32_MAX ? INT32_MAX : margin < INT32_MIN ? INT32_MIN : (int32_t)margin;
     atomic_fetch_add(&R->commands, 1);
-    if (c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) H->shutdown = true;
+    if (shutdown) release_owner(R, H);
   } else if (expect) {
     H->misses++;
     atomic_fetch_add(&R->no_command, 1);
@@ -516,13 +617,17 @@ static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_
   for (int i = 0; i < R->m; ++i) E->u[i] = H->u[i];
 }
 
-/* A command for a period whose latch has passed (c->period < next): late when it was never
- * latched and is newer than the last one that was (counted; FLAG_LATE on that period's truth when
- * it is still to be published, E_last = the echo of period next - 1), else stale. */
+/* A command for a period whose latch has passed (c->period < next), never latched and newer than
+ * the last one that was: late when it is for the period just past (counted; FLAG_LATE on that
+ * period's truth when it is still to be published, E_last = the echo of period next - 1),
+ * outdated when older (a controller that answers a backlog: its data are periods old); else
+ * stale. */
 static void past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
-  if (c->period > H->last_latched && !H->shutdown) {
+  if (c->period > H->last_latched && c->period == next - 1) {
     atomic_fetch_add(&R->late, 1);
-    if (E_last && c->period == next - 1) E_last->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
+    if (E_last) E_last->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
+  } else if (c->period > H->last_latched) {
+    atomic_fetch_add(&R->outdated, 1);
   } else {
     atomic_fetch_add(&R->stale, 1);
   }
@@ -536,10 +641,11 @@ static void republish_start(run_t *R, int64_t k) {
 }
 
 /* Lockstep: waits for the command for period `want`: `attempts` slices of slice_ns, re-publishing
- * between them. A SHUTDOWN for a later period is taken (the controller is leaving); commands for
- * past periods are late or stale (past_cmd, E_last = the echo of period want - 1), for other later
- * periods stale. 1 found, 0 none, -1 stop requested. */
-static int await_cmd(run_t *R, const hold_t *H, int64_t want, int64_t slice_ns, int attempts, republish_fn again,
+ * between them. Each passes screen() first; a SHUTDOWN for a later period is taken (the
+ * controller is leaving); commands for past periods are late, outdated or stale (past_cmd, E_last
+ * = the echo of period want - 1), for other later periods stale. 1 found, 0 none, -1 stop
+ * requested. */
+static int await_cmd(run_t *R, hold_t *H, int64_t want, int64_t slice_ns, int attempts, republish_fn again,
                      int64_t k, echo_t *E_last, plant_cmd_t *out) {
   for (int a = 0; a < attempts; ++a) {
     if (a > 0) {
@@ -550,6 +656,7 @@ static int await_cmd(run_t *R, const hold_t *H, int64_t want, int64_t slice_ns, 
     for (;;) {
       plant_cmd_t c;
       while (plant_io_pop_cmd(R->io, &c)) {
+        if (!screen(R, H, &c, want, E_last)) continue;
         if (c.period == want || ((c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) && c.period > want)) {
           *out = c;
           return 1;
@@ -566,11 +673,12 @@ static int await_cmd(run_t *R, const hold_t *H, int64_t want, int64_t slice_ns, 
   return 0;
 }
 
-/* Commands that nobody waits for any more (the last period, open loop, after a SHUTDOWN). The
- * answer to the last batch (for period `periods`, never run) is dropped uncounted. */
-static void drain_cmds(run_t *R, const hold_t *H, int64_t next, echo_t *E_last) {
+/* Commands that nobody waits for any more (the last period, open loop). The answer to the last
+ * batch (for period `periods`, never run) is dropped uncounted. */
+static void drain_cmds(run_t *R, hold_t *H, int64_t next, echo_t *E_last) {
   plant_cmd_t c;
   while (plant_io_pop_cmd(R->io, &c)) {
+    if (!screen(R, H, &c, next, E_last)) continue;
     if (c.period < next) past_cmd(R, H, &c, next, E_last);
     else if (!(c.period == R->periods && next == R->periods)) atomic_fetch_add(&R->stale, 1);
   }
@@ -586,6 +694,7 @@ static int run_lockstep(run_t *R) {
   echo_t E[2];
   int cur = 0;
   bool gone = false;
+  int64_t heard_gone = 0; /* H.heard when the plant stopped waiting */
   plant_cmd_t c;
   const double zero[PLANT_MAX_M] = {0};
   const int64_t start_attempts = (int64_t)ceil(o->start_timeout_s * 1e9 / START_REPEAT_NS);
@@ -612,12 +721,18 @@ static int run_lockstep(run_t *R) {
     R->echo_published = Ek;
     publish_sensors(R, k, Ek);
     atomic_store(&R->k_done, k + 1);
-    if (k + 1 == R->periods || o->open_loop || H.shutdown) {
+    if (k + 1 == R->periods || o->open_loop) {
       if (!o->open_loop) drain_cmds(R, &H, k + 1, Ek);
       latch(R, &H, NULL, false, 0, En); /* the same hold, unflagged */
       publish_truth(R, k, Ek);
       cur ^= 1;
       continue;
+    }
+    if (gone && H.heard != heard_gone) { /* a controller (again, or a new one): wait for it again */
+      gone = false;
+      if (!o->quiet)
+        fprintf(stderr, "beamsim: commands again (source %016" PRIx64 ", period %" PRId64 "): waiting for them\n",
+                H.owner, k + 1);
     }
     int rc;
     if (R->per_sample && k == 0) /* the first answer plays the start handshake */
@@ -637,11 +752,19 @@ static int run_lockstep(run_t *R) {
     }
     latch(R, &H, rc == 1 ? &c : NULL, true, plant_now_ns(), En);
     publish_truth(R, k, Ek);
-    if (rc == 1 && H.shutdown && !o->quiet)
-      fprintf(stderr, "beamsim: the controller shut down (period %" PRId64 "): holding its %s output for the rest "
-                      "of the run\n", c.period, (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE) ? "safe" : "last");
+    if (rc == 1 && (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) {
+      /* not waiting any more (a plant that waited for a controller that left would stall); the
+         watchdog stays armed, and a controller heard from again (a new one, or the same one after
+         a forged SHUTDOWN) is waited for again */
+      gone = true;
+      heard_gone = H.heard;
+      if (!o->quiet)
+        fprintf(stderr, "beamsim: the controller shut down (period %" PRId64 "): 0 V; finishing without waiting, a new "
+                        "controller may take over\n", c.period);
+    }
     if (rc == 0 && !gone && o->gone_after > 0 && H.misses >= o->gone_after) {
       gone = true;
+      heard_gone = H.heard;
       if (!o->quiet)
         fprintf(stderr, "beamsim: no command for %" PRId64 " periods in a row: the controller is gone; finishing "
                         "without waiting (0 V after --watchdog %d misses)\n", H.misses, o->watchdog);
@@ -658,16 +781,16 @@ typedef struct rt_pending {
   plant_cmd_t c[RT_SLOTS];
 } rt_pending_t;
 
-/* Moves the queued commands into the slots: for period next (arrived by latch_ns), next + 1 or
- * next + 2 (kept: a newer one for another period never pushes one out); for a past period late or
- * stale (past_cmd); beyond next + 2 stale (a controller still counting the periods of a plant run
+/* Moves the queued commands that pass screen() into the slots: for period next (arrived by
+ * latch_ns), next + 1 or next + 2 (kept: a newer one for another period never pushes one out);
+ * for a past period late, outdated or stale (past_cmd); beyond next + 2 stale (a controller still counting the periods of a plant run
  * that died). *late_next: a command for `next` arrived after latch_ns (the loop woke late). */
-static void rt_collect(run_t *R, const hold_t *H, rt_pending_t *P, int64_t next, int64_t latch_ns, echo_t *E_last,
+static void rt_collect(run_t *R, hold_t *H, rt_pending_t *P, int64_t next, int64_t latch_ns, echo_t *E_last,
                        bool *late_next) {
   plant_cmd_t c;
   while (plant_io_pop_cmd(R->io, &c)) {
-    if (H->shutdown) {
-      atomic_fetch_add(&R->stale, 1);
+    if (!screen(R, H, &c, next, E_last)) {
+      continue;
     } else if (c.period < next) {
       past_cmd(R, H, &c, next, E_last);
     } else if (c.period > next + 2) {
@@ -724,14 +847,21 @@ static int run_realtime(run_t *R) {
     late_pending = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, latch_ns, truth_due ? Eprev : NULL, &late_k);
     const int s = (int)(k % RT_SLOTS);
-    bool have = !o->open_loop && !H.shutdown && P.used[s] && P.c[s].period == k;
+    /* kept from an owner that has since been released (its SHUTDOWN, the watchdog): its own
+       commands claim the channel again, another's (the channel was taken meanwhile) are stale */
+    bool have = !o->open_loop && P.used[s] && P.c[s].period == k;
+    if (have && H.owner && P.c[s].source != H.owner) {
+      have = false;
+      atomic_fetch_add(&R->stale, 1);
+    }
     if (have && P.c[s].arrival_ns > latch_ns) { /* kept for a later period, but it came after this
                                                     latch (the loop ran late): never applied */
       have = false;
       late_k = true;
       atomic_fetch_add(&R->late, 1);
     }
-    latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && !H.shutdown && k > 0, latch_ns, Ek);
+    if (have && !H.owner) claim_owner(R, &H, P.c[s].source, P.c[s].arrival_ns);
+    latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && k > 0, latch_ns, Ek);
     P.used[s] = false;
     if (late_k) Ek->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
     if (truth_due) publish_truth(R, k - 1, Eprev);
@@ -925,7 +1055,7 @@ int main(int argc, char **argv) {
                              .max_msg_bytes = R.enc_cap, .out_slots = (size_t)(4 * (R.N + 2)) + 256,
                              .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
                              .direct_publish = o->realtime, .period_ns = o->realtime ? R.tau_ns : 0,
-                             .tick = o->quiet ? NULL : progress_tick, .tick_user = &R};
+                             .tick = progress_tick, .tick_user = &R};
     /* real-time set-up, as beamctl's: stacks before any thread exists; the I/O thread (and LCM's
        receive thread, which it starts) inherit the policy this thread has while it is created */
     char msg[160];
@@ -968,6 +1098,7 @@ int main(int argc, char **argv) {
   if (R.io && !plant_io_flush(R.io, 5000000000LL))
     fprintf(stderr, "beamsim: warning: messages still queued after 5 s (the bus is blocked?)\n");
   atomic_store(&R.finished, true);
+  report_sources(&R); /* a foreign source seen since the last tick */
   if (!o->quiet && R.sim) {
     const double wall = (plant_now_ns() - R.wall_start) * 1e-9;
     const int64_t k = atomic_load(&R.k_done);
@@ -983,11 +1114,13 @@ int main(int argc, char **argv) {
       plant_io_get_counters(R.io, &ic);
       fprintf(stderr,
               "\nbeamsim: commands %" PRId64 ", no-command periods %" PRId64 ", stale %" PRId64 ", rejected %" PRId64
-              ", clamped periods %" PRId64 ", re-published %" PRId64 ", late %" PRId64 ", overruns %" PRId64
-              "; messages published %" PRId64 ", dropped %" PRId64,
+              ", clamped periods %" PRId64 ", re-published %" PRId64 ", late %" PRId64 ", outdated %" PRId64
+              ", foreign %" PRId64 ", owners %" PRId64 ", overruns %" PRId64 "; messages published %" PRId64
+              ", dropped %" PRId64,
               atomic_load(&R.commands), atomic_load(&R.no_command), atomic_load(&R.stale), ic.rejected,
-              atomic_load(&R.clamped), atomic_load(&R.republished), atomic_load(&R.late), atomic_load(&R.overruns),
-              ic.published, ic.out_overflow + ic.publish_errors + ic.in_overflow);
+              atomic_load(&R.clamped), atomic_load(&R.republished), atomic_load(&R.late), atomic_load(&R.outdated),
+              atomic_load(&R.foreign), atomic_load(&R.owners), atomic_load(&R.overruns), ic.published,
+              ic.out_overflow + ic.publish_errors + ic.in_overflow);
     }
     fputc('\n', stderr);
   }

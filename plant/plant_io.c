@@ -95,10 +95,11 @@ int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
     smartbeam_actuator_cmd_t_decode_cleanup(&msg);
     return -1;
   }
-  bool ok = msg.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && msg.nchannels == m && msg.period >= 0;
+  bool ok = msg.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && msg.source != 0 && msg.nchannels == m &&
+            msg.period >= 0 && msg.answers >= -1;
   for (int i = 0; ok && i < msg.nchannels; ++i) ok = isfinite(msg.volts[i]);
   if (ok) {
-    *cmd = (plant_cmd_t){.period = msg.period, .answers = msg.answers, .flags = msg.flags, .n = msg.nchannels};
+    *cmd = (plant_cmd_t){.source = (uint64_t)msg.source, .period = msg.period, .answers = msg.answers, .flags = msg.flags, .n = msg.nchannels};
     for (int i = 0; i < msg.nchannels; ++i) cmd->volts[i] = msg.volts[i];
   }
   smartbeam_actuator_cmd_t_decode_cleanup(&msg);
@@ -137,6 +138,10 @@ static void drain_outputs(plant_io_t *io) {
     else
       atomic_fetch_add(&io->publish_errors, 1);
     sb_ring_release(&io->outq);
+    /* a plant that does not wait (lockstep, the controller gone or shut down) keeps this ring
+       full for as long as it runs: take the commands that came meanwhile (never waiting), or a
+       controller that comes back would not be heard before the end of the run */
+    (void)sb_tp_handle_ns(io->tp, 0);
   }
 }
 

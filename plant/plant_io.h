@@ -36,6 +36,7 @@ extern "C" {
 #define PLANT_IO_MAX_CHANNELS 4
 
 typedef struct plant_cmd {
+  uint64_t source;    /* the publisher's id (never 0): one controller per command channel */
   int64_t period;     /* k: to be held over [k tau, (k+1) tau) */
   int64_t answers;    /* the sensor period it was computed from (-1: none) */
   int64_t arrival_ns; /* CLOCK_MONOTONIC when this thread decoded it */
@@ -62,7 +63,7 @@ typedef struct plant_io_config {
 
 typedef struct plant_io_counters {
   int64_t received;       /* valid commands received */
-  int64_t rejected;       /* undecodable, wrong schema, wrong channel count, non-finite volts */
+  int64_t rejected;       /* undecodable, wrong schema, no source id, wrong channel count, non-finite volts */
   int64_t in_overflow;    /* commands dropped because the loop did not keep up */
   int64_t out_overflow;   /* messages dropped because the ring stayed full */
   int64_t published;      /* messages published */
@@ -90,8 +91,9 @@ bool plant_io_flush(plant_io_t *io, int64_t timeout_ns);
 void plant_io_get_counters(plant_io_t *io, plant_io_counters_t *c);
 
 /* Decodes and validates one actuator_cmd_t as the I/O thread does for every message received:
- * at most 64 KiB, the schema, exactly m channels (0 <= m <= PLANT_MAX_M), period >= 0, finite
- * volts. 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
+ * at most 64 KiB, the schema, a source id (!= 0), exactly m channels (0 <= m <= PLANT_MAX_M),
+ * period >= 0, answers >= -1, finite volts. (Which source and which periods are applied is the
+ * simulation loop's decision: beamsim.c.) 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd);
 
 /* CLOCK_MONOTONIC [ns] and CLOCK_REALTIME [us] (LCM utime). */

@@ -28,3 +28,20 @@ set_tests_properties(faults.refusals PROPERTIES TIMEOUT 180)
 add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})
 # alone: its stress-ng would disturb every other test
 set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# What the plant takes from its command channel (issue 13): one controller per channel (two
+# beamctl, the second refused; it takes over after the first's SHUTDOWN), forged and spoofed
+# SHUTDOWN commands with 150 V beside beamctl, beamctl --safe-volts 120 stopped by SIGTERM
+# (lockstep and realtime), beamctl stopped 1 s beside a realtime plant (its backlog answered),
+# a forged controller answering from data 50 periods old. forge_cmd publishes the forgeries.
+add_executable(faults_forge_cmd forge_cmd.c)
+target_link_libraries(faults_forge_cmd PRIVATE smartbeam_lcmtypes smartbeam_transport)
+foreach(scenario IN ITEMS two_ctl shutdown spoof safe_volts safe_volts_rt stop_ctl stale)
+  add_test(NAME faults.cmd_source.${scenario}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cmd_source.sh ${_progs} $<TARGET_FILE:faults_forge_cmd>
+                   ${scenario})
+  set_tests_properties(faults.cmd_source.${scenario} PROPERTIES TIMEOUT 120)
+endforeach()
+# realtime runs checked period by period: alone, not beside the rest of the suite on 2 cores
+set_tests_properties(faults.cmd_source.two_ctl faults.cmd_source.safe_volts_rt faults.cmd_source.stop_ctl
+                     PROPERTIES RUN_SERIAL TRUE)

@@ -24,7 +24,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   FUZZ_CHECK(rc == 0 || rc == -1);
   fuzz_verdict = rc == 0;
   if (rc == 0) {
-    FUZZ_CHECK(cmd.n == m && cmd.period >= 0);
+    FUZZ_CHECK(cmd.n == m && cmd.period >= 0 && cmd.answers >= -1 && cmd.source != 0);
     for (int i = 0; i < m; ++i) FUZZ_CHECK(isfinite(cmd.volts[i]));
   }
   return 0;

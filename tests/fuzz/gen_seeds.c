@@ -76,8 +76,10 @@ static int sample(int64_t k, int p, int16_t schema) {
   return smartbeam_sensor_sample_t_encode(buf, 0, sizeof buf, &s);
 }
 
+#define CS SMARTBEAM_ACTUATOR_CMD_T_SCHEMA
+static int64_t cmd_source = 0x5eed5eed5eed5eedLL; /* the publisher's id (0: none, refused) */
 static int cmd(int64_t period, int m, int16_t schema) {
-  smartbeam_actuator_cmd_t c = {.schema = schema, .utime = 1700000000000000, .period = period,
+  smartbeam_actuator_cmd_t c = {.schema = schema, .utime = 1700000000000000, .source = cmd_source, .period = period,
                                 .answers = period - 1, .flags = 0, .nchannels = (int16_t)m, .volts = volts};
   return smartbeam_actuator_cmd_t_encode(buf, 0, sizeof buf, &c);
 }
@@ -207,19 +209,22 @@ static void ctl_sample(void) {
 /* ---- plant_cmd: [m - 1] message ---- */
 static void plant_cmd(void) {
   const char *h = "plant_cmd";
-  put_msg(h, "ok-m2", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 1));
-  put_msg(h, "ok-m1-period0", (const uint8_t[]){0}, 1, buf, cmd(0, 1, 1));
-  put_msg(h, "ok-m16", (const uint8_t[]){15}, 1, buf, cmd(99, 16, 1));
-  put_msg(h, "bad-wrong-m", (const uint8_t[]){1}, 1, buf, cmd(7, 3, 1));
-  put_msg(h, "bad-schema", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 0));
-  put_msg(h, "bad-negative-period", (const uint8_t[]){1}, 1, buf, cmd(-1, 2, 1));
+  put_msg(h, "ok-m2", (const uint8_t[]){1}, 1, buf, cmd(7, 2, CS));
+  put_msg(h, "ok-m1-period0", (const uint8_t[]){0}, 1, buf, cmd(0, 1, CS));
+  put_msg(h, "ok-m16", (const uint8_t[]){15}, 1, buf, cmd(99, 16, CS));
+  put_msg(h, "bad-wrong-m", (const uint8_t[]){1}, 1, buf, cmd(7, 3, CS));
+  put_msg(h, "bad-schema", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 1)); /* 1: before the source id */
+  cmd_source = 0;
+  put_msg(h, "bad-no-source", (const uint8_t[]){1}, 1, buf, cmd(7, 2, CS));
+  cmd_source = 0x5eed5eed5eed5eedLL;
+  put_msg(h, "bad-negative-period", (const uint8_t[]){1}, 1, buf, cmd(-1, 2, CS));
   const double keep = volts[1];
   volts[1] = NAN;
-  put_msg(h, "bad-nan", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 1));
+  put_msg(h, "bad-nan", (const uint8_t[]){1}, 1, buf, cmd(7, 2, CS));
   volts[1] = -INFINITY;
-  put_msg(h, "bad-inf", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 1));
+  put_msg(h, "bad-inf", (const uint8_t[]){1}, 1, buf, cmd(7, 2, CS));
   volts[1] = keep;
-  put_msg(h, "bad-truncated", (const uint8_t[]){1}, 1, buf, cmd(7, 2, 1) - 1);
+  put_msg(h, "bad-truncated", (const uint8_t[]){1}, 1, buf, cmd(7, 2, CS) - 1);
   put_msg(h, "bad-batch-message", (const uint8_t[]){1}, 1, buf, batch(7, 1, 2, 1));
 }
 
@@ -252,24 +257,24 @@ static void beamlog(void) {
   log_add(l, "SENSORS", 1000, batch(-1, 0, 0, 1));
   log_add(l, "SENSORS", 2000, batch(0, 4, 2, 1));
   log_add(l, "SAMPLES", 2100, sample(0, 2, 1));
-  log_add(l, "ACTUATORS", 2200, cmd(1, 2, 1));
+  log_add(l, "ACTUATORS", 2200, cmd(1, 2, CS));
   log_add(l, "STATUS", 2300, status(2));
   log_add(l, "TRUTH", 2400, truth(2, 6));
   log_add(l, "SENSORS", 3000, batch(1, 4, 2, 1));
   log_add(l, "SENSORS", 4000, batch(3, 4, 2, 1)); /* a gap */
-  log_add(l, "ACTUATORS", 4200, cmd(1, 2, 1));    /* a repeat */
+  log_add(l, "ACTUATORS", 4200, cmd(1, 2, CS));    /* a repeat */
   lcm_eventlog_destroy(l);
   l = log_open("ok-renamed-channels");
   log_add(l, "daq/ai0", 1, sample(0, 1, 1));
   log_add(l, "daq/ai0", 2, sample(1, 1, 1));
-  log_add(l, "../x y", 3, cmd(0, 1, 1));
+  log_add(l, "../x y", 3, cmd(0, 1, CS));
   lcm_eventlog_destroy(l);
   l = log_open("bad-unknown-type");
   memset(buf, 0x42, 64);
   log_add(l, "OTHER", 1, 64);
   lcm_eventlog_destroy(l);
   l = log_open("bad-truncated-message");
-  log_add(l, "ACTUATORS", 1, cmd(1, 2, 1) - 3);
+  log_add(l, "ACTUATORS", 1, cmd(1, 2, CS) - 3);
   lcm_eventlog_destroy(l);
   l = log_open("bad-batch-nvalues-wraps"); /* 8 * nvalues wraps to 8 in LCM's int size check */
   int len = batch(0, 1, 1, 1);
@@ -277,7 +282,7 @@ static void beamlog(void) {
   log_add(l, "SENSORS", 1, len);
   lcm_eventlog_destroy(l);
   l = log_open("bad-type-change");
-  log_add(l, "X", 1, cmd(1, 2, 1));
+  log_add(l, "X", 1, cmd(1, 2, CS));
   log_add(l, "X", 2, truth(2, 6));
   lcm_eventlog_destroy(l);
 }

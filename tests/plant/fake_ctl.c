@@ -17,8 +17,9 @@
  *             NO_COMMAND, echo APPLIED_HELD); 500 V for period 30 (clamped to the 200 V limit,
  *             FLAG_CLAMPED); the command for period 46 sent late on purpose, after batch 46 (period
  *             46 holds 45's volts, NO_COMMAND | LATE, and command 46 is never applied); stale and
- *             misnumbered commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (held
- *             to the end, no more waiting)
+ *             misnumbered commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (the
+ *             plant applies 0 V from period 70, whatever the SHUTDOWN carries, and stops waiting;
+ *             the watchdog stays armed: 71, 72 NO_COMMAND at 0 V, 73.. WATCHDOG)
  *   delay     as lockstep, with beamsim --cmd-delay 3 Delta: the replay holds the previous period's
  *             volts over the first 3 sub-intervals of each period (exact), and a replay that
  *             switches at k tau does not match the truth
@@ -57,6 +58,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/random.h>
 #include <time.h>
 
 #include "plant_dist.h"
@@ -86,6 +88,7 @@ static sb_tp_t *tp;
 static const char *scenario;
 static int N, p, m;
 static int64_t tau_ns, dt_ns;
+static uint64_t source = 1; /* this controller's id in its commands (random: main) */
 
 typedef struct rec_batch {
   int copies;
@@ -175,8 +178,8 @@ static void volts_for(int64_t k, double *u) {
 }
 
 static void send_cmd(int64_t period, int64_t answers, int32_t flags, const double *u) {
-  smartbeam_actuator_cmd_t c = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = 0, .period = period,
-                                .answers = answers, .flags = flags, .nchannels = (int16_t)m, .volts = (double *)u};
+  smartbeam_actuator_cmd_t c = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = 0, .source = (int64_t)source,
+                                .period = period, .answers = answers, .flags = flags, .nchannels = (int16_t)m, .volts = (double *)u};
   unsigned char buf[1024];
   const int n = smartbeam_actuator_cmd_t_encode(buf, 0, sizeof buf, &c);
   if (period >= 0 && period < KMAX && !sent_utime[period]) sent_utime[period] = now_utime();
@@ -363,15 +366,13 @@ static double replay(int K, bool match, int delay_subs) {
 }
 
 /* What the plant must hold after latching the command for period P: the script's volts, clamped
- * to the plant's limit (the model's, 200 V: period 30 of lockstep), or the SHUTDOWN's 3 / -3 V
- * (period 70). */
+ * to the plant's limit (the model's, 200 V: period 30 of lockstep), or 0 V for the SHUTDOWN of
+ * period 70 (it carries 3 / -3 V). */
 static void held_for(int64_t P, double *u) {
   volts_for(P, u);
   for (int i = 0; i < m; ++i) u[i] = fmax(-md->voltage_limit_v, fmin(md->voltage_limit_v, u[i]));
-  if (lockstep_like() && P == 70) {
-    u[0] = 3;
-    if (m > 1) u[1] = -3;
-  }
+  if (lockstep_like() && P == 70)
+    for (int i = 0; i < m; ++i) u[i] = 0;
 }
 
 /* The echo against the truth, in every scenario: the same period held, the same volts bit for
@@ -558,11 +559,14 @@ static void lockstep_checks(int K) {
   CHECK(B[40].copies == 3, "batch 40 arrived %d times, expected 3 (1 + --retries 2)", B[40].copies);
   CHECK(B[45].copies == 3, "batch 45 arrived %d times, expected 3 (1 + --retries 2)", B[45].copies);
   int after_err = 0, repeats = 0;
-  for (int k = 70; k < K; ++k) {
-    after_err += expect_period(k, 0, 70, "after SHUTDOWN") != 0;
+  for (int k = 70; k < K; ++k) { /* SHUTDOWN: 0 V, the watchdog armed: held twice, then its 0 V */
+    const int32_t WD = SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG;
+    after_err += (k == 70                ? expect_period(k, 0, 70, "SHUTDOWN: 0 V")
+                  : k <= 70 + WATCHDOG ? expect_period(k, NC, 70, "after SHUTDOWN: held")
+                                       : expect_period(k, NC | WD, -1, "after SHUTDOWN: watchdog")) != 0;
     repeats += B[k].copies > 1;
   }
-  CHECK(after_err == 0, "%d periods after SHUTDOWN did not hold the safe 3 / -3 V unflagged", after_err);
+  CHECK(after_err == 0, "%d periods after SHUTDOWN did not apply 0 V (then the watchdog's)", after_err);
   CHECK(repeats == 0, "%d periods after SHUTDOWN were re-published (the plant kept waiting)", repeats);
   const double after_s = (T[K - 1].arrival_ns - T[70].arrival_ns) * 1e-9;
   printf("  lockstep: start requests %d, batch 20 copies %d, batch 40 copies %d, periods 70..%d took %.3f s\n",
@@ -691,6 +695,7 @@ int main(int argc, char **argv) {
     return 2;
   }
   scenario = argv[3];
+  if (getrandom(&source, sizeof source, 0) != (ssize_t)sizeof source || source == 0) source = 1;
   if (is("realtime_early")) lead = 2;
   if (!(lockstep_like() || realtime_like() || is("sample") || is("openloop") || is("gone") || is("observe"))) {
     fprintf(stderr, "fake_ctl: unknown scenario %s\n", scenario);

@@ -26,7 +26,7 @@ trap cleanup EXIT
 # the scenario's beamsim options come from fake_ctl (durations in periods of this model);
 # report: extended regular expressions the final report of beamsim must match
 case $SCEN in
-  lockstep|delay) report=("no-command periods 2," "late 1,") ;;
+  lockstep|delay) report=("no-command periods 31," "late 1,") ;;  # 41, 46, and 71..99 after the SHUTDOWN
   sample)   report=("no-command periods 1," "late 1,") ;;
   openloop) report=("no-command periods 0," "late 0,") ;;
   realtime|realtime_early|realtime_sample) report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;

@@ -101,8 +101,8 @@ static void test_columns(void **state) {
       .wake_latency_ns = 1234, .compute_ns = 5678, .slack_ns = -4200, .late = 9, .echo_mismatch = 10};
   write_event("BEAM_CTRL_STATUS", 6000, smartbeam_controller_status_t_encode(buf, 0, sizeof buf, &st));
 
-  smartbeam_actuator_cmd_t c = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = 7, .period = 7, .answers = 6,
-                                .flags = 2, .nchannels = 2, .volts = u6};
+  smartbeam_actuator_cmd_t c = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = 7, .source = -1, .period = 7,
+                                .answers = 6, .flags = 2, .nchannels = 2, .volts = u6};
   write_event("BEAM_CMD", 7000, smartbeam_actuator_cmd_t_encode(buf, 0, sizeof buf, &c));
   lcm_eventlog_destroy(lg);
 
@@ -126,7 +126,7 @@ static void test_columns(void **state) {
                       "missed,saturated,faults,dropped_samples,duplicate_samples,lost_messages,wake_latency_ns,"
                       "compute_ns,slack_ns,late,echo_mismatch\n"
                       "6000,7,1,2,0.5,1,0,0.25,2,4,300,-1.5,8,1,2,3,0,4,5,6,1234,5678,-4200,9,10\n");
-  assert_string_equal(slurp("BEAM_CMD.csv"), "log_utime,utime,period,answers,flags,u0,u1\n7000,7,7,6,2,7.5,-8\n");
+  assert_string_equal(slurp("BEAM_CMD.csv"), "log_utime,utime,period,answers,flags,source,u0,u1\n7000,7,7,6,2,18446744073709551615,7.5,-8\n");
   const char *sum = slurp("summary.json");
   assert_non_null(strstr(sum, "\"BEAM_SENSORS\": {\"type\": \"sensor_batch_t\", \"messages\": 2, \"undecodable\": 0"));
   assert_non_null(strstr(sum, "\"BEAM_TRUTH\": {\"type\": \"plant_truth_t\", \"messages\": 2, \"undecodable\": 0, "

@@ -40,8 +40,8 @@ record_run() {  # record_run NAME PORT
 # The closed-loop stream: commands that answer a sensor period, and u(0). Left out: repeats
 # (answers to re-sent batches), and what the controller says after the run, whose timing is not
 # part of the loop (a lockstep timeout's safe output before SIGTERM arrives, the SHUTDOWN row).
-commands() {  # commands CSV: period,answers,flags,u...
-  cut -d, -f3- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'
+commands() {  # commands CSV: period,answers,flags,u... (not the source id: one per beamctl process)
+  cut -d, -f3-5,7- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'
 }
 
 # The fake plant's basic scenario: u(0) and the answers to its 300 periods. lcm-logger is a

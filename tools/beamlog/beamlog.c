@@ -6,7 +6,7 @@
  * Columns: sensor batches one row per sample (log_utime, period, sample, t_s, y0..), samples
  * (log_utime, sample, t_s, y0..), both followed by the echo of what the actuators held over the
  * period (applied_period, applied_flags, applied_u0..); commands (log_utime, utime, period,
- * answers, flags, u0..); controller status (log_utime, period, state, flags, S, Sd, band,
+ * answers, flags, source: the publisher's id, unsigned decimal, u0..); controller status (log_utime, period, state, flags, S, Sd, band,
  * demanded, counters, wake_latency_ns, compute_ns, slack_ns, late, echo_mismatch); plant truth
  * (log_utime, period, t_s, tip_w_m, tip_v_m_s, force_n, flags, u0.., applied_period,
  * cmd_margin_ns, x0..: the plant's state at the period's end).
@@ -245,12 +245,13 @@ static void handle(const lcm_eventlog_event_t *ev) {
       if (!c->csv) {
         c->kind = k;
         c->csv = open_csv(c);
-        fprintf(c->csv, "log_utime,utime,period,answers,flags");
+        fprintf(c->csv, "log_utime,utime,period,answers,flags,source");
         cols(c->csv, "u", m.nchannels);
         fprintf(c->csv, "\n");
       }
       track_period(c, m.period);
-      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%d", ts, m.utime, m.period, m.answers, m.flags);
+      fprintf(c->csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%" PRId64 ",%d,%" PRIu64, ts, m.utime, m.period, m.answers,
+              m.flags, (uint64_t)m.source);
       vals(c->csv, m.volts, m.nchannels);
       fprintf(c->csv, "\n");
       smartbeam_actuator_cmd_t_decode_cleanup(&m);
