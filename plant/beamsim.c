@@ -571,9 +571,9 @@ static bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo
 /* The latch of period k, on the plant's period clock: c is the command for period k that was there
  * at latch_ns (NULL: none); `expect` false when none was due (open loop, period 0 of the
  * per-sample output). The owner is released when nothing came from it for more than --watchdog
- * latches and OWNER_SILENCE_NS. A SHUTDOWN is latched as 0 V, whatever volts it carries, and releases the channel; the
- * watchdog stays armed (the periods after it expect a command: a new controller may
- * take over). Updates the hold and fills E for period k. */
+ * latches and OWNER_SILENCE_NS. A SHUTDOWN is latched as 0 V, whatever volts it carries, and
+ * releases the channel; the watchdog stays armed (the periods after it expect a command: a new
+ * controller may take over). Updates the hold and fills E for period k. */
 static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
   E->applied_flags = E->truth_flags = E->margin_ns = 0;
   if (c || expect) { /* an owner that sent nothing for more than --watchdog periods fell silent (late
@@ -783,8 +783,9 @@ typedef struct rt_pending {
 
 /* Moves the queued commands that pass screen() into the slots: for period next (arrived by
  * latch_ns), next + 1 or next + 2 (kept: a newer one for another period never pushes one out);
- * for a past period late, outdated or stale (past_cmd); beyond next + 2 stale (a controller still counting the periods of a plant run
- * that died). *late_next: a command for `next` arrived after latch_ns (the loop woke late). */
+ * for a past period late, outdated or stale (past_cmd); beyond next + 2 stale (a controller still
+ * counting the periods of a plant run that died). *late_next: a command for `next` arrived after
+ * latch_ns (the loop woke late). */
 static void rt_collect(run_t *R, hold_t *H, rt_pending_t *P, int64_t next, int64_t latch_ns, echo_t *E_last,
                        bool *late_next) {
   plant_cmd_t c;

@@ -99,7 +99,8 @@ int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
             msg.period >= 0 && msg.answers >= -1;
   for (int i = 0; ok && i < msg.nchannels; ++i) ok = isfinite(msg.volts[i]);
   if (ok) {
-    *cmd = (plant_cmd_t){.source = (uint64_t)msg.source, .period = msg.period, .answers = msg.answers, .flags = msg.flags, .n = msg.nchannels};
+    *cmd = (plant_cmd_t){.source = (uint64_t)msg.source, .period = msg.period, .answers = msg.answers,
+                         .flags = msg.flags, .n = msg.nchannels};
     for (int i = 0; i < msg.nchannels; ++i) cmd->volts[i] = msg.volts[i];
   }
   smartbeam_actuator_cmd_t_decode_cleanup(&msg);

@@ -64,7 +64,9 @@ case "$SCEN" in
     start_ctl 1 --gains "$work/g/gains.json" --clock lockstep --timeout 0.5
     "$FORGE" "$url" "$SCEN" 200 150 > "$work/forge.out" 2> "$work/forge.err" & forge=$!; pids+=("$forge")
     sleep 0.3
-    start_sim --clock lockstep --duration 1.5
+    # 3 s (1013 periods): after a SHUTDOWN the plant stops waiting and runs ahead of what it has
+    # published by its outgoing ring (about 250 periods) before the real controller is heard again
+    start_sim --clock lockstep --duration 3
     wait_sim 60
     wait "$forge" || fail "forge_cmd: exit status $?"
     stop TERM "$ctl"; [ "$rc" = 0 ] || fail "beamctl: exit status $rc after SIGTERM"
