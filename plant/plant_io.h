@@ -2,13 +2,15 @@
  * plant_io.h - beamsim's I/O thread, off the simulation loop, over the project's transport
  * interface (lcmtypes/sb_transport.h: any LCM URL, or shm://NAME).
  *
- * The loop never calls the transport. This thread receives actuator commands, decodes and validates them
- * (schema, channel count, finite volts), stamps their arrival on CLOCK_MONOTONIC and hands them to
- * the loop through a lock-free ring (plant_io_pop_cmd, plant_io_wait_cmd to sleep until one
- * arrives, always with a timeout). The loop hands pre-encoded messages (sensor batches or
+ * The loop never calls the transport. This thread receives actuator commands, decodes and validates
+ * them (schema, source id, channel count, finite volts), stamps their arrival on CLOCK_MONOTONIC
+ * and hands them to the loop through a lock-free ring (plant_io_pop_cmd, plant_io_wait_cmd to
+ * sleep until one arrives, always with a timeout). The loop hands pre-encoded messages (sensor batches or
  * samples, truth) back through a second ring (plant_io_publish, which never blocks longer than
- * its wait argument); this thread publishes them in order. It also calls an optional `tick`
- * callback about once a second (progress reports are printed from here, not from the loop).
+ * its wait argument); this thread publishes them in order, taking the commands that came between
+ * two messages (a lockstep plant that does not wait keeps that ring full). It also calls an
+ * optional `tick` callback about once a second (progress reports and the warnings about the
+ * command channel's sources are printed from here, not from the loop).
  *
  * Direct publishing (`direct_publish`, the realtime loop): plant_io_publish hands the message to
  * the transport at once, from the calling thread, through a transport instance of its own that
