@@ -2,13 +2,15 @@
  * plant_io.h - beamsim's I/O thread, off the simulation loop, over the project's transport
  * interface (lcmtypes/sb_transport.h: any LCM URL, or shm://NAME).
  *
- * The loop never calls the transport. This thread receives actuator commands, decodes and validates them
- * (schema, channel count, finite volts), stamps their arrival on CLOCK_MONOTONIC and hands them to
- * the loop through a lock-free ring (plant_io_pop_cmd, plant_io_wait_cmd to sleep until one
- * arrives, always with a timeout). The loop hands pre-encoded messages (sensor batches or
+ * The loop never calls the transport. This thread receives actuator commands, decodes and validates
+ * them (schema, source id, channel count, finite volts), stamps their arrival on CLOCK_MONOTONIC
+ * and hands them to the loop through a lock-free ring (plant_io_pop_cmd, plant_io_wait_cmd to
+ * sleep until one arrives, always with a timeout). The loop hands pre-encoded messages (sensor batches or
  * samples, truth) back through a second ring (plant_io_publish, which never blocks longer than
- * its wait argument); this thread publishes them in order. It also calls an optional `tick`
- * callback about once a second (progress reports are printed from here, not from the loop).
+ * its wait argument); this thread publishes them in order, taking the commands that came between
+ * two messages (a lockstep plant that does not wait keeps that ring full). It also calls an
+ * optional `tick` callback about once a second (progress reports and the warnings about the
+ * command channel's sources are printed from here, not from the loop).
  *
  * Direct publishing (`direct_publish`, the realtime loop): plant_io_publish hands the message to
  * the transport at once, from the calling thread, through a transport instance of its own that
@@ -36,6 +38,7 @@ extern "C" {
 #define PLANT_IO_MAX_CHANNELS 4
 
 typedef struct plant_cmd {
+  uint64_t source;    /* the publisher's id (never 0): one controller per command channel */
   int64_t period;     /* k: to be held over [k tau, (k+1) tau) */
   int64_t answers;    /* the sensor period it was computed from (-1: none) */
   int64_t arrival_ns; /* CLOCK_MONOTONIC when this thread decoded it */
@@ -63,7 +66,7 @@ typedef struct plant_io_config {
 
 typedef struct plant_io_counters {
   int64_t received;       /* valid commands received */
-  int64_t rejected;       /* undecodable, wrong schema, wrong channel count, non-finite volts */
+  int64_t rejected;       /* undecodable, wrong schema, no source id, wrong channel count, non-finite volts */
   int64_t in_overflow;    /* commands dropped because the loop did not keep up */
   int64_t out_overflow;   /* messages dropped because the ring stayed full */
   int64_t published;      /* messages published */
@@ -95,8 +98,9 @@ void plant_io_get_counters(plant_io_t *io, plant_io_counters_t *c);
 bool plant_io_lost(plant_io_t *io, char *why, size_t n);
 
 /* Decodes and validates one actuator_cmd_t as the I/O thread does for every message received:
- * at most 64 KiB, the schema, exactly m channels (0 <= m <= PLANT_MAX_M), period >= 0, finite
- * volts. 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
+ * at most 64 KiB, the schema, a source id (!= 0), exactly m channels (0 <= m <= PLANT_MAX_M),
+ * period >= 0, answers >= -1, finite volts. (Which source and which periods are applied is the
+ * simulation loop's decision: beamsim.c.) 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd);
 
 /* CLOCK_MONOTONIC [ns] and CLOCK_REALTIME [us] (LCM utime). */

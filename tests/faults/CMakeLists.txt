@@ -40,3 +40,20 @@ foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink dev
 endforeach()
 set_tests_properties(faults.shm_hostile.truncate faults.shm_hostile.unlink faults.shm_hostile.header
                      faults.shm_hostile.claiming faults.shm_hostile.rings PROPERTIES RUN_SERIAL TRUE)
+
+# What the plant takes from its command channel (issue 13): one controller per channel (two
+# beamctl, the second refused; it takes over after the first's SHUTDOWN), forged and spoofed
+# SHUTDOWN commands with 150 V beside beamctl, beamctl --safe-volts 120 stopped by SIGTERM
+# (lockstep and realtime), beamctl stopped 1 s beside a realtime plant (its backlog answered),
+# a forged controller answering from data 50 periods old. forge_cmd publishes the forgeries.
+add_executable(faults_forge_cmd forge_cmd.c)
+target_link_libraries(faults_forge_cmd PRIVATE smartbeam_lcmtypes smartbeam_transport)
+foreach(scenario IN ITEMS two_ctl shutdown spoof safe_volts safe_volts_rt stop_ctl stale)
+  add_test(NAME faults.cmd_source.${scenario}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cmd_source.sh ${_progs} $<TARGET_FILE:faults_forge_cmd>
+                   ${scenario})
+  set_tests_properties(faults.cmd_source.${scenario} PROPERTIES TIMEOUT 120)
+endforeach()
+# realtime runs checked period by period: alone, not beside the rest of the suite on 2 cores
+set_tests_properties(faults.cmd_source.two_ctl faults.cmd_source.safe_volts_rt faults.cmd_source.stop_ctl
+                     PROPERTIES RUN_SERIAL TRUE)
