@@ -20,9 +20,14 @@ add_library(smartbeam_rt STATIC rt_util.c)
 target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 
+# Which sensor messages the controller believes (sequence and age of the data): pure decisions,
+# tested alone (tests/controller/test_controller_seq.c).
+add_library(controller_seq STATIC ctl_seq.c)
+target_include_directories(controller_seq PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # The service: control loop + I/O thread over LCM.
 add_executable(beamctl beamctl.c ctl_io.c)
-target_link_libraries(beamctl PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
+target_link_libraries(beamctl PRIVATE controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       smartbeam_rt Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

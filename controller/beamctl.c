@@ -39,6 +39,7 @@
 #include <sys/prctl.h>
 
 #include "ctl_io.h"
+#include "ctl_seq.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
 #include "rt_util.h"
@@ -244,13 +245,14 @@ static struct {
   int64_t expect;        /* next sensor period expected */
   int64_t misses_in_row, missed, faults, periods;
   int64_t stale;         /* periods received after a later one was answered (reordered, duplicated) */
+  int64_t timed_out;     /* periods counted missed by a timeout since the last data (not again as a gap) */
+  int64_t backlog;       /* periods popped with a newer one behind them: only the newest is answered */
   int64_t echo_mismatch; /* periods whose echo differs from the command sent for them */
   int64_t clock_implausible; /* --source-clock monotonic, but a deadline over 1 s from the arrival */
   int64_t delta_ns;      /* Delta: the slack estimate without the source's clock */
   double safe_u[MROF_MAX_M];
   ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
   bool have_last;
-  bool have_last_data; /* realtime: a period of data has arrived (start requests are answered only before) */
   struct sent { int64_t period; double v[MROF_MAX_M]; } sent[SENT_RING]; /* command-channel volts */
 } S;
 
@@ -285,6 +287,8 @@ static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int6
   o->saturated = (int64_t)g_law.saturated_count;
   o->faults = S.faults;
   o->echo_mismatch = S.echo_mismatch;
+  o->stale = S.stale;
+  o->backlog_dropped = S.backlog;
   o->wake_latency_ns = latency;
   o->compute_ns = compute;
   o->deadline_ns = 0;
@@ -324,7 +328,7 @@ static int64_t deadline_of(const ctl_in_t *in) {
 }
 
 static void note_missing(void) {
-  S.missed++;
+  S.missed = ctl_sat_add(S.missed, 1);
   if (++S.misses_in_row >= S.opt.fault_after && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
     S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT;
     S.faults++;
@@ -350,10 +354,11 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   mrof_status_t st;
   const int64_t t0 = rt_now_ns();
   ctl_out_t o;
-  if (in->period == -1) {  /* start request: u(0) with the beam at rest */
+  if (in->period == -1) {  /* start request (taken by the I/O thread only between runs): u(0), beam at rest */
     mrof_law_start(&g_law, NULL, 0, &st);
     S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
     S.misses_in_row = 0;
+    S.timed_out = 0;
     S.expect = 0;
     S.periods++;
     fill_out(&o, &st, 0, -1, 0, latency, (int32_t)(rt_now_ns() - t0));
@@ -364,15 +369,17 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
     if (in->warmup) S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
     return true;
   }
-  if (S.have_last && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
+  const bool restart = in->seq == CTL_SEQ_RESTART; /* a new count (ctl_seq.h) */
+  if (S.have_last && !restart && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
     o = S.last; /* the same period asked again: same answer */
     o.deadline_ns = deadline_of(in);
     ctl_io_push_output(S.io, &o);
     return true;
   }
-  /* Stale (reordered or repeated): already answered. In FAULT the source went away, and a lower
-   * period index means it came back with a new count (a restarted plant or DAQ): a fresh start. */
-  if (in->period < S.expect - 1 && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
+  /* Stale (reordered or repeated): already answered. A new count (a restarted plant or DAQ, a jump
+   * confirmed by the next message, any index after a silence: the I/O thread decides) starts
+   * afresh. */
+  if (in->period < S.expect - 1 && !restart) {
     S.stale++;
     return false;
   }
@@ -382,10 +389,11 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   double u_held[MROF_MAX_M];
   for (int i = 0; i < g_gains.m; ++i) u_held[i] = in->applied[i] / S.opt.out_gain;
   int rc;
-  const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect;
+  const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect || restart;
   if (fresh) {
-    if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING && in->period > S.expect)
-      S.missed += in->period - S.expect;  /* periods lost in between */
+    /* periods lost in between, less those a timeout already counted (a new count has none) */
+    if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING && !restart && in->period - S.expect > S.timed_out)
+      S.missed = ctl_sat_add(S.missed, in->period - S.expect - S.timed_out);
     rc = restart_from(in, u_held, &st);
   } else {
     rc = mrof_law_step_applied(&g_law, in->y, (size_t)in->nvalues, u_held, (size_t)in->nactuators, &st);
@@ -393,6 +401,7 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   const int32_t compute = (int32_t)(rt_now_ns() - t0);
   S.periods++;
   S.expect = in->period + 1;
+  S.timed_out = 0;
   if (rc == 0) {
     S.misses_in_row = 0;
     S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
@@ -444,6 +453,18 @@ static int32_t clamp32(int64_t v) { return (int32_t)(v > INT32_MAX ? INT32_MAX :
 
 static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
 
+/* Pops every input queued and keeps the newest: an older one has a newer one behind it, and its
+ * command would answer the past (counted in backlog). False when none was queued. */
+static bool pop_newest(ctl_in_t *in) {
+  if (!ctl_io_pop_input(S.io, in)) return false;
+  ctl_in_t next;
+  while (ctl_io_pop_input(S.io, &next)) {
+    if (in->period >= 0 && next.period != in->period) S.backlog = ctl_sat_add(S.backlog, 1);
+    *in = next;
+  }
+  return true;
+}
+
 static void run_lockstep(void) {
   const int64_t timeout = (int64_t)(S.opt.timeout_s * 1e9);
   ctl_in_t in;
@@ -452,11 +473,12 @@ static void run_lockstep(void) {
     if (w == 0) {  /* nothing arrived: answer with the safe output for the period we wait on */
       if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
         note_missing();
+        S.timed_out++;
         emit_safe(S.expect + 1, 0, 0);
       }
       continue;
     }
-    while (!done() && ctl_io_pop_input(S.io, &in)) {
+    while (!done() && pop_newest(&in)) {
       const int64_t lat = rt_now_ns() - in.arrival_ns;
       lat_record(&g_lat_data, lat);
       handle_input(&in, clamp32(lat));
@@ -490,10 +512,11 @@ static void run_realtime(void) {
       ctl_in_t req;
       while (ctl_io_pop_input(S.io, &in)) /* keep the newest period: an older one is past its deadline */
         if (in.period >= 0) {
+          if (have && newest.period != in.period) S.backlog = ctl_sat_add(S.backlog, 1);
           newest = in;
           have = true;
-        } else if (in.period == -1 && !S.have_last_data) {
-          req = in; /* a start request before any data (beamsim sends two before period 0) */
+        } else {
+          req = in; /* a start request between runs (beamsim sends two before period 0) */
           start = true;
         }
       if (start && !have) {
@@ -505,9 +528,9 @@ static void run_realtime(void) {
         continue;
       }
       if (!have) continue;
-      S.have_last_data = true;
       const int64_t lat = rt_now_ns() - newest.arrival_ns;
-      if (S.have_last && newest.period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING)
+      if (S.have_last && newest.seq != CTL_SEQ_RESTART && newest.period == S.expect - 1 &&
+          S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING)
         continue; /* a repeat of the period already answered: nothing new */
       lat_record(&g_lat_data, lat);
       if (!handle_input(&newest, clamp32(lat))) continue; /* stale: the wait goes on */
@@ -519,18 +542,21 @@ static void run_realtime(void) {
     const int64_t now = rt_now_ns(), late = now - deadline;
     lat_record(&g_lat_timeout, late);
     waits++;
+    /* a stall of two periods or more (beamctl stopped, a long preemption): the deadlines already
+       past are skipped rather than run back to back (as cyclictest does); the periods they stood
+       for are missed, and the safe output is numbered for the period now due, not for one the
+       source has left behind */
+    const int64_t skip = late >= 2 * tau ? late / tau - 1 : 0;
     if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
       note_missing(); /* the awaited period's data did not arrive in time */
+      S.missed = ctl_sat_add(S.missed, skip);
+      S.timed_out = ctl_sat_add(S.timed_out, 1 + skip);
       S.periods++;
+      gap = ctl_sat_add(gap, skip);
       emit_safe(S.expect + ++gap, 0, clamp32(late));
     }
-    deadline += tau;
-    if (now - deadline >= tau) { /* a stall of a period or more: skip the deadlines already past
-                                    rather than run them back to back (as cyclictest does) */
-      const int64_t skip = (now - deadline) / tau;
-      deadline += skip * tau;
-      g_lat_skipped += skip;
-    }
+    deadline += (1 + skip) * tau;
+    g_lat_skipped += skip;
   }
 }
 
@@ -612,8 +638,14 @@ int main(int argc, char **argv) {
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
-                         .in_scale = o->in_scale};
+                         .in_scale = o->in_scale, .realtime = o->realtime};
   S.delta_ns = ioc.delta_ns;
+  /* a source silent for the time that makes a period missing may come back with any count; one
+     silent until FAULT (--fault-after of them) has gone away, and its start request is taken */
+  const int64_t tau_ns = (int64_t)g_gains.N * ioc.delta_ns;
+  ioc.silence_ns = o->realtime ? (o->rt_timeout_s > 0 ? (int64_t)llround(o->rt_timeout_s * 1e9) : tau_ns + tau_ns / 2)
+                               : (int64_t)(o->timeout_s * 1e9);
+  ioc.start_silence_ns = ioc.silence_ns * o->fault_after;
   for (int i = 0; i < SENT_RING; ++i) S.sent[i].period = INT64_MIN;
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
    * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
@@ -689,11 +721,13 @@ int main(int argc, char **argv) {
     fprintf(stderr,
             "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
             "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
-            "periods with differing echoes %lld; overflow in %lld out %lld\n",
+            "periods with differing echoes %lld; periods with conflicting duplicate samples %lld; start requests ignored "
+            "(a run in progress) %lld; periods dropped as a backlog %lld; overflow in %lld out %lld\n",
             (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
-            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)S.stale, (long long)c.rejected_msgs,
+            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)ctl_sat_add(S.stale, c.stale_periods), (long long)c.rejected_msgs,
             (long long)c.lost_messages, (long long)c.dropped_samples, (long long)c.duplicate_samples,
-            (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.input_overflow,
+            (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.conflict_rejected,
+            (long long)c.start_ignored, (long long)ctl_sat_add(S.backlog, c.backlog_dropped), (long long)c.input_overflow,
             (long long)c.output_overflow);
   }
   return 0;

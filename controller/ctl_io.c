@@ -1,6 +1,7 @@
 #define _GNU_SOURCE
 #include "ctl_io.h"
 #include "ctl_decode.h"
+#include "ctl_seq.h"
 
 #include <errno.h>
 #include <math.h>
@@ -41,8 +42,15 @@ struct ctl_io {
   int have_count;
   int64_t next_period;        /* per-sample: lowest period still open */
   bool echo_differs;          /* per-sample: a sample of `assembling` carried another echo */
+  bool conflict;              /* per-sample: a sample of `assembling` came twice, differing */
+  bool restarting;            /* per-sample: `assembling` begins a new count */
+  ctl_seq_t seq;              /* the index sequence (of the one thread that receives input) */
+  ctl_age_t age;              /* realtime: the age of each period's data */
+  ctl_in_t stash;             /* the newest complete period of what the transport had queued */
+  bool stashed;
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
-      output_overflow, echo_rejected, late, slack_count;
+      output_overflow, echo_rejected, late, slack_count, stale_periods, start_ignored, backlog_dropped,
+      conflict_rejected, cmd_expired;
   _Atomic int32_t slack_min;
   uint32_t slack_hist[2 * CTL_SLACK_RANGE_US + 1]; /* 1 us bins from -RANGE: written by the one
                                                       publisher of commands, read after it stopped */
@@ -66,6 +74,11 @@ static int64_t wait_step(const ctl_io_t *io, int64_t now, int64_t limit) {
 
 static void expect_next(ctl_io_t *io, int64_t arrival_ns) {
   atomic_store_explicit(&io->next_expected_ns, arrival_ns + io->tau_ns, memory_order_relaxed);
+}
+
+/* Adds n >= 0 to a counter written by one thread only (the one receiving input), saturating. */
+static void count(_Atomic int64_t *c, int64_t n) {
+  atomic_store_explicit(c, ctl_sat_add(atomic_load_explicit(c, memory_order_relaxed), n), memory_order_relaxed);
 }
 
 /* The echo of what was held: m finite values (0 allowed where allow_none), applied_period >= -1. */
@@ -103,7 +116,8 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
   GET(int32_t, &nvalues, 1);
   if (schema != SMARTBEAM_SENSOR_BATCH_T_SCHEMA) return -1;
   const bool start = period == -1 && nsamples == 0 && nvalues == 0;
-  if (!start && !(period >= 0 && nsamples == N && nchannels == p && nvalues == N * p)) return -1;
+  if (!start && !(period >= 0 && period <= CTL_MAX_INDEX && nsamples == N && nchannels == p && nvalues == N * p))
+    return -1;
   if (nvalues > MROF_MAX_NP) return -1;
   GET(double, in->y, nvalues);
   GET(int64_t, &applied_period, 1);
@@ -132,20 +146,69 @@ static void deliver(ctl_io_t *io, const ctl_in_t *in) {
     atomic_fetch_add(&io->input_overflow, 1);
     return;
   }
-  sem_post(&io->in_ready);
+  if (!io->direct) sem_post(&io->in_ready); /* the direct path's reader is the loop itself */
+}
+
+/* A complete period: kept until the transport has nothing more queued (flush), so that only the
+ * newest of a backlog is handed over; the one it supersedes is counted. */
+static void stash(ctl_io_t *io, const ctl_in_t *in) {
+  if (io->stashed && io->stash.period != in->period) count(&io->backlog_dropped, 1);
+  if (in != &io->stash) io->stash = *in;
+  io->stashed = true;
+}
+
+/* After each read of the transport: hands the stashed period over, unless (realtime) its data is
+ * older than 2 tau by its arrival. */
+static void flush(ctl_io_t *io) {
+  if (!io->stashed) return;
+  io->stashed = false;
+  if (io->cfg.realtime && ctl_age_old(&io->age, io->stash.period, io->stash.arrival_ns)) {
+    count(&io->backlog_dropped, 1);
+    return;
+  }
+  deliver(io, &io->stash);
+}
+
+/* A decoded batch or start request (arrival_ns set): what the loop gets of it. */
+static void offer_batch(ctl_io_t *io, ctl_in_t *in) {
+  const int64_t now = in->arrival_ns;
+  if (in->period == -1) { /* a start request: only when no run is in progress */
+    if (!ctl_seq_idle(&io->seq, now, io->cfg.start_silence_ns)) {
+      count(&io->start_ignored, 1);
+      return;
+    }
+    ctl_seq_reset(&io->seq);
+    ctl_age_reset(&io->age);
+    if (io->stashed) count(&io->backlog_dropped, 1); /* data of the run before it */
+    io->stashed = false;
+    in->seq = CTL_SEQ_RESTART;
+    deliver(io, in);
+    return;
+  }
+  const int64_t was_next = io->seq.next;
+  const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, in->period, now);
+  if (v == CTL_SEQ_HELD || v == CTL_SEQ_BEHIND) {
+    count(&io->stale_periods, 1);
+    return;
+  }
+  /* a lower count has another time base; a jump ahead keeps it (the periods between were lost:
+     data behind a gap in a backlog is as old as the backlog) */
+  if (v == CTL_SEQ_RESTART && in->period < was_next) ctl_age_reset(&io->age);
+  in->seq = (int8_t)v;
+  expect_next(io, now);
+  stash(io, in);
 }
 
 static void on_batch(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
-  ctl_in_t *in = &io->assembling; /* batch mode does not use the assembler: reuse its storage */
-  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.m, io->cfg.in_scale, in) != 0) {
+  ctl_in_t in; /* the stash keeps what is handed over */
+  if (ctl_decode_batch(data, (int)len, io->cfg.N, io->cfg.p, io->cfg.m, io->cfg.in_scale, &in) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
-  in->arrival_ns = rt_now_ns();
-  if (in->period >= 0) expect_next(io, in->arrival_ns);
-  deliver(io, in);
+  in.arrival_ns = rt_now_ns();
+  offer_batch(io, &in);
 }
 
 /* Direct path: runs in the control thread, inside its sb_tp_handle; no semaphore needed. */
@@ -157,8 +220,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
     return;
   }
   io->rt_in.arrival_ns = rt_now_ns();
-  if (io->rt_in.period >= 0) expect_next(io, io->rt_in.arrival_ns);
-  if (!sb_ring_push(&io->inq, &io->rt_in)) atomic_fetch_add(&io->input_overflow, 1);
+  offer_batch(io, &io->rt_in);
 }
 
 int ctl_decode_sample(const void *buf, int len, int p, int m, smartbeam_sensor_sample_t *msg) {
@@ -170,11 +232,38 @@ int ctl_decode_sample(const void *buf, int len, int p, int m, smartbeam_sensor_s
     return -1;
   }
   if (msg->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg->nchannels != p || msg->sample < 0 ||
+      msg->sample > CTL_MAX_INDEX ||
       !echo_ok(msg->applied_period, msg->nactuators, msg->applied_volts, m, false)) {
     smartbeam_sensor_sample_t_decode_cleanup(msg);
     return -1;
   }
   return 0;
+}
+
+/* Per-sample: begins assembling period `per`; the open one, if it has samples, can never complete
+ * (its missing samples are counted). */
+static void open_period(ctl_io_t *io, int64_t per) {
+  if (io->have_count > 0) count(&io->dropped_samples, io->cfg.N - io->have_count);
+  io->assembling.period = per;
+  io->have_mask = 0;
+  io->have_count = 0;
+  io->echo_differs = false;
+  io->conflict = false;
+  io->next_period = per;
+}
+
+/* A second copy of sample j of the open period: the same as the first (its values, the period's
+ * echo, and for the last sample the time), bit for bit? */
+static bool same_sample(const ctl_io_t *io, const smartbeam_sensor_sample_t *msg, int j) {
+  const ctl_in_t *a = &io->assembling;
+  const int p = io->cfg.p;
+  for (int c = 0; c < p; ++c) {
+    const double y = io->cfg.in_scale * msg->volts[c];
+    if (memcmp(&y, &a->y[j * p + c], sizeof y) != 0) return false;
+  }
+  if (j == io->cfg.N - 1 && a->deadline_ns != (int64_t)((uint64_t)msg->t_ns + (uint64_t)io->cfg.delta_ns)) return false;
+  return a->applied_period == msg->applied_period && a->applied_flags == msg->applied_flags &&
+         memcmp(a->applied, msg->applied_volts, sizeof(double) * (size_t)msg->nactuators) == 0;
 }
 
 static void on_sample(const char *channel, const void *data, size_t len, void *user) {
@@ -186,26 +275,39 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
     return;
   }
   const int N = io->cfg.N, p = io->cfg.p;
-  const int64_t per = msg.sample / N;
+  const int64_t now = rt_now_ns(), per = msg.sample / N;
   const int j = (int)(msg.sample % N);
+  const int64_t was_next = io->seq.next;
+  const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, msg.sample, now);
+  if (v == CTL_SEQ_HELD) { /* off the sequence, unconfirmed: not used */
+    count(&io->stale_samples, 1);
+    smartbeam_sensor_sample_t_decode_cleanup(&msg);
+    return;
+  }
+  if (v == CTL_SEQ_RESTART && per != io->next_period) {
+    /* a new count, or a jump beyond the open period: its first complete period restarts the law
+       (a jump within the open period is a lost sample: the period is incomplete, nothing more) */
+    open_period(io, per);
+    io->restarting = true;
+    if (msg.sample < was_next) ctl_age_reset(&io->age); /* a lower count: another time base */
+  }
   if (per < io->next_period) {
-    atomic_fetch_add(per == io->next_period - 1 && io->have_count == 0 ? &io->duplicate_samples : &io->stale_samples, 1);
+    count(per == io->next_period - 1 && io->have_count == 0 ? &io->duplicate_samples : &io->stale_samples, 1);
   } else {
-    if (per > io->next_period || io->assembling.period != per) {
-      /* a later period started: the open one can never complete */
-      if (io->have_count > 0) atomic_fetch_add(&io->dropped_samples, N - io->have_count);
-      if (per > io->next_period && io->have_count == 0 && io->next_period > 0)
-        atomic_fetch_add(&io->dropped_samples, (per - io->next_period) * N);
-      io->assembling.period = per;
-      io->have_mask = 0;
-      io->have_count = 0;
-      io->echo_differs = false;
-      io->next_period = per;
+    if (per > io->next_period) {
+      /* a later period started (in sequence: at most a period ahead): the open one can never
+         complete, and a period between without any sample was lost whole */
+      const int64_t skipped = io->have_count == 0 && io->next_period > 0 ? per - io->next_period : 0;
+      open_period(io, per);
+      count(&io->dropped_samples, skipped > CTL_MAX_INDEX / MROF_MAX_SAMPLES ? CTL_MAX_INDEX : skipped * N);
     }
+    ctl_in_t *a = &io->assembling;
     if (io->have_mask & (1ull << j)) {
-      atomic_fetch_add(&io->duplicate_samples, 1);
+      /* identical: harmless (UDP may duplicate, a source may send again); differing: which copy is
+         the sample is unknown, so the period is never used */
+      count(&io->duplicate_samples, 1);
+      if (!same_sample(io, &msg, j)) io->conflict = true;
     } else {
-      ctl_in_t *a = &io->assembling;
       if (io->have_count == 0) {  /* the period's echo, from its first sample */
         a->applied_period = msg.applied_period;
         a->applied_flags = msg.applied_flags;
@@ -221,14 +323,20 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
       if (j == N - 1) a->deadline_ns = (int64_t)((uint64_t)msg.t_ns + (uint64_t)io->cfg.delta_ns);
       if (io->have_count == N) {
         a->nvalues = N * p;
-        a->arrival_ns = rt_now_ns();
-        expect_next(io, a->arrival_ns);
-        if (io->echo_differs) atomic_fetch_add(&io->echo_rejected, 1);  /* never used */
-        else deliver(io, a);
+        a->arrival_ns = now;
+        expect_next(io, now);
+        if (io->echo_differs) count(&io->echo_rejected, 1);  /* never used */
+        else if (io->conflict) count(&io->conflict_rejected, 1);
+        else {
+          a->seq = io->restarting ? CTL_SEQ_RESTART : CTL_SEQ_NEXT;
+          io->restarting = false;
+          stash(io, a);
+        }
         io->next_period = per + 1;
         io->have_mask = 0;
         io->have_count = 0;
         io->echo_differs = false;
+        io->conflict = false;
         a->period = per + 1;
       }
     }
@@ -261,6 +369,15 @@ static int32_t note_slack(ctl_io_t *io, int64_t deadline_ns, int64_t published_n
   return (int32_t)s;
 }
 
+/* Realtime: a command more than 2 tau past its deadline was computed before a stall (beamctl
+ * stopped or starved between the data and the publish): its period is over, and it is not sent
+ * (counted with the backlog). The safe outputs carry no deadline and always go out. */
+static bool expired(ctl_io_t *io, const ctl_out_t *o, int64_t now) {
+  if (!io->cfg.realtime || o->deadline_ns == 0 || now - o->deadline_ns <= 2 * io->tau_ns) return false;
+  atomic_fetch_add(&io->cmd_expired, 1);
+  return true;
+}
+
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
   smartbeam_actuator_cmd_t cmd = {
       .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = o->period,
@@ -268,6 +385,7 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
   int len;
   int32_t slack = o->slack_ns;
   if (!o->cmd_published) {
+    if (expired(io, o, rt_now_ns())) return;
     len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
     if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
     slack = note_slack(io, o->deadline_ns, rt_now_ns());
@@ -277,12 +395,18 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
       .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = cmd.utime, .period = o->period,
       .state = o->state, .flags = o->flags, .m = o->m, .sliding = (double *)o->S, .sd = (double *)o->Sd,
       .band = (double *)o->band, .n_star = (int32_t *)o->n_star, .demanded_volts = (double *)o->demanded,
-      .periods = o->periods, .rejected = o->rejected + atomic_load(&io->rejected_msgs) + atomic_load(&io->echo_rejected), .missed = o->missed,
+      .periods = o->periods,
+      .rejected = o->rejected + atomic_load(&io->rejected_msgs) + atomic_load(&io->echo_rejected) +
+                  atomic_load(&io->conflict_rejected),
+      .missed = o->missed,
       .saturated = o->saturated, .faults = o->faults, .dropped_samples = atomic_load(&io->dropped_samples),
       .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost(io),
       .wake_latency_ns = o->wake_latency_ns,
       .compute_ns = o->compute_ns, .slack_ns = slack, .late = atomic_load(&io->late),
-      .echo_mismatch = o->echo_mismatch};
+      .echo_mismatch = o->echo_mismatch,
+      .stale = o->stale + atomic_load(&io->stale_periods) + atomic_load(&io->stale_samples),
+      .start_ignored = atomic_load(&io->start_ignored),
+      .backlog_dropped = o->backlog_dropped + atomic_load(&io->backlog_dropped) + atomic_load(&io->cmd_expired)};
   len = smartbeam_controller_status_t_encode(io->enc, 0, sizeof io->enc, &st);
   if (len > 0) sb_tp_publish(io->tp, io->status_ch, io->enc, (size_t)len);
 }
@@ -297,12 +421,28 @@ static void *io_thread(void *arg) {
   /* the short waits near the data's arrival: not stretched by the default 50 us timer slack */
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
   while (!atomic_load(&io->stop)) {
-    /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data */
-    if (sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000)) < 0) break;
+    /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data; then
+       reads whatever else is queued (a backlog) before handing the newest period over */
+    int n = sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000));
+    while (n >= 64) n = sb_tp_handle_ns(io->tp, 0); /* sb_tp_handle_ns reads at most 64 at a time */
+    if (n < 0) break;
+    flush(io);
     drain_outputs(io);
   }
   drain_outputs(io);
   return NULL;
+}
+
+/* The input state of a fresh run: nothing taken, nothing assembled. */
+static void init_input(ctl_io_t *io) {
+  /* batches: only the next period is in sequence, the last again is a repeat; samples: the next
+     one, and the two periods before it are the run's own (late or duplicated copies) */
+  const int64_t behind = io->cfg.per_sample ? 2 * (int64_t)io->cfg.N : 0;
+  ctl_seq_init(&io->seq, 0, behind, io->cfg.silence_ns > 0 ? io->cfg.silence_ns : INT64_MAX);
+  ctl_age_init(&io->age, io->tau_ns, 2 * io->tau_ns);
+  io->stashed = false;
+  io->restarting = false;
+  io->conflict = false;
 }
 
 static void copy_str(char *dst, size_t n, const char *src) { snprintf(dst, n, "%s", src ? src : ""); }
@@ -329,6 +469,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   io->tp = sb_tp_create(io->url, err, errlen);
   if (!io->tp) goto fail;
   io->tau_ns = (int64_t)cfg->N * cfg->delta_ns;
+  init_input(io);
   io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
   if (io->direct) {
     io->rt_tp = sb_tp_create(io->url, err, errlen);
@@ -391,7 +532,9 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
       if (!sb_ring_empty(&io->inq)) return 1;
       const int64_t now = rt_now_ns(), left = deadline - now;
       if (left <= 0) return 0;
-      if (sb_tp_handle_ns(io->rt_tp, wait_step(io, now, left)) < 0) return -1;
+      const int n = sb_tp_handle_ns(io->rt_tp, wait_step(io, now, left));
+      flush(io);
+      if (n < 0) return -1;
     }
   }
   for (;;) {
@@ -412,7 +555,10 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
 
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
   if (io->direct) {
-    if (sb_ring_empty(&io->inq)) sb_tp_handle(io->rt_tp, 0);
+    if (sb_ring_empty(&io->inq)) {
+      sb_tp_handle(io->rt_tp, 0);
+      flush(io);
+    }
     return sb_ring_pop(&io->inq, in);
   }
   if (!sb_ring_pop(&io->inq, in)) return false;
@@ -424,6 +570,7 @@ bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   ctl_out_t copy = *out;
   copy.cmd_published = false;
+  if (io->cmd_tp && expired(io, out, rt_now_ns())) return false;
   if (io->cmd_tp) {  /* the command goes out now, from this thread; the status follows via the ring */
     smartbeam_actuator_cmd_t cmd = {
         .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .period = out->period,
@@ -453,6 +600,10 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->late = atomic_load(&io->late);
   c->slack_count = atomic_load(&io->slack_count);
   c->slack_min_ns = atomic_load(&io->slack_min);
+  c->stale_periods = atomic_load(&io->stale_periods);
+  c->start_ignored = atomic_load(&io->start_ignored);
+  c->backlog_dropped = atomic_load(&io->backlog_dropped) + atomic_load(&io->cmd_expired);
+  c->conflict_rejected = atomic_load(&io->conflict_rejected);
 }
 
 double ctl_io_slack_percentile_us(ctl_io_t *io, double q) {

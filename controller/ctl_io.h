@@ -8,7 +8,25 @@
  * The loop hands commands and status back through a second ring (ctl_io_push_output, which
  * never blocks); this thread encodes and publishes them in order.
  *
- * Start request: a sensor_batch_t with period = -1 and no samples asks for u(0) (lockstep).
+ * Start request: a sensor_batch_t with period = -1 and no samples asks for u(0) (lockstep). It is
+ * handed over only when no run is in progress: no data since the start or the last start request
+ * taken, or none for start_silence_ns (the source went away: a restarted plant). Otherwise it is
+ * ignored and counted (start_ignored): mid-run it would reset the law.
+ *
+ * Which periods (ctl_seq.h): a batch's period, a sample's index must continue the sequence; an
+ * index off it (a jump ahead, a lower count) is held, unused, until the next message confirms it
+ * (then a new count, handed over with seq = CTL_SEQ_RESTART), or taken at once after silence_ns
+ * without data. Held and stale indices are counted (stale_periods, stale_samples).
+ *
+ * Backlog: everything the transport has queued is read before anything is handed over, and only
+ * the newest complete period of it goes to the loop (the older ones are counted in
+ * backlog_dropped); on the realtime clock a period whose data is older than 2 tau by its arrival
+ * (ctl_age_old: the backlog of a stopped beamctl, a queue that keeps the oldest) is dropped too.
+ * A command is never computed from data its period has left behind.
+ *
+ * Duplicated samples (per-sample input): a copy identical to the sample received (values, echo,
+ * time) is harmless, counted in duplicate_samples; a copy that differs makes the period unusable
+ * (never handed over, counted in conflict_rejected).
  *
  * The echo: every sensor message carries what the actuators held over its period
  * (applied_period, applied_flags, nactuators = m, applied_volts). A batch with nactuators != m
@@ -57,6 +75,7 @@ typedef struct ctl_in {
   int32_t applied_flags;  /* sensor_batch_t APPLIED_* */
   int16_t nactuators;     /* m (0 allowed only in a start request) */
   double applied[MROF_MAX_M]; /* command-channel units, as received (not scaled) */
+  int8_t seq;             /* ctl_seq_verdict_t: NEXT or REPEAT in sequence, RESTART a new count */
 } ctl_in_t;
 
 typedef struct ctl_out {
@@ -71,6 +90,7 @@ typedef struct ctl_out {
   double S[MROF_MAX_M], Sd[MROF_MAX_M], band[MROF_MAX_M];
   int32_t n_star[MROF_MAX_M];
   int64_t periods, rejected, missed, saturated, faults, echo_mismatch;
+  int64_t stale, backlog_dropped; /* the loop's own (the I/O thread adds its counts) */
   int32_t wake_latency_ns, compute_ns;
   int64_t deadline_ns; /* CLOCK_MONOTONIC of this host by which the command is due, 0 = none (safe
                           outputs for missing periods, the shutdown command): the publisher
@@ -88,13 +108,16 @@ typedef struct ctl_io_config {
   int N, p, m;                 /* expected samples per period, channels and actuators (echo) */
   int64_t delta_ns;            /* Delta, for the deadline of per-sample input */
   double in_scale;             /* conditioned volts per received volt */
+  bool realtime;               /* the source runs on a period clock: data older than 2 tau is dropped */
+  int64_t silence_ns;          /* no data this long: the next index may start a new count */
+  int64_t start_silence_ns;    /* no data this long: a start request is taken (a restarted source) */
 } ctl_io_config_t;
 
 typedef struct ctl_io_counters {
   int64_t rejected_msgs;       /* undecodable, wrong schema, wrong sizes */
   int64_t dropped_samples;     /* per-sample: samples missing from a period that was abandoned */
   int64_t duplicate_samples;   /* per-sample: samples received twice */
-  int64_t stale_samples;       /* per-sample: samples of a period already closed */
+  int64_t stale_samples;       /* per-sample: samples of a period already closed, or off the sequence */
   int64_t input_overflow;      /* periods dropped because the loop did not keep up */
   int64_t output_overflow;     /* commands or status dropped because this thread did not keep up */
   int64_t lost_messages;       /* transport: lost before decoding (shm ring overrun, dead writer) */
@@ -102,6 +125,10 @@ typedef struct ctl_io_counters {
   int64_t late;                /* commands published after their deadline (slack < 0) */
   int64_t slack_count;         /* commands with a deadline */
   int32_t slack_min_ns;        /* smallest slack of those */
+  int64_t stale_periods;       /* batches off the sequence (stale, or a jump / new count not confirmed) */
+  int64_t start_ignored;       /* start requests while a run was in progress */
+  int64_t backlog_dropped;     /* periods superseded by newer queued data, or older than 2 tau */
+  int64_t conflict_rejected;   /* per-sample: periods dropped because a sample came twice, differing */
 } ctl_io_counters_t;
 
 typedef struct ctl_io ctl_io_t;
@@ -120,7 +147,8 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns);
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline_ns);
 /* Non-blocking: copies the oldest queued input period out. */
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in);
-/* Non-blocking: queues a command (and its status) for publication; false if the ring is full. */
+/* Non-blocking: queues a command (and its status) for publication; false if the ring is full, or
+ * on the realtime clock when the command is more than 2 tau past its deadline (not sent). */
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out);
 void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c);
 /* Slack quantile q (0..1) over the commands with a deadline [us], 1 us bins, clipped to

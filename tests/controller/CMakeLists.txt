@@ -51,17 +51,20 @@ set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_
 # commands bit-identical to an in-process law fed the plant's echo, fault and recovery, per-sample
 # input with a duplicated and a missing sample and a period of two echoes, a plant that holds the
 # previous command or clamps (echo), the realtime clock computing on data arrival with the slack,
-# garbage and bad echoes on the sensor channel, and SIGTERM with the safe output last.
+# garbage and bad echoes on the sensor channel, and SIGTERM with the safe output last. Issue 13:
+# forged periods (2^62, INT64_MAX, a lone jump, a lone old count) and a restarted count, forged
+# start requests mid-run, forged and duplicated samples (identical, conflicting) and missed counted
+# once, and beamctl stopped for 1 s over udpm (no command for a period the plant left behind).
 add_executable(fake_plant fake_plant.c)
 target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport m)
-foreach(scenario IN ITEMS basic fault sample echo realtime garbage)
+foreach(scenario IN ITEMS basic fault sample echo realtime garbage forge_period forge_start sample_forge backlog)
   add_test(NAME controller.process.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})
   set_tests_properties(controller.process.${scenario} PROPERTIES TIMEOUT 120)
 endforeach()
 # the same over the shared-memory transport
-foreach(scenario IN ITEMS basic fault sample echo garbage)
+foreach(scenario IN ITEMS basic fault sample echo garbage forge_period forge_start sample_forge backlog)
   add_test(NAME controller.process.${scenario}.shm
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)
@@ -70,7 +73,8 @@ endforeach()
 # the timed scenarios (slack against Delta, late commands on purpose, the realtime clock): alone on
 # the machine, not beside the rest of the suite on 2 cores (their figures were off under that load)
 set_tests_properties(controller.process.echo controller.process.echo.shm controller.process.realtime
-                     controller.process.sample controller.process.sample.shm PROPERTIES RUN_SERIAL TRUE)
+                     controller.process.sample controller.process.sample.shm controller.process.backlog
+                     controller.process.backlog.shm PROPERTIES RUN_SERIAL TRUE)
 # The deployment policy: a table that failed its verification (the paper's design) or has none (an
 # older beamgen) is refused, naming the file, the worst case and its radius; --allow-unverified
 # runs it with a warning.
@@ -78,3 +82,8 @@ add_test(NAME controller.process.unverified
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_unverified_test.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamgen>
                  ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml)
 set_tests_properties(controller.process.unverified PROPERTIES TIMEOUT 120)
+
+# Which sensor indices the controller believes (controller/ctl_seq.h): forged, jumped and
+# restarted counts, silences, and the age of a period's data on the realtime clock (issue 13).
+controller_test(seq)
+target_link_libraries(test_controller_seq PRIVATE controller_seq)

@@ -213,8 +213,10 @@ static void publish_batch(sb_tp_t *l, int64_t period, const double *y, int nvalu
   if (n > 0) sb_tp_publish(l, "BEAM_SENSORS", enc, (size_t)n);
 }
 
-/* The samples of a period with the echo E; sample odd_j (>= 0) carries another echo. */
-static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j, int odd_j) {
+/* The samples of a period with the echo E; sample odd_j (>= 0) carries another echo; sample dup_j
+ * is sent twice, identical, sample conflict_j twice, the second copy with another value. */
+static void publish_samples2(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j, int odd_j,
+                             int conflict_j) {
   const int64_t tau_ns = llround(G.tau_s * 1e9);
   for (int j = 0; j < G.N; ++j) {
     if (j == skip_j) continue;
@@ -228,7 +230,38 @@ static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int ski
     const int n = smartbeam_sensor_sample_t_encode(enc, 0, sizeof enc, &s);
     if (n > 0) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
     if (n > 0 && j == dup_j) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
+    if (j == conflict_j) {
+      double v2[MROF_MAX_P];
+      for (int c = 0; c < G.p; ++c) v2[c] = y[j * G.p + c] + 1e-3;
+      s.volts = v2;
+      const int n2 = smartbeam_sensor_sample_t_encode(enc, 0, sizeof enc, &s);
+      if (n2 > 0) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n2);
+    }
   }
+}
+static void publish_samples(sb_tp_t *l, int64_t period, const double *y, int skip_j, int dup_j, int odd_j) {
+  publish_samples2(l, period, y, skip_j, dup_j, odd_j, -1);
+}
+
+/* One well-formed sensor message from a forger beside the genuine source: a batch of period
+ * `period` with the samples y and the current echo (period -1: a start request, t0_ns > 0 a
+ * realtime warm-up one), or a single sample of index `period`. */
+static void forge_batch(sb_tp_t *l, int64_t period, const double *y, int64_t t0_ns) {
+  const int start = period == -1;
+  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .period = period,
+                                .first_sample = start ? -1 : 0, .t0_ns = t0_ns, .dt_ns = (int32_t)delta_ns(),
+                                .nsamples = (int16_t)(start ? 0 : G.N), .nchannels = (int16_t)(start ? 0 : G.p),
+                                .nvalues = start ? 0 : G.Np, .volts = (double *)y, .applied_period = start ? -1 : E.period,
+                                .applied_flags = 0, .nactuators = (int16_t)(start ? 0 : E.n), .applied_volts = E.v};
+  const int n = smartbeam_sensor_batch_t_encode(enc, 0, sizeof enc, &b);
+  if (n > 0) sb_tp_publish(l, "BEAM_SENSORS", enc, (size_t)n);
+}
+static void forge_sample(sb_tp_t *l, int64_t sample, const double *y) {
+  smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .sample = sample, .t_ns = 0,
+                                 .nchannels = (int16_t)G.p, .volts = (double *)y, .applied_period = E.period,
+                                 .applied_flags = E.flags, .nactuators = (int16_t)E.n, .applied_volts = E.v};
+  const int n = smartbeam_sensor_sample_t_encode(enc, 0, sizeof enc, &s);
+  if (n > 0) sb_tp_publish(l, "BEAM_SAMPLES", enc, (size_t)n);
 }
 
 static double norm(const double *x, int n) {
@@ -539,8 +572,9 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   got = wait_cmd(l, 2, 1000);
   CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a clean period");
   /* period indices out of order: an older period is stale (dropped, no command), the last one
-   * again gets the same answer bit for bit, a jump ahead restarts from that period's samples
-   * (all within beamctl's 0.2 s lockstep timeout, so no safe output comes in between) */
+   * again gets the same answer bit for bit, a jump ahead is held until the next period confirms
+   * it, then restarts from that period's samples (all within beamctl's 0.2 s lockstep timeout,
+   * so no safe output comes in between) */
   double v2[MROF_MAX_M];
   const int64_t f2 = last_cmd.flags;
   memcpy(v2, last_volts, sizeof v2);
@@ -553,12 +587,15 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   CHECK(wait_status(l, 2, 1000), "no status for the repeated period 1 (command 2)");
   const int64_t missed_before = last_status.missed;
   publish_batch(l, 4, y, G.Np);
-  got = wait_cmd(l, 5, 1000);
-  CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a jump to period 4");
-  CHECK(wait_status(l, 5, 1000), "no status for the jump to period 4 (command 5)");
-  CHECK(last_status.missed - missed_before == 2, "periods 2, 3 skipped: missed rose by %lld, expected 2",
+  CHECK(!wait_cmd(l, -1, 100), "a lone jump to period 4 was answered (command %lld)", (long long)last_cmd.period);
+  publish_batch(l, 5, y, G.Np);
+  got = wait_cmd(l, 6, 1000);
+  CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after the jump 1 -> 4, 5");
+  CHECK(wait_status(l, 6, 1000), "no status for the confirmed jump (command 6)");
+  CHECK(last_status.missed == missed_before, "a new count is no missed period: missed rose by %lld",
         (long long)(last_status.missed - missed_before));
-  printf("  out of order: stale period 0 dropped, period 1 repeated answered identically, jump 1 -> 4 counted 2 missed\n");
+  printf("  out of order: stale period 0 dropped, period 1 repeated answered identically, a lone jump to 4 held, "
+         "answered when 5 continued it\n");
   printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law), %lld lost in transport\n", sent,
          (long long)last_status.rejected, (long long)last_status.lost_messages);
   CHECK(have_status && last_status.lost_messages == 0 && last_status.rejected == sent + 1,
@@ -572,16 +609,292 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   return 0;
 }
 
+/* Commands the forger's messages must not draw: every command while a scenario waits for the
+ * command of period F.expect is checked against it. */
+static struct {
+  int64_t expect;
+  int other;
+  int64_t other_period[4];
+} F;
+static void forge_on_cmd(void) {
+  if (last_cmd.period == F.expect || (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) return;
+  if (F.other < 4) F.other_period[F.other] = last_cmd.period;
+  F.other++;
+}
+static void report_other(void) {
+  CHECK(F.other == 0, "%d commands for other periods than the genuine plant's (first: %lld %lld)", F.other,
+        (long long)F.other_period[0], (long long)F.other_period[1]);
+}
+
+/* One lockstep period of the genuine plant: publishes period idx (batch, or its samples with the
+ * faults asked for) and waits for the command of idx + 1, sending again when UDP lost it (not
+ * when the period must stay unanswered: then it waits ms). */
+static int ls_exchange(sb_tp_t *l, int64_t idx, const double *y, int per_sample, int must_not, int skip_j,
+                       int dup_j, int conflict_j) {
+  F.expect = idx + 1;
+  int got = 0;
+  for (int tries = 0; tries < (must_not ? 1 : 4) && !got; ++tries) {
+    if (per_sample) publish_samples2(l, idx, y, skip_j, dup_j, -1, conflict_j);
+    else publish_batch(l, idx, y, G.Np);
+    got = wait_cmd(l, idx + 1, must_not ? 60 : 500);
+  }
+  return got;
+}
+
+/* The law's answer to period k against the command received: counts a difference. */
+static int differs(const mrof_status_t *st) {
+  for (int i = 0; i < G.m; ++i)
+    if (last_cmd.volts[i] != out_gain * st->u[i]) return 1;
+  return 0;
+}
+
+/* Forged messages beside the genuine lockstep plant (issue 13): well-formed, with the right
+ * fingerprint, on the sensor channel.
+ *   forge_period  a lone batch of period 2^62, one of INT64_MAX (period + 1 overflows), a lone
+ *                 jump ahead and a lone old count: none is answered, and the genuine plant is
+ *                 controlled throughout bit for bit as the in-process law (no restart, no FAULT);
+ *                 then the plant's count starts from 0 again without a start request (a DAQ
+ *                 restarted): the lower count is followed after one period, as a fresh start
+ *   forge_start   start requests (period -1; one a realtime warm-up) mid-run: ignored (the law is
+ *                 not reset) and counted in the status; after a silence that ends in FAULT a
+ *                 start request is a restarted plant's, and is answered with u(0)
+ *   sample_forge  per-sample input: a lone sample 2^62 and one INT64_MAX (no FAULT, the periods
+ *                 around it used); an identical duplicate (the period used) and a conflicting one
+ *                 (same index, another value: the period unused, counted); a period missing a
+ *                 sample whose silence lasts one beamctl timeout: missed rises by 1, not 2; the
+ *                 source's count restarting at 0: followed after one period */
+static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
+  const int n = G.n, m = G.m, Np = G.Np, K = 100;
+  const int starts = !strcmp(what, "forge_start"), ps = !strcmp(what, "sample_forge");
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP], uh[MROF_MAX_M];
+  for (int i = 0; i < n / 2; ++i) x[i] = 1e-6 / (1 + i);
+  mrof_status_t st;
+  if (!ps) { /* start request; the controller may not be subscribed yet: repeat until answered */
+    int got = 0;
+    for (int tries = 0; tries < 50 && !got; ++tries) {
+      publish_batch(l, -1, NULL, 0);
+      got = wait_cmd(l, 0, 100);
+    }
+    CHECK(got, "no answer to the start request");
+    if (!got) return 0;
+    mrof_law_start(&ref, NULL, 0, &st);
+    latch(0, 0, last_cmd.volts, u);
+  }
+  cmd_hook = forge_on_cmd;
+  int mismatches = 0, timeouts = 0, restart_next = ps; /* per-sample: the first period starts the law */
+  int64_t base = 0, missed_before = -1, missed_after = -1;
+  const int k_restart = 70;
+  for (int k = 0; k < K; ++k) {
+    if (k == k_restart && !starts) base = k_restart; /* the source's count starts again from 0 */
+    const int64_t idx = k - base;
+    sample_period(x, u, y);
+    double uk[MROF_MAX_M];
+    memcpy(uk, u, sizeof uk);
+    /* the forger, just before the genuine message */
+    F.expect = idx + 1;
+    if (!ps && !starts) {
+      if (k == 20) forge_batch(l, INT64_C(1) << 62, y, 0);
+      if (k == 30) forge_batch(l, INT64_MAX, y, 0);
+      if (k == 40) forge_batch(l, idx + 7, y, 0);
+      if (k == 50) forge_batch(l, idx - 30, y, 0);
+    } else if (starts) {
+      if (k == 20) forge_batch(l, -1, NULL, 0);
+      if (k == 30) forge_batch(l, -1, NULL, mono_ns() + 20000000); /* a warm-up request */
+      if (k == 40) {
+        forge_batch(l, -1, NULL, 0);
+        forge_batch(l, -1, NULL, 0);
+      }
+    } else {
+      if (k == 20) forge_sample(l, INT64_C(1) << 62, y);
+      if (k == 25) forge_sample(l, INT64_MAX, y);
+    }
+    /* periods that must stay unanswered: the conflicting duplicate (40), the missing sample (50),
+       the first period of a new count (its first sample is held until the next confirms it) */
+    const int must_not = (ps && (k == 40 || k == 50)) || (!starts && k == k_restart);
+    if (ps && k == 50) {
+      F.expect = idx; /* the command answering 49, for its status */
+      if (wait_status(l, idx, 1000)) missed_before = last_status.missed;
+    }
+    const int got = ls_exchange(l, idx, y, ps, must_not, ps && k == 50 ? 3 : -1, ps && k == 30 ? 4 : -1,
+                                ps && k == 40 ? 5 : -1);
+    echo_actuator(uh); /* u(k-1) of this step: what the plant says it held over period k */
+    if (must_not) {
+      CHECK(!got, "period %d (%s) was answered", k,
+            k == 40 ? "a conflicting duplicate sample" : k == 50 ? "a missing sample" : "the first of a new count");
+      if (ps && k == 50) { /* one beamctl timeout passes: its safe output for the period awaited */
+        F.expect = idx + 1;
+        const int safe = wait_cmd(l, idx + 1, 2000) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE);
+        CHECK(safe, "no safe output for period %lld after beamctl's timeout", (long long)idx + 1);
+      }
+      E.flags = SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD; /* no command for idx + 1: the plant holds */
+      restart_next = 1;
+    } else if (!got) {
+      timeouts++;
+      printf("  no command for period %lld (plant period %d)\n", (long long)idx + 1, k);
+      break;
+    } else {
+      if (restart_next) restart_ref(y, uh, &st); /* after an unusable period or a new count: afresh */
+      else mrof_law_step_applied(&ref, y, (size_t)Np, uh, (size_t)m, &st);
+      restart_next = 0;
+      if (differs(&st)) {
+        if (mismatches < 3) printf("  period %d: controller %.17g, in-process %.17g\n", k, last_cmd.volts[0], out_gain * st.u[0]);
+        mismatches++;
+      }
+      if (ps && k == 51 && wait_status(l, idx + 1, 1000)) missed_after = last_status.missed;
+      latch(idx + 1, 0, last_cmd.volts, u);
+    }
+    advance(x, uk);
+  }
+  CHECK(timeouts == 0, "the controller stopped answering the genuine plant");
+  CHECK(mismatches == 0, "%d commands differ from the in-process law (a forged message reset or moved it)", mismatches);
+  report_other();
+  const int64_t last_period = K - base; /* the command answering the last period */
+  CHECK(wait_status(l, last_period, 1000), "no status for command %lld", (long long)last_period);
+  printf("  %s: status periods %lld, missed %lld, faults %lld, stale %lld, start requests ignored %lld, "
+         "rejected %lld, duplicate samples %lld\n", what, (long long)last_status.periods, (long long)last_status.missed,
+         (long long)last_status.faults, (long long)last_status.stale, (long long)last_status.start_ignored,
+         (long long)last_status.rejected, (long long)last_status.duplicate_samples);
+  CHECK(last_status.faults == 0 && last_status.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING,
+        "faults %lld, state %d: forged messages must not make the genuine plant FAULT", (long long)last_status.faults,
+        last_status.state);
+  if (starts) CHECK(last_status.start_ignored == 4, "start requests ignored %lld, expected 4", (long long)last_status.start_ignored);
+  if (!ps && !starts) /* 2^62 and INT64_MAX are refused by the decoder; the jump, the old count, new count 0: held */
+    CHECK(last_status.stale == 3, "stale %lld, expected 3 (jump, old count, the new count's first period)",
+          (long long)last_status.stale);
+  if (ps) {
+    printf("  missed %lld before the period missing a sample, %lld after it (one timeout in between)\n",
+           (long long)missed_before, (long long)missed_after);
+    CHECK(missed_before >= 0 && missed_after - missed_before == 1, "missed rose by %lld for one incomplete period, expected 1",
+          (long long)(missed_after - missed_before));
+    CHECK(last_status.duplicate_samples >= 2, "duplicates counted %lld, expected 2 or more",
+          (long long)last_status.duplicate_samples);
+  }
+  if (starts) {
+    /* the plant goes away: FAULT; then a start request (a restarted plant) is answered */
+    cmd_hook = NULL;
+    int fault = 0;
+    for (int w = 0; w < 40 && !fault; ++w)
+      if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT)) fault = 1;
+    CHECK(fault, "no FAULT while the plant was silent");
+    int got = 0;
+    for (int tries = 0; tries < 30 && !got; ++tries) {
+      publish_batch(l, -1, NULL, 0);
+      got = wait_cmd(l, 0, 100);
+    }
+    CHECK(got && last_cmd.answers == -1, "a restarted plant's start request (after FAULT) was not answered with u(0)");
+  }
+  cmd_hook = NULL;
+  kill(ctl, SIGTERM);
+  int shutdown = 0;
+  for (int w = 0; w < 30 && !shutdown; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  return 0;
+}
+
+/* Backlog (issue 13, item 9): beamctl on its realtime clock, batches every tau stamped on
+ * CLOCK_MONOTONIC (a source on a period clock); beamctl is stopped (SIGSTOP) for 1 s while the
+ * batches go on, then continued. Every command it sends afterwards must be for a period the plant
+ * has not left behind: at least the newest period published - 3 (a command answering data k is
+ * for k + 1; the udpm socket keeps the oldest of what came meanwhile, which today is answered
+ * first). Control must resume. */
+static struct {
+  int64_t newest, got_period, worst_period, worst_newest;
+  int after, bad, law_after, n_after;
+  double got_v[MROF_MAX_M];
+} B;
+static void bl_on_cmd(void) {
+  if (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN) return;
+  if (B.after) {
+    B.n_after++;
+    if (last_cmd.period < B.newest - 3) {
+      if (B.bad++ == 0 || last_cmd.period - B.newest < B.worst_period - B.worst_newest) {
+        B.worst_period = last_cmd.period;
+        B.worst_newest = B.newest;
+      }
+    }
+    if (!(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE)) B.law_after++;
+  }
+  if (last_cmd.period == B.newest + 1) {
+    B.got_period = last_cmd.period;
+    memcpy(B.got_v, last_cmd.volts, sizeof(double) * (size_t)G.m);
+  }
+}
+
+static int backlog_scenario(sb_tp_t *l, pid_t ctl) {
+  const int64_t tau = (int64_t)llround(G.tau_s * 1e9), dt = delta_ns(), stop_ns = 1000000000;
+  double x[MROF_MAX_N] = {0}, u[MROF_MAX_M] = {0}, y[MROF_MAX_NP];
+  for (int i = 0; i < G.n / 2; ++i) x[i] = 1e-7 / (1 + i);
+  B.got_period = -1;
+  B.newest = -1;
+  cmd_hook = bl_on_cmd;
+  int64_t next = mono_ns() + 50 * tau, stopped_at = 0, k_cont = -1;
+  const int k_stop = 200;
+  for (int64_t k = 0;; ++k) {
+    for (;;) { /* until the period's end, take what arrives */
+      const int64_t left = next - mono_ns();
+      if (left <= 0) break;
+      if (left > 1000000) {
+        sb_tp_handle(l, 1);
+      } else {
+        sb_tp_handle(l, 0);
+        const struct timespec ts = {0, left < 20000 ? (long)left : 20000L};
+        nanosleep(&ts, NULL);
+      }
+    }
+    if (B.got_period == k) latch(k, 0, B.got_v, u); /* the command for k came before its period */
+    else E.flags = SMARTBEAM_SENSOR_BATCH_T_APPLIED_HELD;
+    sample_period(x, u, y);
+    const int64_t now = mono_ns();
+    E.t0_ns = now - (G.N - 1) * dt;
+    publish_batch(l, k, y, G.Np);
+    B.newest = k;
+    advance(x, u);
+    if (k == k_stop) {
+      kill(ctl, SIGSTOP);
+      stopped_at = now;
+    }
+    if (stopped_at && k_cont < 0 && now - stopped_at >= stop_ns) {
+      kill(ctl, SIGCONT);
+      B.after = 1;
+      k_cont = k;
+    }
+    if (k_cont >= 0 && k >= k_cont + 300) break;
+    next += tau;
+    if (mono_ns() - next > tau) next = mono_ns(); /* this process was late: no burst to catch up */
+  }
+  for (int w = 0; w < 20; ++w) sb_tp_handle(l, 10);
+  cmd_hook = NULL;
+  printf("  backlog: stopped at period %d for %.1f s, continued at %lld; after it %d commands, %d from the law, %d "
+         "for a period more than 3 behind the newest published (worst: period %lld when %lld was published)\n",
+         k_stop, stop_ns / 1e9, (long long)k_cont, B.n_after, B.law_after, B.bad, (long long)B.worst_period,
+         (long long)B.worst_newest);
+  CHECK(B.bad == 0, "%d commands after SIGCONT for periods the plant had left behind (worst: period %lld, newest "
+        "published %lld)", B.bad, (long long)B.worst_period, (long long)B.worst_newest);
+  CHECK(B.law_after > 150, "control did not resume after SIGCONT (%d law commands in 300 periods)", B.law_after);
+  if (have_status)
+    printf("  status: backlog dropped %lld, stale %lld, missed %lld\n", (long long)last_status.backlog_dropped,
+           (long long)last_status.stale, (long long)last_status.missed);
+  kill(ctl, SIGTERM);
+  int shutdown = 0;
+  for (int w = 0; w < 30 && !shutdown; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  return 0;
+}
+
 int main(int argc, char **argv) {
   if (argc != 5 && argc != 6) {
-    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|echo|realtime|garbage|bench CTL_PID [PERIODS]\n");
+    fprintf(stderr, "usage: fake_plant GAINS URL basic|fault|sample|echo|realtime|garbage|bench|forge_period|"
+                    "forge_start|sample_forge|backlog CTL_PID [PERIODS]\n");
     return 2;
   }
   const char *scenario = argv[3];
   const pid_t ctl = (pid_t)atol(argv[4]);
   const int per_sample = !strcmp(scenario, "sample"), fault = !strcmp(scenario, "fault");
   if (strcmp(scenario, "basic") && strcmp(scenario, "echo") && !per_sample && !fault && strcmp(scenario, "realtime") &&
-      strcmp(scenario, "garbage") && strcmp(scenario, "bench")) {
+      strcmp(scenario, "garbage") && strcmp(scenario, "bench") && strncmp(scenario, "forge_", 6) &&
+      strcmp(scenario, "sample_forge") && strcmp(scenario, "backlog")) {
     fprintf(stderr, "fake_plant: unknown scenario %s\n", scenario);
     return 2;
   }
@@ -601,8 +914,11 @@ int main(int argc, char **argv) {
     printf("%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
   }
-  if (!strcmp(scenario, "realtime") || !strcmp(scenario, "garbage")) {
+  if (!strcmp(scenario, "realtime") || !strcmp(scenario, "garbage") || !strncmp(scenario, "forge_", 6) ||
+      !strcmp(scenario, "sample_forge") || !strcmp(scenario, "backlog")) {
     if (!strcmp(scenario, "realtime")) realtime_scenario(l, ctl);
+    else if (!strcmp(scenario, "backlog")) backlog_scenario(l, ctl);
+    else if (strcmp(scenario, "garbage")) forge_scenario(l, ctl, scenario);
     else garbage_scenario(l, ctl);
     sb_tp_destroy(l);
     printf("%d passed, %d failed\n", passed, failed);

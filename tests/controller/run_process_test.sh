@@ -13,8 +13,7 @@ trap cleanup EXIT
 trap 'exit 1' INT TERM
 "$BEAMGEN" --out "$work/g" -q || exit 1
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
-[ "$SCEN" = sample ] && args+=(--input sample)
-[ "$SCEN" = realtime ] && args+=(--clock realtime)
+case "$SCEN" in sample|sample_forge) args+=(--input sample) ;; realtime|backlog) args+=(--clock realtime) ;; esac
 [ "$SCEN" = echo ] && args+=(--out-gain 0.5)   # the fake plant converts with the same gain
 "$BEAMCTL" "${args[@]}" 2> "$work/ctl.err" &
 ctl=$!
@@ -26,7 +25,14 @@ else wait "$ctl"; crc=$?; ctl=""
   if [ "$crc" -ne 0 ]; then echo "FAIL: beamctl exit status $crc"; rc=1; fi
 fi
 # the stale period the garbage scenario sent is counted in beamctl's exit report
-if [ "$SCEN" = garbage ] && ! grep -q "stale periods 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 stale period"; rc=1; fi
+# (period 0 after 1, and the unconfirmed jump to 4)
+if [ "$SCEN" = garbage ] && ! grep -q "stale periods 2;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 2 stale periods"; rc=1; fi
+# the forged start requests mid-run were ignored and counted
+if [ "$SCEN" = forge_start ] && ! grep -q "start requests ignored (a run in progress) 4;" "$work/ctl.err"; then
+  echo "FAIL: beamctl did not report 4 start requests ignored"; rc=1; fi
+# the period with a conflicting duplicate sample was dropped and counted
+if [ "$SCEN" = sample_forge ] && ! grep -q "periods with conflicting duplicate samples 1;" "$work/ctl.err"; then
+  echo "FAIL: beamctl did not count 1 period with conflicting duplicate samples"; rc=1; fi
 # the period whose samples carried two echoes was dropped and counted
 if [ "$SCEN" = sample ] && ! grep -q "periods with differing echoes 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 period with differing echoes"; rc=1; fi
 echo "--- beamctl stderr:"; cat "$work/ctl.err"

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "ctl_decode.h"
+#include "ctl_seq.h"
 #include "fuzz_common.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
@@ -25,7 +26,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (in.period == -1) {
       FUZZ_CHECK(in.nvalues == 0); /* start request */
     } else {
-      FUZZ_CHECK(in.period >= 0);
+      FUZZ_CHECK(in.period >= 0 && in.period <= CTL_MAX_INDEX); /* no arithmetic on it overflows */
       FUZZ_CHECK(in.nvalues == N * p && in.nvalues <= MROF_MAX_NP);
       FUZZ_CHECK(in.nactuators == m);
     }

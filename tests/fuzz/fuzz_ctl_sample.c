@@ -1,7 +1,8 @@
 /*
  * Harness: the controller's per-sample input path, the handler beamctl runs for every
  * sensor_sample_t: ctl_decode_sample (decode and checks) then the assembly of samples into
- * periods (duplicates, stale samples, abandoned periods). The controller's I/O module is
+ * periods (the index sequence, duplicates identical or not, stale samples, abandoned periods),
+ * each message followed by the hand-over the I/O thread makes after reading the transport. The controller's I/O module is
  * compiled into this harness so that its handler runs on a context set up as ctl_io_create
  * does, minus the transport and the thread.
  * Input: byte 0 gives N - 1 (mod 64: 1..64 samples per period), byte 1 p - 1 (mod 8: 1..8
@@ -34,7 +35,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   atomic_store(&io->stale_samples, 0);
   atomic_store(&io->input_overflow, 0);
   atomic_store(&io->echo_rejected, 0);
-  io->cfg = (ctl_io_config_t){.per_sample = true, .N = N, .p = p, .m = m, .delta_ns = 100000, .in_scale = 1.0};
+  io->cfg = (ctl_io_config_t){.per_sample = true, .N = N, .p = p, .m = m, .delta_ns = 100000, .in_scale = 1.0,
+                              .silence_ns = 1000000000};
+  io->tau_ns = N * io->cfg.delta_ns;
+  init_input(io);
+  atomic_store(&io->stale_periods, 0);
+  atomic_store(&io->conflict_rejected, 0);
+  atomic_store(&io->backlog_dropped, 0);
   sb_ring_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
   while (sem_trywait(&io->in_ready) == 0) {
   }
@@ -52,6 +59,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (!msg) abort();
     memcpy(msg, data + pos, len);
     on_sample("SENSORS", msg, len, io);
+    flush(io);
     free(msg);
     pos += len;
     messages++;
@@ -60,7 +68,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
       FUZZ_CHECK(out.nvalues == N * p);
       FUZZ_CHECK(out.nactuators == m);
       for (int i = 0; i < m; ++i) FUZZ_CHECK(isfinite(out.applied[i]));
-      FUZZ_CHECK(out.period > last_period); /* periods are delivered once, in order */
+      /* periods are delivered once, in order, or begin a new count */
+      FUZZ_CHECK(out.period > last_period || out.seq == CTL_SEQ_RESTART);
+      FUZZ_CHECK(out.period >= 0 && out.period <= CTL_MAX_INDEX);
       last_period = out.period;
     }
   }
