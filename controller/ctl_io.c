@@ -426,7 +426,7 @@ static void *io_thread(void *arg) {
     int n = sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000));
     while (n >= 64) n = sb_tp_handle_ns(io->tp, 0); /* sb_tp_handle_ns reads at most 64 at a time */
     if (n < 0) break;
-    flush(io);
+    if (!io->direct) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
   }
   drain_outputs(io);

@@ -658,11 +658,12 @@ static int differs(const mrof_status_t *st) {
  *   forge_start   start requests (period -1; one a realtime warm-up) mid-run: ignored (the law is
  *                 not reset) and counted in the status; after a silence that ends in FAULT a
  *                 start request is a restarted plant's, and is answered with u(0)
- *   sample_forge  per-sample input: a lone sample 2^62 and one INT64_MAX (no FAULT, the periods
- *                 around it used); an identical duplicate (the period used) and a conflicting one
- *                 (same index, another value: the period unused, counted); a period missing a
- *                 sample whose silence lasts one beamctl timeout: missed rises by 1, not 2; the
- *                 source's count restarting at 0: followed after one period */
+ *   sample_forge  per-sample input: a conflicting duplicate (same index, another value: the period
+ *                 unused, counted) at 20; a period missing a sample whose silence lasts one beamctl
+ *                 timeout at 30: missed rises by 1, not 2; an identical duplicate (the period used)
+ *                 at 40; a lone sample 2^62 at 50 and one INT64_MAX at 55 (no FAULT, the periods
+ *                 around them used); the source's count restarting at 0 at 70: followed after one
+ *                 period */
 static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
   const int n = G.n, m = G.m, Np = G.Np, K = 100;
   const int starts = !strcmp(what, "forge_start"), ps = !strcmp(what, "sample_forge");
@@ -705,23 +706,24 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
         forge_batch(l, -1, NULL, 0);
       }
     } else {
-      if (k == 20) forge_sample(l, INT64_C(1) << 62, y);
-      if (k == 25) forge_sample(l, INT64_MAX, y);
+      if (k == 50) forge_sample(l, INT64_C(1) << 62, y);
+      if (k == 55) forge_sample(l, INT64_MAX, y);
     }
-    /* periods that must stay unanswered: the conflicting duplicate (40), the missing sample (50),
+    /* periods that must stay unanswered: the conflicting duplicate (20), the missing sample (30),
        the first period of a new count (its first sample is held until the next confirms it) */
-    const int must_not = (ps && (k == 40 || k == 50)) || (!starts && k == k_restart);
-    if (ps && k == 50) {
+    const int must_not = (ps && (k == 20 || k == 30)) || (!starts && k == k_restart);
+    if (ps && k == 30) {
       F.expect = idx; /* the command answering 49, for its status */
       if (wait_status(l, idx, 1000)) missed_before = last_status.missed;
     }
-    const int got = ls_exchange(l, idx, y, ps, must_not, ps && k == 50 ? 3 : -1, ps && k == 30 ? 4 : -1,
-                                ps && k == 40 ? 5 : -1);
+    const int got = ls_exchange(l, idx, y, ps, must_not, ps && k == 30 ? 3 : -1, ps && k == 40 ? 4 : -1,
+                                ps && k == 20 ? 5 : -1);
     echo_actuator(uh); /* u(k-1) of this step: what the plant says it held over period k */
     if (must_not) {
       CHECK(!got, "period %d (%s) was answered", k,
-            k == 40 ? "a conflicting duplicate sample" : k == 50 ? "a missing sample" : "the first of a new count");
-      if (ps && k == 50) { /* one beamctl timeout passes: its safe output for the period awaited */
+            !ps ? "the first of a new count" : k == 20 ? "a conflicting duplicate sample" : k == 30 ? "a missing sample"
+                                                                                          : "the first of a new count");
+      if (ps && k == 30) { /* one beamctl timeout passes: its safe output for the period awaited */
         F.expect = idx + 1;
         const int safe = wait_cmd(l, idx + 1, 2000) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE);
         CHECK(safe, "no safe output for period %lld after beamctl's timeout", (long long)idx + 1);
@@ -740,7 +742,7 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
         if (mismatches < 3) printf("  period %d: controller %.17g, in-process %.17g\n", k, last_cmd.volts[0], out_gain * st.u[0]);
         mismatches++;
       }
-      if (ps && k == 51 && wait_status(l, idx + 1, 1000)) missed_after = last_status.missed;
+      if (ps && k == 31 && wait_status(l, idx + 1, 1000)) missed_after = last_status.missed;
       latch(idx + 1, 0, last_cmd.volts, u);
     }
     advance(x, uk);
