@@ -293,6 +293,7 @@ static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int6
   o->compute_ns = compute;
   o->deadline_ns = 0;
   o->slack_ns = 0;
+  o->arrival_ns = 0;
 }
 
 static void emit(const ctl_out_t *o) {
@@ -373,6 +374,7 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   if (S.have_last && !restart && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
     o = S.last; /* the same period asked again: same answer */
     o.deadline_ns = deadline_of(in);
+    o.arrival_ns = in->arrival_ns;
     ctl_io_push_output(S.io, &o);
     return true;
   }
@@ -410,6 +412,7 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   }
   fill_out(&o, &st, in->period + 1, in->period, 0, latency, compute);
   o.deadline_ns = deadline_of(in);
+  o.arrival_ns = in->arrival_ns;
   emit(&o);
   return true;
 }

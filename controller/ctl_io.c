@@ -369,11 +369,12 @@ static int32_t note_slack(ctl_io_t *io, int64_t deadline_ns, int64_t published_n
   return (int32_t)s;
 }
 
-/* Realtime: a command more than 2 tau past its deadline was computed before a stall (beamctl
- * stopped or starved between the data and the publish): its period is over, and it is not sent
- * (counted with the backlog). The safe outputs carry no deadline and always go out. */
+/* Realtime: a command published more than 2 tau after its data arrived was computed before a
+ * stall (beamctl stopped or starved between the data and the publish): its period is over, and it
+ * is not sent (counted with the backlog). Measured on this host's clock, whatever the source's.
+ * The safe outputs and u(0) answer no data and always go out. */
 static bool expired(ctl_io_t *io, const ctl_out_t *o, int64_t now) {
-  if (!io->cfg.realtime || o->deadline_ns == 0 || now - o->deadline_ns <= 2 * io->tau_ns) return false;
+  if (!io->cfg.realtime || o->arrival_ns == 0 || now - o->arrival_ns <= 2 * io->tau_ns) return false;
   atomic_fetch_add(&io->cmd_expired, 1);
   return true;
 }

@@ -96,6 +96,9 @@ typedef struct ctl_out {
                           outputs for missing periods, the shutdown command): the publisher
                           reports deadline - publish time as slack_ns and counts negatives late */
   int32_t slack_ns;    /* set by the publisher */
+  int64_t arrival_ns;  /* the arrival of the data it answers (0: none, or a start request's u(0),
+                          due at the source's period 0): on the realtime clock a command published
+                          more than 2 tau after it is not sent (computed before a stall) */
   bool cmd_published;  /* set by ctl_io_push_output when the command already went out directly */
 } ctl_out_t;
 
@@ -148,7 +151,7 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline_ns);
 /* Non-blocking: copies the oldest queued input period out. */
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in);
 /* Non-blocking: queues a command (and its status) for publication; false if the ring is full, or
- * on the realtime clock when the command is more than 2 tau past its deadline (not sent). */
+ * on the realtime clock when the command comes more than 2 tau after its data (not sent). */
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out);
 void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c);
 /* Slack quantile q (0..1) over the commands with a deadline [us], 1 us bins, clipped to
