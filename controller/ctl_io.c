@@ -425,7 +425,9 @@ static void *io_thread(void *arg) {
     /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data; then
        reads whatever else is queued (a backlog) before handing the newest period over */
     int n = sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000));
-    while (n >= 64) n = sb_tp_handle_ns(io->tp, 0); /* sb_tp_handle_ns reads at most 64 at a time */
+    /* sb_tp_handle_ns reads at most 64 at a time; a backlog of up to 1024 messages is read at
+       once, a flood does not keep the outputs waiting longer than that */
+    for (int more = 0; n >= 64 && more < 16; ++more) n = sb_tp_handle_ns(io->tp, 0);
     if (n < 0) break;
     if (!io->direct) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
