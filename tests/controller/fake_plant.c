@@ -24,6 +24,12 @@
  *           CLOCK_MONOTONIC: each command follows its batch within a bound (no wake grid), the
  *           slack is reported and sane; then a 40-period silence (safe output, FAULT, recovery)
  *   garbage   random, truncated and wrong-sized messages, bad echoes, then a non-finite batch
+ *   forge_period, forge_start, sample_forge   a forger beside the genuine plant (issue 13): lone
+ *           periods 2^62 / INT64_MAX, jumps and old counts, a restarted count; start requests
+ *           mid-run; forged and duplicated samples and one incomplete period (forge_scenario).
+ *           FAKE_PLANT_STEPS=conflict,missing,dup,forge,restart runs only those steps
+ *   backlog   beamctl --clock realtime stopped (SIGSTOP) for 1 s while the batches go on: no
+ *           command afterwards for a period the plant has left behind
  * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
@@ -648,6 +654,13 @@ static int differs(const mrof_status_t *st) {
   return 0;
 }
 
+/* FAKE_PLANT_STEPS=a,b,...: only these steps of the forge scenarios (to show one at a time what
+ * a controller does with it); unset: all. */
+static int step_on(const char *name) {
+  const char *e = getenv("FAKE_PLANT_STEPS");
+  return !e || strstr(e, name) != NULL;
+}
+
 /* Forged messages beside the genuine lockstep plant (issue 13): well-formed, with the right
  * fingerprint, on the sensor channel.
  *   forge_period  a lone batch of period 2^62, one of INT64_MAX (period + 1 overflows), a lone
@@ -686,14 +699,14 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
   int64_t base = 0, missed_before = -1, missed_after = -1;
   const int k_restart = 70;
   for (int k = 0; k < K; ++k) {
-    if (k == k_restart && !starts) base = k_restart; /* the source's count starts again from 0 */
+    if (k == k_restart && !starts && step_on("restart")) base = k_restart; /* the count starts again from 0 */
     const int64_t idx = k - base;
     sample_period(x, u, y);
     double uk[MROF_MAX_M];
     memcpy(uk, u, sizeof uk);
     /* the forger, just before the genuine message */
     F.expect = idx + 1;
-    if (!ps && !starts) {
+    if (!ps && !starts && step_on("forge")) {
       if (k == 20) forge_batch(l, INT64_C(1) << 62, y, 0);
       if (k == 30) forge_batch(l, INT64_MAX, y, 0);
       if (k == 40) forge_batch(l, idx + 7, y, 0);
@@ -705,25 +718,25 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
         forge_batch(l, -1, NULL, 0);
         forge_batch(l, -1, NULL, 0);
       }
-    } else {
+    } else if (ps && step_on("forge")) {
       if (k == 50) forge_sample(l, INT64_C(1) << 62, y);
       if (k == 55) forge_sample(l, INT64_MAX, y);
     }
     /* periods that must stay unanswered: the conflicting duplicate (20), the missing sample (30),
        the first period of a new count (its first sample is held until the next confirms it) */
-    const int must_not = (ps && (k == 20 || k == 30)) || (!starts && k == k_restart);
-    if (ps && k == 30) {
-      F.expect = idx; /* the command answering 49, for its status */
+    const int conflict = ps && k == 20 && step_on("conflict"), missing = ps && k == 30 && step_on("missing");
+    const int must_not = conflict || missing || (!starts && k == k_restart && base == k_restart);
+    if (missing) {
+      F.expect = idx; /* the command answering the period before, for its status */
       if (wait_status(l, idx, 1000)) missed_before = last_status.missed;
     }
-    const int got = ls_exchange(l, idx, y, ps, must_not, ps && k == 30 ? 3 : -1, ps && k == 40 ? 4 : -1,
-                                ps && k == 20 ? 5 : -1);
+    const int got = ls_exchange(l, idx, y, ps, must_not, missing ? 3 : -1, ps && k == 40 && step_on("dup") ? 4 : -1,
+                                conflict ? 5 : -1);
     echo_actuator(uh); /* u(k-1) of this step: what the plant says it held over period k */
     if (must_not) {
       CHECK(!got, "period %d (%s) was answered", k,
-            !ps ? "the first of a new count" : k == 20 ? "a conflicting duplicate sample" : k == 30 ? "a missing sample"
-                                                                                          : "the first of a new count");
-      if (ps && k == 30) { /* one beamctl timeout passes: its safe output for the period awaited */
+            conflict ? "a conflicting duplicate sample" : missing ? "a missing sample" : "the first of a new count");
+      if (missing) { /* one beamctl timeout passes: its safe output for the period awaited */
         F.expect = idx + 1;
         const int safe = wait_cmd(l, idx + 1, 2000) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE);
         CHECK(safe, "no safe output for period %lld after beamctl's timeout", (long long)idx + 1);
@@ -742,7 +755,7 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
         if (mismatches < 3) printf("  period %d: controller %.17g, in-process %.17g\n", k, last_cmd.volts[0], out_gain * st.u[0]);
         mismatches++;
       }
-      if (ps && k == 31 && wait_status(l, idx + 1, 1000)) missed_after = last_status.missed;
+      if (ps && k == 31 && step_on("missing") && wait_status(l, idx + 1, 1000)) missed_after = last_status.missed;
       latch(idx + 1, 0, last_cmd.volts, u);
     }
     advance(x, uk);
@@ -761,14 +774,14 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
         last_status.state);
   if (starts) CHECK(last_status.start_ignored == 4, "start requests ignored %lld, expected 4", (long long)last_status.start_ignored);
   if (!ps && !starts) /* 2^62 and INT64_MAX are refused by the decoder; the jump, the old count, new count 0: held */
-    CHECK(last_status.stale == 3, "stale %lld, expected 3 (jump, old count, the new count's first period)",
+    CHECK(getenv("FAKE_PLANT_STEPS") || last_status.stale == 3, "stale %lld, expected 3 (jump, old count, the new count's first period)",
           (long long)last_status.stale);
   if (ps) {
     printf("  missed %lld before the period missing a sample, %lld after it (one timeout in between)\n",
            (long long)missed_before, (long long)missed_after);
-    CHECK(missed_before >= 0 && missed_after - missed_before == 1, "missed rose by %lld for one incomplete period, expected 1",
+    CHECK(!step_on("missing") || (missed_before >= 0 && missed_after - missed_before == 1), "missed rose by %lld for one incomplete period, expected 1",
           (long long)(missed_after - missed_before));
-    CHECK(last_status.duplicate_samples >= 2, "duplicates counted %lld, expected 2 or more",
+    CHECK(getenv("FAKE_PLANT_STEPS") || last_status.duplicate_samples >= 2, "duplicates counted %lld, expected 2 or more",
           (long long)last_status.duplicate_samples);
   }
   if (starts) {

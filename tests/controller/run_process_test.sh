@@ -31,7 +31,7 @@ if [ "$SCEN" = garbage ] && ! grep -q "stale periods 2;" "$work/ctl.err"; then e
 if [ "$SCEN" = forge_start ] && ! grep -q "start requests ignored (a run in progress) 4;" "$work/ctl.err"; then
   echo "FAIL: beamctl did not report 4 start requests ignored"; rc=1; fi
 # the period with a conflicting duplicate sample was dropped and counted
-if [ "$SCEN" = sample_forge ] && ! grep -q "periods with conflicting duplicate samples 1;" "$work/ctl.err"; then
+if [ "$SCEN" = sample_forge ] && [[ "${FAKE_PLANT_STEPS:-conflict}" == *conflict* ]] && ! grep -q "periods with conflicting duplicate samples 1;" "$work/ctl.err"; then
   echo "FAIL: beamctl did not count 1 period with conflicting duplicate samples"; rc=1; fi
 # the period whose samples carried two echoes was dropped and counted
 if [ "$SCEN" = sample ] && ! grep -q "periods with differing echoes 1;" "$work/ctl.err"; then echo "FAIL: beamctl did not count 1 period with differing echoes"; rc=1; fi
