@@ -456,21 +456,31 @@ static int32_t clamp32(int64_t v) { return (int32_t)(v > INT32_MAX ? INT32_MAX :
 
 static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
 
-/* Pops every input queued and keeps the newest: an older one has a newer one behind it, and its
- * command would answer the past (counted in backlog). False when none was queued. */
-static bool pop_newest(ctl_in_t *in) {
-  if (!ctl_io_pop_input(S.io, in)) return false;
-  ctl_in_t next;
-  while (ctl_io_pop_input(S.io, &next)) {
-    if (in->period >= 0 && next.period != in->period) S.backlog = ctl_sat_add(S.backlog, 1);
-    *in = next;
+/* Pops every input queued: the last start request (the I/O thread hands one over only between
+ * runs) and the newest period after it. An older period has a newer one behind it and its
+ * command would answer the past; one before a start request belongs to the run before it: both
+ * are dropped (counted in backlog). */
+static void take_queued(ctl_in_t *req, bool *start, ctl_in_t *data, bool *have) {
+  ctl_in_t in;
+  *start = *have = false;
+  while (ctl_io_pop_input(S.io, &in)) {
+    if (in.period == -1) {
+      if (*have) S.backlog = ctl_sat_add(S.backlog, 1);
+      *req = in;
+      *start = true;
+      *have = false;
+    } else {
+      if (*have && data->period != in.period) S.backlog = ctl_sat_add(S.backlog, 1);
+      *data = in;
+      *have = true;
+    }
   }
-  return true;
 }
 
 static void run_lockstep(void) {
   const int64_t timeout = (int64_t)(S.opt.timeout_s * 1e9);
-  ctl_in_t in;
+  ctl_in_t in, req;
+  bool have, start;
   while (!done()) {
     const int w = ctl_io_wait_input(S.io, timeout);
     if (w == 0) {  /* nothing arrived: answer with the safe output for the period we wait on */
@@ -481,7 +491,9 @@ static void run_lockstep(void) {
       }
       continue;
     }
-    while (!done() && pop_newest(&in)) {
+    take_queued(&req, &start, &in, &have);
+    if (start) handle_input(&req, clamp32(rt_now_ns() - req.arrival_ns)); /* u(0) */
+    if (have && !done()) {
       const int64_t lat = rt_now_ns() - in.arrival_ns;
       lat_record(&g_lat_data, lat);
       handle_input(&in, clamp32(lat));
@@ -503,7 +515,8 @@ static void run_realtime(void) {
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
   int64_t deadline = rt_now_ns() + tau;
   int64_t gap = 0; /* periods timed out since the last data (misses_in_row also counts rejections) */
-  ctl_in_t in, newest;
+  ctl_in_t newest, req;
+  bool have, start;
   /* --periods counts awaited periods here (answered or timed out), so a controller with no data
    * still stops */
   for (int64_t waits = 0; !g_stop && !(S.opt.periods > 0 && waits >= S.opt.periods);) {
@@ -511,24 +524,15 @@ static void run_realtime(void) {
     const int w = left > 0 ? ctl_io_wait_input_until(S.io, deadline) : 0;
     if (g_stop) break;
     if (w != 0) { /* data (or a signal: look anyway) */
-      bool have = false, start = false;
-      ctl_in_t req;
-      while (ctl_io_pop_input(S.io, &in)) /* keep the newest period: an older one is past its deadline */
-        if (in.period >= 0) {
-          if (have && newest.period != in.period) S.backlog = ctl_sat_add(S.backlog, 1);
-          newest = in;
-          have = true;
-        } else {
-          req = in; /* a start request between runs (beamsim sends two before period 0) */
-          start = true;
-        }
-      if (start && !have) {
+      /* the newest period (an older one is past its deadline), after a start request between
+         runs if one came (beamsim sends two before period 0) */
+      take_queued(&req, &start, &newest, &have);
+      if (start) {
         /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
            then warm for u(1). No period is awaited before the data: the deadline moves past the
            plant's start lead. */
         handle_input(&req, clamp32(rt_now_ns() - req.arrival_ns));
         deadline = req.arrival_ns + START_LEAD_NS;
-        continue;
       }
       if (!have) continue;
       const int64_t lat = rt_now_ns() - newest.arrival_ns;
