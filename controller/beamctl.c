@@ -21,10 +21,12 @@
  * after --fault-after such periods in a row the state is FAULT, and when data returns the law
  * restarts from the reconstructed state with a fresh reaching phase.
  *
- * Exit status: 0 clean shutdown (SIGINT, SIGTERM or --periods reached; the safe output is the
- * last command published), 1 refused to start (bad gain table, a table whose verification failed
- * or is missing without --allow-unverified, or option values), 2 bad command line, 3 run-time
- * failure (LCM or thread creation).
+ * Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP or --periods reached; the safe output is
+ * the last command published), 1 refused to start (bad gain table, a table whose verification
+ * failed or is missing without --allow-unverified, a hash other than --expect-model /
+ * --expect-gains, or option values), 2 bad command line, 3 run-time failure (LCM or thread
+ * creation), 128 + n stopped by another catchable signal n (SIGUSR1, SIGALRM, SIGXCPU, ...: the
+ * safe output is still the last command; rt_util.h lists them). SIGPIPE is ignored.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -36,6 +38,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/prctl.h>
 
 #include "ctl_io.h"
@@ -49,14 +52,14 @@
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 #define START_LEAD_NS 50000000 /* realtime: after a start request, the data may take this long */
 
-static volatile int g_stop = 0;
+static volatile sig_atomic_t g_stop = 0, g_signal = 0; /* g_signal: the first signal that stopped the loop */
 static void on_signal(int sig) {
-  (void)sig;
+  if (!g_signal) g_signal = sig;
   g_stop = 1;
 }
 
 typedef struct options {
-  const char *gains, *expect_hash, *url, *sensor_ch, *cmd_ch, *status_ch;
+  const char *gains, *expect_hash, *expect_gains, *url, *sensor_ch, *cmd_ch, *status_ch;
   bool per_sample, realtime, mlock, source_monotonic;
   double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, rt_timeout_s;
   int fault_after, rt_priority, io_priority, cpu, dma_latency_us;
@@ -69,7 +72,10 @@ static void usage(FILE *f) {
           "usage: beamctl --gains FILE [options]\n"
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
-          "      --expect-model HEX    refuse a table whose model_sha256 differs\n"
+          "      --expect-model HEX    refuse a table made for another model (its model_sha256: the\n"
+          "                            model's A, B, C, E; not the gains)\n"
+          "      --expect-gains HEX    refuse a table whose gains_sha256 differs (the gain tables,\n"
+          "                            bounds, limit, sampling and model hash: beamgen prints it)\n"
           "      --allow-unverified    run a table whose verification failed (not deployable: the\n"
           "                            paper's design, for comparison) or that has none (an older\n"
           "                            beamgen), with a warning; refused without it\n"
@@ -110,8 +116,9 @@ static void usage(FILE *f) {
           "                            start, the wake-up latency of timed-out waits and the slack\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
           "  -h, --help                this text\n\n"
-          "Exit status: 0 clean shutdown, 1 refused to start (bad gains, unverified gains or values), 2 bad command\n"
-          "line, 3 run-time failure (LCM, threads).\n");
+          "Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP), 1 refused to start (bad gains, unverified gains\n"
+          "or values), 2 bad command line, 3 run-time failure (LCM, threads), 128+N stopped by another signal N\n"
+          "(the safe output with SHUTDOWN is the last command in every case).\n");
 }
 
 static int parse_double(const char *s, double *out) {
@@ -137,11 +144,12 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .rt_timeout_s = 0, .fault_after = 3,
                    .source_monotonic = true,
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
-  enum { O_EXPECT = 256, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
+  enum { O_EXPECT = 256, O_EXPECT_GAINS, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
          O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
          O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
+      {"expect-gains", required_argument, 0, O_EXPECT_GAINS},
       {"url", required_argument, 0, 'u'}, {"input", required_argument, 0, O_INPUT},
       {"sensor-channel", required_argument, 0, O_SENS}, {"cmd-channel", required_argument, 0, O_CMD},
       {"status-channel", required_argument, 0, O_STAT}, {"clock", required_argument, 0, O_CLOCK},
@@ -169,6 +177,14 @@ static int parse_options(int argc, char **argv, options_t *o) {
     switch (c) {
       case 'g': o->gains = optarg; break;
       case O_EXPECT: o->expect_hash = optarg; break;
+      case O_EXPECT_GAINS:
+        if (strlen(optarg) != MROF_SHA256_HEX || strspn(optarg, "0123456789abcdefABCDEF") != MROF_SHA256_HEX) {
+          fprintf(stderr, "beamctl: --expect-gains %.80s: expected 64 hex digits (the gains_sha256 beamgen prints)\n",
+                  optarg);
+          return 2;
+        }
+        o->expect_gains = optarg;
+        break;
       case 'u': o->url = optarg; break;
       case O_INPUT:
         if (!strcmp(optarg, "batch")) o->per_sample = false;
@@ -566,6 +582,15 @@ int main(int argc, char **argv) {
   if (rc) return rc;
   const options_t *o = &S.opt;
   char err[512];
+  /* Every catchable signal that would end the process stops the loop instead, so that the safe
+   * output with SHUTDOWN is the last command (a SIGHUP once killed beamctl with -200 V as its last
+   * command; one during start-up ends the run right after its first word); SIGPIPE is ignored,
+   * from here on: a message to a closed stderr must not kill beamctl either. */
+  sigset_t stop_set, old_mask;
+  if (rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
+    fprintf(stderr, "beamctl: %s\n", err);
+    return 3;
+  }
   const sb_tp_channel_opt_t ch[] = {
       {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--status-channel", o->status_ch, 1}};
   if (!sb_tp_check_channels(ch, 3, err, sizeof err)) {
@@ -581,6 +606,11 @@ int main(int argc, char **argv) {
                     "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
   if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
+    return 1;
+  }
+  if (o->expect_gains && strcasecmp(o->expect_gains, g_gains.gains_sha256) != 0) {
+    fprintf(stderr, "beamctl: refusing to start: %s: gains_sha256: expected %s (--expect-gains), got %s (another "
+                    "table)\n", o->gains, o->expect_gains, g_gains.gains_sha256);
     return 1;
   }
   if (!verification_ok(o->gains, &g_gains.verification, o->allow_unverified)) return 1;
@@ -624,7 +654,11 @@ int main(int argc, char **argv) {
     if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: I/O thread: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: I/O thread: %s\n", msg);
   }
+  /* The I/O and LCM threads start with the stop signals blocked: they reach this thread, whose
+   * waits they cut short. */
+  pthread_sigmask(SIG_BLOCK, &stop_set, &old_mask);
   S.io = ctl_io_create(&ioc, err, sizeof err);
+  pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
   if (!S.io) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
@@ -636,11 +670,6 @@ int main(int argc, char **argv) {
     if (rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
   }
-  struct sigaction sa = {0};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, NULL);
-  sigaction(SIGTERM, &sa, NULL);
   if (!o->quiet)
     fprintf(stderr, "beamctl: %s: %s, n=%d m=%d p=%d N=%d tau=%g s, limit %g V; %s clock, %s input on %s, commands on %s\n",
             o->gains, g_gains.structure == MROF_STRUCTURE_SISO ? "SISO" : "MIMO", g_gains.n, g_gains.m, g_gains.p,
@@ -696,5 +725,12 @@ int main(int argc, char **argv) {
             (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.input_overflow,
             (long long)c.output_overflow);
   }
+  const int sig = g_signal;
+  if (sig && !rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
+    fprintf(stderr, "beamctl: stopped by signal %d (%s), the safe output published; exit status %d\n", sig,
+            strsignal(sig), 128 + sig);
+    return 128 + sig;
+  }
+  if (sig && !o->quiet) fprintf(stderr, "beamctl: stopped by signal %d (%s)\n", sig, strsignal(sig));
   return 0;
 }

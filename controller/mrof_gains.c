@@ -63,9 +63,14 @@ int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen) {
   if (g->structure == MROF_STRUCTURE_SISO && (m != 1 || p != 1))
     return fail(err, errlen, "structure: \"siso\" needs m = p = 1, got m = %d, p = %d", m, p);
 
-  if (!(isfinite(g->tau_s) && g->tau_s > 0)) return fail(err, errlen, "tau_s = %g: must be finite and > 0", g->tau_s);
+  if (!(g->tau_s >= MROF_MIN_TAU_S && g->tau_s <= MROF_MAX_TAU_S)) /* also refuses NaN */
+    return fail(err, errlen, "tau_s = %g: expected %g to %g s (MROF_MIN_TAU_S..MROF_MAX_TAU_S)", g->tau_s,
+                MROF_MIN_TAU_S, MROF_MAX_TAU_S);
   if (!(isfinite(g->delta_s) && fabs(g->delta_s * N - g->tau_s) <= 1e-9 * g->tau_s))
     return fail(err, errlen, "delta_s = %.17g: expected tau_s/N = %.17g", g->delta_s, g->tau_s / N);
+  if (!(g->delta_s >= MROF_MIN_DELTA_S))
+    return fail(err, errlen, "delta_s = %g (tau_s %g / N %d): expected >= %g s (MROF_MIN_DELTA_S): fewer samples "
+                             "per period or a longer period", g->delta_s, g->tau_s, N, MROF_MIN_DELTA_S);
   if (g->observability_index < 1 || g->observability_index > N)
     return fail(err, errlen, "observability_index = %d: must be in 1..N = %d (N below nu cannot "
                              "reconstruct the state)", g->observability_index, N);

@@ -41,6 +41,17 @@ extern "C" {
 #define MROF_NAME_MAX 32     /* actuator/sensor name buffer, including the terminating NUL */
 #define MROF_SHA256_HEX 64   /* characters of a hex SHA-256 digest */
 
+/* The control period and the sampling interval: every time the programs derive from them (Delta
+ * and tau in integer nanoseconds, wait deadlines, period counts) stays well inside int64 and
+ * above zero: a tau of 1e-10 s once rounded Delta to 0 ns (a division by zero), 1e6 s put the
+ * first wake-up 23 days away. */
+#define MROF_MIN_TAU_S 1e-6   /* 1 us */
+#define MROF_MAX_TAU_S 1.0    /* 1 s */
+#define MROF_MIN_DELTA_S 1e-7 /* Delta = tau/N >= 100 ns: timestamps k tau + j Delta in whole ns stay within 0.5 % */
+
+/* The largest gains.json read (a table at every maximum is about 2 MB; a bigger file is not one). */
+#define MROF_GAINS_MAX_BYTES (16u << 20)
+
 #define MROF_GAINS_FORMAT "smartbeam-mrof-gains"
 #define MROF_GAINS_VERSION 1
 
@@ -79,6 +90,8 @@ typedef struct mrof_verification {
 typedef struct mrof_gains {
   char model_sha256[MROF_SHA256_HEX + 1];  /* hex digest of the model the table was made for */
   char config_sha256[MROF_SHA256_HEX + 1]; /* hex digest of the generator configuration */
+  char gains_sha256[MROF_SHA256_HEX + 1];  /* hex digest of the table itself (mrof_gains_hash), as
+                                              recomputed by the loader: equal to the file's */
   mrof_structure_t structure;
 
   int n;  /* states, 1..MROF_MAX_N */
@@ -90,7 +103,7 @@ typedef struct mrof_gains {
   char actuators[MROF_MAX_M][MROF_NAME_MAX]; /* names, m entries */
   char sensors[MROF_MAX_P][MROF_NAME_MAX];   /* names, p entries */
 
-  double tau_s;            /* control period [s], > 0 */
+  double tau_s;            /* control period [s], MROF_MIN_TAU_S..MROF_MAX_TAU_S */
   double delta_s;          /* output sampling interval tau/N [s] */
   int observability_index; /* nu of (Phi, C), 1..N */
 
@@ -124,8 +137,9 @@ typedef struct mrof_gains {
 
 /*
  * Checks a table held in memory: dimensions within the maxima and mutually consistent
- * (Np == N*p, Np >= n, m <= n, SISO implies m == p == 1), every used entry finite, tau_s > 0,
- * delta_s * N == tau_s (relative 1e-9), 1 <= observability_index <= N, n_star >= 1,
+ * (Np == N*p, Np >= n, m <= n, SISO implies m == p == 1), every used entry finite,
+ * MROF_MIN_TAU_S <= tau_s <= MROF_MAX_TAU_S, delta_s * N == tau_s (relative 1e-9),
+ * delta_s >= MROF_MIN_DELTA_S, 1 <= observability_index <= N, n_star >= 1,
  * delta_zeta, delta_o >= 0, voltage_limit_v > 0 or +INFINITY, and
  * max |P Gamma_tau PGamma_inv - I| <= MROF_PGAMMA_TOL.
  * It does not look at the hash strings (the loader does).

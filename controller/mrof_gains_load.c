@@ -2,11 +2,14 @@
 
 #include <jansson.h>
 #include <math.h>
+#include <openssl/evp.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "sb_file.h"
 
 typedef struct ctx {
   const char *name; /* file or buffer label, first word of every message */
@@ -237,6 +240,90 @@ static int read_verification(const ctx_t *c, const json_t *root, mrof_verificati
   return 0;
 }
 
+/* The canonical text of the table (mrof_gains_load.h): "%.17g" numbers, as beamgen prints them. */
+typedef struct text {
+  char *s;
+  size_t len, cap;
+  bool oom;
+} text_t;
+
+static void add(text_t *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void add(text_t *b, const char *fmt, ...) {
+  char piece[128];
+  va_list ap;
+  va_start(ap, fmt);
+  const int l = vsnprintf(piece, sizeof piece, fmt, ap);
+  va_end(ap);
+  if (b->oom || l < 0 || (size_t)l >= sizeof piece) {
+    b->oom = true;
+    return;
+  }
+  if (b->len + (size_t)l + 1 > b->cap) {
+    size_t cap = b->cap ? b->cap : 65536;
+    while (b->len + (size_t)l + 1 > cap) cap *= 2;
+    char *ns = realloc(b->s, cap);
+    if (!ns) {
+      b->oom = true;
+      return;
+    }
+    b->s = ns;
+    b->cap = cap;
+  }
+  memcpy(b->s + b->len, piece, (size_t)l + 1);
+  b->len += (size_t)l;
+}
+
+static void add_matrix(text_t *b, const char *name, const double *a, int rows, int cols, size_t stride) {
+  add(b, "%s:%dx%d:", name, rows, cols);
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) add(b, "%.17g,", a[(size_t)i * stride + (size_t)j]);
+  add(b, ";");
+}
+#define ADD_MATRIX(key, rows, cols) add_matrix(&b, #key, &t->key[0][0], (rows), (cols), sizeof t->key[0] / sizeof(double))
+#define ADD_VECTOR(key, len) add_matrix(&b, #key, t->key, (len), 1, 1)
+
+int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
+  text_t b = {0};
+  char model[MROF_SHA256_HEX + 1];
+  for (int i = 0; i <= MROF_SHA256_HEX; ++i) {
+    const char ch = t->model_sha256[i];
+    model[i] = (char)(ch >= 'A' && ch <= 'F' ? ch - 'A' + 'a' : ch);
+  }
+  add(&b, "model_sha256:%.64s;structure:%s;dims:%d,%d,%d,%d;", model,
+      t->structure == MROF_STRUCTURE_SISO ? "siso" : "mimo", t->n, t->m, t->p, t->N);
+  add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;", t->tau_s,
+      t->delta_s, t->observability_index, t->n_star, t->rearm ? 1 : 0, t->voltage_limit_v);
+  const int n = t->n, m = t->m, Np = t->Np;
+  ADD_MATRIX(Phi_tau, n, n);
+  ADD_MATRIX(Gamma_tau, n, m);
+  ADD_MATRIX(C0, Np, n);
+  ADD_MATRIX(D0, Np, m);
+  ADD_MATRIX(Ly, n, Np);
+  ADD_MATRIX(Lu, n, m);
+  ADD_MATRIX(P, m, n);
+  ADD_MATRIX(PGamma_inv, m, m);
+  ADD_MATRIX(F_y, m, Np);
+  ADD_MATRIX(F_u, m, m);
+  ADD_MATRIX(F_x, m, n);
+  ADD_MATRIX(S_y, m, Np);
+  ADD_MATRIX(S_u, m, m);
+  ADD_VECTOR(f0, m);
+  ADD_VECTOR(f0_first, m);
+  ADD_VECTOR(zeta0, m);
+  ADD_VECTOR(o0, m);
+  ADD_VECTOR(delta_zeta, m);
+  ADD_VECTOR(delta_o, m);
+  int rc = -1;
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (!b.oom && EVP_Digest(b.s, b.len, md, &len, EVP_sha256(), NULL) == 1 && len == 32) {
+    for (unsigned i = 0; i < len; ++i) (void)snprintf(hex + 2 * i, 3, "%02x", md[i]);
+    rc = 0;
+  }
+  free(b.s);
+  return rc;
+}
+
 /* Fills t from root; t was zeroed by the caller. */
 static int parse(const ctx_t c_in, const json_t *root, const char *expected_model_sha256, mrof_gains_t *t) {
   const ctx_t c = c_in;
@@ -253,7 +340,9 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
   if (json_integer_value(v) != MROF_GAINS_VERSION)
     return fail(&c, "version: expected %d, got %lld", MROF_GAINS_VERSION, (long long)json_integer_value(v));
 
-  if (read_hash(&c, root, "model_sha256", t->model_sha256) || read_hash(&c, root, "config_sha256", t->config_sha256))
+  char stored_gains[MROF_SHA256_HEX + 1];
+  if (read_hash(&c, root, "model_sha256", t->model_sha256) || read_hash(&c, root, "config_sha256", t->config_sha256) ||
+      read_hash(&c, root, "gains_sha256", stored_gains))
     return -1;
   if (expected_model_sha256 && !same_hex(expected_model_sha256, t->model_sha256))
     return fail(&c, "model_sha256: expected %.80s, got %s (the table was made for a different model)",
@@ -318,7 +407,14 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 
   char why[256];
   if (mrof_gains_check(t, why, sizeof why) != 0) return fail(&c, "%s", why);
-  return read_verification(&c, root, &t->verification);
+  if (read_verification(&c, root, &t->verification)) return -1;
+  /* Last: every value the hash covers has been read and checked. A table edited after beamgen
+     wrote it (an F_y entry of 1e308 passes every check above) no longer matches its own hash. */
+  if (mrof_gains_hash(t, t->gains_sha256) != 0) return fail(&c, "gains_sha256: could not compute SHA-256");
+  if (!same_hex(stored_gains, t->gains_sha256))
+    return fail(&c, "gains_sha256: the file says %s, but its tables hash to %s: the table was edited or corrupted "
+                    "after beamgen wrote it; regenerate it", stored_gains, t->gains_sha256);
+  return 0;
 }
 
 static int finish_load(const ctx_t *c, json_t *root, const json_error_t *jerr,
@@ -349,8 +445,13 @@ int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mr
                          char *err, size_t errlen) {
   const ctx_t c = {path ? path : "<null path>", err, errlen};
   if (!path || !out) return fail(&c, "mrof_gains_load_file: %s is NULL", !path ? "path" : "out");
+  char *text, why[256];
+  size_t len;
+  if (sb_read_regular_file(path, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES", &text, &len, why, sizeof why) != 0)
+    return fail(&c, "%s", why);
   json_error_t jerr;
-  json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  free(text);
   return finish_load(&c, root, &jerr, expected_model_sha256, out);
 }
 

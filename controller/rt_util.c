@@ -120,3 +120,33 @@ void rt_sleep_until(int64_t t_ns, const volatile int *stop) {
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
     if (stop && *stop) return;
 }
+
+int rt_catch_stop_signals(void (*handler)(int), sigset_t *set, char *msg, size_t len) {
+  static const int fixed[] = {SIGHUP, SIGINT, SIGQUIT, SIGTERM, SIGUSR1, SIGUSR2, SIGALRM, SIGVTALRM, SIGPROF,
+                              SIGXCPU, SIGIO, SIGPWR, SIGSTKFLT};
+  sigemptyset(set);
+  for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; ++i) sigaddset(set, fixed[i]);
+  for (int s = SIGRTMIN; s <= SIGRTMAX; ++s) sigaddset(set, s);
+  struct sigaction sa = {0};
+  sa.sa_handler = handler;
+  sa.sa_mask = *set; /* one handler at a time: the first signal is the one reported */
+  for (int s = 1; s < NSIG; ++s) {
+    if (sigismember(set, s) != 1 || sigaction(s, &sa, NULL) == 0) continue;
+    if (s >= SIGRTMIN) { /* reserved by the runtime (valgrind keeps SIGRTMAX): not ours to catch */
+      sigdelset(set, s);
+      continue;
+    }
+    snprintf(msg, len, "sigaction(%d, %s): %s", s, strsignal(s), strerror(errno));
+    return -1;
+  }
+  struct sigaction ign = {0};
+  ign.sa_handler = SIG_IGN;
+  sigemptyset(&ign.sa_mask);
+  if (sigaction(SIGPIPE, &ign, NULL) != 0 || sigaction(SIGXFSZ, &ign, NULL) != 0) {
+    snprintf(msg, len, "sigaction(SIGPIPE/SIGXFSZ, SIG_IGN): %s", strerror(errno));
+    return -1;
+  }
+  return 0;
+}
+
+bool rt_stop_request(int sig) { return sig == SIGINT || sig == SIGTERM || sig == SIGHUP; }

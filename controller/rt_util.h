@@ -5,6 +5,8 @@
 #ifndef SMARTBEAM_RT_UTIL_H
 #define SMARTBEAM_RT_UTIL_H
 
+#include <signal.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <time.h>
@@ -48,5 +50,21 @@ int rt_set_loop_policy(int rt_priority, int io_prio, char *msg, size_t len);
 #define RT_POLL_LEAD_NS 250000
 #define RT_POLL_STEP_NS 50000
 int64_t rt_wait_step(int64_t now, int64_t expected, int64_t period, int64_t limit);
+
+/* Signals. A stray SIGHUP (the terminal or ssh session closed), SIGUSR1, SIGALRM, SIGXCPU (the
+ * RLIMIT_RTTIME of a SCHED_FIFO thread) or a real-time signal would otherwise end the process at
+ * once, without the last word a clean stop gives (beamctl's safe output with SHUTDOWN), and a
+ * write to a closed pipe (stderr into a pipe whose reader went away) would kill it by SIGPIPE.
+ * rt_catch_stop_signals installs `handler` (no SA_RESTART: blocking waits return EINTR) for every
+ * signal whose default action ends the process and that can be caught and returned from: HUP,
+ * INT, QUIT, TERM, USR1, USR2, ALRM, VTALRM, PROF, XCPU, IO, PWR, STKFLT and SIGRTMIN..SIGRTMAX
+ * (those the runtime refuses, such as valgrind's SIGRTMAX, are left out; not the faults SEGV, BUS, FPE, ILL, ABRT, TRAP, SYS: returning from those re-runs the fault);
+ * ignores SIGPIPE and SIGXFSZ (the write fails with EPIPE / EFBIG instead); fills *set with the
+ * caught signals, for blocking them in threads started afterwards (pthread_sigmask around their
+ * creation) so that they reach the thread whose waits must end. 0, or -1 with the reason in msg. */
+int rt_catch_stop_signals(void (*handler)(int), sigset_t *set, char *msg, size_t len);
+/* A request to stop (SIGINT, SIGTERM, SIGHUP: exit status as for a normal end) rather than an
+ * unexpected signal (the process ends, after its last word, with status 128 + sig as if killed). */
+bool rt_stop_request(int sig);
 
 #endif /* SMARTBEAM_RT_UTIL_H */

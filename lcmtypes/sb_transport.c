@@ -6,7 +6,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
 #include <sys/select.h>
 #include <unistd.h>
 
@@ -184,6 +186,41 @@ int sb_tp_valid_url(const char *url, char *err, size_t errlen) {
   return 0;
 }
 
+/* Why lcm_create failed. LCM says nothing useful (with no descriptor left it printed a garbage
+ * address, and the only guess left was a bad URL or a missing multicast route): a process out of
+ * file descriptors is told apart by LCM's errno or by trying to open a few more. `url` is the
+ * user's, as given. */
+#define FD_PROBE 8 /* about what one LCM instance opens (sockets, its notification pipe) */
+static void lcm_create_failed(const char *url, int lcm_errno, char *err, size_t errlen) {
+  int e = lcm_errno == EMFILE || lcm_errno == ENFILE ? lcm_errno : 0;
+  int probe[FD_PROBE], n = 0;
+  for (; !e && n < FD_PROBE; ++n)
+    if ((probe[n] = eventfd(0, EFD_CLOEXEC)) < 0) {
+      if (errno == EMFILE || errno == ENFILE) e = errno;
+      break;
+    }
+  for (int i = 0; i < n; ++i)
+    if (probe[i] >= 0) close(probe[i]);
+  if (!e) {
+    snprintf(err, errlen, "%s: lcm_create failed (a bad URL, or no multicast route: see README)", url);
+    return;
+  }
+  if (e == ENFILE) {
+    snprintf(err, errlen, "%s: lcm_create failed: the system is out of file descriptors (%s): the system-wide limit "
+                          "fs.file-max is reached, not a problem of the URL", url, strerror(e));
+    return;
+  }
+  struct rlimit rl = {0};
+  (void)getrlimit(RLIMIT_NOFILE, &rl);
+  long open_fds = 0; /* counted without opening anything (/proc would need a descriptor) */
+  const long upto = rl.rlim_cur == RLIM_INFINITY || rl.rlim_cur > 65536 ? 65536 : (long)rl.rlim_cur;
+  for (long fd = 0; fd < upto; ++fd)
+    if (fcntl((int)fd, F_GETFD) != -1) open_fds++;
+  snprintf(err, errlen, "%s: lcm_create failed: out of file descriptors (%s: %ld open, RLIMIT_NOFILE soft limit "
+                        "%lld): raise the limit (ulimit -n, systemd LimitNOFILE=), not a problem of the URL", url,
+           strerror(e), open_fds, rl.rlim_cur == RLIM_INFINITY ? -1LL : (long long)rl.rlim_cur);
+}
+
 sb_tp_t *sb_tp_create(const char *url, char *err, size_t errlen) {
   if (!sb_tp_valid_url(url, err, errlen)) return NULL;
   sb_tp_t *t = calloc(1, sizeof *t);
@@ -200,15 +237,24 @@ sb_tp_t *sb_tp_create(const char *url, char *err, size_t errlen) {
     }
     return t;
   }
+  errno = 0;
   t->lcm = lcm_create(url);
   if (!t->lcm) {
-    snprintf(err, errlen, "lcm_create(\"%s\") failed (bad URL, or no multicast route: see README)", url);
+    lcm_create_failed(url, errno, err, errlen);
     free(t);
     return NULL;
   }
   t->wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (t->wake_fd < 0) {
-    snprintf(err, errlen, "eventfd: %s", strerror(errno));
+    const int e = errno;
+    struct rlimit rl = {0};
+    (void)getrlimit(RLIMIT_NOFILE, &rl);
+    if (e == EMFILE)
+      snprintf(err, errlen, "%s: eventfd: out of file descriptors (%s, RLIMIT_NOFILE soft limit %lld): raise the "
+                            "limit (ulimit -n, systemd LimitNOFILE=)", url, strerror(e),
+               rl.rlim_cur == RLIM_INFINITY ? -1LL : (long long)rl.rlim_cur);
+    else
+      snprintf(err, errlen, "%s: eventfd: %s", url, strerror(e));
     lcm_destroy(t->lcm);
     free(t);
     return NULL;

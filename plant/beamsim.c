@@ -6,9 +6,10 @@
  * with a truth message per period. Offline (--csv) it runs open loop without the bus and writes
  * a CSV file. Protocol, options and choices: README.md in this folder; `beamsim --help`.
  *
- * Exit status: 0 done (duration reached, or SIGINT / SIGTERM: clean stop), 1 bad model file or
- * option values, 2 bad command line, 3 run-time failure (LCM, integrator, no controller answered
- * the start request, output file).
+ * Exit status: 0 done (duration reached, or SIGINT / SIGTERM / SIGHUP: clean stop), 1 bad model
+ * file or option values, 2 bad command line, 3 run-time failure (LCM, integrator, no controller
+ * answered the start request, output file), 128 + n stopped (cleanly) by another catchable signal
+ * n (SIGUSR1, SIGALRM, ...: rt_util.h). SIGPIPE is ignored.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -42,8 +43,9 @@ enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
 #define LOCKSTEP_PUBLISH_WAIT_NS 1000000000LL
 
 static volatile int g_stop = 0;
+static volatile sig_atomic_t g_signal = 0; /* the first signal that stopped the run */
 static void on_signal(int sig) {
-  (void)sig;
+  if (!g_signal) g_signal = sig;
   g_stop = 1;
 }
 
@@ -132,8 +134,9 @@ static void usage(FILE *f) {
           "      --csv-every K         one row every K sub-intervals (default 1)\n\n"
           "  -q, --quiet               no start-up line, progress or final report on stderr\n"
           "  -h, --help                this text\n\n"
-          "Exit status: 0 done (or stopped by SIGINT/SIGTERM), 1 bad model file or option values,\n"
-          "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file).\n",
+          "Exit status: 0 done (or stopped by SIGINT/SIGTERM/SIGHUP), 1 bad model file or option values,\n"
+          "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file),\n"
+          "128+N stopped cleanly by another signal N (SIGUSR1, SIGALRM, ...). SIGPIPE is ignored.\n",
           PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL, PLANT_DEFAULT_HMAX_DIV, PLANT_DIST_DEFAULT_AMPLITUDE_N,
           PLANT_DIST_DEFAULT_PULSE_S, PLANT_DIST_DEFAULT_FREQUENCY_HZ, PLANT_DIST_DEFAULT_BANDWIDTH_HZ,
           PLANT_ADC_DEFAULT_RANGE_V);
@@ -818,9 +821,18 @@ int main(int argc, char **argv) {
   int rc = parse_options(argc, argv, &opt);
   if (rc) return rc;
   const options_t *o = &opt;
+  char err[1024];
+  /* Every catchable signal that would end the process stops the run cleanly (rt_util.h; no
+     SA_RESTART: waits return EINTR and the loops see g_stop); SIGPIPE is ignored, so a line to a
+     stderr whose reader went away (the progress line) fails quietly instead of killing the
+     plant. The I/O thread starts with them blocked (below), so they reach the loop. */
+  sigset_t stop_set, old_mask;
+  if (rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
+    fprintf(stderr, "beamsim: %s\n", err);
+    return EXIT_RUNTIME;
+  }
   if ((rc = check_values(o)) != 0) return rc;
 
-  char err[1024];
   plant_model_t *md = NULL;
   if (plant_model_load_file(o->model_file, o->expect, &md, err, sizeof err) != 0) {
     fprintf(stderr, "beamsim: refusing to start: %s\n", err);
@@ -888,14 +900,6 @@ int main(int argc, char **argv) {
     goto out;
   }
 
-  struct sigaction sa = {0};
-  sa.sa_handler = on_signal; /* no SA_RESTART: waits return EINTR and the loops see g_stop */
-  sigemptyset(&sa.sa_mask);
-  if (sigaction(SIGINT, &sa, NULL) != 0 || sigaction(SIGTERM, &sa, NULL) != 0) {
-    fprintf(stderr, "beamsim: sigaction failed: %s\n", strerror(errno));
-    rc = EXIT_RUNTIME;
-    goto out;
-  }
   R.wall_start = plant_now_ns();
 
   if (o->csv) {
@@ -939,7 +943,9 @@ int main(int argc, char **argv) {
       if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: I/O thread: %s\n", msg);
     }
+    pthread_sigmask(SIG_BLOCK, &stop_set, &old_mask);
     R.io = plant_io_create(&ioc, err, sizeof err);
+    pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
     if (!R.io) {
       fprintf(stderr, "beamsim: %s\n", err);
       rc = EXIT_RUNTIME;
@@ -997,5 +1003,10 @@ out:
   plant_model_free(md);
   free(R.y);
   free(R.enc);
+  const int sig = g_signal;
+  if (sig && !rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
+    fprintf(stderr, "beamsim: stopped by signal %d (%s); exit status %d\n", sig, strsignal(sig), 128 + sig);
+    return 128 + sig;
+  }
   return rc;
 }

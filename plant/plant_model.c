@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sb_file.h"
+
 typedef struct ctx {
   const char *name; /* first word of every message */
   char *err;
@@ -744,12 +746,20 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
       read_int(c, smp, "N", "sampling.N", 1, PLANT_MAX_N, &md->N) ||
       read_number(c, smp, "delta_s", "sampling.delta_s", &md->delta_s))
     goto fail;
-  if (!(md->tau_s > 0) || md->tau_s > 10) {
-    fail(c, "sampling.tau_s = %g: expected 0 < tau <= 10 s", md->tau_s);
+  /* bounded as the gain table's: tau and Delta in whole ns stay above 0 (a tau of 1e-10 s once
+     rounded Delta to 0 ns) and the period count and k tau stay far inside int64 */
+  if (!(md->tau_s >= PLANT_MIN_TAU_S && md->tau_s <= PLANT_MAX_TAU_S)) {
+    fail(c, "sampling.tau_s = %g: expected %g to %g s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)", md->tau_s, PLANT_MIN_TAU_S,
+         PLANT_MAX_TAU_S);
     goto fail;
   }
   if (fabs(md->delta_s - md->tau_s / md->N) > 1e-12 * md->tau_s) {
     fail(c, "sampling.delta_s = %.17g: expected tau_s / N = %.17g", md->delta_s, md->tau_s / md->N);
+    goto fail;
+  }
+  if (!(md->delta_s >= PLANT_MIN_DELTA_S)) {
+    fail(c, "sampling.delta_s = %g (tau_s %g / N %d): expected >= %g s (PLANT_MIN_DELTA_S)", md->delta_s, md->tau_s,
+         md->N, PLANT_MIN_DELTA_S);
     goto fail;
   }
   const json_t *zoh = object_field(c, ss, "zoh", "state_space.zoh");
@@ -864,8 +874,13 @@ int plant_model_load_file(const char *path, const char *expected_sha256, plant_m
   if (!out) return fail(&c, "plant_model_load_file: out is NULL");
   *out = NULL;
   if (!path) return fail(&c, "plant_model_load_file: path is NULL");
+  char *text, why[256];
+  size_t len;
+  if (sb_read_regular_file(path, PLANT_MODEL_MAX_BYTES, "PLANT_MODEL_MAX_BYTES", &text, &len, why, sizeof why) != 0)
+    return fail(&c, "%s", why);
   json_error_t jerr;
-  json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  free(text);
   return finish(&c, root, &jerr, expected_sha256, out);
 }
 

@@ -16,14 +16,17 @@
  *   sampling       tau, N, Delta = tau / N;
  *   voltage limit  the gain table's "controller.voltage_limit_v" (null = no limit = INFINITY).
  *
- * What is checked, in this order (the first problem is reported): JSON syntax (duplicate keys,
+ * What is checked, in this order (the first problem is reported): (a file) a regular file or a
+ * symbolic link to one, at most PLANT_MODEL_MAX_BYTES (a FIFO, device or directory is refused by
+ * kind, unread: sb_file.h); JSON syntax (duplicate keys,
  * NaN / Infinity literals and overflowing numbers refused), "format" == PLANT_MODEL_FORMAT,
  * "version" == PLANT_MODEL_VERSION, "model_sha256" is 64 hex digits (and equals the expected hash
  * when one is given); every dimension is an integer within the PLANT_MAX_* limits, every matrix
  * has exactly the declared shape and only finite numbers; then consistency:
  *   - model_sha256 equals the SHA-256 of A, B, C, E printed as beamgen prints them (so an edited
  *     reduced model is refused), and controller.model_sha256 equals it;
- *   - sampling: tau > 0, 1 <= N, delta = tau / N, zoh.delta_s = delta, controller tau and N equal;
+ *   - sampling: PLANT_MIN_TAU_S <= tau <= PLANT_MAX_TAU_S, 1 <= N, delta = tau / N >=
+ *     PLANT_MIN_DELTA_S, zoh.delta_s = delta, controller tau and N equal;
  *   - A = [0 I; -diag(w^2) -diag(c)] with w^2 > 0 and c = alpha + beta w^2 (Rayleigh),
  *     B = [0; Bq], E = [0; Eq], C = [0 Cv], D = 0;
  *   - reduced ZOH: Phi equals the closed-form exponential of each modal 2x2 block, and
@@ -56,6 +59,12 @@ extern "C" {
 #define PLANT_MAX_MODES 500   /* retained modes r */
 #define PLANT_MAX_NDOF 2000   /* full-model degrees of freedom */
 #define PLANT_NAME_MAX 32
+#define PLANT_MIN_TAU_S 1e-6  /* control period tau: 1 us .. 1 s (as the gain table, mrof_gains.h) */
+#define PLANT_MAX_TAU_S 1.0
+#define PLANT_MIN_DELTA_S 1e-7 /* Delta = tau / N >= 100 ns (timestamps in whole ns) */
+/* The largest model.json read: beamgen's default (full matrices up to 400 DOF, with their ZOH)
+ * writes about 20 MB; the full ZOH at PLANT_MAX_NDOF would be far more than memory allows. */
+#define PLANT_MODEL_MAX_BYTES (512u << 20)
 #define PLANT_MODEL_RTOL 1e-8     /* structure and cross-model consistency */
 #define PLANT_MODEL_ZOH_RTOL 1e-8 /* exponential identities of the ZOH matrices */
 

@@ -17,3 +17,12 @@ add_test(NAME beamgen.bad_configurations
 add_test(NAME beamgen.verify
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_verify.sh $<TARGET_FILE:beamgen>
                  ${PROJECT_SOURCE_DIR}/tools/config)
+
+# The outputs: the pair replaced together or not at all (a file-size limit on the second file),
+# planted links and FIFOs at the old temporary names, and gains_sha256 (recomputed independently,
+# checked by beamctl, pinned with --expect-gains).
+if(TARGET beamctl)
+  add_test(NAME beamgen.outputs
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_outputs.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>)
+  set_tests_properties(beamgen.outputs PROPERTIES TIMEOUT 300)
+endif()

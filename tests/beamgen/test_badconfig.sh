@@ -49,6 +49,8 @@ case_ patch-empty        1 's/^to_m = 0.08$/to_m = 0.0400000001/' 'actuators[0].
 case_ patch-overlap      1 's/^from_m = 0.16 /from_m = 0.04 /; s/^to_m = 0.20$/to_m = 0.08/' "actuators[1].from_m|overlaps patch 'A1'"
 case_ siso-unknown-patch 1 's/^siso_sensor = "S1"/siso_sensor = "S9"/' 'control.siso_sensor|"S9"|names no patch'
 case_ N-below-nu         1 's/^samples_per_period = 16 /samples_per_period = 5 /; s/^tau_s = 0.00296 /tau_s = 0.000925 /' 'sampling.samples_per_period = 5|observability index nu = 6'
+case_ tau-too-short      1 's/^tau_s = 0.00296 /tau_s = 1e-10 /' 'sampling.tau_s|1e-10|[1e-6, 1] s'
+case_ tau-too-long       1 's/^tau_s = 0.00296 /tau_s = 1e6 /'   'sampling.tau_s|1000000.0|[1e-6, 1] s'
 case_ singular-PGamma    1 's/^modes = 6 /modes = 1 /'          'model.modes = 1|P^T Gamma_tau is singular'
 case_ no-piezo-effect    1 's/^d15_m_per_v = 1.34e-9/d15_m_per_v = 0.0/' 'materials.piezo.d15_m_per_v = 0|not observable'
 case_ zero-voltage-limit 1 's/^voltage_limit_v = 200.0/voltage_limit_v = 0.0/' 'control.voltage_limit_v|0.0|> 0'

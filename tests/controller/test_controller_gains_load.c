@@ -4,9 +4,13 @@
  * argv[1]: directory of generated tables (fixture controller_tables); argv[2]: scratch directory.
  * Damaged tables are made from the generated paper one (tables/paper), edited with jansson.
  */
+#define _GNU_SOURCE
 #include <errno.h>
 #include <jansson.h>
 #include <sys/stat.h>
+#include <limits.h>
+#include <stdlib.h>
+#include <unistd.h>
 
 #include "ctl_test_util.h"
 #include "mrof_gains_load.h"
@@ -212,7 +216,7 @@ static void test_rejects_missing_fields(void **state) {
       "dims.p", "dims.N", "dims.Np", "N", "actuators", "sensors", "tau_s", "delta_s",
       "observability_index", "Phi_tau", "Gamma_tau", "C0", "D0", "Ly", "Lu", "P", "PGamma_inv",
       "F_y", "F_u", "F_x", "S_y", "S_u", "f0", "f0_first", "zeta0", "o0", "delta_zeta", "delta_o",
-      "n_star", "rearm", "voltage_limit_v"};
+      "n_star", "rearm", "voltage_limit_v", "gains_sha256"};
   for (size_t i = 0; i < sizeof required / sizeof required[0]; ++i) {
     char needle[128];
     snprintf(needle, sizeof needle, "missing field \"%s\"", required[i]);
@@ -347,7 +351,99 @@ static void test_rejects_bad_values(void **state) {
   expect_reject(edited("structure", json_string("siso")), "structure: \"siso\" needs m = p = 1, got m = 2, p = 2");
   expect_reject(edited("observability_index", json_integer(11)), "observability_index = 11: must be in 1..N = 10");
   expect_reject(edited("delta_s", json_real(2e-4)), "delta_s = 0.00020000000000000001: expected tau_s/N");
-  expect_reject(edited("tau_s", json_real(0.0)), "tau_s = 0: must be finite and > 0");
+  expect_reject(edited("tau_s", json_real(0.0)), "tau_s = 0: expected 1e-06 to 1 s (MROF_MIN_TAU_S..MROF_MAX_TAU_S)");
+  /* tau out of 1 us .. 1 s with Delta consistent: 1e-10 s once rounded Delta to 0 ns (SIGFPE in
+     beamctl), 1e6 s put its first wake-up 23 days away */
+  const double taus[] = {1e-10, 1e6};
+  const char *msgs[] = {"tau_s = 1e-10: expected 1e-06 to 1 s", "tau_s = 1e+06: expected 1e-06 to 1 s"};
+  for (int i = 0; i < 2; ++i) {
+    j = edited("tau_s", json_real(taus[i]));
+    assert_int_equal(json_object_set_new(j, "delta_s", json_real(taus[i] / 10)), 0);
+    expect_reject(j, msgs[i]);
+  }
+}
+
+/* gains_sha256: the loader recomputes it; a table edited after beamgen is refused even when every
+   value passes the other checks (--expect-model pins only the model's A, B, C, E). */
+static void test_gains_hash(void **state) {
+  (void)state;
+  char err[512], hex[MROF_SHA256_HEX + 1];
+  const char *stored = json_string_value(json_object_get(base, "gains_sha256"));
+  assert_non_null(stored);
+  assert_int_equal(mrof_gains_load_file(g_default_path, NULL, &out, err, sizeof err), 0);
+  assert_string_equal(out.gains_sha256, stored);
+  assert_int_equal(mrof_gains_hash(&out, hex), 0);
+  assert_string_equal(hex, stored);
+  /* F_y[0][0] = 1e308: finite, the model hash right */
+  json_t *j = edited_entry("F_y", 0, 0, json_real(1e308));
+  char *text = json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(17));
+  json_decref(j);
+  memset(&other, 0x11, sizeof other);
+  memcpy(&sentinel, &other, sizeof other);
+  assert_int_equal(mrof_gains_load_buffer(text, strlen(text), "gains.json", out.model_sha256, &other, err, sizeof err), -1);
+  free(text);
+  char needle[256];
+  snprintf(needle, sizeof needle, "gains.json: gains_sha256: the file says %s, but its tables hash to ", stored);
+  ASSERT_CONTAINS(err, needle);
+  assert_memory_equal(&other, &sentinel, sizeof other);
+  /* every field the hash covers counts: a changed n_star, voltage limit or delta bound */
+  expect_reject(edited("n_star", json_integer(json_integer_value(json_object_get(base, "n_star")) + 1)), "gains_sha256: the file says");
+  expect_reject(edited("voltage_limit_v", json_real(150.0)), "gains_sha256: the file says");
+  j = json_deep_copy(base);
+  assert_int_equal(json_array_set_new(json_object_get(j, "delta_o"), 0, json_real(1.0)), 0);
+  expect_reject(j, "gains_sha256: the file says");
+  /* malformed */
+  expect_reject(edited("gains_sha256", json_string("abc")), "gains_sha256: expected 64 hex digits, got \"abc\"");
+  /* upper case is the same hash */
+  char upper[MROF_SHA256_HEX + 1];
+  for (int i = 0; i <= MROF_SHA256_HEX; ++i) upper[i] = (char)(stored[i] >= 'a' && stored[i] <= 'f' ? stored[i] - 32 : stored[i]);
+  j = edited("gains_sha256", json_string(upper));
+  text = json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(17));
+  json_decref(j);
+  assert_int_equal(mrof_gains_load_buffer(text, strlen(text), "gains.json", NULL, &other, err, sizeof err), 0);
+  free(text);
+}
+
+/* Not a regular file: refused by kind without reading (a FIFO hung beamctl at start; a directory
+   or /dev/zero gave "expected near end of file"); above MROF_GAINS_MAX_BYTES by size; a symbolic
+   link to a table is followed. */
+static void expect_file_reject(const char *path, const char *needle) {
+  char err[512];
+  memset(&out, 0x77, sizeof out);
+  memcpy(&sentinel, &out, sizeof out);
+  assert_int_equal(mrof_gains_load_file(path, NULL, &out, err, sizeof err), -1);
+  if (strncmp(err, path, strlen(path)) != 0) fail_msg("message \"%s\" does not start with the file name", err);
+  ASSERT_CONTAINS(err, needle);
+  assert_memory_equal(&out, &sentinel, sizeof out);
+}
+
+static void test_rejects_non_regular_files(void **state) {
+  (void)state;
+  char path[4096], err[512];
+  snprintf(path, sizeof path, "%s/fifo.json", g_scratch);
+  unlink(path);
+  assert_int_equal(mkfifo(path, 0600), 0);
+  expect_file_reject(path, "not a regular file (a FIFO): refusing to read it");
+  unlink(path);
+  expect_file_reject(g_scratch, "not a regular file (a directory)");
+  expect_file_reject("/dev/zero", "not a regular file (a character device)");
+  snprintf(path, sizeof path, "%s/huge.json", g_scratch);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fclose(f);
+  assert_int_equal(truncate(path, (off_t)MROF_GAINS_MAX_BYTES + 1), 0); /* sparse */
+  char needle[160];
+  snprintf(needle, sizeof needle, "file of %lld bytes exceeds the maximum %u (MROF_GAINS_MAX_BYTES)",
+           (long long)MROF_GAINS_MAX_BYTES + 1, MROF_GAINS_MAX_BYTES);
+  expect_file_reject(path, needle);
+  unlink(path);
+  char target[PATH_MAX];
+  assert_non_null(realpath(g_default_path, target));
+  snprintf(path, sizeof path, "%s/link.json", g_scratch);
+  unlink(path);
+  assert_int_equal(symlink(target, path), 0);
+  assert_int_equal(mrof_gains_load_file(path, NULL, &out, err, sizeof err), 0);
+  unlink(path);
 }
 
 static void test_rejects_hash(void **state) {
@@ -550,6 +646,8 @@ int main(int argc, char **argv) {
       cmocka_unit_test(test_rejects_non_numbers),
       cmocka_unit_test(test_rejects_bad_values),
       cmocka_unit_test(test_rejects_hash),
+      cmocka_unit_test(test_gains_hash),
+      cmocka_unit_test(test_rejects_non_regular_files),
       cmocka_unit_test(test_error_buffer_handling),
       cmocka_unit_test(test_reads_verification),
       cmocka_unit_test(test_rejects_bad_verification),

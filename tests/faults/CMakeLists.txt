@@ -23,6 +23,12 @@ endif()
 add_test(NAME faults.refusals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_refusals.sh ${_progs})
 set_tests_properties(faults.refusals PROPERTIES TIMEOUT 180)
 
+# signals: every catchable terminating signal sent to a running beamctl ends it with the safe
+# output (SHUTDOWN) as its last command; SIGPIPE is ignored by both; beamsim survives a stderr on a
+# closed pipe (issue 13, item 14)
+add_test(NAME faults.signals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_signals.sh ${_progs})
+set_tests_properties(faults.signals PROPERTIES TIMEOUT 180)
+
 # the lockstep loop loses no period while stress-ng loads both cores (the 10-minute realtime
 # version: tools/run_load.sh)
 add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})

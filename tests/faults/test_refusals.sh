@@ -4,6 +4,11 @@
 #    a udpm ttl above 0 is accepted with a warning (the data would leave the host);
 #  - hostile or broken gain tables and model files are refused (exit 1) before anything is
 #    published: a logger on the private port records no message from any of those attempts;
+#    among them (issue 13, items 11 and 12) a tau outside 1 us .. 1 s in either file, and what is
+#    not a regular file (a FIFO, which hung beamctl, a directory, /dev/zero) or is above the stated
+#    size limit, named by kind or size; a symbolic link to a table is followed;
+#  - out of file descriptors, beamctl and beamsim say so (with the limit and the URL as given)
+#    instead of "bad URL, or no multicast route" (item 16);
 #  - damaged LCM logs (crafted lengths that crash LCM's own reader, a cut-off event) are
 #    converted up to the damage by beamlog, which exits 1 naming the byte offset;
 #  - voltages are clamped on both sides: the controller to its --limit, the plant to its own.
@@ -95,6 +100,64 @@ expect "$SIM" 1 "refusing to start: $work/model_bad.json" -f "$work/model_bad.js
 expect "$SIM" 1 "refusing to start: $work/model_huge.json" -f "$work/model_huge.json" --start-timeout 1
 expect "$SIM" 1 "refusing to start: $work/model_huge_full.json" -f "$work/model_huge_full.json" --model full --start-timeout 1
 expect "$SIM" 1 "this is a gain table" -f "$G" --start-timeout 1
+
+echo "times out of range, files that are not regular files or too big (exit 1, nothing published):"
+/usr/bin/python3 - "$G" "$M" "$work" <<'EOF'
+import json, sys
+w = sys.argv[3]
+for tau, name in ((1e-10, "tiny"), (1e6, "huge")):
+    g = json.load(open(sys.argv[1]))  # Delta consistent: only the bound refuses it
+    g["tau_s"], g["delta_s"] = tau, tau / g["N"]
+    json.dump(g, open("%s/tau_%s.json" % (w, name), "w"))
+    m = json.load(open(sys.argv[2]))
+    N = m["sampling"]["N"]
+    m["sampling"].update(tau_s=tau, delta_s=tau / N)
+    m["state_space"]["zoh"]["delta_s"] = tau / N
+    m["controller"].update(tau_s=tau, delta_s=tau / N)
+    json.dump(m, open("%s/model_tau_%s.json" % (w, name), "w"))
+EOF
+# realtime: 1e-10 s rounded Delta to 0 ns (SIGFPE), 1e6 s put the first wake-up 23 days away
+rt=(--clock realtime --periods 3)
+expect "$CTL" 1 "$work/tau_tiny.json: tau_s = 1e-10: expected 1e-06 to 1 s" --gains "$work/tau_tiny.json" "${rt[@]}"
+expect "$CTL" 1 "$work/tau_huge.json: tau_s = 1e+06: expected 1e-06 to 1 s" --gains "$work/tau_huge.json" "${rt[@]}"
+expect "$SIM" 1 "$work/model_tau_tiny.json: sampling.tau_s = 1e-10: expected 1e-06 to 1 s" -f "$work/model_tau_tiny.json" --start-timeout 1
+expect "$SIM" 1 "$work/model_tau_huge.json: sampling.tau_s = 1e+06: expected 1e-06 to 1 s" -f "$work/model_tau_huge.json" --start-timeout 1
+mkfifo "$work/fifo.json"                                 # no writer: reading it blocked for ever
+truncate -s $((16 * 1024 * 1024 + 1)) "$work/big.json"   # sparse
+truncate -s $((512 * 1024 * 1024 + 1)) "$work/bigmodel.json"
+expect "$CTL" 1 "$work/fifo.json: not a regular file (a FIFO): refusing to read it" --gains "$work/fifo.json"
+expect "$CTL" 1 "$work/g: not a regular file (a directory)" --gains "$work/g"
+expect "$CTL" 1 "/dev/zero: not a regular file (a character device)" --gains /dev/zero
+expect "$CTL" 1 "$work/big.json: file of 16777217 bytes exceeds the maximum 16777216 (MROF_GAINS_MAX_BYTES)" --gains "$work/big.json"
+expect "$SIM" 1 "$work/fifo.json: not a regular file (a FIFO): refusing to read it" -f "$work/fifo.json" --start-timeout 1
+expect "$SIM" 1 "$work/g: not a regular file (a directory)" -f "$work/g" --start-timeout 1
+expect "$SIM" 1 "/dev/zero: not a regular file (a character device)" -f /dev/zero --start-timeout 1
+expect "$SIM" 1 "$work/bigmodel.json: file of 536870913 bytes exceeds the maximum 536870912 (PLANT_MODEL_MAX_BYTES)" -f "$work/bigmodel.json" --start-timeout 1
+# a symbolic link to a regular file is how a service is pointed at its current table: followed
+# (on a port of its own: the run publishes its SHUTDOWN command)
+ln -s "$G" "$work/current.json"
+timeout 10 "$CTL" --gains "$work/current.json" --url "udpm://239.255.76.67:$((port + 6))?ttl=0" "${rt[@]}" -q 2> "$work/err"
+rc=$?
+[ "$rc" = 0 ] && ok "exit 0  a symbolic link to the gain table is followed" || bad "symbolic link to the table: exit $rc: $(head -c 200 "$work/err")"
+
+echo "out of file descriptors (exit 3, the real cause, the URL as given):"
+# RLIMIT_NOFILE 16 with descriptors 3..14 taken: the file loads (one descriptor), LCM cannot open
+# its sockets and pipe; before, "bad URL, or no multicast route"
+nofd() {
+  local prog=$1; shift
+  ( ulimit -n 16; for fd in $(seq 3 14); do eval "exec $fd</dev/null"; done; exec timeout 10 "$prog" --url "$url" "$@" ) \
+    > /dev/null 2> "$work/err"
+  local rc=$? line
+  line=$(grep -F "$(basename "$prog"):" "$work/err" | tail -1)
+  if [ "$rc" = 3 ] && grep -qF "$url: lcm_create failed: out of file descriptors" <<<"$line" \
+     && grep -q "RLIMIT_NOFILE soft limit 16" <<<"$line" && ! grep -q "bad URL" <<<"$line"; then
+    ok "exit 3  $(basename "$prog") with 1 free descriptor -> $(cut -c1-200 <<<"$line")"
+  else
+    bad "$(basename "$prog") out of descriptors: exit $rc: $(tr '\n' ' ' < "$work/err" | cut -c1-300)"
+  fi
+}
+nofd "$CTL" --gains "$G" "${rt[@]}"
+nofd "$SIM" -f "$M" --start-timeout 1
 sleep 0.5
 kill -INT "$logger"; wait "$logger" 2>/dev/null
 events=$("$LOG" "$work/refusals.lcmlog" --out "$work/rcsv" 2>&1 | grep -oE "[0-9]+ events" | awk '{print $1}')

@@ -1,8 +1,9 @@
 /*
  * Harness: the gain-table loader (mrof_gains_load_buffer: the code mrof_gains_load_file runs
  * after reading the file). Input: the gains.json text.
- * An accepted table must pass mrof_gains_check, load again when its own model hash is expected
- * (in upper case: the comparison ignores case) and be refused when another hash is expected.
+ * An accepted table must pass mrof_gains_check, carry its own gains_sha256 (mrof_gains_hash),
+ * load again when its own model hash is expected (in upper case: the comparison ignores case)
+ * and be refused when another hash is expected.
  */
 #include <ctype.h>
 #include <stdlib.h>
@@ -22,6 +23,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (rc == 0) {
     FUZZ_CHECK(mrof_gains_check(&t, err, sizeof err) == 0);
     char hash[MROF_SHA256_HEX + 1];
+    FUZZ_CHECK(mrof_gains_hash(&t, hash) == 0 && strcmp(hash, t.gains_sha256) == 0);
     for (int i = 0; i <= MROF_SHA256_HEX; ++i) hash[i] = (char)toupper((unsigned char)t.model_sha256[i]);
     FUZZ_CHECK(mrof_gains_load_buffer((const char *)data, size, NULL, hash, &again, err, sizeof err) == 0);
     hash[0] = hash[0] == '0' ? '1' : '0';

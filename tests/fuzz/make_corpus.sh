@@ -61,6 +61,7 @@ bad_gains('row-too-short', lambda g: g['F_y'][0].pop())
 bad_gains('PGamma-not-inverse', lambda g: g['PGamma_inv'][0].__setitem__(0, g['PGamma_inv'][0][0] * 1.01))
 bad_gains('hash-not-hex', lambda g: g.update(model_sha256='z' * 64))
 bad_gains('rearm-not-bool', lambda g: g.update(rearm=1))
+bad_gains('edited-after-hash', lambda g: g['F_y'][0].__setitem__(0, 1e308))  # passes every check but gains_sha256
 put('gains_json', 'bad-duplicate-key', dump(g1)[:-1] + ',"n_star":3}')
 put('gains_json', 'bad-nan-literal', dump(g1).replace('"tau_s":', '"tau_s":NaN,"x":', 1))
 put('gains_json', 'bad-truncated', dump(g1)[:-1])

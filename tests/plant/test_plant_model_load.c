@@ -5,15 +5,19 @@
  * self-consistent re-compute model_sha256, so that the check behind the hash is reached.
  * usage: test_plant_model_load MODEL_DIR (containing model/ and model_nofull/)
  */
+#define _GNU_SOURCE
 #include <jansson.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <limits.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
@@ -188,6 +192,18 @@ CASE(no_zoh, del(root, "state_space.zoh"))
 CASE(delta, put(root, "sampling.delta_s", json_real(2e-4)))
 CASE(zero_N, put(root, "sampling.N", json_integer(0)))
 CASE(neg_tau, put(root, "sampling.tau_s", json_real(-1e-3)))
+/* tau out of 1 us .. 1 s with every other time consistent: 1e-10 once rounded Delta to 0 ns */
+static void set_sampling(json_t *root, double tau, int N) {
+  put(root, "sampling.tau_s", json_real(tau));
+  put(root, "sampling.N", json_integer(N));
+  put(root, "sampling.delta_s", json_real(tau / N));
+  put(root, "state_space.zoh.delta_s", json_real(tau / N));
+  put(root, "controller.tau_s", json_real(tau));
+  put(root, "controller.N", json_integer(N));
+}
+CASE(tiny_tau, set_sampling(root, 1e-10, 10))
+CASE(huge_tau, set_sampling(root, 1e6, 10))
+CASE(tiny_delta, set_sampling(root, 1e-5, 1000))
 CASE(no_controller, del(root, "controller"))
 CASE(ctl_hash, put(root, "controller.model_sha256", json_string("0000000000000000000000000000000000000000000000000000000000000000")))
 CASE(ctl_N, put(root, "controller.N", json_integer(5)))
@@ -229,6 +245,51 @@ static void test_syntax(void **st) {
   assert_int_equal(plant_model_load_file("/nonexistent/model.json", NULL, &md, err, sizeof err), -1);
   printf("  missing file -> %s\n", err);
   assert_non_null(strstr(err, "/nonexistent/model.json: "));
+}
+
+/* What is not a regular file is refused by kind, unread (a FIFO once blocked the loader for
+ * ever, /dev/zero or a directory gave "expected near end of file"); a file above
+ * PLANT_MODEL_MAX_BYTES by its size; a symbolic link to the model is followed. */
+static void expect_file_refusal(const char *path, const char *expect) {
+  char err[1024];
+  plant_model_t *md = (plant_model_t *)1;
+  assert_int_equal(plant_model_load_file(path, NULL, &md, err, sizeof err), -1);
+  printf("  %-60.60s -> %s\n", expect, err);
+  assert_null(md);
+  assert_true(strncmp(err, path, strlen(path)) == 0);
+  if (!strstr(err, expect)) fail_msg("message \"%s\" lacks \"%s\"", err, expect);
+}
+
+static void test_file_kinds(void **st) {
+  (void)st;
+  char dir[] = "/tmp/plant_model_load.XXXXXX", path[1024], model[PATH_MAX];
+  assert_non_null(mkdtemp(dir));
+  snprintf(path, sizeof path, "%s/fifo.json", dir);
+  assert_int_equal(mkfifo(path, 0600), 0);
+  expect_file_refusal(path, "not a regular file (a FIFO): refusing to read it");
+  unlink(path);
+  expect_file_refusal(dir, "not a regular file (a directory)");
+  expect_file_refusal("/dev/zero", "not a regular file (a character device)");
+  snprintf(path, sizeof path, "%s/huge.json", dir);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fclose(f);
+  assert_int_equal(truncate(path, (off_t)PLANT_MODEL_MAX_BYTES + 1), 0); /* sparse: no space used */
+  char want[160];
+  snprintf(want, sizeof want, "file of %lld bytes exceeds the maximum %u (PLANT_MODEL_MAX_BYTES)",
+           (long long)PLANT_MODEL_MAX_BYTES + 1, PLANT_MODEL_MAX_BYTES);
+  expect_file_refusal(path, want);
+  unlink(path);
+  snprintf(path, sizeof path, "%s/model/model.json", g_dir);
+  assert_non_null(realpath(path, model)); /* the link's target, wherever the test runs from */
+  snprintf(path, sizeof path, "%s/link.json", dir);
+  assert_int_equal(symlink(model, path), 0);
+  char err[1024];
+  plant_model_t *md = NULL;
+  assert_int_equal(plant_model_load_file(path, NULL, &md, err, sizeof err), 0);
+  plant_model_free(md);
+  unlink(path);
+  rmdir(dir);
 }
 
 static void test_identity(void **st) {
@@ -282,7 +343,10 @@ static void test_sampling_and_controller(void **st) {
   (void)st;
   expect_refusal(mut_delta, "sampling.delta_s = 0.00020000000000000001: expected tau_s / N");
   expect_refusal(mut_zero_N, "sampling.N = 0: expected 1..1024");
-  expect_refusal(mut_neg_tau, "sampling.tau_s = -0.001: expected 0 < tau <= 10 s");
+  expect_refusal(mut_neg_tau, "sampling.tau_s = -0.001: expected 1e-06 to 1 s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)");
+  expect_refusal(mut_tiny_tau, "sampling.tau_s = 1e-10: expected 1e-06 to 1 s");
+  expect_refusal(mut_huge_tau, "sampling.tau_s = 1e+06: expected 1e-06 to 1 s");
+  expect_refusal(mut_tiny_delta, "sampling.delta_s = 1e-08 (tau_s 1e-05 / N 1000): expected >= 1e-07 s (PLANT_MIN_DELTA_S)");
   expect_refusal(mut_no_controller, "missing field \"controller\"");
   expect_refusal(mut_ctl_hash, "the gains belong to another model");
   expect_refusal(mut_ctl_N, "controller: tau_s = 0.001, N = 5 differ from sampling");
@@ -370,6 +434,7 @@ int main(int argc, char **argv) {
   }
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_syntax),
+      cmocka_unit_test(test_file_kinds),
       cmocka_unit_test(test_identity),
       cmocka_unit_test(test_dimensions_and_shapes),
       cmocka_unit_test(test_reduced_consistency),

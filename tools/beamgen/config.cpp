@@ -282,7 +282,14 @@ Config load_config_text(std::string_view text, const std::string &path, const st
   c.full_matrices_max_dof = static_cast<int>(r.integer("model.full_matrices_max_dof", 0, 20000));
 
   c.tau = r.positive("sampling.tau_s");
+  // the bounds of the loaders (controller/mrof_gains.h, plant/plant_model.h): a table beamctl and
+  // beamsim would refuse is not written
+  if (c.tau < 1e-6 || c.tau > 1.0)
+    r.fail_node("sampling.tau_s", r.need("sampling.tau_s"), "must be in [1e-6, 1] s");
   c.N = static_cast<int>(r.integer("sampling.samples_per_period", 1, 1000));
+  if (c.tau / c.N < 1e-7)
+    r.fail_node("sampling.samples_per_period", r.need("sampling.samples_per_period"),
+                "gives Delta = tau/N below 1e-7 s (100 ns)");
   c.pathological_margin = r.nonneg("sampling.pathological_margin");
   c.rank_tol = r.positive("sampling.rank_tolerance");
   if (c.rank_tol >= 1) r.fail_node("sampling.rank_tolerance", r.need("sampling.rank_tolerance"), "must be < 1");

@@ -1,6 +1,7 @@
 // beamgen: finite-element model of the smart sandwich beam, modal state space, multirate
 // discretisation and MROF-DSMC gain tables. See README.md ("beamgen").
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -14,7 +15,8 @@ int main(int argc, char **argv) {
       "discretises it for multirate output sampling and computes the MROF-DSMC gain table.\n"
       "Writes DIR/model.json (model, matrices, and the gains under \"controller\") and\n"
       "DIR/gains.json (what the controller loads). Exit status: 0 done, 1 bad configuration\n"
-      "(nothing written), 2 bad command line, 3 numerical or I/O failure (nothing written)."};
+      "(nothing written), 2 bad command line, 3 numerical or I/O failure (nothing written: the\n"
+      "two files are replaced together or not at all)."};
   std::string config, out;
   std::vector<std::string> sets;
   bool quiet = false, progress = false, print_default = false, allow_unverified = false;
@@ -37,6 +39,9 @@ int main(int argc, char **argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  // Over the file-size limit (RLIMIT_FSIZE) a write fails with EFBIG and the old outputs stay,
+  // rather than the process dying of SIGXFSZ mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (config.empty()) config = beam::default_config_path(argv[0]);
   if (print_default) {
     std::cout << config << "\n";
@@ -61,7 +66,7 @@ int main(int argc, char **argv) {
   try {
     beam::write_outputs(r, out);
   } catch (const std::exception &e) {
-    std::cerr << "beamgen: error: " << out << ": " << e.what() << "\n";
+    std::cerr << "beamgen: error: " << e.what() << "\n";
     return 3;
   }
   if (!quiet) {

@@ -1,13 +1,20 @@
 #include "output.hpp"
 
+#include <fcntl.h>
 #include <openssl/evp.h>
+#include <sys/random.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -53,6 +60,34 @@ static void hash_matrix(std::string &s, const char *name, const Eigen::MatrixXd 
       s += buf;
     }
   s += ";";
+}
+
+// gains_sha256: the same canonical text as model_sha256, over what the controller computes with
+// (controller/mrof_gains_load.h, mrof_gains_hash, re-computes it from the file and refuses a
+// mismatch): the model hash, structure, dims, sampling, the integers and the limit, then every
+// matrix and vector of the law in a fixed order.
+std::string gains_hash(const Result &r) {
+  const auto &d = r.d;
+  const auto &g = r.des;
+  const auto &c = r.cfg;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "model_sha256:%s;structure:%s;dims:%d,%d,%d,%d;", r.model_sha256.c_str(),
+                c.siso ? "siso" : "mimo", static_cast<int>(d.Phi.rows()), static_cast<int>(d.Gamma.cols()),
+                static_cast<int>(r.ss.C.rows()), d.N);
+  std::string h = buf;
+  std::snprintf(buf, sizeof buf, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
+                d.tau, d.delta, r.nu, c.n_star, c.rearm ? 1 : 0, c.voltage_limit);
+  h += buf;
+  const std::pair<const char *, const Eigen::MatrixXd *> mats[] = {
+      {"Phi_tau", &d.Phi_tau}, {"Gamma_tau", &d.Gamma_tau}, {"C0", &r.mr.C0}, {"D0", &r.mr.D0},
+      {"Ly", &r.mr.Ly}, {"Lu", &r.mr.Lu}, {"P", &g.P}, {"PGamma_inv", &g.PGamma_inv}, {"F_y", &g.F_y},
+      {"F_u", &g.F_u}, {"F_x", &g.F_x}, {"S_y", &g.S_y}, {"S_u", &g.S_u}};
+  for (const auto &[name, X] : mats) hash_matrix(h, name, *X);
+  const std::pair<const char *, const Eigen::VectorXd *> vecs[] = {
+      {"f0", &g.f0}, {"f0_first", &g.f0_first}, {"zeta0", &g.zeta0}, {"o0", &g.o0},
+      {"delta_zeta", &g.delta_zeta}, {"delta_o", &g.delta_o}};
+  for (const auto &[name, v] : vecs) hash_matrix(h, name, Eigen::MatrixXd(*v));
+  return sha256_hex(h);
 }
 
 Result generate(const Config &cfg, std::ostream *progress) {
@@ -130,6 +165,7 @@ Result generate(const Config &cfg, std::ostream *progress) {
   hash_matrix(h, "C", r.ss.C);
   hash_matrix(h, "E", r.ss.E);
   r.model_sha256 = sha256_hex(h);
+  r.gains_sha256 = gains_hash(r);
   stage("done");
   return r;
 }
@@ -194,6 +230,7 @@ json gains_json(const Result &r) {
   j["generator"] = kGeneratorName;
   j["model_sha256"] = r.model_sha256;
   j["config_sha256"] = r.config_sha256;
+  j["gains_sha256"] = r.gains_sha256;
   j["structure"] = c.siso ? "siso" : "mimo";
   const int n = static_cast<int>(d.Phi.rows()), m = static_cast<int>(d.Gamma.cols()),
             p = static_cast<int>(r.ss.C.rows());
@@ -400,28 +437,138 @@ void print_summary(const Result &r, std::ostream &os) {
     os << "  verification " << (r.ver.passed ? "passed" : "FAILED: the table is NOT deployable (written because of --allow-unverified)")
        << ": worst " << r.ver.worst_radius() << " (" << r.ver.cases[r.ver.worst].name << ")\n";
   }
-  os << "  model sha256 " << r.model_sha256 << "\n";
+  os << "  model sha256 " << r.model_sha256 << "  (A, B, C, E: beamctl/beamsim --expect-model)\n";
+  os << "  gains sha256 " << r.gains_sha256 << "  (the gain table and the model hash: beamctl --expect-gains)\n";
 }
 
-static void write_atomic(const std::filesystem::path &path, const std::string &text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("write failed: " + tmp.string());
+namespace {
+
+[[noreturn]] void sys_fail(const std::string &what) { throw std::runtime_error(what + ": " + std::strerror(errno)); }
+
+// A file written under a private temporary name in the output directory: created with
+// O_CREAT | O_EXCL | O_NOFOLLOW (a planted link or FIFO is never opened), mode 0600 until it is
+// complete, and removed when it goes out of scope unless it was renamed into place.
+class TempFile {
+ public:
+  TempFile(int dirfd, const std::string &dir, const std::string &final_name) : dirfd_(dirfd), shown_(dir + "/" + final_name) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      unsigned char rnd[6];
+      if (getrandom(rnd, sizeof rnd, 0) != static_cast<ssize_t>(sizeof rnd)) sys_fail(shown_ + ": getrandom");
+      char suffix[16];
+      std::snprintf(suffix, sizeof suffix, "%02x%02x%02x%02x%02x%02x", rnd[0], rnd[1], rnd[2], rnd[3], rnd[4], rnd[5]);
+      name_ = "." + final_name + "." + suffix + ".tmp";
+      fd_ = ::openat(dirfd_, name_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+      if (fd_ >= 0) return;
+      if (errno != EEXIST) sys_fail(shown_ + ": creating the temporary " + name_);
+    }
+    throw std::runtime_error(shown_ + ": no free temporary name after 100 attempts");
   }
-  std::filesystem::rename(tmp, path);
-}
+  TempFile(const TempFile &) = delete;
+  TempFile &operator=(const TempFile &) = delete;
+  ~TempFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!name_.empty()) ::unlinkat(dirfd_, name_.c_str(), 0);
+  }
+  // Writes text, flushes it to the disk and gives it the mode of a normal new file.
+  void write_all(const std::string &text, mode_t mode) {
+    const char *p = text.data();
+    size_t left = text.size();
+    while (left > 0) {
+      const ssize_t w = ::write(fd_, p, left);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) sys_fail(shown_ + ": writing the temporary " + name_);
+      p += w;
+      left -= static_cast<size_t>(w);
+    }
+    if (::fsync(fd_) != 0) sys_fail(shown_ + ": fsync of the temporary " + name_);
+    if (::fchmod(fd_, mode) != 0) sys_fail(shown_ + ": chmod of the temporary " + name_);
+    const int fd = fd_;
+    fd_ = -1;
+    if (::close(fd) != 0) sys_fail(shown_ + ": closing the temporary " + name_);
+  }
+  const std::string &name() const { return name_; }
+  // The file now lives under another name (renamed into place): nothing to remove.
+  void release() { name_.clear(); }
+  // Removes the file now (before the directory is synced), not at the end of the scope.
+  void discard() {
+    if (!name_.empty()) ::unlinkat(dirfd_, name_.c_str(), 0);
+    name_.clear();
+  }
+
+ private:
+  int dirfd_;
+  std::string shown_, name_;
+  int fd_ = -1;
+};
+
+struct Dir {
+  int fd;
+  ~Dir() { ::close(fd); }
+};
+
+}  // namespace
 
 void write_outputs(const Result &r, const std::string &dir) {
   namespace fs = std::filesystem;
   const std::string model = model_json(r).dump(1) + "\n";
   const std::string gains = gains_json(r).dump(1) + "\n";
   fs::create_directories(dir);
-  write_atomic(fs::path(dir) / "gains.json", gains);
-  write_atomic(fs::path(dir) / "model.json", model);
+  const Dir d{::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)};
+  if (d.fd < 0) sys_fail("opening the directory " + dir);
+  for (const char *name : {"gains.json", "model.json"}) {
+    struct stat st;
+    if (::fstatat(d.fd, name, &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISDIR(st.st_mode))
+      throw std::runtime_error(dir + "/" + name + " is a directory (nothing written)");
+  }
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  const mode_t mode = 0666 & ~mask;
+  // Both files complete and on the disk before either replaces the old one: a full disk or a
+  // file-size limit on the second one leaves the old pair as it was (and no temporaries).
+  std::optional<TempFile> tg, tm;
+  try {
+    tg.emplace(d.fd, dir, "gains.json");
+    tm.emplace(d.fd, dir, "model.json");
+    tg->write_all(gains, mode);
+    tm->write_all(model, mode);
+  } catch (const std::runtime_error &e) {
+    tm.reset(); // the temporaries are removed before the message goes out
+    tg.reset();
+    throw std::runtime_error(std::string(e.what()) + " (nothing replaced, no temporary left)");
+  }
+  // gains.json is exchanged with its temporary (the old table then sits under the temporary name)
+  // so that it can be put back if model.json cannot be renamed; without an old one, or on a file
+  // system without RENAME_EXCHANGE, a plain rename.
+  bool exchanged = false, fresh = false;
+  if (::renameat2(d.fd, tg->name().c_str(), d.fd, "gains.json", RENAME_EXCHANGE) == 0) {
+    exchanged = true;
+  } else {
+    const int e = errno;
+    if (e != ENOENT && e != EINVAL && e != ENOSYS) sys_fail(dir + "/gains.json: renaming the temporary " + tg->name());
+    if (::renameat(d.fd, tg->name().c_str(), d.fd, "gains.json") != 0)
+      sys_fail(dir + "/gains.json: renaming the temporary " + tg->name());
+    fresh = e == ENOENT;
+    tg->release();
+  }
+  if (::renameat(d.fd, tm->name().c_str(), d.fd, "model.json") != 0) {
+    const int e = errno;
+    std::string state = " (the old gains.json is back in place)";
+    if (exchanged) {
+      if (::renameat2(d.fd, tg->name().c_str(), d.fd, "gains.json", RENAME_EXCHANGE) != 0)
+        state = " (and putting the old gains.json back failed: " + std::string(std::strerror(errno)) +
+                "; " + dir + " holds the new gains.json beside the old model.json: run beamgen again)";
+    } else if (fresh) {
+      ::unlinkat(d.fd, "gains.json", 0);
+      state = " (the new gains.json removed again)";
+    } else {
+      state = " (" + dir + " holds the new gains.json beside the old model.json: run beamgen again)";
+    }
+    errno = e;
+    sys_fail(dir + "/model.json: renaming the temporary " + tm->name() + state);
+  }
+  tm->release();
+  tg->discard(); // when exchanged, it holds the old gains.json
+  if (::fsync(d.fd) != 0) sys_fail("fsync of the directory " + dir);
 }
 
 }  // namespace beam
