@@ -24,5 +24,5 @@ add_test(NAME beamgen.verify
 if(TARGET beamctl)
   add_test(NAME beamgen.outputs
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_outputs.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>)
-  set_tests_properties(beamgen.outputs PROPERTIES TIMEOUT 300)
+  set_tests_properties(beamgen.outputs PROPERTIES TIMEOUT 300 LABELS faults)
 endif()

@@ -75,6 +75,10 @@ endforeach()
 set_tests_properties(controller.process.echo controller.process.echo.shm controller.process.realtime
                      controller.process.sample controller.process.sample.shm controller.process.backlog
                      controller.process.backlog.shm PROPERTIES RUN_SERIAL TRUE)
+# the hostile-input scenarios of issue 13 belong to the fault group too: ctest -L faults
+foreach(scenario IN ITEMS forge_period forge_start sample_forge backlog)
+  set_tests_properties(controller.process.${scenario} controller.process.${scenario}.shm PROPERTIES LABELS faults)
+endforeach()
 # The deployment policy: a table that failed its verification (the paper's design) or has none (an
 # older beamgen) is refused, naming the file, the worst case and its radius; --allow-unverified
 # runs it with a warning.

@@ -63,3 +63,8 @@ endforeach()
 # realtime runs checked period by period: alone, not beside the rest of the suite on 2 cores
 set_tests_properties(faults.cmd_source.two_ctl faults.cmd_source.safe_volts_rt faults.cmd_source.stop_ctl
                      PROPERTIES RUN_SERIAL TRUE)
+
+# every test of this folder is in the fault group (ctest -L faults), with the hostile-input tests
+# of other folders that carry the label (controller.process.forge_*, beamgen.outputs, wire.route)
+get_property(_fault_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${_fault_tests} PROPERTIES LABELS faults)

@@ -25,4 +25,4 @@ add_test(NAME wire.beamlog COMMAND test_beamlog $<TARGET_FILE:beamlog>)
 add_test(NAME wire.route
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_route.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim>
                  $<TARGET_FILE:beamgen>)
-set_tests_properties(wire.route PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+set_tests_properties(wire.route PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS faults)
