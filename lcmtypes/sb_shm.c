@@ -337,13 +337,7 @@ static int create_linked(sb_shm_t *s, void **map, char *err, size_t errlen) {
     goto fail;
   }
   shm_header_t *h = p; /* the file is zero-filled; nobody else sees it yet */
-  h->magic = SB_SHM_MAGIC;
-  h->version = SB_SHM_VERSION;
-  h->header_bytes = HEADER_BYTES;
-  h->channels = SB_SHM_CHANNELS;
-  h->slots = SB_SHM_SLOTS;
-  h->slot_bytes = SB_SHM_SLOT_BYTES;
-  h->total_bytes = TOTAL_BYTES;
+  sb_shm_header_layout(h);
   atomic_store_explicit(&h->init_done, 1, memory_order_release);
   int rc;
   if (tmp[0]) {

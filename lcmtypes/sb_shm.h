@@ -64,6 +64,17 @@ typedef struct shm_slot {
 #define HEADER_BYTES ((sizeof(shm_header_t) + 63) / 64 * 64)
 #define TOTAL_BYTES (HEADER_BYTES + (size_t)SB_SHM_CHANNELS * SB_SHM_SLOTS * sizeof(shm_slot_t))
 
+/* The header's layout words of this build (init_done apart: the creator publishes it last). */
+static inline void sb_shm_header_layout(shm_header_t *h) {
+  h->magic = SB_SHM_MAGIC;
+  h->version = SB_SHM_VERSION;
+  h->header_bytes = HEADER_BYTES;
+  h->channels = SB_SHM_CHANNELS;
+  h->slots = SB_SHM_SLOTS;
+  h->slot_bytes = SB_SHM_SLOT_BYTES;
+  h->total_bytes = TOTAL_BYTES;
+}
+
 /* The slot of ring position pos on channel chan, in a segment mapped at base. */
 static inline shm_slot_t *sb_shm_slot_at(void *base, int chan, uint64_t pos) {
   return (shm_slot_t *)((uint8_t *)base + HEADER_BYTES +

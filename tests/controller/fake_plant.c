@@ -205,6 +205,14 @@ static int wait_status(sb_tp_t *l, int64_t period, int ms) {
 
 static int64_t delta_ns(void) { return llround(G.delta_s * 1e9); }
 
+/* Sends SIGTERM to beamctl: 1 when its SHUTDOWN command (the safe output, last) follows within 3 s. */
+static int stop_with_shutdown(sb_tp_t *l, pid_t ctl) {
+  kill(ctl, SIGTERM);
+  for (int w = 0; w < 30; ++w)
+    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) return 1;
+  return 0;
+}
+
 /* A batch with the echo E (a start request, nvalues 0, carries none). */
 static void publish_batch(sb_tp_t *l, int64_t period, const double *y, int nvalues) {
   const int64_t tau_ns = llround(G.tau_s * 1e9);
@@ -426,11 +434,7 @@ static int realtime_scenario(sb_tp_t *l, pid_t ctl) {
         "status late %lld, %d negative slacks seen", (long long)late_reported, late_seen);
   CHECK(k_fault >= 0 && k_fault - p0 <= 20, "safe FAULT output did not follow the missing data");
   CHECK(k_back >= 0 && k_back - p1 <= 20, "control did not resume after the data returned");
-  kill(ctl, SIGTERM);
-  int shutdown = 0;
-  for (int w = 0; w < 30 && !shutdown; ++w)
-    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
-  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  CHECK(stop_with_shutdown(l, ctl), "no SHUTDOWN command after SIGTERM");
   return 0;
 }
 
@@ -607,11 +611,7 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   CHECK(have_status && last_status.lost_messages == 0 && last_status.rejected == sent + 1,
         "rejected %lld + lost %lld, expected %d", (long long)last_status.rejected,
         (long long)last_status.lost_messages, sent + 1);
-  kill(ctl, SIGTERM);
-  int shutdown = 0;
-  for (int w = 0; w < 30 && !shutdown; ++w)
-    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
-  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  CHECK(stop_with_shutdown(l, ctl), "no SHUTDOWN command after SIGTERM");
   return 0;
 }
 
@@ -799,11 +799,7 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
     CHECK(got && last_cmd.answers == -1, "a restarted plant's start request (after FAULT) was not answered with u(0)");
   }
   cmd_hook = NULL;
-  kill(ctl, SIGTERM);
-  int shutdown = 0;
-  for (int w = 0; w < 30 && !shutdown; ++w)
-    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
-  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  CHECK(stop_with_shutdown(l, ctl), "no SHUTDOWN command after SIGTERM");
   return 0;
 }
 
@@ -890,11 +886,7 @@ static int backlog_scenario(sb_tp_t *l, pid_t ctl) {
   if (have_status)
     printf("  status: backlog dropped %lld, stale %lld, missed %lld\n", (long long)last_status.backlog_dropped,
            (long long)last_status.stale, (long long)last_status.missed);
-  kill(ctl, SIGTERM);
-  int shutdown = 0;
-  for (int w = 0; w < 30 && !shutdown; ++w)
-    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
-  CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
+  CHECK(stop_with_shutdown(l, ctl), "no SHUTDOWN command after SIGTERM");
   return 0;
 }
 
@@ -1136,10 +1128,7 @@ int main(int argc, char **argv) {
   }
   CHECK(have_status, "no status messages");
   /* SIGTERM: the last command is the safe output, flagged SHUTDOWN */
-  kill(ctl, SIGTERM);
-  int shutdown = 0;
-  for (int w = 0; w < 30 && !shutdown; ++w)
-    if (wait_cmd(l, -1, 100) && (last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) shutdown = 1;
+  const int shutdown = stop_with_shutdown(l, ctl);
   CHECK(shutdown, "no SHUTDOWN command after SIGTERM");
   if (shutdown)
     for (int i = 0; i < m; ++i) CHECK(last_cmd.volts[i] == 0.0, "shutdown output is not 0 V");

@@ -21,7 +21,6 @@ stop_ctl       no period holds a command computed from data more than 2 periods 
 stale          no period holds the forged 77 V (data 50 periods old); counted outdated
 Every figure is printed; exit status 1 on any failed check.
 """
-import csv
 import json
 import os
 import re
@@ -30,22 +29,8 @@ import sys
 SAFE, SHUTDOWN = 1, 16
 NO_COMMAND, STOPPED, FOREIGN = 1, 4, 32
 
-failures = []
-
-
-def check(ok, what):
-    print(("  ok    " if ok else "  FAIL  ") + what)
-    if not ok:
-        failures.append(what)
-
-
-def load(path):
-    with open(path, newline="") as f:
-        return [{k: (int(v) if k == "source" else float(v)) for k, v in row.items()} for row in csv.DictReader(f)]
-
-
-def volts(row):
-    return tuple(row[k] for k in sorted((k for k in row if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:])))
+# the checks and the CSV reading shared with the kill tests
+from check_faults import check, failures, load, volts  # noqa: E402
 
 
 def report(err_text):

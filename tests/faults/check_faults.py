@@ -37,13 +37,14 @@ def check(ok, what):
 
 
 def load(path):
+    """The rows of a beamlog CSV as numbers (the 64-bit command source id exactly, as an int)."""
     with open(path, newline="") as f:
-        r = csv.DictReader(f)
-        return [{k: float(v) for k, v in row.items()} for row in r]
+        return [{k: (int(v) if k == "source" else float(v)) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def volts(row):
-    return [row[k] for k in row if k.startswith("u") and k[1:].isdigit()]
+    """The voltage columns u0, u1, ... of a row, in channel order."""
+    return tuple(row[k] for k in sorted((k for k in row if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:])))
 
 
 def main():

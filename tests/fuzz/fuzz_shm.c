@@ -79,14 +79,8 @@ __attribute__((no_sanitize("coverage")))
 #endif
 static void reset(void) {
   shm_header_t *h = header();
-  h->magic = SB_SHM_MAGIC;
-  h->version = SB_SHM_VERSION;
-  h->header_bytes = HEADER_BYTES;
-  h->channels = SB_SHM_CHANNELS;
-  h->slots = SB_SHM_SLOTS;
-  h->slot_bytes = SB_SHM_SLOT_BYTES;
+  sb_shm_header_layout(h);
   h->pad = 0;
-  h->total_bytes = TOTAL_BYTES;
   atomic_store(&h->init_done, 1);
   memset((void *)h->chan, 0, sizeof h->chan);
   for (int c = 0; c < SB_SHM_CHANNELS; ++c)
