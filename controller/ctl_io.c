@@ -447,17 +447,9 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
  * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
 static void check_transport(ctl_io_t *io) {
   sb_tp_t *const tps[3] = {io->tp, io->rt_tp, io->pub_tp};
-  for (int i = 0; i < 3 && atomic_load(&io->lost) == 0; ++i) {
-    char why[320];
-    const int rc = tps[i] ? sb_tp_check(tps[i], why, sizeof why) : 0;
-    if (rc > 0) fprintf(stderr, "beamctl: warning: %s\n", why);
-    int expect = 0;
-    if (rc < 0 && atomic_compare_exchange_strong(&io->lost, &expect, 1)) {
-      snprintf(io->lost_why, sizeof io->lost_why, "%s", why);
-      atomic_store(&io->lost, 2);
-      if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
-      sem_post(&io->in_ready); /* a waiting loop looks at once (the direct path's wait times out) */
-    }
+  if (sb_tp_check_set(tps, 3, "beamctl", &io->lost, io->lost_why, sizeof io->lost_why)) {
+    if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
+    sem_post(&io->in_ready); /* a waiting loop looks at once (the direct path's wait times out) */
   }
 }
 

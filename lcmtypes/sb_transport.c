@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <lcm/lcm.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -352,6 +353,21 @@ void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s) {
 }
 
 int sb_tp_check(sb_tp_t *t, char *err, size_t errlen) { return t->shm ? sb_shm_check(t->shm, err, errlen) : 0; }
+
+int sb_tp_check_set(sb_tp_t *const *tps, int n, const char *prog, _Atomic int *lost, char *why, size_t whylen) {
+  for (int i = 0; i < n && atomic_load(lost) == 0; ++i) {
+    char msg[320];
+    const int rc = tps[i] ? sb_tp_check(tps[i], msg, sizeof msg) : 0;
+    if (rc > 0) fprintf(stderr, "%s: warning: %s\n", prog, msg);
+    int expect = 0;
+    if (rc < 0 && atomic_compare_exchange_strong(lost, &expect, 1)) {
+      snprintf(why, whylen, "%s", msg);
+      atomic_store(lost, 2);
+      return 1;
+    }
+  }
+  return 0;
+}
 
 int sb_tp_can_publish(sb_tp_t *t, const char *channel, char *why, size_t n) {
   return t->shm ? sb_shm_can_publish(t->shm, channel, why, n) : 1;

@@ -69,6 +69,11 @@ void sb_tp_wake(sb_tp_t *t);
  * the mapping then reads zeros and nothing published reaches the others). A lost transport
  * stays lost; the caller ends the run (README: failure table). */
 int sb_tp_check(sb_tp_t *t, char *err, size_t errlen);
+/* sb_tp_check over the n transports of one I/O thread (NULL entries skipped), for the thread that
+ * watches them: a warning (inconsistent words skipped) goes to stderr prefixed "PROG: warning: ";
+ * the first loss found is recorded once in *lost (0 healthy, 1 the reason being written, 2 lost,
+ * with the reason in why). Returns 1 when this call recorded the loss, else 0. */
+int sb_tp_check_set(sb_tp_t *const *tps, int n, const char *prog, _Atomic int *lost, char *why, size_t whylen);
 /* 1 when a publish on channel still reaches the other processes (shm://: this mapping did not
  * fault, the file still holds that channel's ring, which this handle already published on; so
  * also after an unlink or an overwritten header), else 0 with the reason in why. LCM: 1. */

@@ -154,17 +154,9 @@ static void drain_outputs(plant_io_t *io) {
  * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
 static void check_transport(plant_io_t *io) {
   sb_tp_t *const tps[2] = {io->tp, io->pub_tp};
-  for (int i = 0; i < 2 && atomic_load(&io->lost) == 0; ++i) {
-    char why[320];
-    const int rc = tps[i] ? sb_tp_check(tps[i], why, sizeof why) : 0;
-    if (rc > 0) fprintf(stderr, "beamsim: warning: %s\n", why);
-    int expect = 0;
-    if (rc < 0 && atomic_compare_exchange_strong(&io->lost, &expect, 1)) {
-      snprintf(io->lost_why, sizeof io->lost_why, "%s", why);
-      atomic_store(&io->lost, 2);
-      if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
-      sem_post(&io->cmd_ready);
-    }
+  if (sb_tp_check_set(tps, 2, "beamsim", &io->lost, io->lost_why, sizeof io->lost_why)) {
+    if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
+    sem_post(&io->cmd_ready);
   }
 }
 
