@@ -65,8 +65,11 @@ case "$SCEN" in
     "$FORGE" "$url" "$SCEN" 200 150 > "$work/forge.out" 2> "$work/forge.err" & forge=$!; pids+=("$forge")
     sleep 0.3
     # 3 s (1013 periods): after a SHUTDOWN the plant stops waiting and runs ahead of what it has
-    # published by its outgoing ring (about 250 periods) before the real controller is heard again
-    start_sim --clock lockstep --duration 3
+    # published by its outgoing ring (about 250 periods) before the real controller is heard again.
+    # --pub-gap 1000 paces it at 2 ms a period, so that the free run after the forgery lasts
+    # long enough for beamctl to be heard on a loaded host (at the default 50 us it could end the
+    # run before beamctl was scheduled: the tail check then failed)
+    start_sim --clock lockstep --duration 3 --pub-gap 1000
     wait_sim 60
     wait "$forge" || fail "forge_cmd: exit status $?"
     stop TERM "$ctl"; [ "$rc" = 0 ] || fail "beamctl: exit status $rc after SIGTERM"
