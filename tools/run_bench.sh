@@ -18,7 +18,10 @@
 #     matrix-vector product; the default table for the 10-mode one]
 #   plant-controller round trip over udpm                [the same over shm]
 #   closed-loop lockstep throughput, shm                 [the plant alone, open loop, bench_plant]
-#   generator wall time, 10 / 1,000 / 10,000 elements    [model stage / dense eigensolver / 1,000]
+#   generator wall time, 10 / 1,000 / 10,000 / 100,000 elements, whole pipeline
+#                                                        [model stage / dense eigensolver / 1,000 / 10,000]
+#   generator at 10 elements with the verification       [the whole pipeline alone]
+#   generator peak memory, 100,000 elements              [10,000 elements]
 #   peak resident memory of each process                 [/bin/true]
 #   realtime wake-up latency at 1 and 10 kHz             [cyclictest, same period, priority, CPU]
 # Progress goes to stderr, the table to stdout. Timing-sensitive: run it on a quiet machine.
@@ -189,23 +192,35 @@ for s in $spans; do
     "anchor: median of $n in-process runs" "" "$n"
 done
 
-# 4. Generator wall time: beamgen_bench, whole pipeline in process (FE, eigensolve, reduction,
-# multirate matrices, surface, bounds, JSON), R repetitions each.
-if [ "$quick" -eq 1 ]; then counts="10 300 600"; else counts="10 1000 10000"; fi
+# 4. Generator wall time: beamgen_bench, in process. "whole pipeline": everything beamgen computes
+# and serialises except the verification (FE, eigensolve, reduction, multirate matrices, surface,
+# bounds, hashes, the text of model.json with gains.json in it; not the file write), R repetitions
+# each, and its peak resident memory in a fresh process. The verification against the truth plants
+# (SPEC.md section 8) has its own row at the shipped 10-element design: its truths (up to
+# verify.max_modes modes of meshes up to verify.mesh_factor times finer) cost what they cost
+# whatever the design mesh, see README "Benchmarks".
+if [ "$quick" -eq 1 ]; then counts="10 300 600 6000"; else counts="10 1000 10000 100000"; fi
 log "generator: beamgen_bench -e $counts, $R repetitions (mostly the dense anchor)"
 "$GENB" --machine -r "$R" -e $counts > "$work/gen.txt" || warn "beamgen_bench failed"
-genval() {  # ELEMENTS STAGE -> median seconds into a file
-  grep -E "^elements=$1 .*stage=$2 " "$work/gen.txt" | kv median_s > "$(v "gen.$1.$2")" || true
+genval() {  # ELEMENTS STAGE [KEY] -> median of KEY (default seconds) into a file
+  grep -E "^elements=$1 .*stage=$2 " "$work/gen.txt" | kv "${3:-median_s}" > "$(v "gen.$1.$2${3:+.$3}")" || true
 }
 set -- $counts
-for c in "$@"; do genval "$c" full; genval "$c" model; genval "$c" dense-anchor; done
+for c in "$@"; do genval "$c" full; genval "$c" model; genval "$c" dense-anchor; genval "$c" full peak_rss_mib; done
+genval "$1" verified
 fmt() { sed -E ':a; s/([0-9])([0-9]{3})($|,)/\1,\2\3/; ta' <<< "$1"; }
 row gen.$1 "generator, $(fmt "$1") elements ($((2 * $1)) DOF), whole pipeline" "$(v gen.$1.full)" \
   "model stage alone (FE, eigensolve, reduction), same mesh" "$(v gen.$1.model)" "s" "median of $R in-process runs" "$R" "$R"
+row gen.$1.verified "generator, $(fmt "$1") elements, whole pipeline and the verification (17 truth plants)" \
+  "$(v gen.$1.verified)" "the whole pipeline alone, same mesh" "$(v gen.$1.full)" "s" "median of $R in-process runs" "$R" "$R"
 row gen.$2 "generator, $(fmt "$2") elements ($((2 * $2)) DOF), whole pipeline" "$(v gen.$2.full)" \
   "dense eigensolver (all modes), same mesh" "$(v gen.$2.dense-anchor)" "s" "median of $R in-process runs" "$R" "$R"
 row gen.$3 "generator, $(fmt "$3") elements ($((2 * $3)) DOF), whole pipeline" "$(v gen.$3.full)" \
   "the same at $(fmt "$2") elements" "$(v gen.$2.full)" "s" "median of $R in-process runs" "$R" "$R"
+row gen.$4 "generator, $(fmt "$4") elements ($((2 * $4)) DOF), whole pipeline" "$(v gen.$4.full)" \
+  "the same at $(fmt "$3") elements" "$(v gen.$3.full)" "s" "median of $R in-process runs" "$R" "$R"
+row gen.$4.rss "generator peak resident memory, $(fmt "$4") elements, whole pipeline" "$(v gen.$4.full.peak_rss_mib)" \
+  "the same at $(fmt "$3") elements" "$(v gen.$3.full.peak_rss_mib)" "MiB" "one fresh process (beamgen_bench --peak-of)" "1" "1"
 
 # 5. Peak resident memory (VmHWM): a logged closed-loop run over udpm as tools/run_one.sh runs it
 # (beamgen, lcm-logger, beamctl, beamsim on the full model with the exact ZOH for 1 s, beamlog).

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <complex>
 #include <stdexcept>
 
 namespace beam {
@@ -112,9 +113,11 @@ Eigen::RowVector4d sensor_row(const Element &e, double b, const Material &pzt, d
 void assemble(const Mesh &mesh, const std::vector<Element> &elem_of_section,
               Eigen::SparseMatrix<double> &M, Eigen::SparseMatrix<double> &K) {
   const int n = mesh.ndof();
-  std::vector<Eigen::Triplet<double>> tm, tk;
-  tm.reserve(16 * mesh.ne);
-  tk.reserve(16 * mesh.ne);
+  // M and K have one pattern: they are assembled together, as the real and imaginary parts of
+  // one complex matrix (one pass of setFromTriplets instead of two; each part sums its
+  // duplicates in the same order as a real assembly would).
+  std::vector<Eigen::Triplet<std::complex<double>>> t;
+  t.reserve(16 * static_cast<size_t>(mesh.ne));
   std::vector<Eigen::Matrix4d> me, ke;
   for (const auto &el : elem_of_section) {
     me.push_back(el.mass());
@@ -128,15 +131,14 @@ void assemble(const Mesh &mesh, const std::vector<Element> &elem_of_section,
       for (int j = 0; j < 4; ++j) {
         const int gj = mesh.gdof(e, j);
         if (gj < 0) continue;
-        tm.emplace_back(gi, gj, me[s](i, j));
-        tk.emplace_back(gi, gj, ke[s](i, j));
+        t.emplace_back(gi, gj, std::complex<double>(me[s](i, j), ke[s](i, j)));
       }
     }
   }
-  M.resize(n, n);
-  K.resize(n, n);
-  M.setFromTriplets(tm.begin(), tm.end());
-  K.setFromTriplets(tk.begin(), tk.end());
+  Eigen::SparseMatrix<std::complex<double>> mk(n, n);
+  mk.setFromTriplets(t.begin(), t.end());
+  M = mk.real();
+  K = mk.imag();
 }
 
 }  // namespace beam

@@ -1,9 +1,7 @@
 #include "model.hpp"
 
 #include <Eigen/SparseCholesky>
-#include <Spectra/MatOp/SparseSymMatProd.h>
-#include <Spectra/MatOp/SymShiftInvert.h>
-#include <Spectra/SymGEigsShiftSolver.h>
+#include <Spectra/SymEigsSolver.h>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -47,6 +45,40 @@ BeamModel build_beam(const Config &c) {
   return m;
 }
 
+namespace {
+
+using SpMat = Eigen::SparseMatrix<double>;
+// Natural ordering: K and M are banded (2x2 node blocks, tridiagonal over the nodes), so their
+// Cholesky factors have no fill and no reordering can do better.
+using BandLDLT = Eigen::SimplicialLDLT<SpMat, Eigen::Lower, Eigen::NaturalOrdering<int>>;
+using BandLLT = Eigen::SimplicialLLT<SpMat, Eigen::Lower, Eigen::NaturalOrdering<int>>;
+
+// Shift-invert at sigma = 0 in standard form: with M = L L^T, K phi = lambda M phi becomes
+// (L^T K^-1 L) psi = psi / lambda, psi = L^T phi. Spectra's Lanczos then needs no products with
+// M for its inner products (the generalised mode's B-inner products were half the run time),
+// and the eigenvectors phi = L^-T psi come out M-orthonormal.
+class InverseStiffnessOp {
+ public:
+  using Scalar = double;
+  InverseStiffnessOp(const BandLDLT &k, const SpMat &L) : k_(k), L_(L), t_(L.rows()) {}
+  Eigen::Index rows() const { return L_.rows(); }
+  Eigen::Index cols() const { return L_.cols(); }
+  void perform_op(const double *x_in, double *y_out) const {
+    const Eigen::Map<const Eigen::VectorXd> x(x_in, L_.rows());
+    Eigen::Map<Eigen::VectorXd> y(y_out, L_.rows());
+    t_.noalias() = L_ * x;
+    t_ = k_.solve(t_);
+    y.noalias() = L_.transpose() * t_;
+  }
+
+ private:
+  const BandLDLT &k_;
+  const SpMat &L_;
+  mutable Eigen::VectorXd t_;
+};
+
+}  // namespace
+
 static void normalise_signs(Eigen::MatrixXd &T, int tip) {
   for (int j = 0; j < T.cols(); ++j) {
     Eigen::Index imax;
@@ -67,18 +99,20 @@ void solve_modes(BeamModel &m, int nev, bool dense) {
     m.all_frequencies = true;
   } else {
     if (nev >= n) throw std::runtime_error("sparse eigensolver needs fewer modes than DOF");
-    using OpType = Spectra::SymShiftInvert<double, Eigen::Sparse, Eigen::Sparse>;
-    using BOpType = Spectra::SparseSymMatProd<double>;
-    OpType op(m.K, m.M);
-    BOpType bop(m.M);
-    const int ncv = std::min(n, std::max(2 * nev + 1, nev + 20));
-    Spectra::SymGEigsShiftSolver<OpType, BOpType, Spectra::GEigsMode::ShiftInvert> es(op, bop, nev, ncv, 0.0);
+    const BandLDLT kf(m.K);
+    const BandLLT mf(m.M);
+    if (kf.info() != Eigen::Success || mf.info() != Eigen::Success)
+      throw std::runtime_error("sparse eigensolver: K or M is singular (the mesh is not restrained?)");
+    const SpMat L = mf.matrixL();
+    InverseStiffnessOp op(kf, L);
+    const int ncv = std::min(n, std::max(2 * nev + 1, nev + 15));
+    Spectra::SymEigsSolver<InverseStiffnessOp> es(op, nev, ncv);
     es.init();
-    es.compute(Spectra::SortRule::LargestMagn, 1000, 1e-12, Spectra::SortRule::SmallestAlge);
+    es.compute(Spectra::SortRule::LargestAlge, 1000, 1e-12, Spectra::SortRule::LargestAlge);
     if (es.info() != Spectra::CompInfo::Successful)
       throw std::runtime_error("sparse eigensolver (Spectra shift-invert) did not converge");
-    const Eigen::VectorXd ev = es.eigenvalues();
-    const Eigen::MatrixXd evec = es.eigenvectors();
+    const Eigen::VectorXd ev = es.eigenvalues().cwiseInverse();  // largest 1/lambda first
+    const Eigen::MatrixXd evec = mf.matrixU().solve(es.eigenvectors());
     std::vector<int> order(ev.size());
     for (int i = 0; i < ev.size(); ++i) order[i] = i;
     std::sort(order.begin(), order.end(), [&](int a, int b) { return ev(a) < ev(b); });
@@ -88,7 +122,7 @@ void solve_modes(BeamModel &m, int nev, bool dense) {
       m.omega2(i) = ev(order[i]);
       m.T.col(i) = evec.col(order[i]);
     }
-    // Spectra returns B-normalised vectors; renormalise to be exact.
+    // M-orthonormal up to the round-off of the solves; renormalise to be exact.
     for (int j = 0; j < m.T.cols(); ++j) m.T.col(j) /= std::sqrt(m.T.col(j).dot(m.M * m.T.col(j)));
     m.all_frequencies = false;
   }

@@ -31,18 +31,24 @@ std::string sha256_hex(const std::string &data) {
   return os.str();
 }
 
+// Arrays built in place with their size reserved (the mode shapes of a fine mesh are 10^6 numbers).
 static json mat(const Eigen::MatrixXd &X) {
   json a = json::array();
+  auto &rows = a.get_ref<json::array_t &>();
+  rows.reserve(static_cast<size_t>(X.rows()));
   for (int i = 0; i < X.rows(); ++i) {
-    json row = json::array();
-    for (int j = 0; j < X.cols(); ++j) row.push_back(X(i, j));
-    a.push_back(row);
+    rows.emplace_back(json::array());
+    auto &row = rows.back().get_ref<json::array_t &>();
+    row.reserve(static_cast<size_t>(X.cols()));
+    for (int j = 0; j < X.cols(); ++j) row.emplace_back(X(i, j));
   }
   return a;
 }
 static json vec(const Eigen::VectorXd &v) {
   json a = json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v(i));
+  auto &el = a.get_ref<json::array_t &>();
+  el.reserve(static_cast<size_t>(v.size()));
+  for (int i = 0; i < v.size(); ++i) el.emplace_back(v(i));
   return a;
 }
 static json cplx(const std::vector<std::complex<double>> &z) {
