@@ -1,12 +1,16 @@
 /*
  * bench_plant - simulated seconds per wall second of the plant, default scenario (the paper's
  * 10 N, 60 ms tip pulse), open loop, for the reduced and the full model with CVODE and with the
- * exact ZOH, side by side; medians over repeated runs. Also the closed-loop pattern for CVODE
- * (re-initialised at every period boundary, as when a new command arrives every period).
+ * exact ZOH, side by side; medians over repeated runs. Also two closed-loop patterns: CVODE
+ * re-initialised at every period boundary at 0 V (the cost of the restart alone), and a new
+ * command every period, +-200 V square waves of varying amplitude (full-scale jumps at every
+ * boundary: a worst case for CVODE, whose steps after a restart grow with the jump relative to
+ * the state; a controller's commands move less, see the lockstep rows of tools/run_bench.sh).
  *
  * usage: bench_plant [--rows LIST] [--machine] MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]
  *   --rows LIST  comma-separated subset of the rows, by key: reduced-cvode, reduced-zoh, full-cvode,
- *                full-zoh, reduced-cvode-reinit, full-cvode-reinit (default all)
+ *                full-zoh, reduced-cvode-reinit, full-cvode-reinit, reduced-cvode-volts,
+ *                full-cvode-volts, reduced-zoh-volts, full-zoh-volts (default all)
  *   --machine    one line of key=value pairs per row instead of the table (tools/run_bench.sh)
  * Not a test: the figures depend on the machine. Build in Release for representative numbers.
  */
@@ -39,7 +43,21 @@ typedef struct result {
   double tip_peak;
 } result_t;
 
-static result_t bench(const plant_model_t *md, plant_kind_t kind, plant_integrator_t integ, bool reinit_each_period,
+/* What changes at each period boundary: nothing (open loop), a forced CVodeReInit at 0 V, or a
+ * new command (what a saturating law does: +-200 V square waves of varying amplitude). */
+typedef enum { PAT_OPEN = 0, PAT_REINIT = 1, PAT_VOLTS = 2 } pattern_t;
+
+/* The command of period k of PAT_VOLTS (m <= PLANT_MAX_M volts). */
+static void volts(int64_t k, double tau, int m, double *u) {
+  const double sq = sin(2 * M_PI * 110.0 * (double)k * tau + 0.3) > 0 ? 1.0 : -1.0;
+  for (int i = 0; i < m; ++i) {
+    double v = 200.0 * sq * (i % 2 ? -1.0 : 1.0);
+    if (k > 40) v *= (i % 2 ? 0.2 * sin((double)k) : 0.3 * cos((double)k));
+    u[i] = v;
+  }
+}
+
+static result_t bench(const plant_model_t *md, plant_kind_t kind, plant_integrator_t integ, pattern_t pattern,
                       int repeats, int64_t total, const plant_dist_t *dist) {
   result_t res = {0};
   plant_sim_config_t cfg;
@@ -53,7 +71,7 @@ static result_t bench(const plant_model_t *md, plant_kind_t kind, plant_integrat
     return res;
   }
   double *walls = calloc((size_t)repeats, sizeof(double));
-  double y[PLANT_MAX_P];
+  double y[PLANT_MAX_P], u[PLANT_MAX_M] = {0};
   plant_sim_stats_t st0, st1;
   for (int rep = 0; rep < repeats && walls; ++rep) {
     plant_sim_reset(s, NULL, 0);
@@ -61,8 +79,9 @@ static result_t bench(const plant_model_t *md, plant_kind_t kind, plant_integrat
     double peak = 0;
     const double t0 = now_s();
     for (int64_t j = 0; j < total; ++j) {
-      if (reinit_each_period && j % md->N == 0) plant_sim_mark_discontinuity(s);
-      if (plant_sim_step(s, NULL, plant_dist_force(dist, j), y)) {
+      if (pattern == PAT_REINIT && j % md->N == 0) plant_sim_mark_discontinuity(s);
+      if (pattern == PAT_VOLTS && j % md->N == 0) volts(j / md->N, md->tau_s, md->m, u);
+      if (plant_sim_step(s, pattern == PAT_VOLTS ? u : NULL, plant_dist_force(dist, j), y)) {
         fprintf(stderr, "bench_plant: %s\n", plant_sim_error(s));
         goto done;
       }
@@ -92,7 +111,8 @@ done:
 static void usage(FILE *f) {
   fprintf(f, "usage: bench_plant [--rows LIST] [--machine] MODEL.json [REPEATS (default 5)] [DURATION_S (default 1)]\n"
              "  --rows LIST  comma-separated subset of: reduced-cvode, reduced-zoh, full-cvode, full-zoh,\n"
-             "               reduced-cvode-reinit, full-cvode-reinit (default all)\n"
+             "               reduced-cvode-reinit, full-cvode-reinit, reduced-cvode-volts, full-cvode-volts,\n"
+             "               reduced-zoh-volts, full-zoh-volts (default all)\n"
              "  --machine    one line of key=value pairs per row instead of the table\n");
 }
 
@@ -153,14 +173,18 @@ int main(int argc, char **argv) {
   const struct {
     plant_kind_t kind;
     plant_integrator_t integ;
-    bool reinit;
+    pattern_t pattern;
     const char *label, *key;
-  } rows[] = {{PLANT_REDUCED, PLANT_CVODE, false, "cvode", "reduced-cvode"},
-              {PLANT_REDUCED, PLANT_ZOH, false, "zoh", "reduced-zoh"},
-              {PLANT_FULL, PLANT_CVODE, false, "cvode", "full-cvode"},
-              {PLANT_FULL, PLANT_ZOH, false, "zoh", "full-zoh"},
-              {PLANT_REDUCED, PLANT_CVODE, true, "cvode, re-init/period", "reduced-cvode-reinit"},
-              {PLANT_FULL, PLANT_CVODE, true, "cvode, re-init/period", "full-cvode-reinit"}};
+  } rows[] = {{PLANT_REDUCED, PLANT_CVODE, PAT_OPEN, "cvode", "reduced-cvode"},
+              {PLANT_REDUCED, PLANT_ZOH, PAT_OPEN, "zoh", "reduced-zoh"},
+              {PLANT_FULL, PLANT_CVODE, PAT_OPEN, "cvode", "full-cvode"},
+              {PLANT_FULL, PLANT_ZOH, PAT_OPEN, "zoh", "full-zoh"},
+              {PLANT_REDUCED, PLANT_CVODE, PAT_REINIT, "cvode, re-init/period", "reduced-cvode-reinit"},
+              {PLANT_FULL, PLANT_CVODE, PAT_REINIT, "cvode, re-init/period", "full-cvode-reinit"},
+              {PLANT_REDUCED, PLANT_CVODE, PAT_VOLTS, "cvode, volts/period", "reduced-cvode-volts"},
+              {PLANT_FULL, PLANT_CVODE, PAT_VOLTS, "cvode, volts/period", "full-cvode-volts"},
+              {PLANT_REDUCED, PLANT_ZOH, PAT_VOLTS, "zoh, volts/period", "reduced-zoh-volts"},
+              {PLANT_FULL, PLANT_ZOH, PAT_VOLTS, "zoh, volts/period", "full-zoh-volts"}};
   const size_t nrows = sizeof rows / sizeof rows[0];
   size_t len;
   for (const char *p = rows_list, *w; (w = next_word(&p, &len));) {
@@ -191,21 +215,23 @@ int main(int argc, char **argv) {
     printf("bench_plant: %s (model_sha256 %.12s...), %d retained modes, %d DOF\n", md->name, md->model_sha256, md->r,
            md->ndof);
     printf("  default scenario: tip pulse %g N for %g s, open loop (0 V); %.3f s simulated = %lld sub-intervals of %g s;\n"
-           "  CVODE rtol %g atol %g, steps <= Delta/%d; median (min..max) of %d runs\n\n",
+           "  CVODE rtol %g atol %g, steps <= Delta/%d, full model in %s form; median (min..max) of %d runs\n\n",
            dc.amplitude_n, dc.duration_s, sim_s, (long long)total, md->delta_s, PLANT_DEFAULT_RTOL, PLANT_DEFAULT_ATOL,
-           PLANT_DEFAULT_HMAX_DIV, repeats);
+           PLANT_DEFAULT_HMAX_DIV, md->full_modes ? "modal (full.modes)" : "nodal (no full.modes)", repeats);
     printf("  %-8s %-22s %16s %22s %12s %10s %9s\n", "model", "integrator", "sim s / wall s", "wall [s] (min..max)",
            "us / Delta", "steps", "re-inits");
   }
-  bool said_pattern = false;
+  pattern_t said = PAT_OPEN;
   for (size_t i = 0; i < nrows; ++i) {
     if (!listed(rows_list, rows[i].key)) continue;
-    if (rows[i].reinit && !said_pattern && !machine) {
-      printf("  closed-loop pattern (a new command, hence CVodeReInit, at every period boundary):\n");
-      said_pattern = true;
+    if (rows[i].pattern != said && !machine) {
+      printf(rows[i].pattern == PAT_REINIT
+                 ? "  closed-loop pattern (a new command, hence CVodeReInit, at every period boundary; 0 V):\n"
+                 : "  worst-case pattern (a new command every period: +-200 V square waves, full-scale jumps):\n");
+      said = rows[i].pattern;
     }
     const bool avail = rows[i].kind == PLANT_REDUCED || (md->full_written && (rows[i].integ == PLANT_CVODE || md->full_zoh));
-    const result_t r = avail ? bench(md, rows[i].kind, rows[i].integ, rows[i].reinit, repeats, total, &dist)
+    const result_t r = avail ? bench(md, rows[i].kind, rows[i].integ, rows[i].pattern, repeats, total, &dist)
                              : (result_t){0};
     if (machine) {
       if (r.ok)

@@ -325,7 +325,8 @@ static void modal_expm(double w2, double c, double dt, double e[4]) {
 void plant_model_free(plant_model_t *md) {
   if (!md) return;
   double *arrays[] = {md->A, md->B, md->C, md->E, md->Phi, md->Gamma, md->GammaE, md->T, md->M, md->K,
-                      md->g, md->b, md->f, md->Phi_full, md->Gamma_full, md->GammaE_full};
+                      md->g, md->b, md->f, md->Phi_full, md->Gamma_full, md->GammaE_full,
+                      md->modes_full, md->omega2_full};
   for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; ++i) free(arrays[i]);
   free(md);
 }
@@ -551,6 +552,73 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
   rc = 0;
 done:
   free(L);
+  free(X);
+  free(Y);
+  return rc;
+}
+
+/* Full modes: Phi' M Phi = I, Phi' K Phi diagonal with a positive diagonal (omega2_full), and the
+ * first r columns equal mode_shapes (same modes, same signs). */
+static int check_full_modes(const ctx_t *c, plant_model_t *md) {
+  const int nd = md->ndof, r = md->r;
+  const double tol = PLANT_MODEL_RTOL;
+  const double *P = md->modes_full;
+  double worst = 0;
+  int rc = -1;
+  double *X = malloc(sizeof(double) * (size_t)nd * nd), *Y = malloc(sizeof(double) * (size_t)nd * nd);
+  md->omega2_full = malloc(sizeof(double) * (size_t)nd);
+  if (!X || !Y || !md->omega2_full) {
+    fail(c, "full.modes: out of memory");
+    goto done;
+  }
+  matmul(md->M, P, X, nd, nd, nd);
+  matmul_tn(P, X, Y, nd, nd, nd);
+  for (int i = 0; i < nd; ++i)
+    for (int j = 0; j < nd; ++j) {
+      const double dev = fabs(Y[(size_t)i * nd + j] - (i == j));
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "full.modes: Phi' M Phi differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes "
+                "of full.M", dev, i, j, tol);
+        goto done;
+      }
+    }
+  matmul(md->K, P, X, nd, nd, nd);
+  matmul_tn(P, X, Y, nd, nd, nd);
+  for (int i = 0; i < nd; ++i) {
+    md->omega2_full[i] = Y[(size_t)i * nd + i];
+    if (!(md->omega2_full[i] > 0)) {
+      fail(c, "full.modes: column %d has Phi' K Phi = %.17g: expected > 0", i, md->omega2_full[i]);
+      goto done;
+    }
+  }
+  for (int i = 0; i < nd; ++i)
+    for (int j = 0; j < nd; ++j) {
+      if (i == j) continue;
+      const double dev = fabs(Y[(size_t)i * nd + j]) / sqrt(md->omega2_full[i] * md->omega2_full[j]);
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "full.modes: Phi' K Phi is not diagonal: (%d, %d) = %.17g (relative %.2e, tolerance %.0e): not modes "
+                "of (full.K, full.M)", i, j, Y[(size_t)i * nd + j], dev, tol);
+        goto done;
+      }
+    }
+  for (int j = 0; j < r; ++j) {
+    double mx = 0;
+    for (int i = 0; i < nd; ++i) mx = fmax(mx, fabs(md->T[(size_t)i * r + j]));
+    for (int i = 0; i < nd; ++i) {
+      const double dev = fabs(P[(size_t)i * nd + j] - md->T[(size_t)i * r + j]) / fmax(mx, 1e-300);
+      worst = fmax(worst, dev);
+      if (dev > tol) {
+        fail(c, "full.modes: column %d differs from mode_shapes at row %d (relative %.2e, tolerance %.0e): the first "
+                "retained_modes columns must be the retained modes", j, i, dev, tol);
+        goto done;
+      }
+    }
+  }
+  md->resid_full_modes = worst;
+  rc = 0;
+done:
   free(X);
   free(Y);
   return rc;
@@ -830,6 +898,11 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
         goto fail;
       md->full_zoh = true;
     }
+    const json_t *fm = json_object_get(full, "modes");
+    if (fm) {
+      if (read_matrix(c, full, "modes", "full.modes", nd, nd, &md->modes_full)) goto fail;
+      md->full_modes = true;
+    }
   } else {
     const json_t *why = json_object_get(full, "reason");
     (void)snprintf(md->full_reason, sizeof md->full_reason, "%s",
@@ -839,6 +912,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   if (check_structure(c, md, D) || check_reduced_zoh(c, md)) goto fail;
   if (md->full_written && check_full(c, md)) goto fail;
   if (md->full_zoh && check_full_zoh(c, md)) goto fail;
+  if (md->full_modes && check_full_modes(c, md)) goto fail;
   free(D);
   return 0;
 fail:

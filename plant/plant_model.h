@@ -35,6 +35,8 @@
  *     T' M T = I, T' K T = diag(w^2), Bq = T' g, Eq = T' f, Cv = b T;
  *   - full ZOH (if present): it commutes with the full A, A Gamma = (Phi - I) B (same for E), and
  *     its restriction to the retained modes equals the reduced Phi.
+ *   - full modes (if present, "full.modes", ndof x ndof): Phi' M Phi = I, Phi' K Phi diagonal and
+ *     positive (its diagonal is omega2_full), the first r columns equal mode_shapes.
  * Relative tolerances are PLANT_MODEL_RTOL (structure, symmetry) and PLANT_MODEL_ZOH_RTOL.
  *
  * Messages are one line: the file name, the field, the problem, e.g.
@@ -89,10 +91,13 @@ typedef struct plant_model {
   char full_reason[160];/* why the full matrices are absent (from the file) */
   double *M, *K, *g, *b, *f;                  /* ndof x ndof, ndof x ndof, ndof x m, p x ndof, ndof */
   double *Phi_full, *Gamma_full, *GammaE_full; /* 2 ndof x 2 ndof, 2 ndof x m, 2 ndof x 1 */
+  bool full_modes;      /* modes_full, omega2_full present */
+  double *modes_full;   /* ndof x ndof: all M-orthonormal modes (columns; the first r are T) */
+  double *omega2_full;  /* ndof: their squared circular frequencies, diag(modes' K modes) [rad^2/s^2] */
   /* actuator limit of the gain table [V]; INFINITY = none */
   double voltage_limit_v;
   /* largest relative residual met by each check group (for reports) */
-  double resid_structure, resid_zoh, resid_full, resid_full_zoh;
+  double resid_structure, resid_zoh, resid_full, resid_full_zoh, resid_full_modes;
 } plant_model_t;
 
 /*

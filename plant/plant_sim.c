@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sundials/sundials_context.h>
+#include <sundials/sundials_linearsolver.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
@@ -25,6 +26,17 @@ struct plant_sim {
   double r_force;
   int64_t j;
   bool need_reinit;
+  int64_t tstop_j; /* CVODE's stop time, as a sub-interval index (the next period boundary); -1 none */
+  /* CVODE in modal coordinates (the reduced model; the full model when the file carries
+   * full.modes): per mode i, a'' = fm - w2 a - cd a'. z holds [a; a'] per mode, or for a split
+   * mode (split[i]) its eigen-coordinates (p, q) with a = p + q, a' = ls p + lf q, p' = ls p -
+   * fm / (lf - ls), q' = lf q + fm / (lf - ls). The state x is [a; a'] (reduced) or
+   * [Pf a; Pf a'] (full), refreshed after every sub-interval. */
+  bool modal;
+  int nm;
+  double *z, *w2, *cd, *Gm, *Fm, *fm, *PtM, *atolv, *ls, *lf, *idl, *ewf;
+  unsigned char *split;
+  const double *Pf; /* full.modes (nd x nm), borrowed; NULL for the reduced model */
   /* CVODE */
   SUNContext ctx;
   N_Vector yv;
@@ -44,7 +56,7 @@ const char *plant_integrator_name(plant_integrator_t i) { return i == PLANT_ZOH 
 void plant_sim_config_default(plant_sim_config_t *c) {
   *c = (plant_sim_config_t){.kind = PLANT_REDUCED, .integrator = PLANT_CVODE, .rtol = PLANT_DEFAULT_RTOL,
                             .atol = PLANT_DEFAULT_ATOL, .max_steps = 10000,
-                            .hmax_div = PLANT_DEFAULT_HMAX_DIV};
+                            .hmax_div = PLANT_DEFAULT_HMAX_DIV, .cvode_nodal = false};
 }
 
 /* ---- SUNDIALS glue: every return code goes through ck() ---- */
@@ -101,26 +113,271 @@ static int jac(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user, N_V
   return 0;
 }
 
+/* ---- serial vector operations compiled with this project's flags ----
+ * CVODE spends most of a step in N_Vector operations on short vectors (12 to 40 entries). The
+ * serial implementations inside Debian's libsundials are built without optimisation (every
+ * variable through the stack: about 20 instructions per entry for a linear sum), so the vectors
+ * made here carry these equivalents of the hot operations instead; the content is the serial
+ * one (NV_DATA_S, NV_LENGTH_S) and every other operation stays SUNDIALS' own. */
+
+/* Two lanes at a time (SSE2 on x86-64; GCC and Clang vector extensions), loads and stores
+ * through memcpy (no alignment assumed). Element-wise results round as the scalar loop; the
+ * weighted norm sums in two interleaved partial sums. */
+typedef double v2d __attribute__((vector_size(16)));
+static inline v2d ld2(const double *p) {
+  v2d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+static inline void st2(double *p, v2d v) { memcpy(p, &v, sizeof v); }
+
+static void vo_linearsum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+  realtype *zd = NV_DATA_S(z);
+  sunindextype i = 0;
+  if (a == 1.0 && b == 1.0) { /* the Nordsieck predictor, q (q + 1) / 2 of them a step */
+    for (; i + 2 <= n; i += 2) st2(zd + i, ld2(xd + i) + ld2(yd + i));
+    for (; i < n; ++i) zd[i] = xd[i] + yd[i];
+    return;
+  }
+  const v2d a2 = {a, a}, b2 = {b, b};
+  for (; i + 2 <= n; i += 2) st2(zd + i, a2 * ld2(xd + i) + b2 * ld2(yd + i));
+  for (; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+}
+static void vo_const(realtype c, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+}
+static void vo_scale(realtype c, N_Vector x, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype *zd = NV_DATA_S(z);
+  const v2d c2 = {c, c};
+  sunindextype i = 0;
+  for (; i + 2 <= n; i += 2) st2(zd + i, c2 * ld2(xd + i));
+  for (; i < n; ++i) zd[i] = c * xd[i];
+}
+static void vo_prod(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] * yd[i];
+}
+static void vo_abs(N_Vector x, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = fabs(xd[i]);
+}
+static void vo_inv(N_Vector x, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = 1.0 / xd[i];
+}
+static void vo_addconst(N_Vector x, realtype b, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + b;
+}
+static realtype vo_wsqrsumlocal(N_Vector x, N_Vector w) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x), *wd = NV_DATA_S(w);
+  v2d acc = {0, 0};
+  sunindextype i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const v2d p = ld2(xd + i) * ld2(wd + i);
+    acc += p * p;
+  }
+  realtype sum = acc[0] + acc[1];
+  for (; i < n; ++i) {
+    const realtype p = xd[i] * wd[i];
+    sum += p * p;
+  }
+  return sum;
+}
+static realtype vo_wrmsnorm(N_Vector x, N_Vector w) {
+  return sqrt(vo_wsqrsumlocal(x, w) / (realtype)NV_LENGTH_S(x));
+}
+static realtype vo_maxnorm(N_Vector x) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype m = 0;
+  for (sunindextype i = 0; i < n; ++i) m = fmax(m, fabs(xd[i]));
+  return m;
+}
+static realtype vo_min(N_Vector x) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  realtype m = xd[0];
+  for (sunindextype i = 1; i < n; ++i) m = fmin(m, xd[i]);
+  return m;
+}
+static int vo_linearcombination(int nv, realtype *c, N_Vector *X, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  realtype *zd = NV_DATA_S(z);
+  for (sunindextype i = 0; i < n; ++i) {
+    realtype acc = c[0] * NV_DATA_S(X[0])[i];
+    for (int k = 1; k < nv; ++k) acc += c[k] * NV_DATA_S(X[k])[i];
+    zd[i] = acc;
+  }
+  return 0;
+}
+static int vo_scaleaddmulti(int nv, realtype *a, N_Vector x, N_Vector *Y, N_Vector *Z) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype *xd = NV_DATA_S(x);
+  for (int k = 0; k < nv; ++k) /* element by element: x may be one of the Z */
+    if (NV_DATA_S(Z[k]) == xd) {
+      for (sunindextype i = 0; i < n; ++i) {
+        const realtype xi = xd[i];
+        for (int l = 0; l < nv; ++l) NV_DATA_S(Z[l])[i] = a[l] * xi + NV_DATA_S(Y[l])[i];
+      }
+      return 0;
+    }
+  for (int k = 0; k < nv; ++k) {
+    const realtype *yd = NV_DATA_S(Y[k]);
+    realtype *zd = NV_DATA_S(Z[k]);
+    const v2d a2 = {a[k], a[k]};
+    sunindextype i = 0;
+    for (; i + 2 <= n; i += 2) st2(zd + i, a2 * ld2(xd + i) + ld2(yd + i));
+    for (; i < n; ++i) zd[i] = a[k] * xd[i] + yd[i];
+  }
+  return 0;
+}
+
+/* The serial vector of n entries over data (not owned), with the operations above. */
+static N_Vector make_vector(sunindextype n, double *data, SUNContext ctx) {
+  N_Vector v = N_VMake_Serial(n, data, ctx);
+  if (!v) return NULL;
+  if (N_VEnableFusedOps_Serial(v, SUNTRUE) != 0) {
+    N_VDestroy(v);
+    return NULL;
+  }
+  N_Vector_Ops o = v->ops;
+  o->nvlinearsum = vo_linearsum;
+  o->nvconst = vo_const;
+  o->nvscale = vo_scale;
+  o->nvprod = vo_prod;
+  o->nvabs = vo_abs;
+  o->nvinv = vo_inv;
+  o->nvaddconst = vo_addconst;
+  o->nvwrmsnorm = vo_wrmsnorm;
+  o->nvwsqrsumlocal = vo_wsqrsumlocal;
+  o->nvmaxnorm = vo_maxnorm;
+  o->nvmaxnormlocal = vo_maxnorm;
+  o->nvmin = vo_min;
+  o->nvminlocal = vo_min;
+  o->nvlinearcombination = vo_linearcombination;
+  o->nvscaleaddmulti = vo_scaleaddmulti;
+  return v;
+}
+
+/* Modal right-hand side: one damped oscillator per mode. */
+static int rhs_modal(realtype t, N_Vector y, N_Vector ydot, void *user) {
+  (void)t;
+  const plant_sim_t *s = user;
+  const double *z = N_VGetArrayPointer(y);
+  double *zd = N_VGetArrayPointer(ydot);
+  const int nm = s->nm;
+  for (int i = 0; i < nm; ++i) {
+    if (s->split[i]) {
+      zd[i] = s->ls[i] * z[i] - s->fm[i] * s->idl[i];
+      zd[nm + i] = s->lf[i] * z[nm + i] + s->fm[i] * s->idl[i];
+    } else {
+      zd[i] = z[nm + i];
+      zd[nm + i] = s->fm[i] - s->w2[i] * z[i] - s->cd[i] * z[nm + i];
+    }
+  }
+  return 0;
+}
+
+/* A matrix-embedded SUNLinearSolver for the modal Jacobian J = [0 I; -diag(w2) -diag(cd)]:
+ * (I - gamma J) is one 2x2 block per mode, [1 -g; g w2  1 + g cd], solved in closed form with
+ * the current gamma (no matrix, no factorisation). */
+static SUNLinearSolver_Type modal_ls_type(SUNLinearSolver S) {
+  (void)S;
+  return SUNLINEARSOLVER_MATRIX_EMBEDDED;
+}
+static int modal_ls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, realtype tol) {
+  (void)A; (void)tol;
+  const plant_sim_t *s = S->content;
+  realtype g = 0;
+  if (CVodeGetCurrentGamma(s->cvode, &g) != CV_SUCCESS) return SUNLS_MEM_FAIL;
+  const double *bb = N_VGetArrayPointer(b);
+  double *xx = N_VGetArrayPointer(x);
+  const int nm = s->nm;
+  for (int i = 0; i < nm; ++i) {
+    if (s->split[i]) {
+      xx[i] = bb[i] / (1.0 - g * s->ls[i]);
+      xx[nm + i] = bb[nm + i] / (1.0 - g * s->lf[i]);
+      continue;
+    }
+    const double b1 = bb[i], b2 = bb[nm + i], d22 = 1.0 + g * s->cd[i], gw = g * s->w2[i];
+    const double inv = 1.0 / (d22 + g * gw);
+    xx[i] = (d22 * b1 + g * b2) * inv;
+    xx[nm + i] = (b2 - gw * b1) * inv;
+  }
+  return SUNLS_SUCCESS;
+}
+static int modal_ls_free(SUNLinearSolver S) {
+  if (!S) return SUNLS_SUCCESS;
+  S->content = NULL;
+  SUNLinSolFreeEmpty(S);
+  return SUNLS_SUCCESS;
+}
+
+/* CVODE's error weights, 1 / (rtol |z_i| + atol) as with scalar tolerances, except the fast
+ * coordinate of a split mode, weighted PLANT_FAST_WEIGHT times less (plant_sim.h). */
+static int ewt_modal(N_Vector y, N_Vector ewt, void *user) {
+  const plant_sim_t *s = user;
+  const double *z = N_VGetArrayPointer(y);
+  double *e = N_VGetArrayPointer(ewt);
+  const int n = 2 * s->nm;
+  const double rt = s->cfg.rtol;
+  for (int i = 0; i < n; ++i) e[i] = s->ewf[i] / (rt * fabs(z[i]) + s->atolv[i]);
+  return 0;
+}
+
 static int cvode_setup(plant_sim_t *s) {
   /* fixed order: context, vector, CVodeCreate, Init, tolerances, matrix, linear solver, Jacobian */
   if (ck(s, SUNContext_Create(NULL, &s->ctx), "SUNContext_Create", FLAG_INT)) return -1;
-  s->yv = N_VMake_Serial(s->nx, s->x, s->ctx);
+  s->yv = make_vector(s->nx, s->modal ? s->z : s->x, s->ctx);
   if (ckp(s, s->yv, "N_VMake_Serial")) return -1;
   s->cvode = CVodeCreate(CV_BDF, s->ctx);
   if (ckp(s, s->cvode, "CVodeCreate")) return -1;
   if (ck(s, CVodeSetErrHandlerFn(s->cvode, on_cvode_error, s), "CVodeSetErrHandlerFn", FLAG_CV)) return -1;
-  if (ck(s, CVodeInit(s->cvode, rhs, 0.0, s->yv), "CVodeInit", FLAG_CV)) return -1;
-  if (ck(s, CVodeSStolerances(s->cvode, s->cfg.rtol, s->cfg.atol), "CVodeSStolerances", FLAG_CV)) return -1;
-  s->J = SUNDenseMatrix(s->nx, s->nx, s->ctx);
-  if (ckp(s, s->J, "SUNDenseMatrix")) return -1;
-  s->LS = SUNLinSol_Dense(s->yv, s->J, s->ctx);
-  if (ckp(s, s->LS, "SUNLinSol_Dense")) return -1;
-  if (ck(s, CVodeSetLinearSolver(s->cvode, s->LS, s->J), "CVodeSetLinearSolver", FLAG_LS)) return -1;
-  if (ck(s, CVodeSetJacFn(s->cvode, jac), "CVodeSetJacFn", FLAG_LS)) return -1;
+  if (ck(s, CVodeInit(s->cvode, s->modal ? rhs_modal : rhs, 0.0, s->yv), "CVodeInit", FLAG_CV)) return -1;
+  if (s->modal) {
+    if (ck(s, CVodeWFtolerances(s->cvode, ewt_modal), "CVodeWFtolerances", FLAG_CV)) return -1;
+  } else if (ck(s, CVodeSStolerances(s->cvode, s->cfg.rtol, s->cfg.atol), "CVodeSStolerances", FLAG_CV)) {
+    return -1;
+  }
+  if (s->modal) {
+    s->LS = SUNLinSolNewEmpty(s->ctx);
+    if (ckp(s, s->LS, "SUNLinSolNewEmpty")) return -1;
+    s->LS->content = s;
+    s->LS->ops->gettype = modal_ls_type;
+    s->LS->ops->solve = modal_ls_solve;
+    s->LS->ops->free = modal_ls_free;
+    if (ck(s, CVodeSetLinearSolver(s->cvode, s->LS, NULL), "CVodeSetLinearSolver", FLAG_LS)) return -1;
+    /* The ODE is linear and the solve exact at the current gamma, so the first Newton iterate
+     * solves the BDF system: solve every right-hand side (no "small residual, skip" shortcut) and
+     * accept the first iterate (the convergence test would only cost a second iteration). */
+    if (ck(s, CVodeSetEpsLin(s->cvode, 1e-300), "CVodeSetEpsLin", FLAG_LS)) return -1;
+    if (ck(s, CVodeSetNonlinConvCoef(s->cvode, 1e6), "CVodeSetNonlinConvCoef", FLAG_CV)) return -1;
+  } else {
+    s->J = SUNDenseMatrix(s->nx, s->nx, s->ctx);
+    if (ckp(s, s->J, "SUNDenseMatrix")) return -1;
+    s->LS = SUNLinSol_Dense(s->yv, s->J, s->ctx);
+    if (ckp(s, s->LS, "SUNLinSol_Dense")) return -1;
+    if (ck(s, CVodeSetLinearSolver(s->cvode, s->LS, s->J), "CVodeSetLinearSolver", FLAG_LS)) return -1;
+    if (ck(s, CVodeSetJacFn(s->cvode, jac), "CVodeSetJacFn", FLAG_LS)) return -1;
+  }
   if (ck(s, CVodeSetUserData(s->cvode, s), "CVodeSetUserData", FLAG_CV)) return -1;
   if (ck(s, CVodeSetMaxNumSteps(s->cvode, s->cfg.max_steps), "CVodeSetMaxNumSteps", FLAG_CV)) return -1;
-  /* Steps that tile the sub-interval: with a stop time every Delta, an unconstrained step is cut
-   * at each stop, every cut changes h and gamma, and every gamma change costs an LU. */
   if (ck(s, CVodeSetMaxStep(s->cvode, s->delta / s->cfg.hmax_div), "CVodeSetMaxStep", FLAG_CV)) return -1;
   return 0;
 }
@@ -135,8 +392,10 @@ void plant_sim_destroy(plant_sim_t *s) {
   if (s->yv) N_VDestroy(s->yv); /* made with N_VMake_Serial: does not free s->x */
   if (s->ctx) SUNContext_Free(&s->ctx);
   double *arrays[] = {s->Abot, s->G, s->F, s->Cy, s->tip, s->Me, s->Ke, s->Pm, s->Lk,
-                      s->x, s->xtmp, s->w, s->forcing, s->u};
+                      s->x, s->xtmp, s->w, s->forcing, s->u, s->w2, s->cd, s->Gm, s->Fm, s->fm,
+                      s->PtM, s->atolv, s->ls, s->lf, s->idl, s->ewf, s->z};
   for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; ++i) free(arrays[i]);
+  free(s->split);
   free(s);
 }
 
@@ -173,6 +432,127 @@ static void chol_solve(const double *L, int n, double *v) {
 
 static double *alloc0(size_t n) { return calloc(n ? n : 1, sizeof(double)); }
 
+/* The modal form for CVODE (plant_sim.h): the reduced model is modal already; the full model is
+ * projected on all its modes when the file carries them (full.modes), else (or when asked, with
+ * cvode_nodal) CVODE runs on the nodal state with SUNDIALS' dense LU. */
+static int modal_setup(plant_sim_t *s) {
+  const plant_model_t *md = s->md;
+  const int m = s->m;
+  if (s->cfg.kind == PLANT_FULL && (!md->full_modes || s->cfg.cvode_nodal)) return 0;
+  s->modal = true;
+  const int nm = s->nq;
+  s->nm = nm;
+  s->w2 = alloc0((size_t)nm);
+  s->cd = alloc0((size_t)nm);
+  s->Gm = alloc0((size_t)nm * m);
+  s->Fm = alloc0((size_t)nm);
+  s->fm = alloc0((size_t)nm);
+  s->atolv = alloc0((size_t)2 * nm);
+  s->ls = alloc0((size_t)nm);
+  s->lf = alloc0((size_t)nm);
+  s->idl = alloc0((size_t)nm);
+  s->ewf = alloc0((size_t)2 * nm);
+  s->split = calloc((size_t)nm + 1, 1);
+  s->z = alloc0((size_t)2 * nm);
+  if (!s->w2 || !s->cd || !s->Gm || !s->Fm || !s->fm || !s->atolv || !s->ls || !s->lf || !s->idl || !s->ewf ||
+      !s->split || !s->z)
+    return -1;
+  if (s->cfg.kind == PLANT_REDUCED) {
+    for (int i = 0; i < nm; ++i) {
+      s->w2[i] = -s->Abot[(size_t)i * s->nx + i];
+      s->cd[i] = -s->Abot[(size_t)i * s->nx + nm + i];
+      for (int k = 0; k < m; ++k) s->Gm[(size_t)i * m + k] = s->G[(size_t)i * m + k];
+      s->Fm[i] = s->F[i];
+    }
+  } else {
+    const int nd = md->ndof;
+    s->Pf = md->modes_full;
+    s->PtM = alloc0((size_t)nm * nd);
+    if (!s->PtM) return -1;
+    for (int i = 0; i < nm; ++i) {
+      s->w2[i] = md->omega2_full[i];
+      s->cd[i] = md->alpha + md->beta * md->omega2_full[i];
+      for (int k = 0; k < nd; ++k) {
+        double acc = 0;
+        for (int l = 0; l < nd; ++l) acc += s->Pf[(size_t)l * nm + i] * md->M[(size_t)l * nd + k];
+        s->PtM[(size_t)i * nd + k] = acc;
+      }
+      for (int k = 0; k < m; ++k) {
+        double acc = 0;
+        for (int l = 0; l < nd; ++l) acc += s->Pf[(size_t)l * nm + i] * md->g[(size_t)l * m + k];
+        s->Gm[(size_t)i * m + k] = acc;
+      }
+      double acc = 0;
+      for (int l = 0; l < nd; ++l) acc += s->Pf[(size_t)l * nm + i] * md->f[l];
+      s->Fm[i] = acc;
+    }
+  }
+  /* The overdamped modes whose fast root decays by e^-PLANT_SPLIT_DECAY or more within one Delta
+   * go to their eigen-coordinates, the fast one weighted PLANT_FAST_WEIGHT in the error test. */
+  for (int i = 0; i < nm; ++i) {
+    s->ewf[i] = s->ewf[nm + i] = 1.0;
+    s->atolv[i] = s->atolv[nm + i] = s->cfg.atol;
+    const double disc = s->cd[i] * s->cd[i] - 4 * s->w2[i];
+    if (!(disc > 0)) continue;
+    const double lf = -0.5 * (s->cd[i] + sqrt(disc)), ls = s->w2[i] / lf; /* roots of l^2 + cd l + w2 */
+    if (-lf * s->delta < PLANT_SPLIT_DECAY) continue;
+    s->split[i] = 1;
+    s->ls[i] = ls;
+    s->lf[i] = lf;
+    s->idl[i] = 1.0 / (lf - ls);
+    s->ewf[nm + i] = PLANT_FAST_WEIGHT;
+  }
+  return 0;
+}
+
+/* z -> [a; da/dt] (into s->xtmp) -> the state x: x = [a; da/dt] (reduced), x = [Pf a; Pf da/dt]
+ * (full). */
+static void modal_to_x(plant_sim_t *s) {
+  if (!s->modal) return;
+  const int nm = s->nm;
+  double *av = s->Pf ? s->xtmp : s->x;
+  for (int i = 0; i < nm; ++i) {
+    const double p = s->z[i], q = s->z[nm + i];
+    av[i] = s->split[i] ? p + q : p;
+    av[nm + i] = s->split[i] ? s->ls[i] * p + s->lf[i] * q : q;
+  }
+  if (!s->Pf) return;
+  const int nd = s->nq;
+  for (int i = 0; i < nd; ++i) {
+    const double *row = s->Pf + (size_t)i * nm;
+    double a = 0, b = 0;
+    for (int k = 0; k < nm; ++k) {
+      a += row[k] * av[k];
+      b += row[k] * av[nm + k];
+    }
+    s->x[i] = a;
+    s->x[nd + i] = b;
+  }
+}
+static void x_to_modal(plant_sim_t *s) {
+  if (!s->modal) return;
+  const int nm = s->nm;
+  for (int i = 0; i < nm; ++i) {
+    double a = s->x[i], b = s->x[nm + i];
+    if (s->Pf) {
+      const int nd = s->nq;
+      const double *row = s->PtM + (size_t)i * nd;
+      a = b = 0;
+      for (int k = 0; k < nd; ++k) {
+        a += row[k] * s->x[k];
+        b += row[k] * s->x[nd + k];
+      }
+    }
+    if (s->split[i]) {
+      s->z[i] = (s->lf[i] * a - b) * s->idl[i];
+      s->z[nm + i] = (b - s->ls[i] * a) * s->idl[i];
+    } else {
+      s->z[i] = a;
+      s->z[nm + i] = b;
+    }
+  }
+}
+
 plant_sim_t *plant_sim_create(const plant_model_t *md, const plant_sim_config_t *cfg_in, char *err, size_t errlen) {
   plant_sim_config_t cfg;
   if (cfg_in) cfg = *cfg_in;
@@ -202,6 +582,7 @@ plant_sim_t *plant_sim_create(const plant_model_t *md, const plant_sim_config_t 
   if (!s) FAIL("out of memory");
   s->cfg = cfg;
   s->md = md;
+  s->tstop_j = -1;
   const int r = md->r, m = md->m, p = md->p, nd = md->ndof;
   const int nq = cfg.kind == PLANT_FULL ? nd : r, nx = 2 * nq;
   s->r = r;
@@ -291,6 +672,7 @@ plant_sim_t *plant_sim_create(const plant_model_t *md, const plant_sim_config_t 
   }
   free(ML);
   ML = NULL;
+  if (cfg.integrator == PLANT_CVODE && modal_setup(s)) FAIL("out of memory");
   if (cfg.integrator == PLANT_CVODE && cvode_setup(s)) {
     if (err && errlen) (void)snprintf(err, errlen, "%s", s->err);
     goto fail;
@@ -332,6 +714,8 @@ int plant_sim_reset(plant_sim_t *s, const double *x0, size_t len) {
   s->r_force = 0;
   for (int i = 0; i < s->nq; ++i) s->forcing[i] = 0;
   for (int i = 0; i < s->nx; ++i) s->w[i] = 0;
+  for (int i = 0; i < s->nm; ++i) s->fm[i] = 0;
+  x_to_modal(s);
   s->j = 0;
   s->need_reinit = true;
   return 0;
@@ -391,14 +775,29 @@ int plant_sim_step(plant_sim_t *s, const double *u, double r, double *y) {
         for (int k = 0; k < m; ++k) acc += s->G[(size_t)i * m + k] * s->u[k];
         s->forcing[i] = acc;
       }
+      for (int i = 0; i < s->nm; ++i) {
+        double acc = s->Fm[i] * r;
+        for (int k = 0; k < m; ++k) acc += s->Gm[(size_t)i * m + k] * s->u[k];
+        s->fm[i] = acc;
+      }
+      /* yv holds the state at t0: CVode returned it there (at the stop time, or interpolated) */
       add_cvode_counters(s, &s->done_stats); /* CVodeReInit zeroes CVODE's own counters */
       if (ck(s, CVodeReInit(s->cvode, t0, s->yv), "CVodeReInit", FLAG_CV)) return -1;
       s->reinits++;
       s->need_reinit = false;
+      s->tstop_j = -1;
     }
-    if (ck(s, CVodeSetStopTime(s->cvode, t1), "CVodeSetStopTime", FLAG_CV)) return -1;
+    if (s->tstop_j <= s->j) {
+      /* CVODE stops only at the next period boundary, where a new command may start; the samples
+       * in between come from its interpolant (CV_NORMAL returns y(t1) without stopping there).
+       * An input change inside a period re-initialises from that interpolated state. */
+      const int64_t N = s->md->N;
+      s->tstop_j = (s->j / N + 1) * N;
+      if (ck(s, CVodeSetStopTime(s->cvode, (realtype)s->tstop_j * s->delta), "CVodeSetStopTime", FLAG_CV)) return -1;
+    }
     realtype tret = t0;
     if (ck(s, CVode(s->cvode, t1, s->yv, &tret, CV_NORMAL), "CVode", FLAG_CV)) return -1;
+    modal_to_x(s);
   }
   s->j++;
   s->intervals++;

@@ -11,11 +11,29 @@
  *                  M d'' + (alpha M + beta K) d' + K d = g u + f r, y = b d'. M^-1 K, M^-1 g and
  *                  M^-1 f are formed once at create (Cholesky of M).
  * Integrators:
- *   PLANT_CVODE    SUNDIALS CVODE, BDF with a dense direct linear solver and the (constant) exact
- *                  Jacobian; each sub-interval is integrated with CVodeSetStopTime at its end, and
- *                  CVodeReInit is called whenever u or r differ from the previous sub-interval (an
- *                  input discontinuity) or plant_sim_mark_discontinuity was called. Steps are
- *                  capped at Delta / hmax_div.
+ *   PLANT_CVODE    SUNDIALS CVODE, BDF. CVodeReInit is called whenever u or r differ from the
+ *                  previous sub-interval (an input discontinuity) or plant_sim_mark_discontinuity
+ *                  was called; CVODE's stop time is the next period boundary (tau = N Delta, where
+ *                  a new command may start), and the samples inside a period come from its
+ *                  interpolant (CV_NORMAL). Steps are capped at Delta / hmax_div.
+ *                  Modal form (the reduced model; the full model when model.json carries all its
+ *                  M-orthonormal modes, full.modes, and cvode_nodal is false): CVODE integrates
+ *                  the modal coordinates, where Rayleigh damping makes every mode a scalar
+ *                  oscillator a'' + (alpha + beta w^2) a' + w^2 a = phi' (g u + f r), exactly (all
+ *                  ndof modes, no truncation; x = [Phi a; Phi a'] after every sub-interval). Its
+ *                  linear solver is matrix-embedded: (I - gamma J) is one 2x2 block per mode, solved
+ *                  in closed form at CVODE's current gamma (no matrix, no LU), so the first Newton
+ *                  iterate solves the BDF system (the ODE is linear) and is accepted. An overdamped
+ *                  mode whose fast root lf decays by e^-PLANT_SPLIT_DECAY or more within one Delta
+ *                  is integrated in its eigen-coordinates (a = p + q, p' = ls p + .., q' = lf q + ..):
+ *                  the fast coordinate q is weighted PLANT_FAST_WEIGHT in the error test, so CVODE
+ *                  does not resolve its transient after every command (microseconds long; BDF damps
+ *                  it, and it is below e^-30 of its size at the next sample), while the slow one p
+ *                  keeps the full tolerance. Error weights otherwise 1 / (rtol |z_i| + atol).
+ *                  Nodal form (the full model otherwise): CVODE on [d; d'] with SUNDIALS' dense
+ *                  LU and the constant exact Jacobian.
+ *                  The serial vectors carry optimised equivalents of SUNDIALS' hot vector
+ *                  operations (Debian's libsundials is built without optimisation).
  *   PLANT_ZOH      x <- Phi x + Gamma u + GammaE r with the exact zero-order-hold matrices that
  *                  beamgen computed (matrix exponential, once); exact for inputs held over Delta.
  * Times are kept as an integer sub-interval count j (t = j Delta), so nothing drifts.
@@ -26,6 +44,7 @@
 #ifndef SMARTBEAM_PLANT_SIM_H
 #define SMARTBEAM_PLANT_SIM_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -44,9 +63,15 @@ typedef enum { PLANT_CVODE = 0, PLANT_ZOH = 1 } plant_integrator_t;
  * each signal's peak; tests/plant/test_plant_sim.c). */
 #define PLANT_DEFAULT_RTOL 1e-9
 #define PLANT_DEFAULT_ATOL 1e-14
-/* CVODE's step is capped at Delta / PLANT_DEFAULT_HMAX_DIV so that steps tile each sub-interval
- * (measured on the default open-loop run: 2.1 times faster for the full model than no cap). */
+/* CVODE's step is capped at Delta / PLANT_DEFAULT_HMAX_DIV (a safeguard: with the stop time at
+ * period boundaries only, the default runs take steps well below Delta / 2, and no cap measured
+ * the same step counts). */
 #define PLANT_DEFAULT_HMAX_DIV 2
+/* Modal form: an overdamped mode is split when its fast root lf has -lf Delta >= this (its
+ * transient is below e^-30 ~ 1e-13 of its size one Delta after a command), and the fast
+ * coordinate's error weight is this fraction of the others' (CVODE wants weights > 0). */
+#define PLANT_SPLIT_DECAY 30.0
+#define PLANT_FAST_WEIGHT 1e-6
 
 typedef struct plant_sim_config {
   plant_kind_t kind;
@@ -54,6 +79,8 @@ typedef struct plant_sim_config {
   double rtol, atol; /* CVODE relative and absolute tolerance (scalar, all states) */
   long max_steps;    /* CVODE internal steps allowed per sub-interval */
   int hmax_div;      /* CVODE steps are at most Delta / hmax_div (1..1000) */
+  bool cvode_nodal;  /* full model: CVODE on the nodal state with the dense LU even when the file
+                        has full.modes (the earlier method, for comparison); default false */
 } plant_sim_config_t;
 
 /* Counters since plant_sim_create. */
@@ -61,7 +88,7 @@ typedef struct plant_sim_stats {
   long steps;        /* CVODE internal steps (0 for ZOH) */
   long rhs_evals;    /* right-hand side evaluations */
   long jac_evals;    /* Jacobian evaluations */
-  long lin_setups;   /* linear-solver setups (LU factorisations) */
+  long lin_setups;   /* linear-solver setups (LU factorisations; 0 in the modal form) */
   long reinits;      /* CVodeReInit calls (input discontinuities) */
   int64_t intervals; /* sub-intervals advanced since create */
 } plant_sim_stats_t;

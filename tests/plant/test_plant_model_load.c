@@ -111,6 +111,30 @@ static double *matrix(json_t *root, const char *path, int rows, int cols) {
   return x;
 }
 
+/* Column c of the matrix at path times f. */
+static void scale_column(json_t *root, const char *path, size_t c, double f) {
+  char last[64];
+  json_t *a = at(root, path, NULL, last, sizeof last);
+  assert_true(json_is_array(a));
+  for (size_t i = 0; i < json_array_size(a); ++i) {
+    json_t *row = json_array_get(a, i);
+    json_array_set_new(row, c, json_real(json_number_value(json_array_get(row, c)) * f));
+  }
+}
+/* Columns j, k of the matrix at path rotated by angle t in their plane: M-orthonormal columns
+ * stay M-orthonormal, modes of (K, M) stop being modes. */
+static void rotate_columns(json_t *root, const char *path, size_t j, size_t k, double t) {
+  char last[64];
+  json_t *a = at(root, path, NULL, last, sizeof last);
+  assert_true(json_is_array(a));
+  for (size_t i = 0; i < json_array_size(a); ++i) {
+    json_t *row = json_array_get(a, i);
+    const double x = json_number_value(json_array_get(row, j)), y = json_number_value(json_array_get(row, k));
+    json_array_set_new(row, j, json_real(cos(t) * x - sin(t) * y));
+    json_array_set_new(row, k, json_real(sin(t) * x + cos(t) * y));
+  }
+}
+
 /* Keeps the file self-consistent after an edit of A, B, C or E: new model_sha256 everywhere. */
 static void fix_hash(json_t *root) {
   const int n = (int)num(root, "state_space.n"), m = (int)num(root, "state_space.m"), p = (int)num(root, "state_space.p");
@@ -224,6 +248,10 @@ CASE(full_gammaE, scale_matrix(root, "full.zoh.GammaE", 1.01))
 CASE(full_phi_size, json_array_remove(json_object_get(json_object_get(json_object_get(root, "full"), "zoh"), "Phi"), 0))
 CASE(written, put(root, "full.written", json_string("yes")))
 CASE(no_M, del(root, "full.M"))
+CASE(modes_M, scale(root, "full.modes.5.4", 1.01))
+CASE(modes_sign, scale_column(root, "full.modes", 0, -1.0))
+CASE(modes_size, json_array_remove(json_object_get(json_object_get(root, "full"), "modes"), 0))
+CASE(modes_K, rotate_columns(root, "full.modes", 10, 11, 0.01))
 CASE(ndof, put(root, "full.ndof", json_integer(21)))
 
 static void test_syntax(void **st) {
@@ -370,6 +398,10 @@ static void test_full_consistency(void **st) {
   expect_refusal(mut_full_gammaE, "full.zoh.GammaE: column 0 does not satisfy");
   expect_refusal(mut_written, "full.written: expected true or false, got a string");
   expect_refusal(mut_no_M, "missing field \"full.M\"");
+  expect_refusal(mut_modes_M, "full.modes: Phi' M Phi differs from I");
+  expect_refusal(mut_modes_K, "full.modes: Phi' K Phi is not diagonal");
+  expect_refusal(mut_modes_sign, "full.modes: column 0 differs from mode_shapes");
+  expect_refusal(mut_modes_size, "full.modes: expected 20x20 matrix, got 19 rows");
 }
 
 static void test_good_files(void **st) {
@@ -384,13 +416,13 @@ static void test_good_files(void **st) {
   assert_int_equal(md->N, 10);
   assert_int_equal(md->ndof, 20);
   assert_int_equal(md->tip_dof, 18);
-  assert_true(md->full_written && md->full_zoh);
+  assert_true(md->full_written && md->full_zoh && md->full_modes);
   assert_true(md->voltage_limit_v == 200.0);
   assert_string_equal(md->inputs[0], "A1");
   assert_string_equal(md->outputs[1], "S2");
   printf("  default model: largest residuals of the checks: structure %.1e, reduced ZOH %.1e, full vs reduced %.1e, "
-         "full ZOH %.1e (tolerances %.0e, %.0e)\n", md->resid_structure, md->resid_zoh, md->resid_full,
-         md->resid_full_zoh, PLANT_MODEL_RTOL, PLANT_MODEL_ZOH_RTOL);
+         "full ZOH %.1e, full modes %.1e (tolerances %.0e, %.0e)\n", md->resid_structure, md->resid_zoh, md->resid_full,
+         md->resid_full_zoh, md->resid_full_modes, PLANT_MODEL_RTOL, PLANT_MODEL_ZOH_RTOL);
   /* its own hash, case-insensitively */
   char upper[65];
   for (int i = 0; i < 65; ++i) upper[i] = (char)(md->model_sha256[i] >= 'a' && md->model_sha256[i] <= 'f' ? md->model_sha256[i] - 32 : md->model_sha256[i]);

@@ -54,11 +54,14 @@ static plant_model_t *load(const char *sub) {
   return md;
 }
 
+static bool g_nodal; /* CVODE on the full model's nodal state (dense LU) instead of its modes */
+
 static plant_sim_t *make(const plant_model_t *md, plant_kind_t kind, plant_integrator_t integ) {
   plant_sim_config_t c;
   plant_sim_config_default(&c);
   c.kind = kind;
   c.integrator = integ;
+  c.cvode_nodal = g_nodal;
   char err[512];
   plant_sim_t *s = plant_sim_create(md, &c, err, sizeof err);
   if (!s) fprintf(stderr, "plant_sim_create: %s\n", err);
@@ -176,6 +179,13 @@ static void test_cvode_vs_zoh_voltage(void **st) {
   const double u[2] = {150.0, -80.0}; /* held from t = 0, on top of the pulse */
   cvode_vs_zoh(g_def, PLANT_REDUCED, 0.3, u, "pulse + held 150/-80 V");
   cvode_vs_zoh(g_def, PLANT_FULL, 0.3, u, "pulse + held 150/-80 V");
+}
+static void test_cvode_vs_zoh_full_nodal(void **st) {
+  (void)st;
+  const double u[2] = {150.0, -80.0};
+  g_nodal = true;
+  cvode_vs_zoh(g_def, PLANT_FULL, 0.3, u, "nodal form, + 150/-80 V");
+  g_nodal = false;
 }
 static void test_cvode_vs_zoh_siso(void **st) {
   (void)st;
@@ -423,8 +433,17 @@ static void test_reinit_bookkeeping(void **st) {
   plant_sim_get_stats(s, &a);
   assert_int_equal(a.reinits, 4); /* asked for */
   assert_int_equal(a.intervals, 9);
-  assert_true(a.steps > 0 && a.rhs_evals >= a.steps && a.lin_setups > 0);
+  assert_true(a.steps > 0 && a.rhs_evals >= a.steps);
+  assert_true(a.lin_setups == 0 && a.jac_evals == 0); /* modal form: closed-form solves, no LU */
   assert_true(fabs(plant_sim_time(s) - 9 * g_def->delta_s) < 1e-18);
+  plant_sim_destroy(s);
+  /* the nodal form factorises (I - gamma J) */
+  g_nodal = true;
+  s = make(g_def, PLANT_FULL, PLANT_CVODE);
+  g_nodal = false;
+  for (int j = 0; j < 5; ++j) assert_int_equal(plant_sim_step(s, u, 0.0, NULL), 0);
+  plant_sim_get_stats(s, &a);
+  assert_true(a.steps > 0 && a.lin_setups > 0 && a.jac_evals > 0);
   plant_sim_destroy(s);
 }
 
@@ -477,6 +496,7 @@ int main(int argc, char **argv) {
   g_siso = load("model_siso");
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_cvode_vs_zoh_reduced), cmocka_unit_test(test_cvode_vs_zoh_full),
+      cmocka_unit_test(test_cvode_vs_zoh_full_nodal),
       cmocka_unit_test(test_cvode_vs_zoh_voltage), cmocka_unit_test(test_cvode_vs_zoh_siso),
       cmocka_unit_test(test_reduced_closed_form),  cmocka_unit_test(test_energy_undamped),
       cmocka_unit_test(test_energy_damped),        cmocka_unit_test(test_reduced_vs_full),

@@ -368,6 +368,10 @@ json model_json(const Result &r) {
       Tbi.bottomRightCorner(ndof, ndof) = TtM;
       full["zoh"] = {{"delta_s", r.d.delta}, {"state", "[d; d_dot]"}, {"Phi", mat(Tb * fd.Phi * Tbi)},
                      {"Gamma", mat(Tb * fd.Gamma)}, {"GammaE", mat(Tb * fd.GammaE)}};
+      // All ndof M-orthonormal modes (columns, ascending frequency; the first retained_modes are
+      // mode_shapes): the plant's CVODE integrates the full model in these coordinates, where the
+      // Rayleigh-damped system is one 2x2 block per mode.
+      full["modes"] = mat(b.T);
     }
   } else {
     full["written"] = false;
