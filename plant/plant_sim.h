@@ -59,7 +59,7 @@ typedef enum { PLANT_CVODE = 0, PLANT_ZOH = 1 } plant_integrator_t;
 
 /* Default CVODE tolerances. The state mixes m and m/s (rad, rad/s): with the default pulse the
  * displacements are ~1e-5 and the velocities ~1e-2, so atol sits far below both and rtol governs
- * (measured over 1 s of the default pulse: CVODE within 3e-8..1.3e-7 of the exact ZOH relative to
+ * (measured over 1 s of the default pulse: CVODE within 1e-7..4e-7 of the exact ZOH relative to
  * each signal's peak; tests/plant/test_plant_sim.c). */
 #define PLANT_DEFAULT_RTOL 1e-9
 #define PLANT_DEFAULT_ATOL 1e-14
