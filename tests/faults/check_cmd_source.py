@@ -103,8 +103,14 @@ def main():
         first_b = min((int(t["period"]) for t in of_b), default=None)
         print("  after the SHUTDOWN: %d of %d periods latched the second controller's command, the first from period %s"
               % (len(of_b), n_after, first_b))
-        check(first_b is not None and first_b - p_sd <= 30,
-              "the second controller took over within 30 periods of the first's SHUTDOWN (from %s)" % first_b)
+        # The channel is freed by the owner's SHUTDOWN when it is latched (or arrives for a past
+        # period); when it came too late for both on a loaded host, by the owner's silence: more
+        # than --watchdog (2) latches and 250 ms. The takeover follows within 30 periods of either.
+        latched = any(int(t["period"]) == p_sd and int(t["applied_period"]) == p_sd for t in truth)
+        bound = 30 if latched else 30 + 2 + int(0.25e6 / tau_us + 1)
+        check(first_b is not None and first_b - p_sd <= bound,
+              "the second controller took over within %d periods of the first's SHUTDOWN (from %s; the SHUTDOWN "
+              "%s latched)" % (bound, first_b, "was" if latched else "was not"))
         check(len(of_b) >= 0.25 * n_after, "and kept it (%d of %d periods latched its commands)" % (len(of_b), n_after))
         check(not of_a_after, "%d periods after the SHUTDOWN held the first controller's command" % len(of_a_after))
         check(rep.get("owners", 0) == 2, "two owners in turn (owners %s)" % rep.get("owners"))

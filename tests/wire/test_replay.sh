@@ -88,11 +88,13 @@ for attempt in 1 2 3; do
   url="udpm://239.255.76.67:$port?ttl=0"
   rm -rf "$work/replay" "$work/replay.lcmlog"
   lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
-  "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 --quiet & ctl=$!; pids+=($ctl)
+  "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 2> "$work/replay_ctl.err" & ctl=$!; pids+=($ctl)
   sleep 0.5
-  # at a fifth of the recorded speed: the recorded loop ran much faster than real time, and a
-  # burst could overflow a socket buffer on a loaded machine (UDP drops; nothing would notice)
-  lcm-logplayer --lcm-url="$url" -s 0.2 -e '^BEAM_SENSORS$' "$work/a.lcmlog"
+  # at a fiftieth of the recorded speed (about 10 ms a period): the log player does not wait for
+  # the controller, and beamctl answers only the newest period of a backlog (issue 13: a command
+  # for old data is never sent), so a controller descheduled for a few periods on a loaded
+  # machine would skip some; UDP buffers would also drop a burst
+  lcm-logplayer --lcm-url="$url" -s 0.02 -e '^BEAM_SENSORS$' "$work/a.lcmlog"
   sleep 0.5
   kill -TERM "$ctl"; wait "$ctl"; crc=$?
   sleep 0.3
@@ -104,8 +106,20 @@ for attempt in 1 2 3; do
   port=$port_next; port_next=$((port_next + 1))
 done
 check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"
-check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv")' \
-      "replayed sensors reproduce the recorded commands exactly ($nr of $na)"
+# The controller's own count says whether it saw every recorded period (a sensor datagram lost on
+# its way in would also make every later command differ: a fresh start); the logger, a third UDP
+# receiver, may still have missed some of its answers on a starved machine after three attempts:
+# then every command it did log must be the recorded one of its period, and at least 90 % logged.
+nctl=$(sed -nE 's/.*stopped after ([0-9]+) periods.*/\1/p' "$work/replay_ctl.err")
+check '[ "${nctl:-0}" -ge "$na" ]' "the replay controller answered every recorded period (${nctl:-?} of $na)"
+if [ "$nr" -ge "$na" ]; then
+  check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv")' \
+        "replayed sensors reproduce the recorded commands exactly ($nr of $na)"
+else
+  check 'awk -F, "NR == FNR { want[\$1] = \$0; next } !(\$1 in want) || want[\$1] != \$0 { bad++ } END { exit bad > 0 }" \
+           <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv") && [ $((nr * 10)) -ge $((na * 9)) ]' \
+        "replayed sensors reproduce the recorded commands exactly: each of the $nr of $na the logger kept"
+fi
 if [ "$fail" -ne 0 ]; then diff <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv") | head -5; fi
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
