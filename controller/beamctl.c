@@ -64,7 +64,7 @@ static void on_signal(int sig) {
 typedef struct options {
   const char *gains, *expect_hash, *expect_gains, *url, *sensor_ch, *cmd_ch, *status_ch;
   bool per_sample, realtime, mlock, source_monotonic;
-  double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, rt_timeout_s;
+  double timeout_s, out_gain, in_scale, limit_v, safe_v, max_abs_y, rt_timeout_s, spin_us;
   int fault_after, rt_priority, io_priority, cpu, dma_latency_us;
   long periods;
   bool quiet, latency_report, allow_unverified;
@@ -114,6 +114,9 @@ static void usage(FILE *f) {
           "      --mlock               lock all memory (mlockall)\n"
           "      --cpu N               pin the control loop to CPU N\n"
           "      --cpu-dma-latency US  hold /dev/cpu_dma_latency at US (0: no deep idle states)\n"
+          "      --spin-us US          shm:// batches: the control thread polls the segment this long\n"
+          "                            for the next data before it sleeps on the doorbell (default 20\n"
+          "                            on the lockstep clock, 0 on the realtime clock; 0: never)\n"
           "      --periods N           stop after N commands (default 0: run until a signal)\n"
           "      --latency-report      print at exit (stdout) the latency from data arrival to compute\n"
           "                            start, the wake-up latency of timed-out waits and the slack\n"
@@ -144,12 +147,12 @@ static int parse_long(const char *s, long *out) {
 static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
                    .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
-                   .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .rt_timeout_s = 0, .fault_after = 3,
+                   .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .rt_timeout_s = 0, .spin_us = -1, .fault_after = 3,
                    .source_monotonic = true,
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_EXPECT_GAINS, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
          O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
-         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED };
+         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED, O_SPIN };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"expect-gains", required_argument, 0, O_EXPECT_GAINS},
@@ -165,7 +168,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
       {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO},
       {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK},
-      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"spin-us", required_argument, 0, O_SPIN}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -209,6 +212,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                         "period's data is complete, with no wake grid (README: beamctl)\n", c == O_OFFSET ? "offset" : "sync");
         break;
       case O_RTTIMEOUT: NEED_D("rt-timeout", d > 0 && d <= 3600); o->rt_timeout_s = d; break;
+      case O_SPIN: NEED_D("spin-us", d >= 0 && d <= 1e6); o->spin_us = d; break;
       case O_SRCCLOCK:
         if (!strcmp(optarg, "monotonic")) o->source_monotonic = true;
         else if (!strcmp(optarg, "unknown")) o->source_monotonic = false;
@@ -484,12 +488,12 @@ static void take_queued(ctl_in_t *req, bool *start, ctl_in_t *data, bool *have) 
   while (ctl_io_pop_input(S.io, &in)) {
     if (in.period == -1) {
       if (*have) S.backlog = ctl_sat_add(S.backlog, 1);
-      *req = in;
+      ctl_in_copy(req, &in);
       *start = true;
       *have = false;
     } else {
       if (*have && data->period != in.period) S.backlog = ctl_sat_add(S.backlog, 1);
-      *data = in;
+      ctl_in_copy(data, &in);
       *have = true;
     }
   }
@@ -681,7 +685,8 @@ int main(int argc, char **argv) {
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
-                         .in_scale = o->in_scale, .stop_flag = &g_stop, .realtime = o->realtime};
+                         .in_scale = o->in_scale, .stop_flag = &g_stop, .realtime = o->realtime,
+                         .spin_ns = (int64_t)llround((o->spin_us >= 0 ? o->spin_us : o->realtime ? 0 : 20) * 1e3)};
   S.delta_ns = ioc.delta_ns;
   /* a source silent for the time that makes a period missing may come back with any count; one
      silent until FAULT (--fault-after of them) has gone away, and its start request is taken */

@@ -72,9 +72,18 @@ struct ctl_io {
   char lost_why[320];
   int64_t next_check_ns;      /* this thread only */
   uint64_t source;            /* this process's id in every command (the plant takes one source) */
+  int64_t last_wake_ns;       /* control thread: when it last woke this thread for its outputs */
+  int64_t active_until_ns;    /* this thread: it published lately; its waits are STATUS_BATCH_NS */
 };
 
 #define CHECK_NS 20000000 /* 20 ms */
+/* Telemetry in batches: where the command goes out from the control thread, the I/O thread is
+ * woken for the statuses at most once per STATUS_BATCH_NS (or when a quarter of the ring is
+ * queued), and while it has something to publish it looks again every STATUS_BATCH_NS: a status
+ * is published at most about 2 STATUS_BATCH_NS after its command, and a period costs no wake-up
+ * of a third thread (nor the doorbell its publish rings). */
+#define STATUS_BATCH_NS 1000000 /* 1 ms */
+#define STATUS_BATCH_COUNT (OUT_CAP / 4)
 
 /* A random id, never 0, drawn once per process: the plant locks its command channel onto the
  * first source it hears. Uniqueness, not secrecy: without the kernel's entropy (getrandom
@@ -165,10 +174,13 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
 }
 
 static void deliver(ctl_io_t *io, const ctl_in_t *in) {
-  if (!sb_ring_push(&io->inq, in)) {
+  void *slot = sb_ring_claim(&io->inq);
+  if (!slot) {
     atomic_fetch_add(&io->input_overflow, 1);
     return;
   }
+  ctl_in_copy(slot, in);
+  sb_ring_commit(&io->inq);
   if (!io->direct) sem_post(&io->in_ready); /* the direct path's reader is the loop itself */
 }
 
@@ -176,7 +188,7 @@ static void deliver(ctl_io_t *io, const ctl_in_t *in) {
  * newest of a backlog is handed over; the one it supersedes is counted. */
 static void stash(ctl_io_t *io, const ctl_in_t *in) {
   if (io->stashed && io->stash.period != in->period) count(&io->backlog_dropped, 1);
-  if (in != &io->stash) io->stash = *in;
+  ctl_in_copy(&io->stash, in);
   io->stashed = true;
 }
 
@@ -455,7 +467,18 @@ static void check_transport(ctl_io_t *io) {
 
 static void drain_outputs(ctl_io_t *io) {
   ctl_out_t o;
-  while (sb_ring_pop(&io->outq, &o)) publish(io, &o);
+  bool any = false;
+  while (sb_ring_pop(&io->outq, &o)) {
+    publish(io, &o);
+    any = true;
+  }
+  if (any) io->active_until_ns = rt_now_ns() + 10 * STATUS_BATCH_NS;
+}
+
+/* The I/O thread's next wait: at most `limit`, and STATUS_BATCH_NS while it is publishing (the
+ * outputs queued without a wake-up). */
+static int64_t io_wait(const ctl_io_t *io, int64_t now, int64_t limit) {
+  return now < io->active_until_ns && limit > STATUS_BATCH_NS ? STATUS_BATCH_NS : limit;
 }
 
 static void *io_thread(void *arg) {
@@ -465,7 +488,8 @@ static void *io_thread(void *arg) {
   while (!atomic_load(&io->stop)) {
     /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data; then
        reads whatever else is queued (a backlog) before handing the newest period over */
-    int n = sb_tp_handle_ns(io->tp, io->direct ? 50000000 : wait_step(io, rt_now_ns(), 50000000));
+    const int64_t now = rt_now_ns();
+    int n = sb_tp_handle_ns(io->tp, io_wait(io, now, io->direct ? 50000000 : wait_step(io, now, 50000000)));
     /* sb_tp_handle_ns reads at most 64 at a time; a backlog of up to 1024 messages is read at
        once, a flood does not keep the outputs waiting longer than that */
     for (int more = 0; n >= 64 && more < 16; ++more) n = sb_tp_handle_ns(io->tp, 0);
@@ -528,6 +552,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
       goto fail;
     }
     io->cmd_tp = io->rt_tp;
+    sb_tp_set_spin_ns(io->rt_tp, cfg->spin_ns);
   } else if (!strncmp(io->url, "shm://", 6) || !strncmp(io->url, "udpm://", 7)) {
     /* a second instance publishes on the same bus (not for tcpq://, memq:// or file://, where a
        second instance is another connection, another queue or a second writer of the file) */
@@ -602,15 +627,24 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
   return ctl_io_wait_input_until(io, rt_now_ns() + timeout_ns);
 }
 
+/* The oldest queued input, copied out (its used bytes only). */
+static bool pop_in(ctl_io_t *io, ctl_in_t *in) {
+  const void *slot = sb_ring_peek(&io->inq);
+  if (!slot) return false;
+  ctl_in_copy(in, slot);
+  sb_ring_release(&io->inq);
+  return true;
+}
+
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
   if (io->direct) {
     if (sb_ring_empty(&io->inq)) {
       sb_tp_handle(io->rt_tp, 0);
       flush(io);
     }
-    return sb_ring_pop(&io->inq, in);
+    return pop_in(io, in);
   }
-  if (!sb_ring_pop(&io->inq, in)) return false;
+  if (!pop_in(io, in)) return false;
   while (sem_trywait(&io->in_ready) != 0 && errno == EINTR) {
   }
   return true;
@@ -632,9 +666,17 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   }
   if (!sb_ring_push(&io->outq, &copy)) {
     atomic_fetch_add(&io->output_overflow, 1);
+    sb_tp_wake(io->tp);
     return false;
   }
-  sb_tp_wake(io->tp);
+  /* the command through the I/O thread: at once; else the status in a batch */
+  const int64_t now = rt_now_ns();
+  const size_t queued = atomic_load_explicit(&io->outq.head, memory_order_relaxed) -
+                        atomic_load_explicit(&io->outq.tail, memory_order_acquire);
+  if (!copy.cmd_published || queued >= STATUS_BATCH_COUNT || now - io->last_wake_ns >= STATUS_BATCH_NS) {
+    io->last_wake_ns = now;
+    sb_tp_wake(io->tp);
+  }
   return true;
 }
 

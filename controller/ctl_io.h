@@ -58,6 +58,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "mrof_gains.h"
 
@@ -69,14 +70,25 @@ typedef struct ctl_in {
   int32_t nvalues;     /* N * p (0 for a start request) */
   bool warmup;         /* a start request with t0_ns > 0: a realtime plant's, before its period 0
                           at t0_ns; the first data then starts the law from the reconstructed state */
-  double y[MROF_MAX_NP]; /* conditioned sensor volts, sample-major, scaled by in_scale */
   /* the echo (SPEC.md section 8): what the actuators held over period k */
   int64_t applied_period; /* command period held, -1 none */
   int32_t applied_flags;  /* sensor_batch_t APPLIED_* */
   int16_t nactuators;     /* m (0 allowed only in a start request) */
   double applied[MROF_MAX_M]; /* command-channel units, as received (not scaled) */
   int8_t seq;             /* ctl_seq_verdict_t: NEXT or REPEAT in sequence, RESTART a new count */
+  double y[MROF_MAX_NP];  /* conditioned sensor volts, sample-major, scaled by in_scale; last, so
+                             that a copy takes only the nvalues used (ctl_in_copy) */
 } ctl_in_t;
+
+/* The bytes of an input that hold something: everything before y, and its nvalues. */
+static inline size_t ctl_in_bytes(const ctl_in_t *in) {
+  const size_t n = in->nvalues > 0 && in->nvalues <= MROF_MAX_NP ? (size_t)in->nvalues : 0;
+  return offsetof(ctl_in_t, y) + n * sizeof(double);
+}
+/* Copies an input (the ring's slots and the stash move a few hundred bytes, not 4 KiB). */
+static inline void ctl_in_copy(ctl_in_t *dst, const ctl_in_t *src) {
+  if (dst != src) memcpy(dst, src, ctl_in_bytes(src));
+}
 
 typedef struct ctl_out {
   int64_t period;      /* command applies over period `period` */
@@ -115,6 +127,8 @@ typedef struct ctl_io_config {
   bool realtime;               /* the source runs on a period clock: data older than 2 tau is dropped */
   int64_t silence_ns;          /* no data this long: the next index may start a new count */
   int64_t start_silence_ns;    /* no data this long: a start request is taken (a restarted source) */
+  int64_t spin_ns;             /* the direct path (shm:// batches): the control thread polls this
+                                  long for data before it sleeps (sb_tp_set_spin_ns; 0: never) */
 } ctl_io_config_t;
 
 typedef struct ctl_io_counters {

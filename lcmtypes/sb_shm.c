@@ -8,7 +8,9 @@
  *   SB_SHM_SLOT_BYTES of data.
  * Publish (lock-free, any number of writers): pos = head++ (atomic); the slot pos % SLOTS gets
  * seq = 2 pos + 1 (being written), the data, then seq = 2 pos + 2 (complete, release order);
- * then the doorbell is incremented and FUTEX_WAKE wakes every waiter. A handle remembers the
+ * then the doorbell is incremented and FUTEX_WAKE_BITSET wakes the waiters subscribed to that
+ * channel (each waits with the bits of its channels: a command does not wake the sensors' reader,
+ * a status or truth message not the control loop). A handle remembers the
  * table entry of each channel it published on: the table is read once per channel and handle.
  * Receive: each subscriber keeps its own cursor per channel, starting at the head when it
  * subscribes (no history). A slot is taken when its seq is 2 cursor + 2, copied, and accepted
@@ -20,8 +22,9 @@
  * resynchronises at the head, or skips the slot (counted). Waiting is FUTEX_WAIT on the
  * doorbell with a timeout, after re-checking the rings, so no wake-up is lost. A handle with no
  * subscription (a publishing thread's, or one that only waits for sb_shm_wake) waits on a word of
- * its own instead: its sb_shm_wake then wakes only it, not every reader of the segment (each
- * doorbell ring wakes them all, which on 2 CPUs delays the ones the message is for).
+ * its own instead: its sb_shm_wake then wakes only it; a handle with subscriptions is woken by
+ * sb_shm_wake through a bit of its own in the bitset (on 2 CPUs every needless wake-up delays the
+ * ones the message is for).
  * No locks anywhere: a process that dies at any point cannot block the others, and the
  * segment left behind is simply attached again.
  *
@@ -49,6 +52,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <linux/futex.h>
+#include <sched.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -91,6 +95,11 @@ struct sb_shm {
   int map_slot;            /* its entry in g_maps (the SIGBUS handler's registry) */
   sub_t subs[16];
   int nsubs;
+  uint32_t sub_bits;       /* the doorbell bits of its subscriptions and its wake_bit (futex_bitset) */
+  uint32_t wake_bit;       /* what sb_shm_wake wakes it by */
+  int64_t spin_ns;         /* a wait polls this long before it sleeps (sb_tp_set_spin_ns) */
+  int spin_fails;          /* spins in a row that found nothing */
+  unsigned spin_skip;      /* waits left that sleep at once (the back-off) */
   pub_entry_t pubs[PUB_CACHE];
   _Atomic uint32_t npubs;
   _Atomic int64_t published, received, overruns, abandoned, too_large, stuck_claims, corrupt;
@@ -101,9 +110,40 @@ struct sb_shm {
   uint8_t copy[SB_SHM_SLOT_BYTES];
 };
 
+static inline void cpu_relax(void) {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  __asm__ __volatile__("yield");
+#endif
+}
+
+static int64_t mono_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
 static long futex(_Atomic uint32_t *addr, int op, uint32_t val, const struct timespec *ts) {
   return syscall(SYS_futex, (uint32_t *)addr, op, val, ts, NULL, 0);
 }
+/* The doorbell is one word for the segment, its waiters told apart by a bitset (FUTEX_WAIT_BITSET:
+ * the bits of the channels a handle subscribes to; FUTEX_WAKE_BITSET: the channel published on).
+ * A plain FUTEX_WAIT or FUTEX_WAKE (another build, sb_shm_wake) matches every bitset. The value
+ * still changes on every publish, so a waiter that read it before any publish cannot miss one. */
+static long futex_bitset(_Atomic uint32_t *addr, int op, uint32_t val, const struct timespec *abs, uint32_t bits) {
+  return syscall(SYS_futex, (uint32_t *)addr, op, val, abs, NULL, bits);
+}
+#define SPIN_FAILS 4
+static uint32_t chan_bit(int c) { return 1u << (c % 32); }
+/* The bit sb_shm_wake wakes a handle's waiter by (bits 16..31, above the channels'), drawn per
+ * handle from the process id and a counter. */
+static uint32_t draw_wake_bit(void) {
+  static _Atomic uint32_t handles;
+  const uint32_t k = (uint32_t)getpid() * 2654435761u + atomic_fetch_add(&handles, 1);
+  return 1u << (SB_SHM_CHANNELS + (k >> 16) % (32 - SB_SHM_CHANNELS));
+}
+_Static_assert(SB_SHM_CHANNELS < 32, "a channel's bit in the doorbell's bitset");
 
 /* ---- the SIGBUS safety net ---- */
 
@@ -374,6 +414,8 @@ sb_shm_t *sb_shm_open(const char *name, char *err, size_t errlen) {
   }
   s->fd = -1;
   s->map_slot = -1;
+  s->wake_bit = draw_wake_bit();
+  s->sub_bits = s->wake_bit;
   snprintf(s->path, sizeof s->path, "/dev/shm/smartbeam.%s", name);
   install_bus_handler();
   bool raced = true; /* every attempt lost a race (else err says why) */
@@ -446,11 +488,6 @@ const char *sb_shm_path(const sb_shm_t *s) { return s->path; }
 #define CLAIM_SPIN 1000
 #define CLAIM_WAIT_NS 50000000 /* 50 ms */
 #endif
-static int64_t mono_ns(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
-}
 static uint32_t settled_state(sb_shm_t *s, int i) {
   _Atomic uint32_t *state = &s->h->chan[i].state;
   uint32_t st = atomic_load_explicit(state, memory_order_acquire);
@@ -558,6 +595,7 @@ int sb_shm_subscribe(sb_shm_t *s, const char *channel, sb_tp_handler_t h, void *
     table_full(s, err, errlen);
     return -1;
   }
+  s->sub_bits |= chan_bit(c);
   sub_t *sub = &s->subs[s->nsubs++];
   *sub = (sub_t){.chan = c, .cursor = atomic_load(&s->h->chan[c].head), .handler = h, .user = user};
   snprintf(sub->name, sizeof sub->name, "%s", channel);
@@ -580,7 +618,9 @@ int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t le
   atomic_store_explicit(&sl->seq, 2 * pos + 2, memory_order_release);
   atomic_fetch_add(&s->published, 1);
   atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
-  futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
+  /* only the waiters subscribed to this channel (their bitset has its bit): a command does not
+     wake the readers of the sensors, nor a status or truth message the control loop */
+  futex_bitset(&s->h->doorbell, FUTEX_WAKE_BITSET, INT32_MAX, NULL, chan_bit(c));
   return 0;
 }
 
@@ -668,15 +708,62 @@ int sb_shm_handle(sb_shm_t *s, int timeout_ms) { return sb_shm_handle_ns(s, (int
 int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns) {
   /* doorbell first, then the pending flag: a wake after this load changes the doorbell and
      makes FUTEX_WAIT return at once; a wake before it is seen in the flag */
-  const uint32_t bell = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
-  const uint32_t woken = atomic_exchange(&s->woken, 0);
+  uint32_t bell = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
+  uint32_t woken = atomic_exchange(&s->woken, 0);
   int n = poll_rings(s);
   if (n > 0 || timeout_ns <= 0 || woken) return n;
+  if (s->spin_skip > 0) {
+    s->spin_skip--;
+  } else if (s->spin_ns > 0 && s->nsubs > 0) {
+    /* poll first: the doorbell word changes with every publish on the segment (one cache line
+       read per turn); the rings are read when it changed. Then sleep as below, on the last value
+       read before the last look at the rings. A spin that keeps finding nothing (a peer slower
+       than the spin, or a host so loaded that the peer does not run meanwhile) backs off: after
+       SPIN_FAILS in a row the next 2, 4, ... up to 256 waits sleep at once. */
+    const int64_t t0 = mono_ns(), spin = s->spin_ns < timeout_ns ? s->spin_ns : timeout_ns;
+    for (unsigned turn = 1;; ++turn) {
+      /* a few pauses, then yields: where the peer waits for this CPU (a host whose other CPUs are
+         busy), it runs at once instead of after the spin */
+      if (turn < 64) cpu_relax();
+      else sched_yield();
+      const uint32_t b = atomic_load_explicit(&s->h->doorbell, memory_order_acquire);
+      if (b != bell) {
+        bell = b;
+        woken = atomic_exchange(&s->woken, 0);
+        n = poll_rings(s);
+        if (n > 0 || woken) {
+          s->spin_fails = 0;
+          return n;
+        }
+      }
+      if ((turn >= 64 || turn % 16 == 0) && mono_ns() - t0 >= spin) break;
+    }
+    if (++s->spin_fails >= SPIN_FAILS) {
+      const int k = s->spin_fails - SPIN_FAILS + 1;
+      s->spin_skip = 1u << (k < 8 ? k : 8);
+    }
+    const int64_t spent = mono_ns() - t0;
+    if (spent >= timeout_ns) return 0;
+    timeout_ns -= spent;
+  }
   struct timespec ts = {.tv_sec = timeout_ns / 1000000000, .tv_nsec = (long)(timeout_ns % 1000000000)};
   /* no subscription: nothing on the segment is for this handle; only sb_shm_wake (woken 0 -> 1
-     after the exchange above makes FUTEX_WAIT return at once) */
-  const long rc = s->nsubs == 0 ? futex(&s->woken, FUTEX_WAIT_PRIVATE, 0, &ts)
-                                : futex(&s->h->doorbell, FUTEX_WAIT, bell, &ts);
+     after the exchange above makes FUTEX_WAIT return at once). Else woken by a publish on one of
+     its channels (FUTEX_WAIT_BITSET takes an absolute CLOCK_MONOTONIC time) or by sb_shm_wake. */
+  long rc;
+  if (s->nsubs == 0) {
+    rc = futex(&s->woken, FUTEX_WAIT_PRIVATE, 0, &ts);
+  } else {
+    struct timespec abs;
+    clock_gettime(CLOCK_MONOTONIC, &abs);
+    abs.tv_sec += ts.tv_sec;
+    abs.tv_nsec += ts.tv_nsec;
+    if (abs.tv_nsec >= 1000000000) {
+      abs.tv_sec++;
+      abs.tv_nsec -= 1000000000;
+    }
+    rc = futex_bitset(&s->h->doorbell, FUTEX_WAIT_BITSET, bell, &abs, s->sub_bits);
+  }
   if (rc != 0 && errno == EFAULT && s->map_slot >= 0) {
     /* the doorbell's page is gone (the file was truncated under it): what the SIGBUS handler does
        for an access from user space; the loss is reported by sb_shm_check */
@@ -687,14 +774,18 @@ int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns) {
   return poll_rings(s);
 }
 
+void sb_shm_set_spin_ns(sb_shm_t *s, int64_t spin_ns) { s->spin_ns = spin_ns > 0 ? spin_ns : 0; }
+
 void sb_shm_wake(sb_shm_t *s) {
   atomic_store(&s->woken, 1);
   if (s->nsubs == 0) { /* its waiter sleeps on s->woken (subscriptions are made before any wait) */
     futex(&s->woken, FUTEX_WAKE_PRIVATE, INT32_MAX, NULL);
     return;
   }
+  /* the value changes (a waiter between its look and its sleep returns at once); the wake-up goes
+     to its own bit only (another handle that drew the same bit wakes spuriously and waits again) */
   atomic_fetch_add_explicit(&s->h->doorbell, 1, memory_order_acq_rel);
-  futex(&s->h->doorbell, FUTEX_WAKE, INT32_MAX, NULL);
+  futex_bitset(&s->h->doorbell, FUTEX_WAKE_BITSET, INT32_MAX, NULL, s->wake_bit);
 }
 
 void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st) {

@@ -15,6 +15,7 @@ int sb_shm_publish(sb_shm_t *s, const char *channel, const void *data, size_t le
 int sb_shm_handle(sb_shm_t *s, int timeout_ms);
 int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns);
 void sb_shm_wake(sb_shm_t *s);
+void sb_shm_set_spin_ns(sb_shm_t *s, int64_t spin_ns); /* sb_tp_set_spin_ns */
 void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
 /* The segment's health (sb_tp_check): 0 healthy, 1 healthy but inconsistent ring words were
  * skipped since the last call (warning in err), -1 lost (reason in err). */

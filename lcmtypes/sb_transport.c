@@ -345,6 +345,10 @@ void sb_tp_wake(sb_tp_t *t) {
   if (write(t->wake_fd, &one, sizeof one) < 0) { /* counter saturated: a wake-up is pending anyway */ }
 }
 
+void sb_tp_set_spin_ns(sb_tp_t *t, int64_t spin_ns) {
+  if (t->shm) sb_shm_set_spin_ns(t->shm, spin_ns);
+}
+
 const char *sb_tp_kind(const sb_tp_t *t) { return t->shm ? "shm" : "lcm"; }
 
 void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s) {

@@ -60,6 +60,11 @@ int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns);
 
 /* Makes a concurrent or the next sb_tp_handle return promptly. Async-signal-safe. */
 void sb_tp_wake(sb_tp_t *t);
+/* shm:// only (ignored by LCM): a wait of sb_tp_handle_ns first polls the segment for up to
+ * spin_ns (0, the default: never) before it sleeps on the doorbell. On a host whose idle CPUs
+ * take microseconds to wake (a VM halts them), a lockstep peer that answers within the spin is
+ * heard without a wake-up; the cost is a CPU busy for up to spin_ns per wait. */
+void sb_tp_set_spin_ns(sb_tp_t *t, int64_t spin_ns);
 
 /* The transport's health, for a thread outside the control period to call every few tens of
  * milliseconds (shm://: an fstat and an lstat; LCM: nothing, always 0). 0 healthy; 1 healthy,

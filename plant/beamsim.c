@@ -58,7 +58,8 @@ typedef struct options {
   int rt_priority, io_priority; /* SCHED_FIFO of the loop and of the I/O thread (0 normal, -1 default) */
   double cmd_timeout_s, start_timeout_s;
   int retries, gone_after, watchdog;
-  double pub_gap_us, cmd_delay_s;
+  double pub_gap_us, cmd_delay_s, spin_us;
+  bool slack_report;
   plant_dist_config_t dist;
   bool dist_duration_given;
   plant_daq_config_t daq;
@@ -125,6 +126,13 @@ static void usage(FILE *f) {
           "      --pub-gap US          lockstep: at least US microseconds between two published\n"
           "                            messages, so that receivers keep up with a free-running plant\n"
           "                            (default 50; 0 = none)\n"
+          "      --spin-us US          lockstep over shm:// with --pub-gap 0 (the loop then receives the\n"
+          "                            commands itself): poll the segment this long for the command\n"
+          "                            before sleeping on the doorbell (default 20; 0 = never)\n"
+          "      --slack-report        print at exit (stdout) the distribution of the latched commands'\n"
+          "                            margin, the latch time minus the command's arrival (realtime: the\n"
+          "                            slack left after the last sample's publication, Delta before the\n"
+          "                            boundary), and the periods whose boundary passed with no command\n"
           "      --rt-priority P       SCHED_FIFO priority of the simulation loop (1..99; default normal)\n"
           "      --io-priority P       SCHED_FIFO priority of the I/O thread that receives the commands\n"
           "                            (0..99, 0 = normal; default P - 1 with --rt-priority, else normal)\n"
@@ -166,14 +174,14 @@ static int parse_long(const char *s, long *out) {
 static int parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
                    .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
-                   .pub_gap_us = 50, .io_priority = -1,
+                   .pub_gap_us = 50, .spin_us = 20, .io_priority = -1,
                    .limit_v = INFINITY, .seed = 1, .csv_every = 1};
   plant_sim_config_default(&o->sim);
   plant_dist_config_default(&o->dist);
   o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
   enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
          O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
-         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK };
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK, O_SPIN, O_SLACKREP };
   static const struct option lo[] = {
       {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
@@ -193,7 +201,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"watchdog", required_argument, 0, O_WDOG}, {"pub-gap", required_argument, 0, O_GAP},
       {"cmd-delay", required_argument, 0, O_CDELAY},
       {"rt-priority", required_argument, 0, O_PRIO}, {"io-priority", required_argument, 0, O_IOPRIO},
-      {"mlock", no_argument, 0, O_MLOCK},
+      {"mlock", no_argument, 0, O_MLOCK}, {"spin-us", required_argument, 0, O_SPIN},
+      {"slack-report", no_argument, 0, O_SLACKREP},
       {"csv", required_argument, 0, O_CSV},
       {"csv-every", required_argument, 0, O_CSVE}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
       {0, 0, 0, 0}};
@@ -280,6 +289,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_PRIO: INT(o->rt_priority); break;
       case O_IOPRIO: INT(o->io_priority); break;
       case O_MLOCK: o->mlock = true; break;
+      case O_SPIN: NUM(o->spin_us); break;
+      case O_SLACKREP: o->slack_report = true; break;
       case O_CDELAY: NUM(o->cmd_delay_s); break;
       case O_CSV: o->csv = optarg; break;
       case O_CSVE: INT(o->csv_every); break;
@@ -327,6 +338,7 @@ static int check_values(const options_t *o) {
   if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
   if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
   if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
+  if (!(o->spin_us >= 0 && o->spin_us <= 1e6)) BAD("--spin-us %g: expected 0..1e6 us", o->spin_us);
   if (o->rt_priority < 0 || o->rt_priority > 99) BAD("--rt-priority %d: expected 1..99", o->rt_priority);
   if (o->io_priority < -1 || o->io_priority > 99) BAD("--io-priority %d: expected 0..99", o->io_priority);
   if (!(o->cmd_delay_s >= 0 && o->cmd_delay_s < 1e3)) BAD("--cmd-delay %g: expected 0 <= S < tau", o->cmd_delay_s);
@@ -379,7 +391,10 @@ typedef struct run {
   int64_t publish_wait_ns;
   int cmd_delay_subs;           /* --cmd-delay in sub-intervals */
   const struct echo *echo_published; /* the echo of the batch a lockstep wait re-publishes */
+  uint32_t *margin_hist;        /* --slack-report: latched commands' margins, 1 us bins (last: overflow) */
+  int64_t margin_count, margin_min_ns, margin_expected; /* and the periods that expected a command */
 } run_t;
+#define MARGIN_BINS 100001 /* 1 us bins up to 100 ms */
 
 /* The command channel's ownership, reported from the I/O thread (the loop never prints): the
  * first command refused from a second source (once per source; counted in the final report), and
@@ -585,6 +600,7 @@ static bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo
  * controller may take over). Updates the hold and fills E for period k. */
 static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
   E->applied_flags = E->truth_flags = E->margin_ns = 0;
+  if (expect) R->margin_expected++;
   if (c || expect) { /* an owner that sent nothing for more than --watchdog periods fell silent (late
                         commands are not silence: a loaded host must not hand the channel over) */
     H->owner_quiet = H->owner_heard ? 0 : H->owner_quiet + 1;
@@ -601,6 +617,11 @@ static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_
     H->misses = 0;
     const int64_t margin = latch_ns - c->arrival_ns;
     E->margin_ns = margin > INT32_MAX ? INT32_MAX : margin < INT32_MIN ? INT32_MIN : (int32_t)margin;
+    if (R->margin_hist) {
+      const int64_t b = margin < 0 ? 0 : margin / 1000;
+      R->margin_hist[b < MARGIN_BINS - 1 ? b : MARGIN_BINS - 1]++;
+      if (R->margin_count++ == 0 || margin < R->margin_min_ns) R->margin_min_ns = margin;
+    }
     atomic_fetch_add(&R->commands, 1);
     if (shutdown) release_owner(R, H);
   } else if (expect) {
@@ -1056,16 +1077,21 @@ int main(int argc, char **argv) {
     if (ss > cap) cap = ss;
     R.enc_cap = cap + 64;
     R.enc = malloc(R.enc_cap);
-    if (!R.enc) {
+    if (o->slack_report) R.margin_hist = calloc(MARGIN_BINS, sizeof *R.margin_hist);
+    if (!R.enc || (o->slack_report && !R.margin_hist)) {
       fprintf(stderr, "beamsim: out of memory\n");
       rc = EXIT_RUNTIME;
       goto out;
     }
-    /* realtime: the loop publishes itself (no hand-off to the I/O thread on the way to the bus) */
+    /* realtime: the loop publishes itself (no hand-off to the I/O thread on the way to the bus);
+       lockstep over shm:// without pacing: it publishes and receives itself (a period costs the
+       two wake-ups of the round trip, or none when the answer comes within --spin-us) */
+    const bool direct_ls = !o->realtime && !o->open_loop && o->pub_gap_us == 0 && !strncmp(o->url, "shm://", 6);
     plant_io_config_t ioc = {.url = o->url, .cmd_channel = o->open_loop ? "" : o->cmd_ch, .m = R.m,
                              .max_msg_bytes = R.enc_cap, .out_slots = (size_t)(4 * (R.N + 2)) + 256,
                              .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
-                             .direct_publish = o->realtime, .period_ns = o->realtime ? R.tau_ns : 0,
+                             .direct_publish = o->realtime || direct_ls, .direct_receive = direct_ls,
+                             .spin_ns = (int64_t)llround(o->spin_us * 1e3), .period_ns = o->realtime ? R.tau_ns : 0,
                              .tick = progress_tick, .tick_user = &R, .stop_flag = &g_stop};
     /* real-time set-up, as beamctl's: stacks before any thread exists; the I/O thread (and LCM's
        receive thread, which it starts) inherit the policy this thread has while it is created */
@@ -1142,12 +1168,26 @@ int main(int argc, char **argv) {
     }
     fputc('\n', stderr);
   }
+  if (R.margin_hist && R.margin_count > 0) { /* --slack-report */
+    double q[3] = {0.5, 0.99, 0.999}, v[3] = {NAN, NAN, NAN};
+    for (int i = 0; i < 3; ++i) {
+      int64_t want = (int64_t)ceil(q[i] * (double)R.margin_count), acc = 0;
+      if (want < 1) want = 1;
+      for (int b = 0; b < MARGIN_BINS; ++b)
+        if ((acc += R.margin_hist[b]) >= want) { v[i] = b + 0.5; break; }
+    }
+    printf("deadline slack (latch minus command arrival) over %" PRId64 " commands [us]: p50 %.1f p99 %.1f p99.9 %.1f "
+           "min %.1f; misses %" PRId64 " of %" PRId64 " periods (no command by the boundary; late %" PRId64 ")\n",
+           R.margin_count, v[0], v[1], v[2], R.margin_min_ns / 1e3, atomic_load(&R.no_command), R.margin_expected,
+           atomic_load(&R.late));
+  }
 out:
   plant_io_destroy(R.io); /* publishes what is still queued */
   plant_sim_destroy(R.sim);
   plant_model_free(md);
   free(R.y);
   free(R.enc);
+  free(R.margin_hist);
   const int sig = g_signal;
   if (sig && !rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
     fprintf(stderr, "beamsim: stopped by signal %d (%s); exit status %d\n", sig, strsignal(sig), 128 + sig);

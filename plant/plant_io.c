@@ -35,6 +35,7 @@ struct plant_io {
   int nchannels;
   sb_tp_t *tp;
   sb_tp_t *pub_tp;         /* direct_publish: the publishing thread's own instance */
+  sb_tp_t *rx_tp;          /* direct_receive: the loop's own receiving instance */
   pthread_t thread;
   bool thread_started, sem_ok;
   atomic_int stop;
@@ -124,7 +125,7 @@ static void on_cmd(const char *channel, const void *data, size_t len, void *user
   if (io->cfg.period_ns > 0) io->next_cmd_ns = arrival + io->cfg.period_ns;
   if (sb_ring_push(&io->cmdq, &c)) {
     atomic_fetch_add(&io->received, 1);
-    sem_post(&io->cmd_ready);
+    if (!io->rx_tp) sem_post(&io->cmd_ready); /* direct: the reader is the loop itself */
   } else {
     atomic_fetch_add(&io->in_overflow, 1);
   }
@@ -153,8 +154,8 @@ static void drain_outputs(plant_io_t *io) {
 /* Both instances' health: a lost one ends the run (the loop's stop flag; a waiting loop is
  * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
 static void check_transport(plant_io_t *io) {
-  sb_tp_t *const tps[2] = {io->tp, io->pub_tp};
-  if (sb_tp_check_set(tps, 2, "beamsim", &io->lost, io->lost_why, sizeof io->lost_why)) {
+  sb_tp_t *const tps[3] = {io->tp, io->pub_tp, io->rx_tp};
+  if (sb_tp_check_set(tps, 3, "beamsim", &io->lost, io->lost_why, sizeof io->lost_why)) {
     if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
     sem_post(&io->cmd_ready);
   }
@@ -237,7 +238,15 @@ plant_io_t *plant_io_create(const plant_io_config_t *cfg, char *err, size_t errl
       goto fail;
     }
   }
-  if (io->cmd_ch[0] && sb_tp_subscribe(io->tp, io->cmd_ch, on_cmd, io) != 0) {
+  if (cfg->direct_receive && io->cmd_ch[0]) {
+    io->rx_tp = sb_tp_create(io->url, why, sizeof why);
+    if (!io->rx_tp) {
+      (void)snprintf(err, errlen, "transport %s (receiving instance): %s", io->url, why);
+      goto fail;
+    }
+    sb_tp_set_spin_ns(io->rx_tp, cfg->spin_ns);
+  }
+  if (io->cmd_ch[0] && sb_tp_subscribe(io->rx_tp ? io->rx_tp : io->tp, io->cmd_ch, on_cmd, io) != 0) {
     (void)snprintf(err, errlen, "subscribing to \"%s\" on %s failed", io->cmd_ch, io->url);
     goto fail;
   }
@@ -278,6 +287,7 @@ void plant_io_destroy(plant_io_t *io) {
   }
   if (io->tp) sb_tp_destroy(io->tp);
   if (io->pub_tp) sb_tp_destroy(io->pub_tp);
+  if (io->rx_tp) sb_tp_destroy(io->rx_tp);
   if (io->sem_ok) sem_destroy(&io->cmd_ready);
   free(io->out_slots);
   free(io);
@@ -326,6 +336,16 @@ bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len,
 
 int plant_io_wait_cmd(plant_io_t *io, int64_t timeout_ns) {
   if (timeout_ns < 0) timeout_ns = 0;
+  if (io->rx_tp) { /* direct: until a command is queued, the timeout passes or a stop is asked */
+    const int64_t deadline = plant_now_ns() + timeout_ns;
+    for (;;) {
+      if (!sb_ring_empty(&io->cmdq)) return 1;
+      if (io->cfg.stop_flag && *io->cfg.stop_flag) return -1;
+      const int64_t left = deadline - plant_now_ns();
+      if (left <= 0) return 0;
+      if (sb_tp_handle_ns(io->rx_tp, left) < 0) return -1;
+    }
+  }
   const struct timespec ts = to_ts(plant_now_ns() + timeout_ns);
   if (sem_clockwait(&io->cmd_ready, CLOCK_MONOTONIC, &ts) == 0) {
     sem_post(&io->cmd_ready); /* the count stays equal to the queued commands; pop consumes */
@@ -335,6 +355,10 @@ int plant_io_wait_cmd(plant_io_t *io, int64_t timeout_ns) {
 }
 
 bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd) {
+  if (io->rx_tp) {
+    if (sb_ring_empty(&io->cmdq)) (void)sb_tp_handle_ns(io->rx_tp, 0);
+    return sb_ring_pop(&io->cmdq, cmd);
+  }
   if (!sb_ring_pop(&io->cmdq, cmd)) return false;
   while (sem_trywait(&io->cmd_ready) != 0 && errno == EINTR) {
   }

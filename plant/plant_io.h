@@ -19,6 +19,12 @@
  * or eventfd wake-up, measured 40-120 us median on a 2-CPU VM) between the sample and the bus.
  * Only one thread may publish then; there is no pacing (min_gap_ns) and no outgoing ring.
  *
+ * Direct receiving (`direct_receive`, the lockstep loop over shm:// without pacing): the loop's
+ * own transport instance takes the commands, inside plant_io_wait_cmd and plant_io_pop_cmd, with
+ * the same decoding, validation and arrival stamp; the wait polls the segment for up to spin_ns
+ * before it sleeps on the doorbell. That saves the hand-off from this thread (a wake-up of each)
+ * on every period; this thread then only watches the transport's health and calls `tick`.
+ *
  * Ownership: plant_io_create copies the configuration strings; everything is freed by
  * plant_io_destroy, which first publishes whatever is still queued.
  */
@@ -56,6 +62,8 @@ typedef struct plant_io_config {
   int64_t min_gap_ns;      /* at least this long between two published messages (0 = none): a
                               burst faster than the receivers' LCM loops is lost in their UDP buffers */
   bool direct_publish;     /* plant_io_publish publishes from the caller's thread (one thread only) */
+  bool direct_receive;     /* the loop receives the commands itself (plant_io_wait_cmd / pop_cmd) */
+  int64_t spin_ns;         /* direct_receive over shm://: a wait polls this long before it sleeps */
   int64_t period_ns;       /* > 0: commands come once per period; this thread then waits near the
                               next (the last arrival + period: rt_wait_step) so that it is awake
                               to take it */

@@ -30,6 +30,7 @@
  *           FAKE_PLANT_STEPS=conflict,missing,dup,forge,restart runs only those steps
  *   backlog   beamctl --clock realtime stopped (SIGSTOP) for 1 s while the batches go on: no
  *           command afterwards for a period the plant has left behind
+ * FAKE_PLANT_SPIN_US=US (shm://): its waits poll the segment this long before they sleep.
  * At the end it sends SIGTERM to CTL_PID and expects a last command flagged SHUTDOWN at 0 V.
  * Prints "N passed, M failed" and exits non-zero on any failure.
  */
@@ -915,6 +916,9 @@ int main(int argc, char **argv) {
   if (!l) { fprintf(stderr, "%s\n", err); return 2; }
   sb_tp_subscribe(l, "BEAM_CMD", on_cmd, NULL);
   sb_tp_subscribe(l, "BEAM_CTRL_STATUS", on_status, NULL);
+  /* FAKE_PLANT_SPIN_US: shm://, poll this long for the command before sleeping (beamsim's lockstep
+     loop does, --spin-us); default 0 */
+  if (getenv("FAKE_PLANT_SPIN_US")) sb_tp_set_spin_ns(l, llround(atof(getenv("FAKE_PLANT_SPIN_US")) * 1e3));
   if (!strcmp(scenario, "bench")) {
     bench_scenario(l, ctl, argc > 5 ? atoi(argv[5]) : 5000);
     sb_tp_destroy(l);
