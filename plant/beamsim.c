@@ -129,10 +129,12 @@ static void usage(FILE *f) {
           "      --spin-us US          lockstep over shm:// with --pub-gap 0 (the loop then receives the\n"
           "                            commands itself): poll the segment this long for the command\n"
           "                            before sleeping on the doorbell (default 20; 0 = never)\n"
-          "      --slack-report        print at exit (stdout) the distribution of the latched commands'\n"
-          "                            margin, the latch time minus the command's arrival (realtime: the\n"
-          "                            slack left after the last sample's publication, Delta before the\n"
-          "                            boundary), and the periods whose boundary passed with no command\n"
+          "      --slack-report        realtime: print at exit (stdout) the distribution of the commands'\n"
+          "                            slack, the boundary of the period a command names minus its\n"
+          "                            arrival (what is left of Delta after the last sample's\n"
+          "                            publication; < 0: late), p50, p99 and p99.9 (the slack that\n"
+          "                            50, 99 and 99.9 %% of the commands had at least), and the periods\n"
+          "                            whose boundary passed with no command (misses)\n"
           "      --rt-priority P       SCHED_FIFO priority of the simulation loop (1..99; default normal)\n"
           "      --io-priority P       SCHED_FIFO priority of the I/O thread that receives the commands\n"
           "                            (0..99, 0 = normal; default P - 1 with --rt-priority, else normal)\n"
@@ -391,10 +393,23 @@ typedef struct run {
   int64_t publish_wait_ns;
   int cmd_delay_subs;           /* --cmd-delay in sub-intervals */
   const struct echo *echo_published; /* the echo of the batch a lockstep wait re-publishes */
-  uint32_t *margin_hist;        /* --slack-report: latched commands' margins, 1 us bins (last: overflow) */
+  uint32_t *margin_hist;        /* --slack-report, realtime: each command's slack, its period's boundary
+                                   minus its arrival, 1 us bins from -MARGIN_RANGE_US (ends: overflow) */
   int64_t margin_count, margin_min_ns, margin_expected; /* and the periods that expected a command */
 } run_t;
-#define MARGIN_BINS 100001 /* 1 us bins up to 100 ms */
+#define MARGIN_RANGE_US 100000 /* +-100 ms */
+#define MARGIN_BINS (2 * MARGIN_RANGE_US + 1)
+
+/* --slack-report: the slack of a command, the boundary of the period it names minus its arrival
+ * (negative: late), binned (floor to 1 us). */
+static void note_slack(run_t *R, int64_t slack_ns) {
+  if (!R->margin_hist) return;
+  int64_t b = slack_ns / 1000;
+  if (slack_ns < 0 && slack_ns % 1000) b--;
+  b += MARGIN_RANGE_US;
+  R->margin_hist[b < 0 ? 0 : b > MARGIN_BINS - 1 ? MARGIN_BINS - 1 : b]++;
+  if (R->margin_count++ == 0 || slack_ns < R->margin_min_ns) R->margin_min_ns = slack_ns;
+}
 
 /* The command channel's ownership, reported from the I/O thread (the loop never prints): the
  * first command refused from a second source (once per source; counted in the final report), and
@@ -617,11 +632,6 @@ static void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_
     H->misses = 0;
     const int64_t margin = latch_ns - c->arrival_ns;
     E->margin_ns = margin > INT32_MAX ? INT32_MAX : margin < INT32_MIN ? INT32_MIN : (int32_t)margin;
-    if (R->margin_hist) {
-      const int64_t b = margin < 0 ? 0 : margin / 1000;
-      R->margin_hist[b < MARGIN_BINS - 1 ? b : MARGIN_BINS - 1]++;
-      if (R->margin_count++ == 0 || margin < R->margin_min_ns) R->margin_min_ns = margin;
-    }
     atomic_fetch_add(&R->commands, 1);
     if (shutdown) release_owner(R, H);
   } else if (expect) {
@@ -820,9 +830,9 @@ static void rt_collect(run_t *R, hold_t *H, rt_pending_t *P, int64_t next, int64
                        bool *late_next) {
   plant_cmd_t c;
   while (plant_io_pop_cmd(R->io, &c)) {
-    if (!screen(R, H, &c, next, E_last)) {
-      continue;
-    } else if (c.period < next) {
+    if (!screen(R, H, &c, next, E_last)) continue;
+    if (c.period >= next - 1 && c.period <= next + 2) note_slack(R, latch_ns + (c.period - next) * R->tau_ns - c.arrival_ns);
+    if (c.period < next) {
       past_cmd(R, H, &c, next, E_last);
     } else if (c.period > next + 2) {
       atomic_fetch_add(&R->stale, 1);
@@ -1169,15 +1179,18 @@ int main(int argc, char **argv) {
     fputc('\n', stderr);
   }
   if (R.margin_hist && R.margin_count > 0) { /* --slack-report */
-    double q[3] = {0.5, 0.99, 0.999}, v[3] = {NAN, NAN, NAN};
+    /* pQ: the slack that a fraction Q of the commands had at least (the low tail is the one that
+       matters): the (1 - Q) quantile */
+    double q[3] = {0.5, 0.01, 0.001}, v[3] = {NAN, NAN, NAN};
     for (int i = 0; i < 3; ++i) {
       int64_t want = (int64_t)ceil(q[i] * (double)R.margin_count), acc = 0;
       if (want < 1) want = 1;
       for (int b = 0; b < MARGIN_BINS; ++b)
-        if ((acc += R.margin_hist[b]) >= want) { v[i] = b + 0.5; break; }
+        if ((acc += R.margin_hist[b]) >= want) { v[i] = b - MARGIN_RANGE_US + 0.5; break; }
     }
-    printf("deadline slack (latch minus command arrival) over %" PRId64 " commands [us]: p50 %.1f p99 %.1f p99.9 %.1f "
-           "min %.1f; misses %" PRId64 " of %" PRId64 " periods (no command by the boundary; late %" PRId64 ")\n",
+    printf("deadline slack (the period's boundary minus the command's arrival) over %" PRId64 " commands [us]: p50 %.1f "
+           "p99 %.1f p99.9 %.1f min %.1f; misses %" PRId64 " of %" PRId64 " periods (no command by the boundary; late %"
+           PRId64 ")\n",
            R.margin_count, v[0], v[1], v[2], R.margin_min_ns / 1e3, atomic_load(&R.no_command), R.margin_expected,
            atomic_load(&R.late));
   }

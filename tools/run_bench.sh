@@ -17,6 +17,10 @@
 #   law step time, default and 10-mode 4-actuator table  [the step's multiply-adds as a plain
 #     matrix-vector product; the default table for the 10-mode one]
 #   plant-controller round trip over udpm                [the same over shm]
+#   the same over shm, median and p99; both sides blocking [a bare futex ping-pong between two
+#     processes (bench_ipc); the transport's shm ping-pong alone; the futex one spinning]
+#   deadline slack of the realtime pair at 1 kHz, shm and udpm: p50, p99, p99.9, misses
+#     [Delta, the slack the timing contract leaves; the periods]
 #   closed-loop lockstep throughput, shm                 [the plant alone, open loop, bench_plant]
 #   generator wall time, 10 / 1,000 / 10,000 elements    [model stage / dense eigensolver / 1,000]
 #   peak resident memory of each process                 [/bin/true]
@@ -56,10 +60,10 @@ log() { printf '[%4ss] %s\n' "$(elapsed)" "$*" >&2; }
 warn() { log "warning: $*"; }
 
 if [ "$quick" -eq 1 ]; then
-  R=1 RS=1 step_calls=20000 rtt_periods=1000
+  R=1 RS=1 step_calls=20000 rtt_periods=1000 slack_secs=2
   [ "$lat_secs" = auto ] && lat_secs=2
 else
-  R=$repeats RS=$((repeats > 5 ? repeats : 5)) step_calls=200000 rtt_periods=5000
+  R=$repeats RS=$((repeats > 5 ? repeats : 5)) step_calls=200000 rtt_periods=5000 slack_secs=10
 fi
 
 log "dependencies (tools/install_deps.sh --bench)"
@@ -68,12 +72,12 @@ log "Release build in $build"
 t0=$(date +%s.%N)
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog controller_bench_step bench_plant \
-  fake_plant > /dev/null
+  fake_plant bench_ipc > /dev/null
 build_s=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
 log "build done in $build_s s"
 GEN=$build/tools/beamgen/beamgen GENB=$build/tools/beamgen/beamgen_bench CTL=$build/controller/beamctl
 SIM=$build/plant/beamsim LOG=$build/tools/beamlog/beamlog STEP=$build/controller/bench_step
-PLANT=$build/plant/bench_plant FAKE=$build/tests/controller/fake_plant
+PLANT=$build/plant/bench_plant FAKE=$build/tests/controller/fake_plant IPC=$build/tests/controller/bench_ipc
 command -v cyclictest > /dev/null || { echo "run_bench.sh: cyclictest missing (rt-tests)" >&2; exit 1; }
 [ -x /usr/bin/time ] || { echo "run_bench.sh: /usr/bin/time missing (package time)" >&2; exit 1; }
 
@@ -108,10 +112,14 @@ row() {
 }
 v() { echo "$work/v.$1"; }  # the file of per-run values of a quantity
 
-log "gain tables and models: default, 10-mode 4-actuator (tools/config/beam-10mode-4act.toml), 10 kHz"
+log "gain tables and models: default, 10-mode 4-actuator (tools/config/beam-10mode-4act.toml), 10 kHz, 1 kHz"
 "$GEN" -q --out "$work/g-default"
 "$GEN" -q --config tools/config/beam-10mode-4act.toml --allow-unverified --out "$work/g-10mode"  # a size benchmark: not a deployable design
-"$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001 --allow-unverified  # a 10 kHz timing table, not a design
+# a 10 kHz timing table, not a design (the default verified command delay, 185 us, exceeds its period)
+"$GEN" -q --out "$work/g-10k" --set sampling.tau_s=0.0001 --set 'verify.command_delay_s=[0.0, 0.0]' --allow-unverified
+# a 1 kHz timing table for the deadline slack: its verification fails (the full-order loop at 1 ms with
+# the default design is unstable), so written with --allow-unverified, and run on the reduced model
+"$GEN" -q --out "$work/g-1k" --set sampling.tau_s=0.001 --allow-unverified
 dims() { "$STEP" --machine "$1" 100 | awk '{for (i=1;i<=NF;i++) {split($i,a,"="); d[a[1]]=a[2]}}
                                           END {printf "n %s, m %s, p %s, N %s", d["n"], d["m"], d["p"], d["N"]}'; }
 dims_default=$(dims "$work/g-default/gains.json") dims_10mode=$(dims "$work/g-10mode/gains.json")
@@ -139,12 +147,17 @@ row step.10mode.p99 "law step, 10-mode table: p99" "$(v 10mode.step_net_p99_ns)"
   "law step, default table, p99" "$(v default.step_net_p99_ns)" "$net"
 
 # 2. Plant-controller round trip: fake_plant's bench mode against beamctl, lockstep, default table.
-log "round trip: $RS runs of $rtt_periods periods over udpm and over shm"
+# Over shm both sides poll for up to 20 us before they sleep (beamctl --spin-us, the default; the
+# test peer as beamsim's lockstep loop, --spin-us 20); shmblock: both sleep at once (--spin-us 0).
+# Anchors from bench_ipc: a bare futex ping-pong between two processes (the floor of two blocking
+# hand-overs), the same spinning, and the transport's shm ping-pong alone (no beamctl).
+log "round trip: $RS runs of $rtt_periods periods over udpm, shm and shm blocking; bench_ipc anchors"
 for r in $(seq "$RS"); do
-  for t in udpm shm; do
-    if [ "$t" = shm ]; then url="shm://$shm"; else url=$(next_url); fi
-    "$CTL" --gains "$work/g-default/gains.json" --url "$url" --quiet & pid=$!; pids+=("$pid")
-    line=$("$FAKE" "$work/g-default/gains.json" "$url" bench "$pid" "$rtt_periods" | head -1) || true
+  for t in udpm shm shmblock; do
+    if [ "$t" = udpm ]; then url=$(next_url); else url="shm://$shm"; fi
+    spin=20; [ "$t" = shmblock ] && spin=0
+    "$CTL" --gains "$work/g-default/gains.json" --url "$url" --spin-us "$spin" --quiet & pid=$!; pids+=("$pid")
+    line=$(FAKE_PLANT_SPIN_US=$spin "$FAKE" "$work/g-default/gains.json" "$url" bench "$pid" "$rtt_periods" | head -1) || true
     wait "$pid" || true
     case "$line" in
       "round trip"*)
@@ -153,10 +166,70 @@ for r in $(seq "$RS"); do
       *) warn "round trip over $t: no figures ($line)" ;;
     esac
   done
+  for t in futex spin shm; do
+    line=$("$IPC" "$t" $((4 * rtt_periods)) "shm://${shm}ipc" 2>&1 | head -1) || true
+    rm -f "/dev/shm/smartbeam.${shm}ipc"
+    case "$line" in
+      "ipc "*)
+        sed -E 's/.*median ([0-9.]+).*/\1/' <<< "$line" >> "$(v ipc.$t.p50)"
+        sed -E 's/.*p99 ([0-9.]+).*/\1/' <<< "$line" >> "$(v ipc.$t.p99)" ;;
+      *) warn "bench_ipc $t: no figures ($line)" ;;
+    esac
+  done
 done
 row rtt.median "round trip plant-controller, LCM udpm: median" "$(v rtt.udpm.p50)" \
   "the same over shm, median" "$(v rtt.shm.p50)" "us"
 row rtt.p99 "round trip plant-controller, LCM udpm: p99" "$(v rtt.udpm.p99)" "the same over shm, p99" "$(v rtt.shm.p99)" "us"
+row rtt.shm.median "round trip plant-controller, shm (both poll 20 us, then sleep): median" "$(v rtt.shm.p50)" \
+  "bare futex ping-pong between two processes (bench_ipc), median" "$(v ipc.futex.p50)" "us"
+row rtt.shm.p99 "round trip plant-controller, shm: p99" "$(v rtt.shm.p99)" \
+  "bare futex ping-pong, p99" "$(v ipc.futex.p99)" "us"
+row rtt.shmblock.median "round trip plant-controller, shm, both sleep at once (--spin-us 0): median" \
+  "$(v rtt.shmblock.p50)" "bare futex ping-pong, median" "$(v ipc.futex.p50)" "us"
+row rtt.shmblock.p99 "round trip plant-controller, shm, --spin-us 0: p99" "$(v rtt.shmblock.p99)" \
+  "bare futex ping-pong, p99" "$(v ipc.futex.p99)" "us"
+row ipc.shm.median "shm transport ping-pong alone (280-byte message, 80-byte answer): median" "$(v ipc.shm.p50)" \
+  "bare futex ping-pong, median" "$(v ipc.futex.p50)" "us"
+row ipc.futex.median "bare futex ping-pong between two processes: median" "$(v ipc.futex.p50)" \
+  "the same spinning (no futex), median" "$(v ipc.spin.p50)" "us"
+
+# 2b. Deadline slack: the realtime pair (beamctl and beamsim --clock realtime, SCHED_FIFO, mlockall) at
+# 1 kHz on the reduced model (exact ZOH), over shm and udpm. beamsim --slack-report: for each command
+# the boundary of the period it names minus its arrival, i.e. what is left of Delta after the last
+# sample's publication (negative: late); p99 = the slack 99 % of the commands had at least; misses:
+# periods whose boundary passed with no command.
+log "deadline slack: $R x (shm, udpm) realtime pairs at 1 kHz, $slack_secs s each"
+delta_us=$(python3 -c "import json,sys; print(1e6 * json.load(open(sys.argv[1]))['delta_s'])" "$work/g-1k/gains.json" 2>/dev/null || echo nan)
+for r in $(seq "$R"); do
+  for t in shm udpm; do
+    if [ "$t" = udpm ]; then url=$(next_url); else url="shm://$shm"; fi
+    "$CTL" --gains "$work/g-1k/gains.json" --allow-unverified --clock realtime --url "$url" --rt-priority "$prio" --mlock \
+      --quiet 2> "$work/slackctl.log" & pid=$!; pids+=("$pid")  # (its warning: the unverified table)
+    sleep 0.3
+    line=$("$SIM" --model-file "$work/g-1k/model.json" --model reduced --integrator zoh --clock realtime \
+      --duration "$slack_secs" --url "$url" --rt-priority "$prio" --mlock --slack-report --quiet 2> "$work/slack.log" |
+      grep -m1 '^deadline slack') || true
+    kill -TERM "$pid" 2>/dev/null || true; wait "$pid" || true
+    rm -f "/dev/shm/smartbeam.$shm"
+    if [ -n "$line" ]; then
+      for q in p50 p99 p99.9; do sed -E "s/.* $q ([-0-9.]+).*/\1/" <<< "$line" >> "$(v slack.$t.$q)"; done
+      sed -E 's/.*misses ([0-9]+) of.*/\1/' <<< "$line" >> "$(v slack.$t.misses)"
+      sed -E 's/.*misses [0-9]+ of ([0-9]+) periods.*/\1/' <<< "$line" >> "$(v slack.$t.periods)"
+      echo "$delta_us" >> "$(v slack.delta)"
+    else
+      warn "deadline slack over $t: no report ($(tail -1 "$work/slack.log"))"
+    fi
+  done
+done
+for t in shm udpm; do
+  for q in p50 p99 p99.9; do
+    row "slack.$t.$q" "deadline slack at 1 kHz, realtime pair over $t (unverified 1 kHz timing table): $q" \
+      "$(v slack.$t.$q)" "Delta, the slack the timing contract leaves" "$(v slack.delta)" "us" \
+      "boundary minus command arrival (< 0 late; pQ: Q of the commands had at least this), $slack_secs s per run"
+  done
+  row "slack.$t.misses" "deadline slack at 1 kHz over $t: misses of the period boundary" "$(v slack.$t.misses)" \
+    "periods that expected a command" "$(v slack.$t.periods)" "periods" "$slack_secs s per run"
+done
 
 # 3. Closed-loop lockstep throughput: beamctl + beamsim over shm (--pub-gap 0: lockstep paces the
 # plant), beamsim's own sim s / wall s; anchor: the plant alone, open loop, bench_plant, with CVODE
@@ -300,7 +373,7 @@ def num(s):
         return None if math.isnan(x) else x
     except ValueError:
         return None
-order = ["step.", "latency.", "rtt.", "throughput.", "gen.", "rss."]  # the order of the issue
+order = ["step.", "latency.", "rtt.", "ipc.", "slack.", "throughput.", "gen.", "rss."]  # the order of the issue
 rows = []
 for line in open(rows_tsv):
     f = line.rstrip("\n").split("\t")

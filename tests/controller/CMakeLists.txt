@@ -57,6 +57,10 @@ set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_
 # once, and beamctl stopped for 1 s over udpm (no command for a period the plant left behind).
 add_executable(fake_plant fake_plant.c)
 target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport m)
+# the floor under the round trip (tools/run_bench.sh): a bare futex ping-pong between two processes,
+# the same spinning, and sb_transport's shm:// alone
+add_executable(bench_ipc bench_ipc.c)
+target_link_libraries(bench_ipc PRIVATE smartbeam_transport)
 foreach(scenario IN ITEMS basic fault sample echo realtime garbage forge_period forge_start sample_forge backlog)
   add_test(NAME controller.process.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
