@@ -88,7 +88,10 @@ for attempt in 1 2 3; do
   url="udpm://239.255.76.67:$port?ttl=0"
   rm -rf "$work/replay" "$work/replay.lcmlog"
   lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$work/replay.lcmlog" & lg=$!; pids+=($lg)
-  "$BEAMCTL" --gains "$G" --url "$url" --timeout 5 2> "$work/replay_ctl.err" & ctl=$!; pids+=($ctl)
+  # --timeout 60: the slowed replay stretches every gap of the recording 50 times (a start request
+  # the test plant re-sent after 100 ms comes 5 s later), and a lockstep timeout meanwhile would
+  # add a safe output and a second u(0) that the recorded run did not have
+  "$BEAMCTL" --gains "$G" --url "$url" --timeout 60 2> "$work/replay_ctl.err" & ctl=$!; pids+=($ctl)
   sleep 0.5
   # at a fiftieth of the recorded speed (about 10 ms a period): the log player does not wait for
   # the controller, and beamctl answers only the newest period of a backlog (issue 13: a command
