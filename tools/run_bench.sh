@@ -155,6 +155,16 @@ row step.10mode.p99 "law step, 10-mode table: p99" "$(v 10mode.step_net_p99_ns)"
 # Anchors from bench_ipc: a bare futex ping-pong between two processes (the floor of two blocking
 # hand-overs), the same spinning, and the transport's shm ping-pong alone (no beamctl).
 log "round trip: $RS runs of $rtt_periods periods over udpm, shm and shm blocking; bench_ipc anchors"
+# p50_p99 PREFIX LINE KEY WHAT: a "... median X ... p99 Y ..." line starting with PREFIX adds X and
+# Y to the values KEY.p50 and KEY.p99; any other line is warned about as WHAT without figures
+p50_p99() {
+  case "$2" in
+    "$1"*)
+      sed -E 's/.*median ([0-9.]+).*/\1/' <<< "$2" >> "$(v "$3.p50")"
+      sed -E 's/.*p99 ([0-9.]+).*/\1/' <<< "$2" >> "$(v "$3.p99")" ;;
+    *) warn "$4: no figures ($2)" ;;
+  esac
+}
 for r in $(seq "$RS"); do
   for t in udpm shm shmblock; do
     if [ "$t" = udpm ]; then url=$(next_url); else url="shm://$shm"; fi
@@ -162,22 +172,12 @@ for r in $(seq "$RS"); do
     "$CTL" --gains "$work/g-default/gains.json" --url "$url" --spin-us "$spin" --quiet & pid=$!; pids+=("$pid")
     line=$(FAKE_PLANT_SPIN_US=$spin "$FAKE" "$work/g-default/gains.json" "$url" bench "$pid" "$rtt_periods" | head -1) || true
     wait "$pid" || true
-    case "$line" in
-      "round trip"*)
-        sed -E 's/.*median ([0-9.]+).*/\1/' <<< "$line" >> "$(v rtt.$t.p50)"
-        sed -E 's/.*p99 ([0-9.]+).*/\1/' <<< "$line" >> "$(v rtt.$t.p99)" ;;
-      *) warn "round trip over $t: no figures ($line)" ;;
-    esac
+    p50_p99 "round trip" "$line" "rtt.$t" "round trip over $t"
   done
   for t in futex spin shm; do
     line=$("$IPC" "$t" $((4 * rtt_periods)) "shm://${shm}ipc" 2>&1 | head -1) || true
     rm -f "/dev/shm/smartbeam.${shm}ipc"
-    case "$line" in
-      "ipc "*)
-        sed -E 's/.*median ([0-9.]+).*/\1/' <<< "$line" >> "$(v ipc.$t.p50)"
-        sed -E 's/.*p99 ([0-9.]+).*/\1/' <<< "$line" >> "$(v ipc.$t.p99)" ;;
-      *) warn "bench_ipc $t: no figures ($line)" ;;
-    esac
+    p50_p99 "ipc " "$line" "ipc.$t" "bench_ipc $t"
   done
 done
 row rtt.median "round trip plant-controller, LCM udpm: median" "$(v rtt.udpm.p50)" \
