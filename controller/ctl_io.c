@@ -611,15 +611,25 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
       if (n < 0) return -1;
     }
   }
+  /* The count follows the queued inputs, but not exactly: the I/O thread pushes, then posts, and
+     a pop between the two finds the input with no token to take. The token then posted has no
+     input behind it: taken here and dropped (kept, it would make every later wait return at once
+     with nothing to pop, and a lockstep timeout, the safe output when data stops, would never
+     come). */
   for (;;) {
     const int64_t now = rt_now_ns();
-    if (deadline - now <= 0) return sem_trywait(&io->in_ready) == 0 ? (sem_post(&io->in_ready), 1) : 0;
+    if (deadline - now <= 0) {
+      while (sem_trywait(&io->in_ready) == 0)
+        if (!sb_ring_empty(&io->inq)) return sem_post(&io->in_ready), 1;
+      return sb_ring_empty(&io->inq) ? 0 : 1;
+    }
     const struct timespec ts = rt_ts(now + wait_step(io, now, deadline - now));
     if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
-      sem_post(&io->in_ready);  /* the count stays equal to the queued inputs; pop consumes */
+      if (sb_ring_empty(&io->inq)) continue; /* a token whose input was already popped */
+      sem_post(&io->in_ready);  /* the count stays with the queued inputs; pop consumes */
       return 1;
     }
-    if (errno != ETIMEDOUT) return -1;
+    if (errno != ETIMEDOUT) return -1; /* EINTR: a signal, the caller looks at its stop flag */
   }
 }
 
