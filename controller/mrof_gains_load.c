@@ -449,10 +449,9 @@ int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mr
   size_t len;
   if (sb_read_regular_file(path, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES", &text, &len, why, sizeof why) != 0)
     return fail(&c, "%s", why);
-  json_error_t jerr;
-  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  const int rc = mrof_gains_load_buffer(text, len, path, expected_model_sha256, out, err, errlen);
   free(text);
-  return finish_load(&c, root, &jerr, expected_model_sha256, out);
+  return rc;
 }
 
 int mrof_gains_load_buffer(const char *text, size_t len, const char *name,

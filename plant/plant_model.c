@@ -952,10 +952,9 @@ int plant_model_load_file(const char *path, const char *expected_sha256, plant_m
   size_t len;
   if (sb_read_regular_file(path, PLANT_MODEL_MAX_BYTES, "PLANT_MODEL_MAX_BYTES", &text, &len, why, sizeof why) != 0)
     return fail(&c, "%s", why);
-  json_error_t jerr;
-  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  const int rc = plant_model_load_buffer(text, len, path, expected_sha256, out, err, errlen);
   free(text);
-  return finish(&c, root, &jerr, expected_sha256, out);
+  return rc;
 }
 
 int plant_model_load_buffer(const char *text, size_t len, const char *name, const char *expected_sha256,
