@@ -27,7 +27,7 @@
 #include <lcm/lcm_coretypes.h>
 
 #define IN_CAP 64
-#define OUT_CAP 64
+#define OUT_CAP 256
 
 struct ctl_io {
   ctl_io_config_t cfg;
@@ -40,6 +40,8 @@ struct ctl_io {
   sb_ring_t inq, outq;
   ctl_in_t in_slots[IN_CAP];
   ctl_out_t out_slots[OUT_CAP];
+  ctl_out_t pending;          /* control thread: the newest output, kept while the ring is full */
+  bool has_pending;
   ctl_in_t assembling;        /* per-sample: the period being filled */
   uint64_t have_mask;         /* per-sample: samples of `assembling` received (N <= 64) */
   int have_count;
@@ -83,7 +85,7 @@ struct ctl_io {
  * is published at most about 2 STATUS_BATCH_NS after its command, and a period costs no wake-up
  * of a third thread (nor the doorbell its publish rings). */
 #define STATUS_BATCH_NS 1000000 /* 1 ms */
-#define STATUS_BATCH_COUNT (OUT_CAP / 4)
+#define STATUS_BATCH_COUNT 16
 
 /* A random id, never 0, drawn once per process: the plant locks its command channel onto the
  * first source it hears. Uniqueness, not secrecy: without the kernel's entropy (getrandom
@@ -586,6 +588,10 @@ void ctl_io_stop(ctl_io_t *io) {
   sb_tp_wake(io->tp);
   pthread_join(io->thread, NULL);
   io->thread_started = false;
+  if (io->has_pending) { /* the thread is gone: its encoder and instance are this thread's now */
+    publish(io, &io->pending);
+    io->has_pending = false;
+  }
 }
 
 void ctl_io_destroy(ctl_io_t *io) {
@@ -598,6 +604,23 @@ void ctl_io_destroy(ctl_io_t *io) {
   free(io);
 }
 
+/* The output kept while the ring was full goes in behind the others as soon as there is room
+ * (control thread): false while it still waits. */
+static bool retry_pending(ctl_io_t *io) {
+  if (!io->has_pending) return true;
+  if (!sb_ring_push(&io->outq, &io->pending)) {
+    sb_tp_wake(io->tp);
+    return false;
+  }
+  io->has_pending = false;
+  io->last_wake_ns = rt_now_ns();
+  sb_tp_wake(io->tp);
+  return true;
+}
+
+/* A wait's step while an output is kept: the I/O thread is looked at again within 1 ms. */
+#define PENDING_STEP_NS 1000000
+
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
   if (io->direct) {
     /* the doorbell rings for every message on the segment (status, truth, other channels):
@@ -606,7 +629,8 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
       if (!sb_ring_empty(&io->inq)) return 1;
       const int64_t now = rt_now_ns(), left = deadline - now;
       if (left <= 0) return 0;
-      const int n = sb_tp_handle_ns(io->rt_tp, wait_step(io, now, left));
+      const int n = sb_tp_handle_ns(io->rt_tp, retry_pending(io) ? wait_step(io, now, left)
+                                                                  : wait_step(io, now, left < PENDING_STEP_NS ? left : PENDING_STEP_NS));
       flush(io);
       if (n < 0) return -1;
     }
@@ -623,7 +647,9 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
         if (!sb_ring_empty(&io->inq)) return sem_post(&io->in_ready), 1;
       return sb_ring_empty(&io->inq) ? 0 : 1;
     }
-    const struct timespec ts = rt_ts(now + wait_step(io, now, deadline - now));
+    const int64_t left = deadline - now;
+    const struct timespec ts =
+        rt_ts(now + wait_step(io, now, retry_pending(io) || left < PENDING_STEP_NS ? left : PENDING_STEP_NS));
     if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
       if (sb_ring_empty(&io->inq)) continue; /* a token whose input was already popped */
       sem_post(&io->in_ready);  /* the count stays with the queued inputs; pop consumes */
@@ -674,10 +700,15 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
     copy.slack_ns = note_slack(io, out->deadline_ns, rt_now_ns());
     copy.cmd_published = true;
   }
-  if (!sb_ring_push(&io->outq, &copy)) {
-    atomic_fetch_add(&io->output_overflow, 1);
+  /* The ring full (the I/O thread starved): the newest output is kept, the one kept before it is
+     dropped and counted; it goes in when there is room (the next output, the waits for input,
+     ctl_io_stop). The last status before a silence is never lost. */
+  if (!retry_pending(io) || !sb_ring_push(&io->outq, &copy)) {
+    if (io->has_pending) atomic_fetch_add(&io->output_overflow, 1);
+    io->pending = copy;
+    io->has_pending = true;
     sb_tp_wake(io->tp);
-    return false;
+    return true;
   }
   /* the command through the I/O thread: at once; else the status in a batch */
   const int64_t now = rt_now_ns();

@@ -165,8 +165,10 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns);
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline_ns);
 /* Non-blocking: copies the oldest queued input period out. */
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in);
-/* Non-blocking: queues a command (and its status) for publication; false if the ring is full, or
- * on the realtime clock when the command comes more than 2 tau after its data (not sent). */
+/* Non-blocking: queues a command (and its status) for publication; false on the realtime clock
+ * when the command comes more than 2 tau after its data (not sent). With the ring full, the
+ * newest output is kept and goes in when there is room (the next push, the waits for input,
+ * ctl_io_stop); one kept before it is dropped and counted (output_overflow). */
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out);
 void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c);
 /* Slack quantile q (0..1) over the commands with a deadline [us], 1 us bins, clipped to
