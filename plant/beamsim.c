@@ -1159,9 +1159,9 @@ int main(int argc, char **argv) {
     plant_sim_stats_t st;
     plant_sim_get_stats(R.sim, &st);
     fprintf(stderr, "beamsim: %s after %" PRId64 " of %" PRId64 " periods (%.3f s simulated) in %.3f s wall (%.2f sim s "
-                    "per wall s); %s: %ld steps, %ld re-inits",
+                    "per wall s); %s: %ld steps, %ld right-hand sides, %ld re-inits",
             g_stop ? "stopped" : rc == EXIT_DONE ? "done" : "failed", k, R.periods, (double)k * R.tau, wall,
-            wall > 0 ? (double)k * R.tau / wall : 0.0, plant_integrator_name(o->sim.integrator), st.steps, st.reinits);
+            wall > 0 ? (double)k * R.tau / wall : 0.0, plant_integrator_name(o->sim.integrator), st.steps, st.rhs_evals, st.reinits);
     if (atomic_load(&R.adc_clipped)) fprintf(stderr, "; ADC clipped %" PRId64 " values", atomic_load(&R.adc_clipped));
     if (R.io) {
       plant_io_counters_t ic;

@@ -307,7 +307,10 @@ for r in $(seq "$RS"); do
   mkdir -p "$d"
   T "$d/true.kb" /bin/true
   T "$d/beamgen.kb" "$GEN" -q --out "$d/gen"
-  T "$d/beamgen10k.kb" "$GEN" -q --out "$d/gen10k" --set beam.elements=10000
+  # at 10,000 elements the verification keeps 20-mode truths of the same mesh: with the default
+  # [verify] (200-mode truths, a 4x finer mesh) it alone takes minutes here, see section 4
+  T "$d/beamgen10k.kb" "$GEN" -q --out "$d/gen10k" --set beam.elements=10000 \
+    --set verify.max_modes=20 --set verify.mesh_factor=1
   lcm-logger -q -f --lcm-url="$url" "$d/run.lcmlog" 2> "$d/logger.log" & lg=$!; pids+=("$lg")
   sleep 0.3
   "$CTL" --gains "$d/gen/gains.json" --url "$url" --timeout 2 --quiet & ctl=$!; pids+=("$ctl")
@@ -368,7 +371,7 @@ for per in 1000 100; do
   done
 done
 
-for p in beamgen:"beamgen (default beam)" beamgen10k:"beamgen, 10,000 elements" \
+for p in beamgen:"beamgen (default beam)" beamgen10k:"beamgen, 10,000 elements (20-mode truths)" \
          lcm-logger:"lcm-logger (closed-loop run, udpm)" beamctl:"beamctl (lockstep, closed-loop run)" \
          beamsim:"beamsim (full model, exact ZOH, 1 s)" beamlog:"beamlog (CSV of that run)" \
          beamctl-rt:"beamctl --clock realtime --mlock (1 kHz latency runs)"; do
