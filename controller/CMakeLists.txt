@@ -6,14 +6,8 @@ add_library(controller_law STATIC mrof_gains.c mrof_law.c)
 target_include_directories(controller_law PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(controller_law PUBLIC m)
 
-# Reading a configuration file whole, refusing FIFOs, devices, directories and oversized files
-# (shared with the plant's model loader).
-add_library(smartbeam_file STATIC sb_file.c)
-target_include_directories(smartbeam_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-
 add_library(controller_gains_load STATIC mrof_gains_load.c)
-target_link_libraries(controller_gains_load PUBLIC controller_law PRIVATE smartbeam_file PkgConfig::JANSSON
-                      OpenSSL::Crypto)
+target_link_libraries(controller_gains_load PUBLIC controller_law PRIVATE smartbeam_runtime)
 
 # Timing of one step on a real table: bench_step GAINS.JSON [CALLS]. Not a test (figures depend
 # on the machine); run it by hand on the target.

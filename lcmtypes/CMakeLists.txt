@@ -31,3 +31,10 @@ install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtype
 add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
 target_include_directories(smartbeam_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
+
+# The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
+# checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
+# text of a table and its SHA-256 (sb_canon).
+add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_canon.c)
+target_include_directories(smartbeam_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_link_libraries(smartbeam_runtime PUBLIC PkgConfig::JANSSON PRIVATE OpenSSL::Crypto)

@@ -6,7 +6,7 @@ add_library(plant_sim STATIC plant_model.c plant_sim.c plant_dist.c plant_daq.c)
 target_include_directories(plant_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(plant_sim
   PUBLIC SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense m
-  PRIVATE smartbeam_file PkgConfig::JANSSON OpenSSL::Crypto)
+  PRIVATE smartbeam_runtime)
 
 find_package(Threads REQUIRED)
 

@@ -2,245 +2,45 @@
 
 #include <jansson.h>
 #include <math.h>
-#include <openssl/evp.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "sb_canon.h"
 #include "sb_file.h"
+#include "sb_json.h"
 
-typedef struct ctx {
-  const char *name; /* first word of every message */
-  char *err;
-  size_t errlen;
-} ctx_t;
+typedef sb_json_ctx_t ctx_t;
 
-static int fail(const ctx_t *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static int fail(const ctx_t *c, const char *fmt, ...) {
-  if (!c->err || c->errlen == 0) return -1;
-  const int head = snprintf(c->err, c->errlen, "%s: ", c->name);
-  if (head < 0 || (size_t)head >= c->errlen) return -1;
-  va_list ap;
-  va_start(ap, fmt);
-  (void)vsnprintf(c->err + head, c->errlen - (size_t)head, fmt, ap); /* truncation is fine */
-  va_end(ap);
-  return -1;
-}
-
-static const char *type_name(const json_t *v) {
-  switch (json_typeof(v)) {
-    case JSON_OBJECT: return "an object";
-    case JSON_ARRAY: return "an array";
-    case JSON_STRING: return "a string";
-    case JSON_INTEGER: return "an integer";
-    case JSON_REAL: return "a real";
-    case JSON_TRUE: return "true";
-    case JSON_FALSE: return "false";
-    case JSON_NULL: return "null";
-  }
-  return "an unknown value";
-}
-
-/* ---- readers: `label` is the dotted path used in messages ---- */
-
-static json_t *field(const ctx_t *c, const json_t *obj, const char *key, const char *label) {
-  json_t *v = json_object_get(obj, key);
-  if (!v) fail(c, "missing field \"%s\"", label);
-  return v;
-}
-
-static json_t *object_field(const ctx_t *c, const json_t *obj, const char *key, const char *label) {
-  json_t *v = field(c, obj, key, label);
-  if (v && !json_is_object(v)) {
-    fail(c, "%s: expected an object, got %s", label, type_name(v));
-    return NULL;
-  }
-  return v;
-}
-
-static int read_int(const ctx_t *c, const json_t *obj, const char *key, const char *label, int lo, int hi,
-                    int *out) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_integer(v)) return fail(c, "%s: expected an integer, got %s", label, type_name(v));
-  const json_int_t x = json_integer_value(v);
-  if (x < lo || x > hi) return fail(c, "%s = %lld: expected %d..%d", label, (long long)x, lo, hi);
-  *out = (int)x;
-  return 0;
-}
-
-static int number(const ctx_t *c, const json_t *v, const char *what, double *out) {
-  if (!json_is_number(v)) return fail(c, "%s: expected a number, got %s", what, type_name(v));
-  const double x = json_number_value(v);
-  if (!isfinite(x)) return fail(c, "%s: not finite", what);
-  *out = x;
-  return 0;
-}
-
-static int read_number(const ctx_t *c, const json_t *obj, const char *key, const char *label, double *out) {
-  const json_t *v = field(c, obj, key, label);
-  return v ? number(c, v, label, out) : -1;
-}
-
-static int read_bool(const ctx_t *c, const json_t *obj, const char *key, const char *label, bool *out) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_boolean(v)) return fail(c, "%s: expected true or false, got %s", label, type_name(v));
-  *out = json_is_true(v);
-  return 0;
-}
-
-/* Reads a rows x cols nested array into a new row-major array (*dst, caller frees). */
-static int read_matrix(const ctx_t *c, const json_t *obj, const char *key, const char *label, int rows, int cols,
-                       double **dst) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_array(v)) return fail(c, "%s: expected %dx%d matrix, got %s", label, rows, cols, type_name(v));
-  if (json_array_size(v) != (size_t)rows)
-    return fail(c, "%s: expected %dx%d matrix, got %zu rows", label, rows, cols, json_array_size(v));
+/* A rows x cols matrix (or a vector: cols 1) into a new row-major array (*dst, caller frees). */
+static int read_array(const ctx_t *c, const json_t *obj, const char *key, const char *label, int rows, int cols,
+                      bool vector, double **dst) {
   double *a = malloc(sizeof(double) * (size_t)rows * (size_t)cols + 1);
-  if (!a) return fail(c, "%s: out of memory", label);
-  for (size_t i = 0; i < (size_t)rows; ++i) {
-    const json_t *row = json_array_get(v, i);
-    if (!json_is_array(row)) {
-      free(a);
-      return fail(c, "%s: expected %dx%d matrix, row %zu is %s", label, rows, cols, i, type_name(row));
-    }
-    if (json_array_size(row) != (size_t)cols) {
-      free(a);
-      return fail(c, "%s: expected %dx%d matrix, row %zu has %zu entries", label, rows, cols, i,
-                  json_array_size(row));
-    }
-    for (size_t j = 0; j < (size_t)cols; ++j) {
-      char what[160];
-      (void)snprintf(what, sizeof what, "%s: row %zu, column %zu", label, i, j);
-      if (number(c, json_array_get(row, j), what, a + i * (size_t)cols + j) != 0) {
-        free(a);
-        return -1;
-      }
-    }
+  if (!a) return sb_json_fail(c, "%s: out of memory", label);
+  const int rc = vector ? sb_json_vector(c, obj, key, label, rows, a)
+                        : sb_json_matrix(c, obj, key, label, rows, cols, a, (size_t)cols);
+  if (rc != 0) {
+    free(a);
+    return -1;
   }
   *dst = a;
   return 0;
 }
-
-static int read_vector(const ctx_t *c, const json_t *obj, const char *key, const char *label, int len,
-                       double **dst) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_array(v)) return fail(c, "%s: expected %d entries, got %s", label, len, type_name(v));
-  if (json_array_size(v) != (size_t)len)
-    return fail(c, "%s: expected %d entries, got %zu", label, len, json_array_size(v));
-  double *a = malloc(sizeof(double) * (size_t)len + 1);
-  if (!a) return fail(c, "%s: out of memory", label);
-  for (size_t i = 0; i < (size_t)len; ++i) {
-    char what[160];
-    (void)snprintf(what, sizeof what, "%s: entry %zu", label, i);
-    if (number(c, json_array_get(v, i), what, a + i) != 0) {
-      free(a);
-      return -1;
-    }
-  }
-  *dst = a;
-  return 0;
-}
-
-static int read_names(const ctx_t *c, const json_t *obj, const char *key, const char *label, int len,
-                      char (*dst)[PLANT_NAME_MAX]) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_array(v)) return fail(c, "%s: expected %d names, got %s", label, len, type_name(v));
-  if (json_array_size(v) != (size_t)len)
-    return fail(c, "%s: expected %d names, got %zu", label, len, json_array_size(v));
-  for (size_t i = 0; i < (size_t)len; ++i) {
-    const json_t *s = json_array_get(v, i);
-    if (!json_is_string(s)) return fail(c, "%s: entry %zu: expected a string, got %s", label, i, type_name(s));
-    const size_t l = json_string_length(s);
-    if (l == 0 || l >= PLANT_NAME_MAX)
-      return fail(c, "%s: entry %zu: name of %zu characters, expected 1..%d", label, i, l, PLANT_NAME_MAX - 1);
-    memcpy(dst[i], json_string_value(s), l + 1);
-  }
-  return 0;
-}
-
-static bool is_hex64(const char *s) {
-  size_t i = 0;
-  for (; s[i]; ++i) {
-    const char ch = s[i];
-    if (!((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f') || (ch >= 'A' && ch <= 'F'))) return false;
-  }
-  return i == 64;
-}
-
-static bool same_hex(const char *a, const char *b) {
-  for (; *a && *b; ++a, ++b) {
-    const char x = (char)(*a >= 'A' && *a <= 'F' ? *a - 'A' + 'a' : *a);
-    const char y = (char)(*b >= 'A' && *b <= 'F' ? *b - 'A' + 'a' : *b);
-    if (x != y) return false;
-  }
-  return *a == *b;
-}
-
-static int read_hash(const ctx_t *c, const json_t *obj, const char *key, const char *label, char *dst) {
-  const json_t *v = field(c, obj, key, label);
-  if (!v) return -1;
-  if (!json_is_string(v)) return fail(c, "%s: expected 64 hex digits, got %s", label, type_name(v));
-  if (!is_hex64(json_string_value(v)))
-    return fail(c, "%s: expected 64 hex digits, got \"%.80s\"", label, json_string_value(v));
-  memcpy(dst, json_string_value(v), 65);
-  return 0;
-}
+#define read_matrix(c, obj, key, label, rows, cols, dst) read_array(c, obj, key, label, rows, cols, false, dst)
+#define read_vector(c, obj, key, label, len, dst) read_array(c, obj, key, label, len, 1, true, dst)
 
 /* ---- hash of the reduced model, as beamgen computes it (tools/beamgen/output.cpp) ---- */
 
-typedef struct strbuf {
-  char *s;
-  size_t len, cap;
-} strbuf_t;
-
-static int sb_add(strbuf_t *b, const char *txt) {
-  const size_t l = strlen(txt);
-  if (b->len + l + 1 > b->cap) {
-    size_t cap = b->cap ? b->cap : 4096;
-    while (b->len + l + 1 > cap) cap *= 2;
-    char *s = realloc(b->s, cap);
-    if (!s) return -1;
-    b->s = s;
-    b->cap = cap;
-  }
-  memcpy(b->s + b->len, txt, l + 1);
-  b->len += l;
-  return 0;
-}
-
-static int hash_matrix(strbuf_t *b, const char *name, const double *X, int rows, int cols) {
-  char buf[48];
-  (void)snprintf(buf, sizeof buf, "%s:%dx%d:", name, rows, cols);
-  if (sb_add(b, buf)) return -1;
-  for (int i = 0; i < rows * cols; ++i) {
-    (void)snprintf(buf, sizeof buf, "%.17g,", X[i]);
-    if (sb_add(b, buf)) return -1;
-  }
-  return sb_add(b, ";");
-}
-
 int plant_model_hash_abce(const double *A, const double *B, const double *C, const double *E, int n, int m,
                           int p, char hex[65]) {
-  strbuf_t b = {0};
-  int rc = -1;
-  if (hash_matrix(&b, "A", A, n, n) || hash_matrix(&b, "B", B, n, m) || hash_matrix(&b, "C", C, p, n) ||
-      hash_matrix(&b, "E", E, n, 1))
-    goto done;
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(b.s, b.len, md, &len, EVP_sha256(), NULL) != 1 || len != 32) goto done;
-  for (unsigned i = 0; i < len; ++i) (void)snprintf(hex + 2 * i, 3, "%02x", md[i]);
-  rc = 0;
-done:
-  free(b.s);
-  return rc;
+  sb_canon_t b = {0};
+  sb_canon_matrix(&b, "A", A, n, n, (size_t)n);
+  sb_canon_matrix(&b, "B", B, n, m, (size_t)m);
+  sb_canon_matrix(&b, "C", C, p, n, (size_t)n);
+  sb_canon_matrix(&b, "E", E, n, 1, 1);
+  return sb_canon_sha256(&b, hex);
 }
 
 /* ---- small dense helpers (row-major) ---- */
@@ -352,18 +152,18 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
       const double dev = fabs(a - expect) / (i < r ? 1.0 : anorm);
       worst = fmax(worst, dev);
       if (dev > tol)
-        return fail(c, "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
+        return sb_json_fail(c, "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
                        "(modal form, x = [a; da/dt])", i, j, a, expect);
     }
   for (int i = 0; i < r; ++i) {
     const double w2 = -A[(size_t)(r + i) * n + i], cd = -A[(size_t)(r + i) * n + r + i];
-    if (!(w2 > 0)) return fail(c, "state_space.A: mode %d has stiffness w^2 = %.17g, expected > 0", i + 1, w2);
-    if (cd < 0) return fail(c, "state_space.A: mode %d has negative damping %.17g", i + 1, cd);
+    if (!(w2 > 0)) return sb_json_fail(c, "state_space.A: mode %d has stiffness w^2 = %.17g, expected > 0", i + 1, w2);
+    if (cd < 0) return sb_json_fail(c, "state_space.A: mode %d has negative damping %.17g", i + 1, cd);
     const double want = md->alpha + md->beta * w2;
     const double dev = fabs(cd - want) / fmax(want, 1e-300);
     worst = fmax(worst, dev);
     if (dev > tol)
-      return fail(c, "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
+      return sb_json_fail(c, "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
                      "(relative %.2e, tolerance %.0e)", i + 1, cd, want, dev, tol);
   }
   const double bnorm = fmax(max_abs(md->B, (size_t)n * m), 1e-300), enorm = fmax(max_abs(md->E, (size_t)n), 1e-300),
@@ -371,20 +171,20 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
   for (int i = 0; i < r; ++i) {
     for (int j = 0; j < m; ++j)
       if (fabs(md->B[(size_t)i * m + j]) > tol * bnorm)
-        return fail(c, "state_space.B: entry (%d, %d) = %.17g, expected 0: inputs act on the modal accelerations", i, j,
+        return sb_json_fail(c, "state_space.B: entry (%d, %d) = %.17g, expected 0: inputs act on the modal accelerations", i, j,
                     md->B[(size_t)i * m + j]);
     if (fabs(md->E[i]) > tol * enorm)
-      return fail(c, "state_space.E: entry (%d, 0) = %.17g, expected 0: the tip force acts on the modal accelerations",
+      return sb_json_fail(c, "state_space.E: entry (%d, 0) = %.17g, expected 0: the tip force acts on the modal accelerations",
                   i, md->E[i]);
   }
   for (int i = 0; i < p; ++i)
     for (int j = 0; j < r; ++j)
       if (fabs(md->C[(size_t)i * n + j]) > tol * cnorm)
-        return fail(c, "state_space.C: entry (%d, %d) = %.17g, expected 0: the sensors see modal velocities only", i, j,
+        return sb_json_fail(c, "state_space.C: entry (%d, %d) = %.17g, expected 0: the sensors see modal velocities only", i, j,
                     md->C[(size_t)i * n + j]);
   for (int i = 0; i < p * m; ++i)
     if (D[i] != 0.0)
-      return fail(c, "state_space.D: entry (%d, %d) = %.17g, expected 0: the sensors have no feedthrough", i / m, i % m,
+      return sb_json_fail(c, "state_space.D: entry (%d, %d) = %.17g, expected 0: the sensors have no feedthrough", i / m, i % m,
                   D[i]);
   md->resid_structure = worst;
   return 0;
@@ -408,7 +208,7 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(got - e[k]) * scl[k];
       worst = fmax(worst, dev);
       if (dev > tol)
-        return fail(c, "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
+        return sb_json_fail(c, "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
                        "%.17g (scaled difference %.2e, tolerance %.0e)", idx[k][0], idx[k][1], got, i + 1, dt, e[k],
                     dev, tol);
     }
@@ -416,7 +216,7 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
       if (j == i || j == r + i) continue;
       const double a = Phi[(size_t)i * n + j], b = Phi[(size_t)(r + i) * n + j];
       if (fabs(a) * w > tol || fabs(b) > tol) {
-        return fail(c, "state_space.zoh.Phi: row %d or %d couples mode %d to state %d: the modes are uncoupled", i, r + i,
+        return sb_json_fail(c, "state_space.zoh.Phi: row %d or %d couples mode %d to state %d: the modes are uncoupled", i, r + i,
                     i + 1, j);
       }
     }
@@ -441,7 +241,7 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
         const double dev = fabs(lhs - rhs) / ref;
         worst = fmax(worst, dev);
         if (dev > tol && fabs(lhs - rhs) > 0)
-          return fail(c, "state_space.zoh.%s: column %d does not satisfy A %s = (Phi - I) %s at row %d (relative %.2e, "
+          return sb_json_fail(c, "state_space.zoh.%s: column %d does not satisfy A %s = (Phi - I) %s at row %d (relative %.2e, "
                          "tolerance %.0e): not the zero-order hold of this A", names[s], j, names[s],
                       s ? "E" : "B", i, dev, tol);
       }
@@ -464,7 +264,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
   X = malloc(sizeof(double) * (size_t)nd * (size_t)(r > m ? (r > p ? r : p) : (m > p ? m : p)) + 8);
   Y = malloc(sizeof(double) * (size_t)(r + p) * (size_t)(r + m + 1) + 8);
   if (!L || !X || !Y) {
-    fail(c, "full: out of memory");
+    sb_json_fail(c, "full: out of memory");
     goto done;
   }
   for (int s = 0; s < 2; ++s) {
@@ -473,14 +273,14 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
     for (int i = 0; i < nd; ++i)
       for (int j = 0; j < i; ++j)
         if (fabs(S[(size_t)i * nd + j] - S[(size_t)j * nd + i]) > tol * mx) {
-          fail(c, "%s: not symmetric: (%d, %d) = %.17g but (%d, %d) = %.17g", mnames[s], i, j, S[(size_t)i * nd + j], j,
+          sb_json_fail(c, "%s: not symmetric: (%d, %d) = %.17g but (%d, %d) = %.17g", mnames[s], i, j, S[(size_t)i * nd + j], j,
                i, S[(size_t)j * nd + i]);
           goto done;
         }
     memcpy(L, S, sizeof(double) * (size_t)nd * nd);
     const int piv = cholesky(L, nd);
     if (piv) {
-      fail(c, "%s: not positive definite (Cholesky fails at pivot %d)", mnames[s], piv);
+      sb_json_fail(c, "%s: not positive definite (Cholesky fails at pivot %d)", mnames[s], piv);
       goto done;
     }
   }
@@ -492,7 +292,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * r + j] - (i == j));
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "mode_shapes: T' M T differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes of "
+        sb_json_fail(c, "mode_shapes: T' M T differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes of "
                 "full.M", dev, i, j, tol);
         goto done;
       }
@@ -507,7 +307,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * r + j] - want) / sqrt(wi2 * wj2);
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "mode_shapes: T' K T at (%d, %d) = %.17g, state_space.A gives %.17g (relative %.2e, tolerance %.0e): "
+        sb_json_fail(c, "mode_shapes: T' K T at (%d, %d) = %.17g, state_space.A gives %.17g (relative %.2e, tolerance %.0e): "
                 "the reduced model does not come from full.K", i, j, Y[(size_t)i * r + j], want, dev, tol);
         goto done;
       }
@@ -520,7 +320,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * m + j] - md->B[(size_t)(r + i) * m + j]) / gmag;
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)", r + i,
+        sb_json_fail(c, "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)", r + i,
              j, md->B[(size_t)(r + i) * m + j], Y[(size_t)i * m + j], dev, tol);
         goto done;
       }
@@ -531,7 +331,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
     const double dev = fabs(Y[i] - md->E[r + i]) / fmag;
     worst = fmax(worst, dev);
     if (dev > tol) {
-      fail(c, "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)", r + i, md->E[r + i],
+      sb_json_fail(c, "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)", r + i, md->E[r + i],
            Y[i], dev, tol);
       goto done;
     }
@@ -543,7 +343,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * r + j] - md->C[(size_t)i * n + r + j]) / bmag;
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)", i, r + j,
+        sb_json_fail(c, "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)", i, r + j,
              md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
         goto done;
       }
@@ -568,7 +368,7 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
   double *X = malloc(sizeof(double) * (size_t)nd * nd), *Y = malloc(sizeof(double) * (size_t)nd * nd);
   md->omega2_full = malloc(sizeof(double) * (size_t)nd);
   if (!X || !Y || !md->omega2_full) {
-    fail(c, "full.modes: out of memory");
+    sb_json_fail(c, "full.modes: out of memory");
     goto done;
   }
   matmul(md->M, P, X, nd, nd, nd);
@@ -578,7 +378,7 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * nd + j] - (i == j));
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "full.modes: Phi' M Phi differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes "
+        sb_json_fail(c, "full.modes: Phi' M Phi differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes "
                 "of full.M", dev, i, j, tol);
         goto done;
       }
@@ -588,7 +388,7 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
   for (int i = 0; i < nd; ++i) {
     md->omega2_full[i] = Y[(size_t)i * nd + i];
     if (!(md->omega2_full[i] > 0)) {
-      fail(c, "full.modes: column %d has Phi' K Phi = %.17g: expected > 0", i, md->omega2_full[i]);
+      sb_json_fail(c, "full.modes: column %d has Phi' K Phi = %.17g: expected > 0", i, md->omega2_full[i]);
       goto done;
     }
   }
@@ -598,7 +398,7 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(Y[(size_t)i * nd + j]) / sqrt(md->omega2_full[i] * md->omega2_full[j]);
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "full.modes: Phi' K Phi is not diagonal: (%d, %d) = %.17g (relative %.2e, tolerance %.0e): not modes "
+        sb_json_fail(c, "full.modes: Phi' K Phi is not diagonal: (%d, %d) = %.17g (relative %.2e, tolerance %.0e): not modes "
                 "of (full.K, full.M)", i, j, Y[(size_t)i * nd + j], dev, tol);
         goto done;
       }
@@ -610,7 +410,7 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
       const double dev = fabs(P[(size_t)i * nd + j] - md->T[(size_t)i * r + j]) / fmax(mx, 1e-300);
       worst = fmax(worst, dev);
       if (dev > tol) {
-        fail(c, "full.modes: column %d differs from mode_shapes at row %d (relative %.2e, tolerance %.0e): the first "
+        sb_json_fail(c, "full.modes: column %d differs from mode_shapes at row %d (relative %.2e, tolerance %.0e): the first "
                 "retained_modes columns must be the retained modes", j, i, dev, tol);
         goto done;
       }
@@ -635,13 +435,13 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
          *P2 = malloc(sizeof(double) * (size_t)nx * nx);
   double *TtM = malloc(sizeof(double) * (size_t)r * nd + 8), *tmp = malloc(sizeof(double) * (size_t)nd * 2 * r + 8);
   if (!Af || !Bf || !L || !P1 || !P2 || !TtM || !tmp) {
-    fail(c, "full.zoh: out of memory");
+    sb_json_fail(c, "full.zoh: out of memory");
     goto done;
   }
   /* A_full = [0 I; -M^-1 K  -M^-1 C], B_full = [0; M^-1 [g f]] by Cholesky of M */
   memcpy(L, md->M, sizeof(double) * (size_t)nd * nd);
   if (cholesky(L, nd)) {
-    fail(c, "full.M: not positive definite");
+    sb_json_fail(c, "full.M: not positive definite");
     goto done;
   }
   for (int col = 0; col < nd + m + 1; ++col) {
@@ -676,7 +476,7 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
     const double dev = fabs(P1[i] - P2[i]) / ref;
     worst = fmax(worst, dev);
     if (dev > tol) {
-      fail(c, "full.zoh.Phi: does not commute with the full A at (%zu, %zu) (relative %.2e, tolerance %.0e): not the "
+      sb_json_fail(c, "full.zoh.Phi: does not commute with the full A at (%zu, %zu) (relative %.2e, tolerance %.0e): not the "
               "exponential of this model", i / nx, i % nx, dev, tol);
       goto done;
     }
@@ -698,7 +498,7 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
     const double dev = dmax / fmax(lmax, 1e-300);
     worst = fmax(worst, dev);
     if (dev > tol) {
-      fail(c, "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)",
+      sb_json_fail(c, "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)",
            j < m ? "Gamma" : "GammaE", gj, dev, tol);
       goto done;
     }
@@ -724,7 +524,7 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
           const double dev = fabs(s - want) * scl;
           worst = fmax(worst, dev);
           if (dev > tol) {
-            fail(c, "full.zoh.Phi: its restriction to retained mode %d differs from state_space.zoh.Phi at (%d, %d): "
+            sb_json_fail(c, "full.zoh.Phi: its restriction to retained mode %d differs from state_space.zoh.Phi at (%d, %d): "
                     "%.17g vs %.17g (scaled difference %.2e, tolerance %.0e)", i + 1, bi * r + i, bj * r + j, s, want,
                  dev, tol);
             goto done;
@@ -745,49 +545,49 @@ done:
 }
 
 static int parse(const ctx_t *c, const json_t *root, const char *expected, plant_model_t *md) {
-  if (!json_is_object(root)) return fail(c, "expected a JSON object at the top level, got %s", type_name(root));
-  const json_t *v = field(c, root, "format", "format");
+  if (!json_is_object(root)) return sb_json_fail(c, "expected a JSON object at the top level, got %s", sb_json_type_name(root));
+  const json_t *v = sb_json_field(c, root, "format", "format");
   if (!v) return -1;
-  if (!json_is_string(v)) return fail(c, "format: expected \"%s\", got %s", PLANT_MODEL_FORMAT, type_name(v));
+  if (!json_is_string(v)) return sb_json_fail(c, "format: expected \"%s\", got %s", PLANT_MODEL_FORMAT, sb_json_type_name(v));
   if (strcmp(json_string_value(v), PLANT_MODEL_FORMAT) != 0)
-    return fail(c, "format: expected \"%s\", got \"%.80s\"%s", PLANT_MODEL_FORMAT, json_string_value(v),
+    return sb_json_fail(c, "format: expected \"%s\", got \"%.80s\"%s", PLANT_MODEL_FORMAT, json_string_value(v),
                 strcmp(json_string_value(v), "smartbeam-mrof-gains") == 0 ? " (this is a gain table: give model.json)" : "");
-  v = field(c, root, "version", "version");
+  v = sb_json_field(c, root, "version", "version");
   if (!v) return -1;
-  if (!json_is_integer(v)) return fail(c, "version: expected %d, got %s", PLANT_MODEL_VERSION, type_name(v));
+  if (!json_is_integer(v)) return sb_json_fail(c, "version: expected %d, got %s", PLANT_MODEL_VERSION, sb_json_type_name(v));
   if (json_integer_value(v) != PLANT_MODEL_VERSION)
-    return fail(c, "version: expected %d, got %lld", PLANT_MODEL_VERSION, (long long)json_integer_value(v));
-  if (read_hash(c, root, "model_sha256", "model_sha256", md->model_sha256)) return -1;
-  if (expected && !same_hex(expected, md->model_sha256))
-    return fail(c, "model_sha256: expected %.80s, got %s (a different model)", expected, md->model_sha256);
+    return sb_json_fail(c, "version: expected %d, got %lld", PLANT_MODEL_VERSION, (long long)json_integer_value(v));
+  if (sb_json_sha256(c, root, "model_sha256", "model_sha256", md->model_sha256)) return -1;
+  if (expected && !sb_hex_equal(expected, md->model_sha256))
+    return sb_json_fail(c, "model_sha256: expected %.80s, got %s (a different model)", expected, md->model_sha256);
 
   /* dimensions first: they size everything read below */
-  const json_t *ss = object_field(c, root, "state_space", "state_space");
-  const json_t *full = ss ? object_field(c, root, "full", "full") : NULL;
-  const json_t *smp = full ? object_field(c, root, "sampling", "sampling") : NULL;
-  const json_t *ctl = smp ? object_field(c, root, "controller", "controller") : NULL;
+  const json_t *ss = sb_json_object(c, root, "state_space", "state_space");
+  const json_t *full = ss ? sb_json_object(c, root, "full", "full") : NULL;
+  const json_t *smp = full ? sb_json_object(c, root, "sampling", "sampling") : NULL;
+  const json_t *ctl = smp ? sb_json_object(c, root, "controller", "controller") : NULL;
   if (!ctl) return -1;
-  if (read_int(c, ss, "n", "state_space.n", 2, 2 * PLANT_MAX_MODES, &md->n) ||
-      read_int(c, ss, "m", "state_space.m", 1, PLANT_MAX_M, &md->m) ||
-      read_int(c, ss, "p", "state_space.p", 1, PLANT_MAX_P, &md->p))
+  if (sb_json_int(c, ss, "n", "state_space.n", 2, 2 * PLANT_MAX_MODES, &md->n) ||
+      sb_json_int(c, ss, "m", "state_space.m", 1, PLANT_MAX_M, &md->m) ||
+      sb_json_int(c, ss, "p", "state_space.p", 1, PLANT_MAX_P, &md->p))
     return -1;
-  if (md->n % 2) return fail(c, "state_space.n = %d: expected an even number (x = [a; da/dt])", md->n);
+  if (md->n % 2) return sb_json_fail(c, "state_space.n = %d: expected an even number (x = [a; da/dt])", md->n);
   md->r = md->n / 2;
   int rm = 0;
-  if (read_int(c, root, "retained_modes", "retained_modes", 1, PLANT_MAX_MODES, &rm)) return -1;
-  if (rm != md->r) return fail(c, "retained_modes = %d, but state_space.n = %d gives %d", rm, md->n, md->r);
-  if (read_int(c, full, "ndof", "full.ndof", 1, PLANT_MAX_NDOF, &md->ndof) ||
-      read_int(c, full, "tip_dof", "full.tip_dof", 0, PLANT_MAX_NDOF, &md->tip_dof))
+  if (sb_json_int(c, root, "retained_modes", "retained_modes", 1, PLANT_MAX_MODES, &rm)) return -1;
+  if (rm != md->r) return sb_json_fail(c, "retained_modes = %d, but state_space.n = %d gives %d", rm, md->n, md->r);
+  if (sb_json_int(c, full, "ndof", "full.ndof", 1, PLANT_MAX_NDOF, &md->ndof) ||
+      sb_json_int(c, full, "tip_dof", "full.tip_dof", 0, PLANT_MAX_NDOF, &md->tip_dof))
     return -1;
-  if (md->tip_dof >= md->ndof) return fail(c, "full.tip_dof = %d: expected 0..%d (full.ndof - 1)", md->tip_dof, md->ndof - 1);
-  if (md->r > md->ndof) return fail(c, "retained_modes = %d exceeds full.ndof = %d", md->r, md->ndof);
-  if (read_number(c, full, "rayleigh_alpha", "full.rayleigh_alpha", &md->alpha) ||
-      read_number(c, full, "rayleigh_beta", "full.rayleigh_beta", &md->beta))
+  if (md->tip_dof >= md->ndof) return sb_json_fail(c, "full.tip_dof = %d: expected 0..%d (full.ndof - 1)", md->tip_dof, md->ndof - 1);
+  if (md->r > md->ndof) return sb_json_fail(c, "retained_modes = %d exceeds full.ndof = %d", md->r, md->ndof);
+  if (sb_json_number(c, full, "rayleigh_alpha", "full.rayleigh_alpha", &md->alpha) ||
+      sb_json_number(c, full, "rayleigh_beta", "full.rayleigh_beta", &md->beta))
     return -1;
   if (md->alpha < 0 || md->beta < 0)
-    return fail(c, "full.rayleigh_alpha = %g, rayleigh_beta = %g: expected >= 0", md->alpha, md->beta);
-  if (read_names(c, ss, "inputs", "state_space.inputs", md->m, md->inputs) ||
-      read_names(c, ss, "outputs", "state_space.outputs", md->p, md->outputs))
+    return sb_json_fail(c, "full.rayleigh_alpha = %g, rayleigh_beta = %g: expected >= 0", md->alpha, md->beta);
+  if (sb_json_names(c, ss, "inputs", "state_space.inputs", md->m, md->inputs[0], PLANT_NAME_MAX) ||
+      sb_json_names(c, ss, "outputs", "state_space.outputs", md->p, md->outputs[0], PLANT_NAME_MAX))
     return -1;
 
   const int n = md->n, m = md->m, p = md->p, r = md->r, nd = md->ndof;
@@ -800,42 +600,42 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   /* the hash covers the reduced model: an edited A, B, C or E is refused here */
   char hex[65];
   if (plant_model_hash_abce(md->A, md->B, md->C, md->E, n, m, p, hex) != 0) {
-    fail(c, "model_sha256: could not compute SHA-256");
+    sb_json_fail(c, "model_sha256: could not compute SHA-256");
     goto fail;
   }
-  if (!same_hex(hex, md->model_sha256)) {
-    fail(c, "model_sha256: %s does not match the SHA-256 of state_space A, B, C, E (%s): the file was edited or "
+  if (!sb_hex_equal(hex, md->model_sha256)) {
+    sb_json_fail(c, "model_sha256: %s does not match the SHA-256 of state_space A, B, C, E (%s): the file was edited or "
             "corrupted; regenerate it with beamgen", md->model_sha256, hex);
     goto fail;
   }
 
   /* sampling */
-  if (read_number(c, smp, "tau_s", "sampling.tau_s", &md->tau_s) ||
-      read_int(c, smp, "N", "sampling.N", 1, PLANT_MAX_N, &md->N) ||
-      read_number(c, smp, "delta_s", "sampling.delta_s", &md->delta_s))
+  if (sb_json_number(c, smp, "tau_s", "sampling.tau_s", &md->tau_s) ||
+      sb_json_int(c, smp, "N", "sampling.N", 1, PLANT_MAX_N, &md->N) ||
+      sb_json_number(c, smp, "delta_s", "sampling.delta_s", &md->delta_s))
     goto fail;
   /* bounded as the gain table's: tau and Delta in whole ns stay above 0 (a tau of 1e-10 s once
      rounded Delta to 0 ns) and the period count and k tau stay far inside int64 */
   if (!(md->tau_s >= PLANT_MIN_TAU_S && md->tau_s <= PLANT_MAX_TAU_S)) {
-    fail(c, "sampling.tau_s = %g: expected %g to %g s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)", md->tau_s, PLANT_MIN_TAU_S,
+    sb_json_fail(c, "sampling.tau_s = %g: expected %g to %g s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)", md->tau_s, PLANT_MIN_TAU_S,
          PLANT_MAX_TAU_S);
     goto fail;
   }
   if (fabs(md->delta_s - md->tau_s / md->N) > 1e-12 * md->tau_s) {
-    fail(c, "sampling.delta_s = %.17g: expected tau_s / N = %.17g", md->delta_s, md->tau_s / md->N);
+    sb_json_fail(c, "sampling.delta_s = %.17g: expected tau_s / N = %.17g", md->delta_s, md->tau_s / md->N);
     goto fail;
   }
   if (!(md->delta_s >= PLANT_MIN_DELTA_S)) {
-    fail(c, "sampling.delta_s = %g (tau_s %g / N %d): expected >= %g s (PLANT_MIN_DELTA_S)", md->delta_s, md->tau_s,
+    sb_json_fail(c, "sampling.delta_s = %g (tau_s %g / N %d): expected >= %g s (PLANT_MIN_DELTA_S)", md->delta_s, md->tau_s,
          md->N, PLANT_MIN_DELTA_S);
     goto fail;
   }
-  const json_t *zoh = object_field(c, ss, "zoh", "state_space.zoh");
+  const json_t *zoh = sb_json_object(c, ss, "zoh", "state_space.zoh");
   if (!zoh) goto fail;
   double zd;
-  if (read_number(c, zoh, "delta_s", "state_space.zoh.delta_s", &zd)) goto fail;
+  if (sb_json_number(c, zoh, "delta_s", "state_space.zoh.delta_s", &zd)) goto fail;
   if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
-    fail(c, "state_space.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
+    sb_json_fail(c, "state_space.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
     goto fail;
   }
   if (read_matrix(c, zoh, "Phi", "state_space.zoh.Phi", n, n, &md->Phi) ||
@@ -847,35 +647,35 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   char chash[65];
   double ctau;
   int cN;
-  if (read_hash(c, ctl, "model_sha256", "controller.model_sha256", chash)) goto fail;
-  if (!same_hex(chash, md->model_sha256)) {
-    fail(c, "controller.model_sha256 = %s differs from model_sha256 = %s: the gains belong to another model", chash,
+  if (sb_json_sha256(c, ctl, "model_sha256", "controller.model_sha256", chash)) goto fail;
+  if (!sb_hex_equal(chash, md->model_sha256)) {
+    sb_json_fail(c, "controller.model_sha256 = %s differs from model_sha256 = %s: the gains belong to another model", chash,
          md->model_sha256);
     goto fail;
   }
-  if (read_number(c, ctl, "tau_s", "controller.tau_s", &ctau) || read_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
+  if (sb_json_number(c, ctl, "tau_s", "controller.tau_s", &ctau) || sb_json_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
     goto fail;
   if (fabs(ctau - md->tau_s) > 1e-12 * md->tau_s || cN != md->N) {
-    fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s, md->N);
+    sb_json_fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s, md->N);
     goto fail;
   }
-  v = field(c, ctl, "voltage_limit_v", "controller.voltage_limit_v");
+  v = sb_json_field(c, ctl, "voltage_limit_v", "controller.voltage_limit_v");
   if (!v) goto fail;
   if (json_is_null(v)) {
     md->voltage_limit_v = INFINITY;
   } else if (!json_is_number(v)) {
-    fail(c, "controller.voltage_limit_v: expected a number of volts or null (no limit), got %s", type_name(v));
+    sb_json_fail(c, "controller.voltage_limit_v: expected a number of volts or null (no limit), got %s", sb_json_type_name(v));
     goto fail;
   } else {
     md->voltage_limit_v = json_number_value(v);
     if (!(md->voltage_limit_v > 0)) {
-      fail(c, "controller.voltage_limit_v = %g: expected > 0 (or null for no limit)", md->voltage_limit_v);
+      sb_json_fail(c, "controller.voltage_limit_v = %g: expected > 0 (or null for no limit)", md->voltage_limit_v);
       goto fail;
     }
   }
 
   /* full model */
-  if (read_bool(c, full, "written", "full.written", &md->full_written)) goto fail;
+  if (sb_json_bool(c, full, "written", "full.written", &md->full_written)) goto fail;
   if (md->full_written) {
     if (read_matrix(c, full, "M", "full.M", nd, nd, &md->M) || read_matrix(c, full, "K", "full.K", nd, nd, &md->K) ||
         read_matrix(c, full, "g", "full.g", nd, m, &md->g) || read_matrix(c, full, "b", "full.b", p, nd, &md->b) ||
@@ -884,12 +684,12 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
     const json_t *fz = json_object_get(full, "zoh");
     if (fz) {
       if (!json_is_object(fz)) {
-        fail(c, "full.zoh: expected an object, got %s", type_name(fz));
+        sb_json_fail(c, "full.zoh: expected an object, got %s", sb_json_type_name(fz));
         goto fail;
       }
-      if (read_number(c, fz, "delta_s", "full.zoh.delta_s", &zd)) goto fail;
+      if (sb_json_number(c, fz, "delta_s", "full.zoh.delta_s", &zd)) goto fail;
       if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
-        fail(c, "full.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
+        sb_json_fail(c, "full.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
         goto fail;
       }
       if (read_matrix(c, fz, "Phi", "full.zoh.Phi", 2 * nd, 2 * nd, &md->Phi_full) ||
@@ -922,13 +722,13 @@ fail:
 
 static int finish(const ctx_t *c, json_t *root, const json_error_t *jerr, const char *expected, plant_model_t **out) {
   if (!root) {
-    if (jerr->line > 0) return fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
-    return fail(c, "%s", jerr->text);
+    if (jerr->line > 0) return sb_json_fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
+    return sb_json_fail(c, "%s", jerr->text);
   }
   plant_model_t *md = calloc(1, sizeof *md);
   if (!md) {
     json_decref(root);
-    return fail(c, "out of memory");
+    return sb_json_fail(c, "out of memory");
   }
   (void)snprintf(md->name, sizeof md->name, "%s", c->name);
   const int rc = parse(c, root, expected, md);
@@ -945,13 +745,13 @@ int plant_model_load_file(const char *path, const char *expected_sha256, plant_m
                           size_t errlen) {
   const ctx_t c = {path ? path : "<null path>", err, errlen};
   if (err && errlen) err[0] = '\0';
-  if (!out) return fail(&c, "plant_model_load_file: out is NULL");
+  if (!out) return sb_json_fail(&c, "plant_model_load_file: out is NULL");
   *out = NULL;
-  if (!path) return fail(&c, "plant_model_load_file: path is NULL");
+  if (!path) return sb_json_fail(&c, "plant_model_load_file: path is NULL");
   char *text, why[256];
   size_t len;
   if (sb_read_regular_file(path, PLANT_MODEL_MAX_BYTES, "PLANT_MODEL_MAX_BYTES", &text, &len, why, sizeof why) != 0)
-    return fail(&c, "%s", why);
+    return sb_json_fail(&c, "%s", why);
   const int rc = plant_model_load_buffer(text, len, path, expected_sha256, out, err, errlen);
   free(text);
   return rc;
@@ -961,9 +761,9 @@ int plant_model_load_buffer(const char *text, size_t len, const char *name, cons
                             plant_model_t **out, char *err, size_t errlen) {
   const ctx_t c = {name ? name : "<buffer>", err, errlen};
   if (err && errlen) err[0] = '\0';
-  if (!out) return fail(&c, "plant_model_load_buffer: out is NULL");
+  if (!out) return sb_json_fail(&c, "plant_model_load_buffer: out is NULL");
   *out = NULL;
-  if (!text) return fail(&c, "plant_model_load_buffer: text is NULL");
+  if (!text) return sb_json_fail(&c, "plant_model_load_buffer: text is NULL");
   json_error_t jerr;
   json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
   return finish(&c, root, &jerr, expected_sha256, out);

@@ -264,21 +264,21 @@ static void test_rejects_wrong_dimensions(void **state) {
   expect_reject(edited("delta_o", json_array()), "delta_o: expected 2 entries, got 0");
   /* Declared dims that disagree with the data, or with each other. */
   expect_reject(edited("dims.n", json_integer(5)), "Phi_tau: expected 5x5 matrix, got 6 rows");
-  expect_reject(edited("dims.m", json_integer(1)), "actuators: expected 1 names (dims), got 2");
+  expect_reject(edited("dims.m", json_integer(1)), "actuators: expected 1 names, got 2");
   expect_reject(edited("dims.Np", json_integer(21)), "dims.Np: expected N*p = 10*2 = 20, got 21");
   expect_reject(edited("N", json_integer(9)), "N: expected dims.N = 10, got 9");
   expect_reject(edited("dims.n", json_real(6.0)), "dims.n: expected an integer, got a real");
   expect_reject(edited("dims", json_array()), "dims: expected an object, got an array");
   j = json_deep_copy(base);
   assert_int_equal(json_array_append_new(json_object_get(j, "sensors"), json_string("S3")), 0);
-  expect_reject(j, "sensors: expected 2 names (dims), got 3");
+  expect_reject(j, "sensors: expected 2 names, got 3");
   j = json_deep_copy(base);
   assert_int_equal(json_array_set_new(json_object_get(j, "actuators"), 0, json_integer(1)), 0);
   expect_reject(j, "actuators: entry 0: expected a string, got an integer");
   j = json_deep_copy(base);
   assert_int_equal(json_array_set_new(json_object_get(j, "actuators"), 1,
                                       json_string("a-name-that-is-far-too-long-for-the-table")), 0);
-  expect_reject(j, "actuators: entry 1: name of 41 characters, at most 31 allowed");
+  expect_reject(j, "actuators: entry 1: name of 41 characters, expected 1..31");
 }
 
 static void test_rejects_dims_above_maxima(void **state) {
@@ -290,7 +290,7 @@ static void test_rejects_dims_above_maxima(void **state) {
                 "dims.N = 65 exceeds the maximum 64 (MROF_MAX_SAMPLES)");
   expect_reject(edited("dims.n", json_integer(0)), "dims.n = 0: must be >= 1");
   expect_reject(edited("dims.m", json_integer(-2)), "dims.m = -2: must be >= 1");
-  expect_reject(edited("dims.N", json_integer(4294967306LL)), "dims.N: 4294967306 is out of range"); /* wraps to 10 as int */
+  expect_reject(edited("dims.N", json_integer(4294967306LL)), "dims.N = 4294967306: expected -1000000000..1000000000"); /* wraps to 10 as int */
   /* A whole table consistently sized above a maximum is refused too, before any matrix is read. */
   json_t *j = edited("dims.N", json_integer(100));
   assert_int_equal(json_object_set_new(json_object_get(j, "dims"), "Np", json_integer(200)), 0);

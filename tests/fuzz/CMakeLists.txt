@@ -53,7 +53,7 @@ fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c ${ctl}/ctl_seq.c ${ctl}/rt_uti
              LIBS controller_law smartbeam_lcmtypes smartbeam_transport Threads::Threads m)
 fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS plant_io plant_sim m)
 fuzz_harness(gains_json SOURCES fuzz_gains_json.c LIBS controller_gains_load)
-fuzz_harness(model_json SOURCES fuzz_model_json.c LIBS plant_sim PkgConfig::JANSSON m)
+fuzz_harness(model_json SOURCES fuzz_model_json.c LIBS plant_sim smartbeam_runtime m)
 # config.cpp alone (not beamcore: the loader needs none of the numerics)
 set(bg ${PROJECT_SOURCE_DIR}/tools/beamgen)
 fuzz_harness(beamgen_config SOURCES fuzz_beamgen_config.cpp ${bg}/config.cpp

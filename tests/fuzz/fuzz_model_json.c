@@ -13,26 +13,18 @@
 
 #include "fuzz_common.h"
 #include "plant_model.h"
+#include "sb_json.h"
 
-/* rows x cols numbers of obj[key] into a new array, or NULL if it is not exactly that. */
+/* rows x cols numbers of obj[key] into a new array, or NULL if it is not exactly that (the
+ * loaders' own reader, sb_json_matrix, without a message). */
 static double *matrix(const json_t *obj, const char *key, int rows, int cols) {
-  const json_t *v = json_object_get(obj, key);
-  if (!json_is_array(v) || json_array_size(v) != (size_t)rows) return NULL;
+  const sb_json_ctx_t quiet = {"fuzz", NULL, 0};
   double *a = malloc(sizeof(double) * (size_t)rows * (size_t)cols + 1);
-  if (!a) return NULL;
-  for (int i = 0; i < rows; ++i) {
-    const json_t *row = json_array_get(v, (size_t)i);
-    if (!json_is_array(row) || json_array_size(row) != (size_t)cols) goto bad;
-    for (int j = 0; j < cols; ++j) {
-      const json_t *x = json_array_get(row, (size_t)j);
-      if (!json_is_number(x)) goto bad;
-      a[(size_t)i * cols + j] = json_number_value(x);
-    }
+  if (a && sb_json_matrix(&quiet, obj, key, key, rows, cols, a, (size_t)cols) != 0) {
+    free(a);
+    a = NULL;
   }
   return a;
-bad:
-  free(a);
-  return NULL;
 }
 
 static int dim(const json_t *obj, const char *key, int lo, int hi) {
