@@ -15,10 +15,6 @@ add_executable(controller_bench_step bench_step.c)
 set_target_properties(controller_bench_step PROPERTIES OUTPUT_NAME bench_step)
 target_link_libraries(controller_bench_step PRIVATE controller_law controller_gains_load)
 
-# Real-time set-up helpers (SCHED_FIFO, mlockall, thread stacks, clocks), shared with beamsim.
-add_library(smartbeam_rt STATIC rt_util.c)
-target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 
 # Which sensor messages the controller believes (sequence and age of the data): pure decisions,
 # tested alone (tests/controller/test_controller_seq.c).

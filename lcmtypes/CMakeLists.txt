@@ -38,3 +38,9 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_canon.c)
 target_include_directories(smartbeam_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
 target_link_libraries(smartbeam_runtime PUBLIC PkgConfig::JANSSON PRIVATE OpenSSL::Crypto)
+# Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both
+# processes (rt_util): no file format, no JSON.
+find_package(Threads REQUIRED)
+add_library(smartbeam_rt STATIC runtime/rt_util.c)
+target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)

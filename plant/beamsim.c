@@ -432,7 +432,7 @@ static void progress_tick(void *user) {
   report_sources(R);
   if (R->o->quiet) return;
   const int64_t k = atomic_load(&R->k_done);
-  const double wall = (plant_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
+  const double wall = (rt_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
   if (k == 0 && !R->o->open_loop && !R->o->csv && !R->o->realtime) {
     fprintf(stderr, "beamsim: waiting for the controller: start request on %s, answer expected on %s (%.0f s of %g s)\n",
             R->o->sensor_ch, R->o->cmd_ch, wall, R->o->start_timeout_s);
@@ -498,7 +498,7 @@ typedef struct hold {
 /* t0_ns: 0 in lockstep; in realtime the plant's period-0 time (a warm-up request: the controller
  * answers u(0) and starts its law afresh on the first data). */
 static void publish_start_request(run_t *R, int64_t t0_ns) {
-  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = plant_utime(), .period = -1,
+  smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = rt_utime(), .period = -1,
                                 .first_sample = 0, .t0_ns = t0_ns, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
                                 .nchannels = 0, .nvalues = 0, .volts = R->y, .applied_period = -1,
                                 .applied_flags = 0, .nactuators = 0, .applied_volts = R->y};
@@ -507,7 +507,7 @@ static void publish_start_request(run_t *R, int64_t t0_ns) {
 
 /* Sample j of period k (per-sample output), with the echo of what was held over the period. */
 static void publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
-  smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = plant_utime(),
+  smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = rt_utime(),
                                  .sample = k * R->N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
                                  .nchannels = (int16_t)R->p, .volts = R->y + (size_t)j * R->p,
                                  .applied_period = E->applied_period, .applied_flags = E->applied_flags,
@@ -519,7 +519,7 @@ static void publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
 static void publish_sensors(run_t *R, int64_t k, const echo_t *E) {
   const int N = R->N, p = R->p;
   if (!R->per_sample) {
-    const int64_t ut = plant_utime();
+    const int64_t ut = rt_utime();
     smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = ut, .period = k,
                                   .first_sample = k * N, .t0_ns = k * R->tau_ns, .dt_ns = (int32_t)R->delta_ns,
                                   .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = R->y,
@@ -536,7 +536,7 @@ static void publish_truth(run_t *R, int64_t k, const echo_t *E) {
   if (R->ch_truth < 0) return;
   double w, v;
   plant_sim_tip(R->sim, &w, &v);
-  smartbeam_plant_truth_t t = {.schema = SMARTBEAM_PLANT_TRUTH_T_SCHEMA, .utime = plant_utime(), .period = k,
+  smartbeam_plant_truth_t t = {.schema = SMARTBEAM_PLANT_TRUTH_T_SCHEMA, .utime = rt_utime(), .period = k,
                                .t = (double)(k + 1) * R->tau, .tip_w = w, .tip_v = v,
                                .force = plant_dist_mean(&R->dist, k * R->N, R->N), .flags = E->truth_flags,
                                .m = (int16_t)R->m, .applied_volts = (double *)E->u,
@@ -692,7 +692,7 @@ static int await_cmd(run_t *R, hold_t *H, int64_t want, int64_t slice_ns, int at
       again(R, k);
       atomic_fetch_add(&R->republished, 1);
     }
-    const int64_t deadline = plant_now_ns() + slice_ns;
+    const int64_t deadline = rt_now_ns() + slice_ns;
     for (;;) {
       plant_cmd_t c;
       while (plant_io_pop_cmd(R->io, &c)) {
@@ -705,7 +705,7 @@ static int await_cmd(run_t *R, hold_t *H, int64_t want, int64_t slice_ns, int at
         else atomic_fetch_add(&R->stale, 1);
       }
       if (g_stop) return -1;
-      const int64_t left = deadline - plant_now_ns();
+      const int64_t left = deadline - rt_now_ns();
       if (left <= 0) break;
       (void)plant_io_wait_cmd(R->io, left); /* -1 (signal): the loop re-checks g_stop */
     }
@@ -750,7 +750,7 @@ static int run_lockstep(run_t *R) {
               o->sensor_ch, o->start_timeout_s, o->cmd_ch, o->url);
       return EXIT_RUNTIME;
     }
-    latch(R, &H, &c, true, plant_now_ns(), &E[cur]);
+    latch(R, &H, &c, true, rt_now_ns(), &E[cur]);
   } else {
     /* open loop: 0 V throughout; per-sample output has no start request: period 0 at 0 V, unflagged */
     latch(R, &H, NULL, false, 0, &E[cur]);
@@ -790,7 +790,7 @@ static int run_lockstep(run_t *R) {
                       "with --input sample on %s?\n", o->sensor_ch, o->start_timeout_s, o->url);
       return EXIT_RUNTIME;
     }
-    latch(R, &H, rc == 1 ? &c : NULL, true, plant_now_ns(), En);
+    latch(R, &H, rc == 1 ? &c : NULL, true, rt_now_ns(), En);
     publish_truth(R, k, Ek);
     if (rc == 1 && (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) {
       /* not waiting any more (a plant that waited for a controller that left would stall); the
@@ -869,20 +869,20 @@ static int run_realtime(run_t *R) {
   /* wake within ~1 us of each period boundary rather than the default 50 us timer slack */
   if (prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL) != 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: prctl(PR_SET_TIMERSLACK) failed: %s\n", strerror(errno));
-  const int64_t t0 = plant_now_ns() + 20000000; /* 20 ms to settle */
+  const int64_t t0 = rt_now_ns() + 20000000; /* 20 ms to settle */
   /* A start request 20 and 10 ms before period 0 (batched output): the controller starts its law
    * and answers with u(0), which is latched at t0 when it is there; its first command on data,
    * u(1), then runs on warm paths (without this, u(1) was late in every realtime run measured). */
   if (!o->open_loop && !R->per_sample) {
     publish_start_request(R, t0);
-    plant_sleep_until(t0 - 10000000, &g_stop);
+    rt_sleep_until(t0 - 10000000, &g_stop);
     publish_start_request(R, t0);
   }
   int64_t k = 0;
   for (; k < R->periods && !g_stop; ++k) {
     echo_t *Ek = &E[cur], *Eprev = &E[cur ^ 1];
     const int64_t latch_ns = t0 + k * R->tau_ns, due_ns = latch_ns + R->tau_ns - R->delta_ns;
-    plant_sleep_until(latch_ns, &g_stop);
+    rt_sleep_until(latch_ns, &g_stop);
     if (g_stop) break;
     bool late_k = late_pending;
     late_pending = false;
@@ -909,21 +909,21 @@ static int run_realtime(run_t *R) {
     if (sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
     if (R->per_sample) {
       for (int j = 0; j < R->N && !g_stop; ++j) {
-        plant_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
+        rt_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
         publish_sample(R, k, j, Ek);
       }
     } else {
-      plant_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
+      rt_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
       publish_sensors(R, k, Ek);
     }
-    if (plant_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
+    if (rt_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
     atomic_store(&R->k_done, k + 1);
     truth_due = true;
     if (!o->open_loop) rt_collect(R, &H, &P, k + 1, latch_ns + R->tau_ns, Ek, &late_pending);
     cur ^= 1;
   }
   if (truth_due) { /* the last period's truth: at its end, once a late command for it is known */
-    if (!g_stop) plant_sleep_until(t0 + k * R->tau_ns, &g_stop);
+    if (!g_stop) rt_sleep_until(t0 + k * R->tau_ns, &g_stop);
     bool late_next = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, t0 + k * R->tau_ns, &E[cur ^ 1], &late_next);
     publish_truth(R, k - 1, &E[cur ^ 1]);
@@ -955,7 +955,7 @@ static int run_csv(run_t *R) {
   for (int i = 0; i < R->p; ++i) fprintf(f, ",y_%s_v", R->md->outputs[i]);
   fputc('\n', f);
   const int64_t total = R->periods * R->N;
-  int64_t next_report = plant_now_ns() + 1000000000;
+  int64_t next_report = rt_now_ns() + 1000000000;
   int rc = EXIT_DONE;
   for (int64_t j = 0; j < total && !g_stop; ++j) {
     double w, v;
@@ -971,9 +971,9 @@ static int run_csv(run_t *R) {
       fputc('\n', f);
     }
     if ((j + 1) % R->N == 0) atomic_store(&R->k_done, (j + 1) / R->N);
-    if (!o->quiet && plant_now_ns() >= next_report) {
+    if (!o->quiet && rt_now_ns() >= next_report) {
       progress_tick(R);
-      next_report = plant_now_ns() + 1000000000;
+      next_report = rt_now_ns() + 1000000000;
     }
   }
   const bool werr = ferror(f) != 0;
@@ -1068,7 +1068,7 @@ int main(int argc, char **argv) {
     goto out;
   }
 
-  R.wall_start = plant_now_ns();
+  R.wall_start = rt_now_ns();
 
   if (o->csv) {
     if (!o->quiet)
@@ -1154,7 +1154,7 @@ int main(int argc, char **argv) {
   atomic_store(&R.finished, true);
   report_sources(&R); /* a foreign source seen since the last tick */
   if (!o->quiet && R.sim) {
-    const double wall = (plant_now_ns() - R.wall_start) * 1e-9;
+    const double wall = (rt_now_ns() - R.wall_start) * 1e-9;
     const int64_t k = atomic_load(&R.k_done);
     plant_sim_stats_t st;
     plant_sim_get_stats(R.sim, &st);

@@ -53,44 +53,6 @@ struct plant_io {
 
 #define CHECK_NS 20000000 /* the transport's health every 20 ms */
 
-int64_t plant_now_ns(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
-int64_t plant_utime(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
-
-static struct timespec to_ts(int64_t ns) {
-  const struct timespec ts = {.tv_sec = ns / 1000000000, .tv_nsec = ns % 1000000000};
-  return ts;
-}
-
-void plant_sleep_until(int64_t t_ns, const volatile int *stop) {
-  const struct timespec ts = to_ts(t_ns);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
-    if (stop && *stop) return;
-}
-
-void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop) {
-  int64_t now = plant_now_ns();
-  if (t_ns - now > PLANT_PRECISE_LEAD_NS) {
-    plant_sleep_until(t_ns - PLANT_PRECISE_LEAD_NS, stop);
-    now = plant_now_ns();
-  }
-  while (t_ns - now > PLANT_PRECISE_SPIN_NS && !(stop && *stop)) {
-    const int64_t step = t_ns - PLANT_PRECISE_SPIN_NS - now;
-    plant_sleep_until(now + (step < PLANT_PRECISE_STEP_NS ? step : PLANT_PRECISE_STEP_NS), stop);
-    now = plant_now_ns();
-  }
-  while (plant_now_ns() < t_ns && !(stop && *stop)) {
-  }
-}
-
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
   if (m < 0 || m > PLANT_MAX_M || len > 65536) return -1;
   /* the generated decoder allocates volts before it reads them: a message cut short in the
@@ -115,7 +77,7 @@ int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
 static void on_cmd(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   plant_io_t *io = user;
-  const int64_t arrival = plant_now_ns();
+  const int64_t arrival = rt_now_ns();
   plant_cmd_t c;
   if (plant_io_decode_cmd(data, len, io->cfg.m, &c) != 0) {
     atomic_fetch_add(&io->rejected, 1);
@@ -135,8 +97,8 @@ static void drain_outputs(plant_io_t *io) {
   const void *s;
   while ((s = sb_ring_peek(&io->outq)) != NULL) {
     const out_head_t *h = s;
-    if (io->cfg.min_gap_ns > 0) plant_sleep_until(io->last_publish_ns + io->cfg.min_gap_ns, NULL);
-    io->last_publish_ns = plant_now_ns();
+    if (io->cfg.min_gap_ns > 0) rt_sleep_until(io->last_publish_ns + io->cfg.min_gap_ns, NULL);
+    io->last_publish_ns = rt_now_ns();
     if (h->channel >= 0 && h->channel < io->nchannels &&
         sb_tp_publish(io->tp, io->channels[h->channel], (const unsigned char *)s + sizeof *h, h->len) == 0) {
       atomic_fetch_add(&io->published, 1);
@@ -174,21 +136,21 @@ static void *io_thread(void *arg) {
   plant_io_t *io = arg;
   /* the default 50 us timer slack would stretch every publish gap; nothing to do if refused */
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
-  int64_t next_tick = plant_now_ns() + 1000000000, next_check = 0;
+  int64_t next_tick = rt_now_ns() + 1000000000, next_check = 0;
   while (!atomic_load(&io->stop)) {
-    if (plant_now_ns() >= next_check) {
+    if (rt_now_ns() >= next_check) {
       check_transport(io);
-      next_check = plant_now_ns() + CHECK_NS;
+      next_check = rt_now_ns() + CHECK_NS;
     }
     drain_outputs(io);
     /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms; near the next
        command after a short step */
-    const int64_t wait = rt_wait_step(plant_now_ns(), io->next_cmd_ns, io->cfg.period_ns, 50000000);
+    const int64_t wait = rt_wait_step(rt_now_ns(), io->next_cmd_ns, io->cfg.period_ns, 50000000);
     if (sb_tp_handle_ns(io->tp, wait) < 0) {
       const struct timespec nap = {.tv_sec = 0, .tv_nsec = 1000000}; /* provider error: do not spin */
       nanosleep(&nap, NULL);
     }
-    const int64_t now = plant_now_ns();
+    const int64_t now = rt_now_ns();
     if (io->cfg.tick && now >= next_tick) {
       io->cfg.tick(io->cfg.tick_user);
       next_tick = now + 1000000000;
@@ -314,9 +276,9 @@ bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len,
   }
   void *slot = sb_ring_claim(&io->outq);
   if (!slot && wait_ns > 0) {
-    const int64_t deadline = plant_now_ns() + wait_ns;
+    const int64_t deadline = rt_now_ns() + wait_ns;
     const struct timespec nap = {.tv_sec = 0, .tv_nsec = 20000};
-    while (!slot && plant_now_ns() < deadline) {
+    while (!slot && rt_now_ns() < deadline) {
       nanosleep(&nap, NULL);
       slot = sb_ring_claim(&io->outq);
     }
@@ -337,16 +299,16 @@ bool plant_io_publish(plant_io_t *io, int channel, const void *data, size_t len,
 int plant_io_wait_cmd(plant_io_t *io, int64_t timeout_ns) {
   if (timeout_ns < 0) timeout_ns = 0;
   if (io->rx_tp) { /* direct: until a command is queued, the timeout passes or a stop is asked */
-    const int64_t deadline = plant_now_ns() + timeout_ns;
+    const int64_t deadline = rt_now_ns() + timeout_ns;
     for (;;) {
       if (!sb_ring_empty(&io->cmdq)) return 1;
       if (io->cfg.stop_flag && *io->cfg.stop_flag) return -1;
-      const int64_t left = deadline - plant_now_ns();
+      const int64_t left = deadline - rt_now_ns();
       if (left <= 0) return 0;
       if (sb_tp_handle_ns(io->rx_tp, left) < 0) return -1;
     }
   }
-  const struct timespec ts = to_ts(plant_now_ns() + timeout_ns);
+  const struct timespec ts = rt_ts(rt_now_ns() + timeout_ns);
   if (sem_clockwait(&io->cmd_ready, CLOCK_MONOTONIC, &ts) == 0) {
     sem_post(&io->cmd_ready); /* the count stays equal to the queued commands; pop consumes */
     return 1;
@@ -366,13 +328,13 @@ bool plant_io_pop_cmd(plant_io_t *io, plant_cmd_t *cmd) {
 }
 
 bool plant_io_flush(plant_io_t *io, int64_t timeout_ns) {
-  const int64_t deadline = plant_now_ns() + timeout_ns;
+  const int64_t deadline = rt_now_ns() + timeout_ns;
   const struct timespec nap = {.tv_sec = 0, .tv_nsec = 200000};
   for (;;) {
     const size_t h = atomic_load_explicit(&io->outq.head, memory_order_acquire);
     const size_t t = atomic_load_explicit(&io->outq.tail, memory_order_acquire);
     if (h == t) return true;
-    if (plant_now_ns() >= deadline) return false;
+    if (rt_now_ns() >= deadline) return false;
     nanosleep(&nap, NULL);
   }
 }

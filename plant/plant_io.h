@@ -111,22 +111,8 @@ bool plant_io_lost(plant_io_t *io, char *why, size_t n);
  * simulation loop's decision: beamsim.c.) 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd);
 
-/* CLOCK_MONOTONIC [ns] and CLOCK_REALTIME [us] (LCM utime). */
-int64_t plant_now_ns(void);
-int64_t plant_utime(void);
-/* clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) until t_ns; returns early only if *stop. */
-void plant_sleep_until(int64_t t_ns, const volatile int *stop);
-/* The same, on time: a thread woken after a sleep of milliseconds is late by 30-60 us median
- * (hundreds at p90) on a virtual machine whose idle CPU halts, against ~10 us after a sleep
- * below ~0.2 ms. So this sleeps until t_ns - PLANT_PRECISE_LEAD_NS, then in steps of at most
- * PLANT_PRECISE_STEP_NS to t_ns - PLANT_PRECISE_SPIN_NS, then reads the clock until t_ns (a
- * spin of at most that long, nothing when already late). */
-#define PLANT_PRECISE_LEAD_NS 250000
-#define PLANT_PRECISE_STEP_NS 50000
-#define PLANT_PRECISE_SPIN_NS 15000
-void plant_sleep_until_precise(int64_t t_ns, const volatile int *stop);
-
-/* Real-time set-up (SCHED_FIFO, mlockall, thread stacks): rt_util.h, shared with beamctl. */
+/* Clocks and sleeps (rt_now_ns, rt_utime, rt_sleep_until, rt_sleep_until_precise) and the real-time
+ * set-up (SCHED_FIFO, mlockall, thread stacks): rt_util.h, shared with beamctl. */
 
 #ifdef __cplusplus
 }

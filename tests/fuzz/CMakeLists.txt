@@ -46,10 +46,11 @@ function(fuzz_harness name)
 endfunction()
 
 set(ctl ${PROJECT_SOURCE_DIR}/controller)
-fuzz_harness(ctl_batch SOURCES fuzz_ctl_batch.c ${ctl}/ctl_io.c ${ctl}/ctl_seq.c ${ctl}/rt_util.c
+set(rtu ${PROJECT_SOURCE_DIR}/lcmtypes/runtime)
+fuzz_harness(ctl_batch SOURCES fuzz_ctl_batch.c ${ctl}/ctl_io.c ${ctl}/ctl_seq.c ${rtu}/rt_util.c INCLUDES ${ctl} ${rtu}
              LIBS controller_law smartbeam_lcmtypes smartbeam_transport Threads::Threads m)
 # includes ctl_io.c (its static handler and context)
-fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c ${ctl}/ctl_seq.c ${ctl}/rt_util.c INCLUDES ${ctl}
+fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c ${ctl}/ctl_seq.c ${rtu}/rt_util.c INCLUDES ${ctl} ${rtu}
              LIBS controller_law smartbeam_lcmtypes smartbeam_transport Threads::Threads m)
 fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS plant_io plant_sim m)
 fuzz_harness(gains_json SOURCES fuzz_gains_json.c LIBS controller_gains_load)

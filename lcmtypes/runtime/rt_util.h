@@ -32,6 +32,15 @@ int64_t rt_now_ns(void);
 int64_t rt_utime(void);
 /* Sleeps until the absolute CLOCK_MONOTONIC time t_ns (restarts on EINTR unless *stop). */
 void rt_sleep_until(int64_t t_ns, const volatile int *stop);
+/* The same, on time: a thread woken after a sleep of milliseconds is late by 30-60 us median
+ * (hundreds at p90) on a virtual machine whose idle CPU halts, against ~10 us after a sleep
+ * below ~0.2 ms. So this sleeps until t_ns - RT_PRECISE_LEAD_NS, then in steps of at most
+ * RT_PRECISE_STEP_NS to t_ns - RT_PRECISE_SPIN_NS, then reads the clock until t_ns (a spin of at
+ * most that long, nothing when already late). */
+#define RT_PRECISE_LEAD_NS 250000
+#define RT_PRECISE_STEP_NS 50000
+#define RT_PRECISE_SPIN_NS 15000
+void rt_sleep_until_precise(int64_t t_ns, const volatile int *stop);
 struct timespec rt_ts(int64_t ns);
 
 /* The priority of an I/O thread on the control path: io_priority when given (>= 0), else one

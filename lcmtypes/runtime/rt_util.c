@@ -121,6 +121,21 @@ void rt_sleep_until(int64_t t_ns, const volatile int *stop) {
     if (stop && *stop) return;
 }
 
+void rt_sleep_until_precise(int64_t t_ns, const volatile int *stop) {
+  int64_t now = rt_now_ns();
+  if (t_ns - now > RT_PRECISE_LEAD_NS) {
+    rt_sleep_until(t_ns - RT_PRECISE_LEAD_NS, stop);
+    now = rt_now_ns();
+  }
+  while (t_ns - now > RT_PRECISE_SPIN_NS && !(stop && *stop)) {
+    const int64_t step = t_ns - RT_PRECISE_SPIN_NS - now;
+    rt_sleep_until(now + (step < RT_PRECISE_STEP_NS ? step : RT_PRECISE_STEP_NS), stop);
+    now = rt_now_ns();
+  }
+  while (rt_now_ns() < t_ns && !(stop && *stop)) {
+  }
+}
+
 int rt_catch_stop_signals(void (*handler)(int), sigset_t *set, char *msg, size_t len) {
   static const int fixed[] = {SIGHUP, SIGINT, SIGQUIT, SIGTERM, SIGUSR1, SIGUSR2, SIGALRM, SIGVTALRM, SIGPROF,
                               SIGXCPU, SIGIO, SIGPWR, SIGSTKFLT};
