@@ -34,8 +34,8 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
-# text of a table and its SHA-256 (sb_canon).
-add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_canon.c)
+# text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
+add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_canon.c runtime/sb_linalg.c)
 target_include_directories(smartbeam_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
 target_link_libraries(smartbeam_runtime PUBLIC PkgConfig::JANSSON PRIVATE OpenSSL::Crypto)
 # Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both

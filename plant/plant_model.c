@@ -11,6 +11,7 @@
 #include "sb_canon.h"
 #include "sb_file.h"
 #include "sb_json.h"
+#include "sb_linalg.h"
 
 typedef sb_json_ctx_t ctx_t;
 
@@ -80,23 +81,6 @@ static double norm_inf(const double *A, int r, int c) {
     m = fmax(m, s);
   }
   return m;
-}
-
-/* In-place Cholesky (lower) of an n x n SPD matrix. 0, or the 1-based failing pivot. */
-static int cholesky(double *L, int n) {
-  for (int j = 0; j < n; ++j) {
-    double d = L[(size_t)j * n + j];
-    for (int k = 0; k < j; ++k) d -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
-    if (!(d > 0)) return j + 1;
-    d = sqrt(d);
-    L[(size_t)j * n + j] = d;
-    for (int i = j + 1; i < n; ++i) {
-      double s = L[(size_t)i * n + j];
-      for (int k = 0; k < j; ++k) s -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
-      L[(size_t)i * n + j] = s / d;
-    }
-  }
-  return 0;
 }
 
 /* exp([0 1; -w2 -c] dt) in closed form, entries e[0..3] row-major. */
@@ -278,7 +262,7 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
           goto done;
         }
     memcpy(L, S, sizeof(double) * (size_t)nd * nd);
-    const int piv = cholesky(L, nd);
+    const int piv = sb_cholesky(L, nd);
     if (piv) {
       sb_json_fail(c, "%s: not positive definite (Cholesky fails at pivot %d)", mnames[s], piv);
       goto done;
@@ -440,7 +424,7 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
   }
   /* A_full = [0 I; -M^-1 K  -M^-1 C], B_full = [0; M^-1 [g f]] by Cholesky of M */
   memcpy(L, md->M, sizeof(double) * (size_t)nd * nd);
-  if (cholesky(L, nd)) {
+  if (sb_cholesky(L, nd)) {
     sb_json_fail(c, "full.M: not positive definite");
     goto done;
   }
@@ -448,16 +432,7 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
     double *v = tmp; /* rhs column */
     for (int i = 0; i < nd; ++i)
       v[i] = col < nd ? md->K[(size_t)i * nd + col] : col < nd + m ? md->g[(size_t)i * m + (col - nd)] : md->f[i];
-    for (int i = 0; i < nd; ++i) {
-      double s = v[i];
-      for (int k = 0; k < i; ++k) s -= L[(size_t)i * nd + k] * v[k];
-      v[i] = s / L[(size_t)i * nd + i];
-    }
-    for (int i = nd - 1; i >= 0; --i) {
-      double s = v[i];
-      for (int k = i + 1; k < nd; ++k) s -= L[(size_t)k * nd + i] * v[k];
-      v[i] = s / L[(size_t)i * nd + i];
-    }
+    sb_chol_solve(L, nd, v);
     for (int i = 0; i < nd; ++i) {
       if (col < nd) {
         Af[(size_t)(nd + i) * nx + col] = -v[i];                                  /* -M^-1 K */

@@ -12,6 +12,8 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include "sb_linalg.h"
+
 struct plant_sim {
   plant_sim_config_t cfg;
   const plant_model_t *md;
@@ -399,37 +401,6 @@ void plant_sim_destroy(plant_sim_t *s) {
   free(s);
 }
 
-static int cholesky(double *L, int n) {
-  for (int j = 0; j < n; ++j) {
-    double d = L[(size_t)j * n + j];
-    for (int k = 0; k < j; ++k) d -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
-    if (!(d > 0)) return -1;
-    d = sqrt(d);
-    L[(size_t)j * n + j] = d;
-    for (int i = j + 1; i < n; ++i) {
-      double v = L[(size_t)i * n + j];
-      for (int k = 0; k < j; ++k) v -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
-      L[(size_t)i * n + j] = v / d;
-    }
-    for (int i = 0; i < j; ++i) L[(size_t)i * n + j] = 0.0;
-  }
-  return 0;
-}
-
-/* Solves L L' v = b in place. */
-static void chol_solve(const double *L, int n, double *v) {
-  for (int i = 0; i < n; ++i) {
-    double t = v[i];
-    for (int k = 0; k < i; ++k) t -= L[(size_t)i * n + k] * v[k];
-    v[i] = t / L[(size_t)i * n + i];
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    double t = v[i];
-    for (int k = i + 1; k < n; ++k) t -= L[(size_t)k * n + i] * v[k];
-    v[i] = t / L[(size_t)i * n + i];
-  }
-}
-
 static double *alloc0(size_t n) { return calloc(n ? n : 1, sizeof(double)); }
 
 /* The modal form for CVODE (plant_sim.h): the reduced model is modal already; the full model is
@@ -634,14 +605,14 @@ plant_sim_t *plant_sim_create(const plant_model_t *md, const plant_sim_config_t 
       FAIL("out of memory");
     }
     memcpy(ML, md->M, sizeof(double) * (size_t)nd * nd);
-    if (cholesky(ML, nd)) {
+    if (sb_cholesky(ML, nd)) {
       free(col);
       FAIL("%s: full.M is not positive definite", md->name);
     }
     for (int c = 0; c < nd + m + 1; ++c) {
       for (int i = 0; i < nd; ++i)
         col[i] = c < nd ? md->K[(size_t)i * nd + c] : c < nd + m ? md->g[(size_t)i * m + (c - nd)] : md->f[i];
-      chol_solve(ML, nd, col);
+      sb_chol_solve(ML, nd, col);
       for (int i = 0; i < nd; ++i) {
         if (c < nd) {
           s->Abot[(size_t)i * nx + c] = -col[i];
@@ -659,7 +630,7 @@ plant_sim_t *plant_sim_create(const plant_model_t *md, const plant_sim_config_t 
     memcpy(s->Me, md->M, sizeof(double) * (size_t)nd * nd);
     memcpy(s->Ke, md->K, sizeof(double) * (size_t)nd * nd);
     memcpy(s->Lk, md->K, sizeof(double) * (size_t)nd * nd);
-    if (cholesky(s->Lk, nd)) FAIL("%s: full.K is not positive definite", md->name);
+    if (sb_cholesky(s->Lk, nd)) FAIL("%s: full.K is not positive definite", md->name);
     for (int i = 0; i < r; ++i) /* T' M */
       for (int k = 0; k < nd; ++k) {
         double acc = 0;
@@ -854,7 +825,7 @@ int plant_sim_static_state(const plant_sim_t *s, double r, double *x, size_t len
   } else {
     for (int i = 0; i < nq; ++i) x[i] = s->F[i] * r; /* Eq = T' f: M_r = I */
   }
-  chol_solve(s->Lk, nq, x);
+  sb_chol_solve(s->Lk, nq, x);
   for (int i = 0; i < nq; ++i) x[nq + i] = 0;
   return 0;
 }
