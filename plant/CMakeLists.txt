@@ -2,7 +2,7 @@
 # checks, CVODE and exact-ZOH integration, disturbances, DAQ effects) and the process beamsim
 # that plays the beam on the LCM bus. See README.md in this folder.
 
-add_library(plant_sim STATIC plant_model.c plant_sim.c plant_dist.c plant_daq.c)
+add_library(plant_sim STATIC plant_model.c plant_model_check.c plant_sim.c plant_dist.c plant_daq.c)
 target_include_directories(plant_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(plant_sim
   PUBLIC SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense m
