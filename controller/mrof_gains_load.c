@@ -10,6 +10,7 @@
 
 #include "sb_canon.h"
 #include "sb_file.h"
+#include "sb_gains_schema.h"
 #include "sb_json.h"
 
 typedef sb_json_ctx_t ctx_t;
@@ -92,8 +93,9 @@ static int read_verification(const ctx_t *c, const json_t *root, mrof_verificati
 }
 
 /* The canonical text of the table (mrof_gains_load.h): sb_canon, as beamgen prints it. */
-#define ADD_MATRIX(key, rows, cols) sb_canon_matrix(&b, #key, &t->key[0][0], (rows), (cols), sizeof t->key[0] / sizeof(double))
-#define ADD_VECTOR(key, len) sb_canon_matrix(&b, #key, t->key, (len), 1, 1)
+#define ADD_MATRIX(key, rows, cols) \
+  sb_canon_matrix(&b, #key, &t->key[0][0], (rows), (cols), sizeof t->key[0] / sizeof(double), 1)
+#define ADD_VECTOR(key, len) sb_canon_matrix(&b, #key, t->key, (len), 1, 1, 1)
 
 int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
   sb_canon_t b = {0};
@@ -107,25 +109,12 @@ int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
   sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;", t->tau_s,
       t->delta_s, t->observability_index, t->n_star, t->rearm ? 1 : 0, t->voltage_limit_v);
   const int n = t->n, m = t->m, Np = t->Np;
-  ADD_MATRIX(Phi_tau, n, n);
-  ADD_MATRIX(Gamma_tau, n, m);
-  ADD_MATRIX(C0, Np, n);
-  ADD_MATRIX(D0, Np, m);
-  ADD_MATRIX(Ly, n, Np);
-  ADD_MATRIX(Lu, n, m);
-  ADD_MATRIX(P, m, n);
-  ADD_MATRIX(PGamma_inv, m, m);
-  ADD_MATRIX(F_y, m, Np);
-  ADD_MATRIX(F_u, m, m);
-  ADD_MATRIX(F_x, m, n);
-  ADD_MATRIX(S_y, m, Np);
-  ADD_MATRIX(S_u, m, m);
-  ADD_VECTOR(f0, m);
-  ADD_VECTOR(f0_first, m);
-  ADD_VECTOR(zeta0, m);
-  ADD_VECTOR(o0, m);
-  ADD_VECTOR(delta_zeta, m);
-  ADD_VECTOR(delta_o, m);
+#define X_MATRIX(key, rows, cols) ADD_MATRIX(key, rows, cols);
+#define X_VECTOR(key, len) ADD_VECTOR(key, len);
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
   return sb_canon_sha256(&b, hex);
 }
 
@@ -189,14 +178,11 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
       sb_json_int(&c, root, "observability_index", "observability_index", -INT_LIMIT, INT_LIMIT, &t->observability_index))
     return -1;
 
-  if (READ_MATRIX(Phi_tau, n, n) || READ_MATRIX(Gamma_tau, n, m) || READ_MATRIX(C0, Np, n) ||
-      READ_MATRIX(D0, Np, m) || READ_MATRIX(Ly, n, Np) || READ_MATRIX(Lu, n, m) || READ_MATRIX(P, m, n) ||
-      READ_MATRIX(PGamma_inv, m, m) || READ_MATRIX(F_y, m, Np) || READ_MATRIX(F_u, m, m) ||
-      READ_MATRIX(F_x, m, n) || READ_MATRIX(S_y, m, Np) || READ_MATRIX(S_u, m, m))
-    return -1;
-  if (READ_VECTOR(f0, m) || READ_VECTOR(f0_first, m) || READ_VECTOR(zeta0, m) || READ_VECTOR(o0, m) ||
-      READ_VECTOR(delta_zeta, m) || READ_VECTOR(delta_o, m))
-    return -1;
+#define X_MATRIX(key, rows, cols) || READ_MATRIX(key, rows, cols)
+#define X_VECTOR(key, len) || READ_VECTOR(key, len)
+  if (0 SB_GAINS_MATRICES(X_MATRIX) SB_GAINS_VECTORS(X_VECTOR)) return -1;
+#undef X_MATRIX
+#undef X_VECTOR
 
   if (sb_json_int(&c, root, "n_star", "n_star", -INT_LIMIT, INT_LIMIT, &t->n_star)) return -1;
   if (sb_json_bool(&c, root, "rearm", "rearm", &t->rearm)) return -1;

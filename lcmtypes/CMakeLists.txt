@@ -35,9 +35,14 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
 # text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
-add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_canon.c runtime/sb_linalg.c)
+# sb_canon alone (libcrypto, no JSON) is also beamgen's: the generator and both loaders hash the
+# same text by the same code, in the order of sb_gains_schema.h.
+add_library(smartbeam_canon STATIC runtime/sb_canon.c)
+target_include_directories(smartbeam_canon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_link_libraries(smartbeam_canon PRIVATE OpenSSL::Crypto)
+add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_linalg.c)
 target_include_directories(smartbeam_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
-target_link_libraries(smartbeam_runtime PUBLIC PkgConfig::JANSSON PRIVATE OpenSSL::Crypto)
+target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSON)
 # Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both
 # processes (rt_util): no file format, no JSON.
 find_package(Threads REQUIRED)

@@ -37,10 +37,10 @@ static int read_array(const ctx_t *c, const json_t *obj, const char *key, const 
 int plant_model_hash_abce(const double *A, const double *B, const double *C, const double *E, int n, int m,
                           int p, char hex[65]) {
   sb_canon_t b = {0};
-  sb_canon_matrix(&b, "A", A, n, n, (size_t)n);
-  sb_canon_matrix(&b, "B", B, n, m, (size_t)m);
-  sb_canon_matrix(&b, "C", C, p, n, (size_t)n);
-  sb_canon_matrix(&b, "E", E, n, 1, 1);
+  sb_canon_matrix(&b, "A", A, n, n, (size_t)n, 1);
+  sb_canon_matrix(&b, "B", B, n, m, (size_t)m, 1);
+  sb_canon_matrix(&b, "C", C, p, n, (size_t)n, 1);
+  sb_canon_matrix(&b, "E", E, n, 1, 1, 1);
   return sb_canon_sha256(&b, hex);
 }
 

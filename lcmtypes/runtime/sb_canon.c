@@ -31,21 +31,24 @@ void sb_canon_add(sb_canon_t *b, const char *fmt, ...) {
   b->len += (size_t)l;
 }
 
-void sb_canon_matrix(sb_canon_t *b, const char *name, const double *a, int rows, int cols, size_t stride) {
+void sb_canon_matrix(sb_canon_t *b, const char *name, const double *a, int rows, int cols, size_t row_stride,
+                     size_t col_stride) {
   sb_canon_add(b, "%s:%dx%d:", name, rows, cols);
   for (int i = 0; i < rows; ++i)
-    for (int j = 0; j < cols; ++j) sb_canon_add(b, "%.17g,", a[(size_t)i * stride + (size_t)j]);
+    for (int j = 0; j < cols; ++j) sb_canon_add(b, "%.17g,", a[(size_t)i * row_stride + (size_t)j * col_stride]);
   sb_canon_add(b, ";");
 }
 
-int sb_canon_sha256(sb_canon_t *b, char hex[65]) {
-  int rc = -1;
+int sb_sha256_hex(const void *data, size_t len, char hex[65]) {
   unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (!b->oom && EVP_Digest(b->s ? b->s : "", b->len, md, &len, EVP_sha256(), NULL) == 1 && len == 32) {
-    for (unsigned i = 0; i < len; ++i) (void)snprintf(hex + 2 * i, 3, "%02x", md[i]);
-    rc = 0;
-  }
+  unsigned int n = 0;
+  if (EVP_Digest(data, len, md, &n, EVP_sha256(), NULL) != 1 || n != 32) return -1;
+  for (unsigned i = 0; i < n; ++i) (void)snprintf(hex + 2 * i, 3, "%02x", md[i]);
+  return 0;
+}
+
+int sb_canon_sha256(sb_canon_t *b, char hex[65]) {
+  const int rc = b->oom ? -1 : sb_sha256_hex(b->s ? b->s : "", b->len, hex);
   free(b->s);
   *b = (sb_canon_t){0};
   return rc;

@@ -24,8 +24,13 @@ typedef struct sb_canon {
 
 /* Appends the formatted text (at most 255 bytes per call). */
 void sb_canon_add(sb_canon_t *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* Appends "NAME:RxC:" and the rows x cols entries (row i at a + i * stride), each "%.17g,", then ";". */
-void sb_canon_matrix(sb_canon_t *b, const char *name, const double *a, int rows, int cols, size_t stride);
+/* Appends "NAME:RxC:" and the rows x cols entries row by row, entry (i, j) at
+ * a[i * row_stride + j * col_stride] (row-major: (cols, 1); column-major, as Eigen: (1, rows)),
+ * each "%.17g,", then ";". */
+void sb_canon_matrix(sb_canon_t *b, const char *name, const double *a, int rows, int cols, size_t row_stride,
+                     size_t col_stride);
+/* The SHA-256 of len bytes as 64 lowercase hex digits into hex[65]. 0, or -1. */
+int sb_sha256_hex(const void *data, size_t len, char hex[65]);
 /* The SHA-256 of the text as 64 lowercase hex digits into hex[65]; frees the text. 0, or -1. */
 int sb_canon_sha256(sb_canon_t *b, char hex[65]);
 

@@ -4,7 +4,7 @@ add_library(beamcore STATIC fe.cpp model.cpp mrof.cpp config.cpp output.cpp veri
 target_include_directories(beamcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_include_directories(beamcore SYSTEM PUBLIC ${SPECTRA_INCLUDE_DIR})
 target_link_libraries(beamcore PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PkgConfig::TOMLPP
-                      PRIVATE OpenSSL::Crypto)
+                      PRIVATE smartbeam_canon)
 
 add_executable(beamgen main.cpp)
 target_compile_definitions(beamgen PRIVATE BEAMGEN_VERSION="${PROJECT_VERSION}")

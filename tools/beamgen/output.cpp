@@ -1,7 +1,9 @@
 #include "output.hpp"
 
+#include "sb_canon.h"
+#include "sb_gains_schema.h"
+
 #include <fcntl.h>
-#include <openssl/evp.h>
 #include <sys/random.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -22,13 +24,9 @@ namespace beam {
 using nlohmann::json;
 
 std::string sha256_hex(const std::string &data) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(data.data(), data.size(), md, &len, EVP_sha256(), nullptr) != 1)
-    throw std::runtime_error("EVP_Digest(sha256) failed");
-  std::ostringstream os;
-  for (unsigned i = 0; i < len; ++i) os << std::hex << std::setw(2) << std::setfill('0') << int(md[i]);
-  return os.str();
+  char hex[65];
+  if (sb_sha256_hex(data.data(), data.size(), hex) != 0) throw std::runtime_error("SHA-256 failed");
+  return hex;
 }
 
 // Arrays built in place with their size reserved (the mode shapes of a fine mesh are 10^6 numbers).
@@ -56,16 +54,59 @@ static json cplx(const std::vector<std::complex<double>> &z) {
   for (const auto &x : z) a.push_back({x.real(), x.imag()});
   return a;
 }
-static void hash_matrix(std::string &s, const char *name, const Eigen::MatrixXd &X) {
-  char buf[40];
-  s += name;
-  s += ":" + std::to_string(X.rows()) + "x" + std::to_string(X.cols()) + ":";
-  for (int i = 0; i < X.rows(); ++i)
-    for (int j = 0; j < X.cols(); ++j) {
-      std::snprintf(buf, sizeof buf, "%.17g,", X(i, j));
-      s += buf;
-    }
-  s += ";";
+// The canonical text of the controller and the plant (lcmtypes/runtime/sb_canon.h), Eigen being
+// column-major.
+static void hash_matrix(sb_canon_t &b, const char *name, const Eigen::MatrixXd &X) {
+  sb_canon_matrix(&b, name, X.data(), static_cast<int>(X.rows()), static_cast<int>(X.cols()), 1,
+                  static_cast<size_t>(X.rows()));
+}
+static std::string canon_sha256(sb_canon_t &b) {
+  char hex[65];
+  if (sb_canon_sha256(&b, hex) != 0) throw std::runtime_error("SHA-256 of the canonical text failed");
+  return hex;
+}
+
+// The law's arrays by their gains.json names (lcmtypes/runtime/sb_gains_schema.h: the one list the
+// loader reads and hashes in the same order).
+struct LawArrays {
+#define X_MATRIX(key, rows, cols) const Eigen::MatrixXd *key = nullptr;
+#define X_VECTOR(key, len) const Eigen::VectorXd *key = nullptr;
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
+};
+static LawArrays law_arrays(const Result &r) {
+  const auto &d = r.d;
+  const auto &g = r.des;
+  LawArrays a;
+  a.Phi_tau = &d.Phi_tau;
+  a.Gamma_tau = &d.Gamma_tau;
+  a.C0 = &r.mr.C0;
+  a.D0 = &r.mr.D0;
+  a.Ly = &r.mr.Ly;
+  a.Lu = &r.mr.Lu;
+  a.P = &g.P;
+  a.PGamma_inv = &g.PGamma_inv;
+  a.F_y = &g.F_y;
+  a.F_u = &g.F_u;
+  a.F_x = &g.F_x;
+  a.S_y = &g.S_y;
+  a.S_u = &g.S_u;
+  a.f0 = &g.f0;
+  a.f0_first = &g.f0_first;
+  a.zeta0 = &g.zeta0;
+  a.o0 = &g.o0;
+  a.delta_zeta = &g.delta_zeta;
+  a.delta_o = &g.delta_o;
+#define X_MATRIX(key, rows, cols) \
+  if (!a.key) throw std::logic_error("gains schema: " #key " not bound");
+#define X_VECTOR(key, len) X_MATRIX(key, len, 1)
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
+  return a;
 }
 
 // gains_sha256: the same canonical text as model_sha256, over what the controller computes with
@@ -74,26 +115,20 @@ static void hash_matrix(std::string &s, const char *name, const Eigen::MatrixXd 
 // matrix and vector of the law in a fixed order.
 std::string gains_hash(const Result &r) {
   const auto &d = r.d;
-  const auto &g = r.des;
   const auto &c = r.cfg;
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "model_sha256:%s;structure:%s;dims:%d,%d,%d,%d;", r.model_sha256.c_str(),
-                c.siso ? "siso" : "mimo", static_cast<int>(d.Phi.rows()), static_cast<int>(d.Gamma.cols()),
-                static_cast<int>(r.ss.C.rows()), d.N);
-  std::string h = buf;
-  std::snprintf(buf, sizeof buf, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
-                d.tau, d.delta, r.nu, c.n_star, c.rearm ? 1 : 0, c.voltage_limit);
-  h += buf;
-  const std::pair<const char *, const Eigen::MatrixXd *> mats[] = {
-      {"Phi_tau", &d.Phi_tau}, {"Gamma_tau", &d.Gamma_tau}, {"C0", &r.mr.C0}, {"D0", &r.mr.D0},
-      {"Ly", &r.mr.Ly}, {"Lu", &r.mr.Lu}, {"P", &g.P}, {"PGamma_inv", &g.PGamma_inv}, {"F_y", &g.F_y},
-      {"F_u", &g.F_u}, {"F_x", &g.F_x}, {"S_y", &g.S_y}, {"S_u", &g.S_u}};
-  for (const auto &[name, X] : mats) hash_matrix(h, name, *X);
-  const std::pair<const char *, const Eigen::VectorXd *> vecs[] = {
-      {"f0", &g.f0}, {"f0_first", &g.f0_first}, {"zeta0", &g.zeta0}, {"o0", &g.o0},
-      {"delta_zeta", &g.delta_zeta}, {"delta_o", &g.delta_o}};
-  for (const auto &[name, v] : vecs) hash_matrix(h, name, Eigen::MatrixXd(*v));
-  return sha256_hex(h);
+  sb_canon_t b{};
+  sb_canon_add(&b, "model_sha256:%s;structure:%s;dims:%d,%d,%d,%d;", r.model_sha256.c_str(), c.siso ? "siso" : "mimo",
+               static_cast<int>(d.Phi.rows()), static_cast<int>(d.Gamma.cols()), static_cast<int>(r.ss.C.rows()), d.N);
+  sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
+               d.tau, d.delta, r.nu, c.n_star, c.rearm ? 1 : 0, c.voltage_limit);
+  const LawArrays a = law_arrays(r);
+#define X_MATRIX(key, rows, cols) hash_matrix(b, #key, *a.key);
+#define X_VECTOR(key, len) hash_matrix(b, #key, Eigen::MatrixXd(*a.key));
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
+  return canon_sha256(b);
 }
 
 Result generate(const Config &cfg, std::ostream *progress) {
@@ -165,12 +200,12 @@ Result generate(const Config &cfg, std::ostream *progress) {
   if (!r.des.delta_zeta.allFinite() || !r.des.delta_o.allFinite())
     throw std::runtime_error("non-finite disturbance bound");
   r.config_sha256 = sha256_hex(cfg.canonical);
-  std::string h;
+  sb_canon_t h{};
   hash_matrix(h, "A", r.ss.A);
   hash_matrix(h, "B", r.ss.B);
   hash_matrix(h, "C", r.ss.C);
   hash_matrix(h, "E", r.ss.E);
-  r.model_sha256 = sha256_hex(h);
+  r.model_sha256 = canon_sha256(h);
   r.gains_sha256 = gains_hash(r);
   stage("done");
   return r;
@@ -255,26 +290,14 @@ json gains_json(const Result &r) {
   j["N"] = d.N;
   j["delta_s"] = d.delta;
   j["observability_index"] = r.nu;
-  j["Phi_tau"] = mat(d.Phi_tau);
-  j["Gamma_tau"] = mat(d.Gamma_tau);
-  j["GammaE_tau"] = mat(d.GammaE_tau);
-  j["C0"] = mat(r.mr.C0);
-  j["D0"] = mat(r.mr.D0);
-  j["Ly"] = mat(r.mr.Ly);
-  j["Lu"] = mat(r.mr.Lu);
-  j["P"] = mat(g.P);
-  j["PGamma_inv"] = mat(g.PGamma_inv);
-  j["F_y"] = mat(g.F_y);
-  j["F_u"] = mat(g.F_u);
-  j["F_x"] = mat(g.F_x);
-  j["f0"] = vec(g.f0);
-  j["f0_first"] = vec(g.f0_first);
-  j["S_y"] = mat(g.S_y);
-  j["S_u"] = mat(g.S_u);
-  j["zeta0"] = vec(g.zeta0);
-  j["o0"] = vec(g.o0);
-  j["delta_zeta"] = vec(g.delta_zeta);
-  j["delta_o"] = vec(g.delta_o);
+  const LawArrays a = law_arrays(r);
+#define X_MATRIX(key, rows, cols) j[#key] = mat(*a.key);
+#define X_VECTOR(key, len) j[#key] = vec(*a.key);
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
+  j["GammaE_tau"] = mat(d.GammaE_tau); // not the law's: the disturbance path, for analysis
   j["n_star"] = c.n_star;
   j["rearm"] = c.rearm;
   if (std::isinf(c.voltage_limit))

@@ -1,0 +1,18 @@
+/*
+ * sb_gains_schema - the one list of gains.json's law arrays: beamgen writes them and hashes them
+ * (gains_sha256) in this order, the controller's loader reads them and recomputes the hash from
+ * it. Adding, removing or reordering an entry changes all three together.
+ *
+ * SB_GAINS_MATRICES(X) expands X(name, rows, cols) and SB_GAINS_VECTORS(X) X(name, len), the sizes
+ * written in terms of n (states), m (actuators) and Np (N samples x p sensors).
+ */
+#ifndef SMARTBEAM_SB_GAINS_SCHEMA_H
+#define SMARTBEAM_SB_GAINS_SCHEMA_H
+
+#define SB_GAINS_MATRICES(X)                                                                          \
+  X(Phi_tau, n, n) X(Gamma_tau, n, m) X(C0, Np, n) X(D0, Np, m) X(Ly, n, Np) X(Lu, n, m) X(P, m, n) \
+  X(PGamma_inv, m, m) X(F_y, m, Np) X(F_u, m, m) X(F_x, m, n) X(S_y, m, Np) X(S_u, m, m)
+
+#define SB_GAINS_VECTORS(X) X(f0, m) X(f0_first, m) X(zeta0, m) X(o0, m) X(delta_zeta, m) X(delta_o, m)
+
+#endif
