@@ -4,7 +4,7 @@
 # The law links nothing but libm, so it can go wherever the loop runs.
 add_library(controller_law STATIC mrof_gains.c mrof_law.c)
 target_include_directories(controller_law PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(controller_law PUBLIC m)
+target_link_libraries(controller_law PUBLIC m PRIVATE smartbeam_schema)
 
 add_library(controller_gains_load STATIC mrof_gains_load.c)
 target_link_libraries(controller_gains_load PUBLIC controller_law PRIVATE smartbeam_runtime)

@@ -1,5 +1,7 @@
 #include "mrof_gains.h"
 
+#include "sb_gains_schema.h"
+
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -66,7 +68,7 @@ int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen) {
   if (!(g->tau_s >= MROF_MIN_TAU_S && g->tau_s <= MROF_MAX_TAU_S)) /* also refuses NaN */
     return fail(err, errlen, "tau_s = %g: expected %g to %g s (MROF_MIN_TAU_S..MROF_MAX_TAU_S)", g->tau_s,
                 MROF_MIN_TAU_S, MROF_MAX_TAU_S);
-  if (!(isfinite(g->delta_s) && fabs(g->delta_s * N - g->tau_s) <= 1e-9 * g->tau_s))
+  if (!(isfinite(g->delta_s) && fabs(g->delta_s * N - g->tau_s) <= SB_TIMING_RTOL * g->tau_s))
     return fail(err, errlen, "delta_s = %.17g: expected tau_s/N = %.17g", g->delta_s, g->tau_s / N);
   if (!(g->delta_s >= MROF_MIN_DELTA_S))
     return fail(err, errlen, "delta_s = %g (tau_s %g / N %d): expected >= %g s (MROF_MIN_DELTA_S): fewer samples "

@@ -35,6 +35,9 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
 # text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
+# The schema of gains.json shared by beamgen, the law's checks and the loaders (header only).
+add_library(smartbeam_schema INTERFACE)
+target_include_directories(smartbeam_schema INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
 # sb_canon alone (libcrypto, no JSON) is also beamgen's: the generator and both loaders hash the
 # same text by the same code, in the order of sb_gains_schema.h.
 add_library(smartbeam_canon STATIC runtime/sb_canon.c)

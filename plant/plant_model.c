@@ -10,6 +10,7 @@
 
 #include "sb_canon.h"
 #include "sb_file.h"
+#include "sb_gains_schema.h"
 #include "sb_json.h"
 #include "plant_model_check.h"
 
@@ -132,7 +133,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
          PLANT_MAX_TAU_S);
     goto fail;
   }
-  if (fabs(md->delta_s - md->tau_s / md->N) > 1e-12 * md->tau_s) {
+  if (fabs(md->delta_s - md->tau_s / md->N) > SB_TIMING_RTOL * md->tau_s) {
     sb_json_fail(c, "sampling.delta_s = %.17g: expected tau_s / N = %.17g", md->delta_s, md->tau_s / md->N);
     goto fail;
   }
@@ -145,7 +146,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   if (!zoh) goto fail;
   double zd;
   if (sb_json_number(c, zoh, "delta_s", "state_space.zoh.delta_s", &zd)) goto fail;
-  if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
+  if (fabs(zd - md->delta_s) > SB_TIMING_RTOL * md->delta_s) {
     sb_json_fail(c, "state_space.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
     goto fail;
   }
@@ -166,7 +167,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   }
   if (sb_json_number(c, ctl, "tau_s", "controller.tau_s", &ctau) || sb_json_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
     goto fail;
-  if (fabs(ctau - md->tau_s) > 1e-12 * md->tau_s || cN != md->N) {
+  if (fabs(ctau - md->tau_s) > SB_TIMING_RTOL * md->tau_s || cN != md->N) {
     sb_json_fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s, md->N);
     goto fail;
   }
@@ -199,7 +200,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
         goto fail;
       }
       if (sb_json_number(c, fz, "delta_s", "full.zoh.delta_s", &zd)) goto fail;
-      if (fabs(zd - md->delta_s) > 1e-12 * md->delta_s) {
+      if (fabs(zd - md->delta_s) > SB_TIMING_RTOL * md->delta_s) {
         sb_json_fail(c, "full.zoh.delta_s = %.17g: expected sampling.delta_s = %.17g", zd, md->delta_s);
         goto fail;
       }

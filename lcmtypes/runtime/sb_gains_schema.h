@@ -15,4 +15,9 @@
 
 #define SB_GAINS_VECTORS(X) X(f0, m) X(f0_first, m) X(zeta0, m) X(o0, m) X(delta_zeta, m) X(delta_o, m)
 
+/* The relative tolerance to which tau = N Delta, and every copy of tau, Delta and the ZOH interval
+ * in model.json and gains.json, must agree (beamgen writes them from one double each: they agree
+ * to an ulp). */
+#define SB_TIMING_RTOL 1e-12
+
 #endif
