@@ -14,12 +14,14 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(SMARTBEAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(SMARTBEAM_WERROR "Treat warnings as errors" ON)
-
-add_compile_options(-Wall -Wextra)
-if(SMARTBEAM_WERROR)
-  add_compile_options(-Werror)
-endif()
+# Warnings are set per target (smartbeam_warnings, at the end of this file), -Werror only where
+# asked: tools/run_tests.sh (the suite, and so CI) turns it on; a user's or a packager's build
+# does not fail on a newer compiler's new warning.
+option(SMARTBEAM_WERROR "Treat warnings as errors (tools/run_tests.sh and CI)" OFF)
+# The runtime alone (controller, plant, wire, beamlog: C, LCM, SUNDIALS, jansson, OpenSSL) without
+# the generator's C++ dependencies (Eigen, Spectra, CLI11, toml++, nlohmann_json). The tests need
+# beamgen's tables: without the generator they are not built.
+option(SMARTBEAM_BUILD_GENERATOR "Build beamgen, the offline generator (Eigen, Spectra, CLI11, toml++)" ON)
 if(SMARTBEAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
@@ -43,21 +45,31 @@ find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 
 # Linear algebra and numerics (generator)
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_path(SPECTRA_INCLUDE_DIR Spectra/SymGEigsShiftSolver.h REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
-find_package(CLI11 2.1 REQUIRED)
-pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus>=3.2)
+if(SMARTBEAM_BUILD_GENERATOR)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+  find_path(SPECTRA_INCLUDE_DIR Spectra/SymGEigsShiftSolver.h REQUIRED)
+  find_package(nlohmann_json 3.10 REQUIRED)
+  find_package(CLI11 2.1 REQUIRED)
+  pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus>=3.2)
+endif()
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 
 # Runtime (controller, plant, wire): found here so that a missing package fails at configure time.
 find_package(SUNDIALS 6 REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm>=1.3)
 find_program(LCM_GEN lcm-gen REQUIRED)
-pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
 
-enable_testing()
+# BUILD_TESTING (default ON); cmocka only for the tests
+include(CTest)
+if(BUILD_TESTING AND NOT SMARTBEAM_BUILD_GENERATOR)
+  message(STATUS "SMARTBEAM_BUILD_GENERATOR is OFF: the tests (which need beamgen's tables) are not built")
+endif()
+set(SMARTBEAM_TESTS OFF)
+if(BUILD_TESTING AND SMARTBEAM_BUILD_GENERATOR)
+  set(SMARTBEAM_TESTS ON)
+  pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
+endif()
 
 add_subdirectory(tools)
 set(SMARTBEAM_PARTS "lcmtypes;controller;plant" CACHE STRING "Runtime parts to build (subset of lcmtypes;controller;plant)")
@@ -66,4 +78,39 @@ foreach(part IN ITEMS lcmtypes controller plant)
     add_subdirectory(${part})
   endif()
 endforeach()
-add_subdirectory(tests)
+if(SMARTBEAM_TESTS)
+  add_subdirectory(tests)
+endif()
+
+# The installed package: find_package(smartbeam) gives smartbeam::law, smartbeam::gains (the table
+# loader), smartbeam::transport, smartbeam::lcmtypes (and what they link: smartbeam::runtime,
+# smartbeam::canon, smartbeam::schema); pkg-config smartbeam gives the same libraries.
+include(CMakePackageConfigHelpers)
+install(EXPORT smartbeamTargets NAMESPACE smartbeam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smartbeam)
+configure_package_config_file(tools/cmake/smartbeamConfig.cmake.in ${PROJECT_BINARY_DIR}/smartbeamConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smartbeam)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/smartbeamConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/smartbeamConfig.cmake ${PROJECT_BINARY_DIR}/smartbeamConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/smartbeam)
+# relocatable: the prefix is found from the .pc file's own place
+file(RELATIVE_PATH SMARTBEAM_PC_TO_PREFIX /${CMAKE_INSTALL_LIBDIR}/pkgconfig /)
+string(REGEX REPLACE "/$" "" SMARTBEAM_PC_TO_PREFIX "${SMARTBEAM_PC_TO_PREFIX}")
+configure_file(tools/cmake/smartbeam.pc.in ${PROJECT_BINARY_DIR}/smartbeam.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/smartbeam.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+# Warnings per target, on the project's own C and C++ targets (not the generated message code):
+# -Wall -Wextra, and -Werror with SMARTBEAM_WERROR.
+function(smartbeam_warnings dir)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(t IN LISTS targets)
+    get_target_property(type ${t} TYPE)
+    if(type MATCHES "EXECUTABLE|STATIC_LIBRARY|SHARED_LIBRARY|OBJECT_LIBRARY" AND NOT t STREQUAL "smartbeam_lcmtypes")
+      target_compile_options(${t} PRIVATE -Wall -Wextra $<$<BOOL:${SMARTBEAM_WERROR}>:-Werror>)
+    endif()
+  endforeach()
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(d IN LISTS subdirs)
+    smartbeam_warnings(${d})
+  endforeach()
+endfunction()
+smartbeam_warnings(${PROJECT_SOURCE_DIR})

@@ -29,7 +29,8 @@ install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtype
 
 # The transport interface of the plant and the controller: LCM providers, or shm://NAME.
 add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
-target_include_directories(smartbeam_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(smartbeam_transport PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
@@ -37,14 +38,17 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 # text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
 # The schema of gains.json shared by beamgen, the law's checks and the loaders (header only).
 add_library(smartbeam_schema INTERFACE)
-target_include_directories(smartbeam_schema INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_include_directories(smartbeam_schema INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
+                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 # sb_canon alone (libcrypto, no JSON) is also beamgen's: the generator and both loaders hash the
 # same text by the same code, in the order of sb_gains_schema.h.
 add_library(smartbeam_canon STATIC runtime/sb_canon.c)
-target_include_directories(smartbeam_canon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_include_directories(smartbeam_canon PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
+                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_canon PRIVATE OpenSSL::Crypto)
 add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_linalg.c)
-target_include_directories(smartbeam_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_include_directories(smartbeam_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
+                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSON)
 # Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both
 # processes (rt_util): no file format, no JSON.
@@ -52,3 +56,17 @@ find_package(Threads REQUIRED)
 add_library(smartbeam_rt STATIC runtime/rt_util.c)
 target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
 target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
+
+# Exported (find_package(smartbeam), the top-level CMakeLists): the message types and the transport
+# for a program of one's own on the bus, and what the controller's exported libraries link.
+set_target_properties(smartbeam_lcmtypes PROPERTIES EXPORT_NAME lcmtypes)
+set_target_properties(smartbeam_transport PROPERTIES EXPORT_NAME transport)
+set_target_properties(smartbeam_schema PROPERTIES EXPORT_NAME schema)
+set_target_properties(smartbeam_canon PROPERTIES EXPORT_NAME canon)
+set_target_properties(smartbeam_runtime PROPERTIES EXPORT_NAME runtime)
+foreach(t IN ITEMS lcmtypes transport schema canon runtime)
+  add_library(smartbeam::${t} ALIAS smartbeam_${t})
+endforeach()
+install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime
+        EXPORT smartbeamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES sb_transport.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)

@@ -1,3 +1,5 @@
-add_subdirectory(beamgen)
+if(SMARTBEAM_BUILD_GENERATOR)
+  add_subdirectory(beamgen)
+endif()
 add_subdirectory(beamlog)
 install(FILES config/beam.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam)
