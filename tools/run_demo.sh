@@ -65,7 +65,8 @@ report() {  # report STORY RUN...
   local story=$1; shift
   local rargs=()
   for r in "$@"; do rargs+=(--run "$r=$out/$story/$r/csv"); done
-  /usr/bin/python3 tools/report.py "${rargs[@]}" --out "$out/report-$story"
+  PYTHONPATH="build-release/python${PYTHONPATH:+:$PYTHONPATH}" /usr/bin/python3 -m smartbeam.report "${rargs[@]}" \
+    --out "$out/report-$story"
 }
 report paper open_loop siso mimo siso_unlimited mimo_unlimited
 report paper-full open_loop mimo mimo_unlimited

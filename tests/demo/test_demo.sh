@@ -27,7 +27,7 @@ for r in open_loop mimo mimo_unlimited; do
 done
 check '[ -s "$work/mimo_unlimited/csv/BEAM_CMD.csv" ] && [ -s "$work/mimo_unlimited/csv/BEAM_CTRL_STATUS.csv" ]' \
       "mimo_unlimited: command and status logged"
-/usr/bin/python3 "$src/tools/report.py" --run "open_loop=$work/open_loop/csv" --run "mimo=$work/mimo/csv" \
+PYTHONPATH="$build/python" /usr/bin/python3 -m smartbeam.report --run "open_loop=$work/open_loop/csv" --run "mimo=$work/mimo/csv" \
   --run "mimo_unlimited=$work/mimo_unlimited/csv" \
   --out "$work/report" 2> "$work/report.log" || { echo "FAIL report"; cat "$work/report.log"; exit 1; }
 for f in report.md summary.json control_inputs.png sensor_outputs.png sliding_functions.png tip_displacement.png; do

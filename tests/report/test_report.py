@@ -1,11 +1,12 @@
 #!/usr/bin/python3
-"""Tests of tools/report.py: its metric functions against closed forms, and a full run of the script
+"""Tests of smartbeam.report: its metric functions against closed forms, and a full run of the script
 on synthetic run folders (beamlog's CSV columns) with one run missing a file and one with an empty file.
 
-usage: test_report.py PATH/TO/tools/report.py [unittest arguments, e.g. MetricTests]
+usage: test_report.py BUILD/python [unittest arguments, e.g. MetricTests]
+(BUILD/python: the folder that holds the smartbeam package; tools/python works as well)
 Exit status non-zero when a test fails (unittest's own)."""
 
-import importlib.util
+import importlib
 import json
 import math
 import os
@@ -16,16 +17,23 @@ import unittest
 
 import numpy as np
 
-REPORT_PY = None
+PYDIR = None  # the folder that holds the smartbeam package
 rp = None  # the module under test
 
 
-def load(path):
+def load(pydir):
     sys.dont_write_bytecode = True  # no __pycache__ in the source tree
-    spec = importlib.util.spec_from_file_location("report", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    sys.path.insert(0, pydir)
+    return importlib.import_module("smartbeam.report")
+
+
+def report_cmd(*args):
+    """The report command and its environment: python3 -m smartbeam.report with the package's folder first."""
+    return [sys.executable, "-m", "smartbeam.report"] + list(args)
+
+
+def report_env(**extra):
+    return dict(os.environ, PYTHONPATH=PYDIR + os.pathsep + os.environ.get("PYTHONPATH", ""), **extra)
 
 
 class MetricTests(unittest.TestCase):
@@ -319,7 +327,7 @@ def gains(m, limit):
 
 
 class ScriptTests(unittest.TestCase):
-    """tools/report.py run as a process on synthetic folders."""
+    """python3 -m smartbeam.report run as a process on synthetic folders."""
 
     @classmethod
     def setUpClass(cls):
@@ -339,8 +347,8 @@ class ScriptTests(unittest.TestCase):
         with open(os.path.join(root, "gains.json"), "w") as f:        # shared in the parent folder
             json.dump(gains(2, 200.0), f)
         cls.out = os.path.join(d, "out")
-        env = dict(os.environ, MPLCONFIGDIR=os.path.join(d, "mpl"))
-        cmd = [sys.executable, REPORT_PY, "--out", cls.out, "--gains", os.path.join(root, "gains.json")]
+        env = report_env(MPLCONFIGDIR=os.path.join(d, "mpl"))
+        cmd = report_cmd("--out", cls.out, "--gains", os.path.join(root, "gains.json"))
         for n in ("open_loop", "siso", "mimo", "mimo_unlimited"):
             cmd += ["--run", "%s=%s" % (n, os.path.join(root, n))]
         cls.proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
@@ -466,8 +474,8 @@ class SubsetTests(unittest.TestCase):
             run = os.path.join(d, "open_loop")
             make_run(run, "open_loop", 2, 2, T_OPEN, False)
             out = os.path.join(d, "out")
-            env = dict(os.environ, MPLCONFIGDIR=os.path.join(d, "mpl"))
-            p = subprocess.run([sys.executable, REPORT_PY, "--run", run, "--out", out], env=env,
+            env = report_env(MPLCONFIGDIR=os.path.join(d, "mpl"))
+            p = subprocess.run(report_cmd("--run", run, "--out", out), env=env,
                                capture_output=True, text=True, timeout=300)
             self.assertEqual(p.returncode, 0, p.stderr)
             with open(os.path.join(out, "summary.json")) as f:
@@ -476,13 +484,13 @@ class SubsetTests(unittest.TestCase):
             self.assertEqual(s["open_loop_run"], "open_loop")
             for f, _ in rp.PLOTS:
                 self.assertTrue(os.path.isfile(os.path.join(out, f)), f)
-            p = subprocess.run([sys.executable, REPORT_PY, "--out", out], env=env, capture_output=True, text=True)
+            p = subprocess.run(report_cmd("--out", out), env=env, capture_output=True, text=True)
             self.assertEqual(p.returncode, 2)                          # no --run: bad command line
 
 
 if __name__ == "__main__":
     if len(sys.argv) < 2:
-        sys.exit("usage: test_report.py PATH/TO/tools/report.py [unittest args]")
-    REPORT_PY = os.path.abspath(sys.argv[1])
-    rp = load(REPORT_PY)
+        sys.exit("usage: test_report.py BUILD/python [unittest args]")
+    PYDIR = os.path.abspath(sys.argv[1])
+    rp = load(PYDIR)
     unittest.main(argv=[sys.argv[0]] + sys.argv[2:], verbosity=2)

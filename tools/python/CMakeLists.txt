@@ -1,0 +1,80 @@
+# The smartbeam Python package (tools/python/smartbeam, pyproject.toml beside it) and its message
+# types. At build time the package's modules are copied to ${CMAKE_BINARY_DIR}/python/smartbeam/
+# and lcm-gen --python writes the types of lcmtypes/*.lcm into .../smartbeam/lcmtypes/ (the
+# generated modules import only struct and io: no lcm Python module is needed). The build folder
+# is then importable as it stands: PYTHONPATH=BUILD/python, or `. BUILD/smartbeam-env.sh`.
+# `cmake --install` puts the same tree into SMARTBEAM_PYTHON_INSTALL_DIR (below the prefix) and
+# the command `smartbeam-report` into bin/.
+set(SMARTBEAM_PYTHON /usr/bin/python3 CACHE FILEPATH
+    "Python interpreter of the report, the Python tests and the installed commands (Debian's: numpy, matplotlib)")
+execute_process(COMMAND ${SMARTBEAM_PYTHON} -c "import sys; print('%d.%d' % sys.version_info[:2])"
+                OUTPUT_VARIABLE _py_ver OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _py_rc)
+if(NOT _py_rc EQUAL 0)
+  message(FATAL_ERROR "SMARTBEAM_PYTHON=${SMARTBEAM_PYTHON} does not run (tools/install_deps.sh installs python3)")
+endif()
+# Debian's python3 searches /usr/local/lib/python3.X/dist-packages and /usr/lib/python3/dist-packages.
+if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
+  set(_py_dest lib/python3/dist-packages)
+else()
+  set(_py_dest lib/python${_py_ver}/dist-packages)
+endif()
+set(SMARTBEAM_PYTHON_INSTALL_DIR ${_py_dest} CACHE STRING
+    "Where cmake --install puts the smartbeam package, relative to the prefix")
+
+set(py_out ${CMAKE_BINARY_DIR}/python)
+file(GLOB PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/smartbeam/*.py)
+set(py_copies "")
+foreach(src IN LISTS PY_SOURCES ITEMS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml)
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
+  add_custom_command(OUTPUT ${py_out}/${rel}
+                     COMMAND ${CMAKE_COMMAND} -E copy ${src} ${py_out}/${rel}
+                     DEPENDS ${src} VERBATIM)
+  list(APPEND py_copies ${py_out}/${rel})
+endforeach()
+
+# The generated types: lcm-gen writes package `smartbeam` (the .lcm files' package) into a
+# scratch folder; its modules and its __init__.py (relative imports) become smartbeam.lcmtypes.
+file(GLOB LCM_DEFS_PY CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm)
+set(py_gen ${CMAKE_CURRENT_BINARY_DIR}/lcmgen)
+set(py_types ${py_out}/smartbeam/lcmtypes)
+set(py_type_files ${py_types}/__init__.py)
+foreach(def IN LISTS LCM_DEFS_PY)
+  get_filename_component(name ${def} NAME_WE)
+  string(REGEX REPLACE "^smartbeam_" "" name ${name})
+  list(APPEND py_type_files ${py_types}/${name}.py)
+endforeach()
+add_custom_command(
+  OUTPUT ${py_type_files}
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${py_gen} ${py_types}
+  COMMAND ${LCM_GEN} --python --ppath ${py_gen} ${LCM_DEFS_PY}
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${py_gen}/smartbeam ${py_types}
+  DEPENDS ${LCM_DEFS_PY}
+  COMMENT "lcm-gen: Python types from lcmtypes/*.lcm (smartbeam.lcmtypes)"
+  VERBATIM)
+
+# An environment for the build tree: . BUILD/smartbeam-env.sh
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/smartbeam-env.sh CONTENT
+"# Source this file (. ${CMAKE_BINARY_DIR}/smartbeam-env.sh): the smartbeam Python package of this build.
+export PYTHONPATH=\"${py_out}\${PYTHONPATH:+:\$PYTHONPATH}\"
+")
+add_custom_target(smartbeam_python ALL DEPENDS ${py_copies} ${py_type_files})
+
+# Installed: the package, its types, and the commands (each finds the package beside its prefix,
+# whether or not that folder is on the interpreter's path).
+install(FILES ${PY_SOURCES} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
+install(FILES ${py_type_files} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
+foreach(cmd IN ITEMS report:report)
+  string(REPLACE ":" ";" _pair ${cmd})
+  list(GET _pair 0 _mod)
+  list(GET _pair 1 _name)
+  set(_script ${CMAKE_CURRENT_BINARY_DIR}/smartbeam-${_name})
+  file(GENERATE OUTPUT ${_script} CONTENT
+"#!${SMARTBEAM_PYTHON}
+# smartbeam-${_name}: python3 -m smartbeam.${_mod} of this installation (cmake --install).
+import os, sys
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.realpath(__file__))), '${SMARTBEAM_PYTHON_INSTALL_DIR}'))
+from smartbeam.${_mod} import main
+sys.exit(main())
+")
+  install(PROGRAMS ${_script} DESTINATION ${CMAKE_INSTALL_BINDIR})
+endforeach()
