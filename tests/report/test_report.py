@@ -18,13 +18,13 @@ import unittest
 import numpy as np
 
 PYDIR = None  # the folder that holds the smartbeam package
-rp = None  # the module under test
+metrics = runs = plots = claims = wireflags = None  # the modules under test
 
 
 def load(pydir):
     sys.dont_write_bytecode = True  # no __pycache__ in the source tree
     sys.path.insert(0, pydir)
-    return importlib.import_module("smartbeam.report")
+    return [importlib.import_module("smartbeam." + m) for m in ("metrics", "runs", "plots", "claims", "flags")]
 
 
 def report_cmd(*args):
@@ -43,23 +43,23 @@ class MetricTests(unittest.TestCase):
         # 64 samples per period, 10 whole periods: the sampled mean of sin^2 is exactly 1/2.
         A = 3.7
         t = np.arange(640) / 64.0
-        self.assertAlmostEqual(rp.rms(A * np.sin(2 * np.pi * t + 0.3)), A / math.sqrt(2), places=12)
-        self.assertAlmostEqual(rp.rms(np.full(10, -2.0)), 2.0, places=14)
-        self.assertIsNone(rp.rms([]))
+        self.assertAlmostEqual(metrics.rms(A * np.sin(2 * np.pi * t + 0.3)), A / math.sqrt(2), places=12)
+        self.assertAlmostEqual(metrics.rms(np.full(10, -2.0)), 2.0, places=14)
+        self.assertIsNone(metrics.rms([]))
 
     def test_peak_abs(self):
-        self.assertEqual(rp.peak_abs([1.0, -5.0, 3.0]), 5.0)
-        self.assertIsNone(rp.peak_abs([]))
+        self.assertEqual(metrics.peak_abs([1.0, -5.0, 3.0]), 5.0)
+        self.assertIsNone(metrics.peak_abs([]))
 
     def test_envelope_is_running_max_to_the_end(self):
         x = np.array([1.0, -3.0, 2.0, -0.5, 0.25, 0.0])
-        np.testing.assert_array_equal(rp.envelope(x), [3.0, 3.0, 2.0, 0.5, 0.25, 0.0])
+        np.testing.assert_array_equal(metrics.envelope(x), [3.0, 3.0, 2.0, 0.5, 0.25, 0.0])
 
     def test_settling_of_a_pure_exponential_is_T_ln50(self):
         # |x| = exp(-t/T) is monotone: the 2% time is T ln 50, on the sample grid: within one sample.
         T, dt = 0.05, 1e-4
         t = np.arange(0, 1.0, dt)
-        ts, note = rp.settling_time(t, np.exp(-t / T))
+        ts, note = metrics.settling_time(t, np.exp(-t / T))
         self.assertEqual(note, "settled")
         exact = T * math.log(50.0)
         self.assertGreaterEqual(ts, exact - 1e-12)
@@ -74,7 +74,7 @@ class MetricTests(unittest.TestCase):
         x = np.exp(-t / T) * np.sin(w * t)
         A = np.max(np.abs(x))
         t_env = T * math.log(1.0 / (0.02 * A))
-        ts, _ = rp.settling_time(t, x)
+        ts, _ = metrics.settling_time(t, x)
         self.assertGreaterEqual(ts, t_env - np.pi / w - dt)
         self.assertLessEqual(ts, t_env + dt)
         # and against T ln 50 (A is within 0.2% of 1 here): within half a period and a sample
@@ -88,47 +88,47 @@ class MetricTests(unittest.TestCase):
         x = np.exp(-t / T) * np.sin(w * t)
         A = np.max(np.abs(x))
         t_env = T * math.log(1.0 / (0.02 * A))
-        ts, _ = rp.settling_time(t, x, t_from=0.06)
+        ts, _ = metrics.settling_time(t, x, t_from=0.06)
         self.assertGreaterEqual(ts, t_env - np.pi / w - dt)
         self.assertLessEqual(ts, t_env + dt)
 
     def test_never_settled_is_none(self):
         t = np.arange(0, 1.0, 1e-3)
-        ts, note = rp.settling_time(t, np.sin(2 * np.pi * 10 * t))
+        ts, note = metrics.settling_time(t, np.sin(2 * np.pi * 10 * t))
         self.assertIsNone(ts)
         self.assertIn("not settled", note)
 
     def test_settling_not_before_pulse_end(self):
         T, dt = 0.01, 1e-3
         t = np.arange(0, 1.0, dt)
-        ts, _ = rp.settling_time(t, np.exp(-t / T), t_from=0.5)
+        ts, _ = metrics.settling_time(t, np.exp(-t / T), t_from=0.5)
         self.assertAlmostEqual(ts, 0.5, places=12)
 
     def test_settling_too_close_to_the_end_is_none(self):
         # below 2% only over the last 10 ms of the record: not settled with a 50 ms tail required
         t = np.arange(0, 1.0, 1e-3)
         x = np.where(t < 0.99, np.sin(2 * np.pi * 10 * t) + 2.0, 0.0)
-        self.assertIsNone(rp.settling_time(t, x, min_tail=0.05)[0])
-        self.assertAlmostEqual(rp.settling_time(t, x, min_tail=0.0)[0], 0.99, places=9)
+        self.assertIsNone(metrics.settling_time(t, x, min_tail=0.05)[0])
+        self.assertAlmostEqual(metrics.settling_time(t, x, min_tail=0.0)[0], 0.99, places=9)
 
     def test_time_in_saturation_from_flags(self):
-        F = rp
+        F = wireflags
         flags = [0, F.FLAG_SATURATED, F.FLAG_SATURATED | F.FLAG_SAFE, F.FLAG_REACHING,
                  F.FLAG_REACHING | F.FLAG_SATURATED, F.FLAG_SATURATED | F.FLAG_REJECTED, F.FLAG_FAULT]
-        self.assertEqual(rp.flagged_periods(flags, F.FLAG_SATURATED), 4)
-        self.assertAlmostEqual(rp.saturation_time(flags, 1e-3), 4e-3, places=15)
-        self.assertEqual(rp.saturation_time([], 1e-3), 0.0)
+        self.assertEqual(metrics.flagged_periods(flags, F.FLAG_SATURATED), 4)
+        self.assertAlmostEqual(metrics.saturation_time(flags, 1e-3), 4e-3, places=15)
+        self.assertEqual(metrics.saturation_time([], 1e-3), 0.0)
 
     def test_band_check_start(self):
         p = np.arange(100)
         none = np.zeros(100, bool)
-        self.assertEqual(rp.band_check_start(p, none, 10), 10)      # no reaching: max(n*, 2)
-        self.assertEqual(rp.band_check_start(p, none, 1), 2)        # n* = 1: still 2
+        self.assertEqual(metrics.band_check_start(p, none, 10), 10)      # no reaching: max(n*, 2)
+        self.assertEqual(metrics.band_check_start(p, none, 1), 2)        # n* = 1: still 2
         reach = none.copy()
         reach[0:10] = True
         reach[40:50] = True                                         # a second reaching phase at k = 40
-        self.assertEqual(rp.band_check_start(p, reach, 10), 50)
-        self.assertEqual(rp.band_check_start(p + 7, reach, 3), 50)  # periods need not start at 0
+        self.assertEqual(metrics.band_check_start(p, reach, 10), 50)
+        self.assertEqual(metrics.band_check_start(p + 7, reach, 3), 50)  # periods need not start at 0
 
     def test_band_check(self):
         K = 200
@@ -136,7 +136,7 @@ class MetricTests(unittest.TestCase):
         band = np.column_stack([np.full(K, 0.1), np.full(K, 2.0)])
         S = np.column_stack([0.05 * np.sin(0.3 * p), 1.0 * np.cos(0.2 * p)])
         S[5, 0] = 7.0                                  # before the start: not counted
-        r = rp.band_check(p, S, band, 10)
+        r = metrics.band_check(p, S, band, 10)
         self.assertTrue(r["inside"])
         self.assertEqual(r["fraction_inside"], 1.0)
         self.assertEqual(r["checked_periods"], K - 10)
@@ -145,7 +145,7 @@ class MetricTests(unittest.TestCase):
         S[50, 0] = 0.25                                # 2.5 band
         S[120, 1] = -3.0                               # 1.5 band
         S[121, 0] = 0.1                                # on the edge: inside (<=)
-        r = rp.band_check(p, S, band, 10)
+        r = metrics.band_check(p, S, band, 10)
         self.assertFalse(r["inside"])
         self.assertAlmostEqual(r["fraction_inside"], (K - 10 - 2) / (K - 10), places=14)
         self.assertAlmostEqual(r["fraction_inside_per_component"][0], (K - 11) / (K - 10), places=14)
@@ -159,29 +159,29 @@ class MetricTests(unittest.TestCase):
         sample = np.arange(9)
         y = np.column_stack([10.0 * sample, 10.0 * sample + 1])
         S_y = np.array([[1.0, 2, 3, 4, 5, 6], [0, 0, 0, 0, 0, 1]])
-        k, S = rp.sliding_from_samples(sample, y, S_y, N)
+        k, S = metrics.sliding_from_samples(sample, y, S_y, N)
         np.testing.assert_array_equal(k, [1, 2, 3])
         for i, kk in enumerate(k):
             stack = y[(kk - 1) * N:kk * N].reshape(-1)
             np.testing.assert_allclose(S[i], S_y @ stack, rtol=1e-15)
         keep = sample != 4                                  # a lost sample: period 1 is not used
-        k, S = rp.sliding_from_samples(sample[keep], y[keep], S_y, N)
+        k, S = metrics.sliding_from_samples(sample[keep], y[keep], S_y, N)
         np.testing.assert_array_equal(k, [1, 3])
 
     def test_unique_last_and_truncated_csv(self):
-        idx = rp.unique_last(np.array([0, 1, 1, 2, 4, 3, 4]))
+        idx = runs.unique_last(np.array([0, 1, 1, 2, 4, 3, 4]))
         np.testing.assert_array_equal(idx, [0, 2, 3, 5, 6])
         with tempfile.TemporaryDirectory() as d:
             p = os.path.join(d, "x.csv")
             with open(p, "w") as f:
                 f.write("a,b\n1,2\n3,4\n5,6,7\n8,x\n9")      # ragged, unparsable, cut mid-line
-            t = rp.read_csv(p)
+            t = runs.read_csv(p)
             self.assertEqual(t.n, 2)
             self.assertEqual(t.skipped, 3)
             np.testing.assert_array_equal(t["b"], [2, 4])
-            self.assertIsNone(rp.read_csv(os.path.join(d, "none.csv")))
+            self.assertIsNone(runs.read_csv(os.path.join(d, "none.csv")))
             open(os.path.join(d, "empty.csv"), "w").close()
-            self.assertEqual(rp.read_csv(os.path.join(d, "empty.csv")).n, 0)
+            self.assertEqual(runs.read_csv(os.path.join(d, "empty.csv")).n, 0)
 
     def test_true_states_projects_the_full_state_on_the_retained_modes(self):
         # A 3-DOF "full plant" with M-orthonormal modes Phi (Phi^T M Phi = I); a state built from
@@ -197,13 +197,13 @@ class MetricTests(unittest.TestCase):
         d, dd = a @ Phi.T, ad @ Phi.T
         names = ["period"] + ["x%d" % i for i in range(6)]
         rows = np.hstack([np.arange(5)[:, None], d, dd])
-        truth = rp.Table(names, rows, 0)
+        truth = runs.Table(names, rows, 0)
         model = {"full": {"written": True, "M": M.tolist()}, "mode_shapes": Phi[:, :2].tolist()}
-        X = rp.true_states(truth, model, 4)
+        X = metrics.true_states(truth, model, 4)
         np.testing.assert_allclose(X, np.hstack([a[:, :2], ad[:, :2]]), atol=1e-12)
         # the reduced plant's state is x itself; a state of another size is not guessed at
-        np.testing.assert_array_equal(rp.true_states(rp.Table(names, rows, 0), None, 6), rows[:, 1:])
-        self.assertIsNone(rp.true_states(truth, model, 8))
+        np.testing.assert_array_equal(metrics.true_states(runs.Table(names, rows, 0), None, 6), rows[:, 1:])
+        self.assertIsNone(metrics.true_states(truth, model, 8))
 
     def test_acceptance_criteria(self):
         def run(structure, limit, rms_tip, settle, sens, sat):
@@ -217,7 +217,7 @@ class MetricTests(unittest.TestCase):
                       "cycling": run("mimo", 200.0, 0.97, 0.7, {"S1": 0.9, "S2": 0.9}, 0.25),
                       "free": run("mimo", None, 0.9, 0.99, {"S2": 3.0}, 0.0),
                       "diverged": run("mimo", None, 1.5, None, {"S2": 3.0}, 0.0)}}
-        got = {a["run"]: a["passed"] for a in rp.acceptance(s, "open_loop")}
+        got = {a["run"]: a["passed"] for a in claims.acceptance(s, "open_loop")}
         self.assertEqual(got, {"good": True, "slow": False, "ringing": False, "cycling": False, "free": True,
                                "diverged": False})
 
@@ -288,7 +288,7 @@ def make_run(folder, name, m, p, T, closed, skip=()):
     exp["rms_u"] = [float(np.sqrt(np.mean(uc[:, c] ** 2))) for c in range(m)]
     exp["demanded"] = [float(np.max(np.abs(u[:, c]))) for c in range(m)]
     reaching = k < 10
-    flags = (sat * rp.FLAG_SATURATED) | (reaching * rp.FLAG_REACHING)
+    flags = (sat * wireflags.FLAG_SATURATED) | (reaching * wireflags.FLAG_REACHING)
     if "BEAM_CMD.csv" not in skip:
         rows = [[3000 + i, 3000 + i, i, i - 1, int(flags[i])] + list(uc[i]) for i in k]
         rows.insert(100, rows[99])                                  # the answer to a repeated batch
@@ -364,11 +364,11 @@ class ScriptTests(unittest.TestCase):
         self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
         for n in ("open_loop", "siso", "mimo", "mimo_unlimited"):
             self.assertIn("read run %s" % n, self.proc.stderr)
-        for f, _ in rp.PLOTS:
+        for f, _ in plots.PLOTS:
             self.assertIn("wrote plot %s" % os.path.join(self.out, f), self.proc.stderr)
 
     def test_every_output_is_written(self):
-        for f, _ in rp.PLOTS:
+        for f, _ in plots.PLOTS:
             p = os.path.join(self.out, f)
             self.assertTrue(os.path.isfile(p), p)
             with open(p, "rb") as fh:
@@ -377,7 +377,7 @@ class ScriptTests(unittest.TestCase):
         with open(os.path.join(self.out, "report.md")) as f:
             md = f.read()
         self.assertIn("## What the paper claims and what we measured", md)
-        for f, _ in rp.PLOTS:
+        for f, _ in plots.PLOTS:
             self.assertIn("](%s)" % f, md)
         self.assertIn("**FAILED**: BEAM_CMD.csv missing", md)
         self.assertIn("**FAILED**: BEAM_TRUTH.csv empty", md)
@@ -482,7 +482,7 @@ class SubsetTests(unittest.TestCase):
                 s = json.load(f)
             self.assertEqual(list(s["runs"]), ["open_loop"])
             self.assertEqual(s["open_loop_run"], "open_loop")
-            for f, _ in rp.PLOTS:
+            for f, _ in plots.PLOTS:
                 self.assertTrue(os.path.isfile(os.path.join(out, f)), f)
             p = subprocess.run(report_cmd("--out", out), env=env, capture_output=True, text=True)
             self.assertEqual(p.returncode, 2)                          # no --run: bad command line
@@ -492,5 +492,5 @@ if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit("usage: test_report.py BUILD/python [unittest args]")
     PYDIR = os.path.abspath(sys.argv[1])
-    rp = load(PYDIR)
+    metrics, runs, plots, claims, wireflags = load(PYDIR)
     unittest.main(argv=[sys.argv[0]] + sys.argv[2:], verbosity=2)
