@@ -63,7 +63,7 @@ add_custom_target(smartbeam_python ALL DEPENDS ${py_copies} ${py_type_files})
 # whether or not that folder is on the interpreter's path).
 install(FILES ${PY_SOURCES} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
 install(FILES ${py_type_files} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
-foreach(cmd IN ITEMS report:report)
+foreach(cmd IN ITEMS report:report lcmlog:log)
   string(REPLACE ":" ";" _pair ${cmd})
   list(GET _pair 0 _mod)
   list(GET _pair 1 _name)
