@@ -14,6 +14,7 @@ PACKAGES=(
   libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report
+  python3-scipy                           # tests: the c2d / LQR / pole-placement cross-checks (python-control: PyPI only)
 )
 
 # Benchmarks and load tests only (tools/bench_*.sh): --bench adds these.
