@@ -31,3 +31,49 @@ install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtype
 add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
 target_include_directories(smartbeam_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
+
+# Java types for lcm-spy (tools/lcm_spy.sh): lcm-gen --java, compiled against Debian's lcm.jar
+# (liblcm-java) into smartbeam_types.jar, installed to share/java. lcm-spy finds a type on its
+# class path by fingerprint, so this jar on the path is what lets it decode the project's messages.
+set(SMARTBEAM_JAVA AUTO CACHE STRING "Build smartbeam_types.jar for lcm-spy: ON, OFF, or AUTO (when javac, jar and lcm.jar are found)")
+set_property(CACHE SMARTBEAM_JAVA PROPERTY STRINGS AUTO ON OFF)
+set(SMARTBEAM_TYPES_JAR "")
+if(NOT SMARTBEAM_JAVA STREQUAL "OFF")
+  find_package(Java 11 COMPONENTS Development)
+  pkg_check_modules(LCM_JAVA QUIET lcm-java)
+  if(LCM_JAVA_FOUND)
+    pkg_get_variable(_lcm_cp lcm-java classpath)
+  endif()
+  find_file(LCM_JAR lcm.jar HINTS ${_lcm_cp} PATHS /usr/share/java NO_DEFAULT_PATH)
+  if(Java_JAVAC_EXECUTABLE AND Java_JAR_EXECUTABLE AND LCM_JAR)
+    set(jdir ${CMAKE_CURRENT_BINARY_DIR}/java)
+    set(SMARTBEAM_TYPES_JAR ${CMAKE_CURRENT_BINARY_DIR}/smartbeam_types.jar)
+    set(jsrc "")
+    foreach(def IN LISTS LCM_DEFS)
+      get_filename_component(name ${def} NAME_WE)
+      string(REGEX REPLACE "^smartbeam_" "" name ${name})
+      list(APPEND jsrc ${jdir}/src/smartbeam/${name}.java)
+    endforeach()
+    add_custom_command(
+      OUTPUT ${SMARTBEAM_TYPES_JAR}
+      COMMAND ${CMAKE_COMMAND} -E rm -rf ${jdir}
+      COMMAND ${LCM_GEN} --java --jpath ${jdir}/src ${LCM_DEFS}
+      COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -encoding UTF-8 --release 11 -cp ${LCM_JAR} -d ${jdir}/classes ${jsrc}
+      COMMAND ${Java_JAR_EXECUTABLE} cf ${SMARTBEAM_TYPES_JAR} -C ${jdir}/classes .
+      DEPENDS ${LCM_DEFS}
+      COMMENT "lcm-gen --java + javac: smartbeam_types.jar (the message types for lcm-spy)"
+      VERBATIM)
+    add_custom_target(smartbeam_types_jar ALL DEPENDS ${SMARTBEAM_TYPES_JAR})
+    install(FILES ${SMARTBEAM_TYPES_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+    message(STATUS "smartbeam_types.jar for lcm-spy: ${Java_JAVAC_EXECUTABLE}, ${LCM_JAR}")
+  elseif(SMARTBEAM_JAVA STREQUAL "ON")
+    message(FATAL_ERROR "SMARTBEAM_JAVA=ON: javac/jar (default-jdk-headless) or lcm.jar (liblcm-java) not found")
+  else()
+    message(STATUS "smartbeam_types.jar not built: javac/jar (default-jdk-headless) or lcm.jar (liblcm-java) not found")
+  endif()
+endif()
+set(SMARTBEAM_TYPES_JAR ${SMARTBEAM_TYPES_JAR} CACHE INTERNAL "the project's Java types for lcm-spy, when built")
+if(SMARTBEAM_TYPES_JAR)
+  # lcm-spy with these types, installed as a command (it finds the jar in ../share/java)
+  install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lcm_spy.sh DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME smartbeam-lcm-spy)
+endif()

@@ -15,6 +15,8 @@ PACKAGES=(
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report
   python3-scipy                           # tests: the c2d / LQR / pole-placement cross-checks (python-control: PyPI only)
+  liblcm-java default-jdk-headless        # lcm-spy: lcm.jar, and javac/jar for the project's types jar
+  default-jre libjchart2d-java xvfb       # lcm-spy's window and plots; its test on a virtual display
 )
 
 # Benchmarks and load tests only (tools/bench_*.sh): --bench adds these.

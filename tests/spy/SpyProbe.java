@@ -1,0 +1,92 @@
+// SpyProbe: runs lcm-spy itself (lcm.spy.Spy, its Swing window on $DISPLAY, e.g. Xvfb) on an LCM
+// URL for a while, opens its message viewer on one channel (the window a double click opens),
+// then prints what lcm-spy's own channel table holds, for tests/spy/test_spy.py:
+//   channel NAME type CLASS received N errors E
+//   last NAME {"field":value,...}        (the last message lcm-spy decoded on that channel)
+// and writes a screenshot of the screen (PNG) when asked.
+//
+// usage: java -cp lcm.jar:jchart2d.jar:smartbeam_types.jar:CLASSES SpyProbe URL SECONDS VIEW_CHANNEL [SCREENSHOT.png]
+import java.awt.Rectangle;
+import java.awt.Robot;
+import java.awt.Toolkit;
+import java.awt.image.BufferedImage;
+import java.io.File;
+import java.lang.reflect.Field;
+import java.lang.reflect.Method;
+import java.util.ArrayList;
+import java.util.HashMap;
+import javax.imageio.ImageIO;
+import javax.swing.SwingUtilities;
+
+import lcm.spy.ChannelData;
+import lcm.spy.Spy;
+
+public class SpyProbe {
+  static Object field(Object o, String name) throws Exception {
+    Field f = o.getClass().getDeclaredField(name);
+    f.setAccessible(true);
+    return f.get(o);
+  }
+
+  public static void main(String[] args) throws Exception {
+    if (args.length < 3) {
+      System.err.println("usage: SpyProbe URL SECONDS VIEW_CHANNEL [SCREENSHOT.png]");
+      System.exit(2);
+    }
+    final Spy spy = new Spy(args[0]);
+    final double seconds = Double.parseDouble(args[1]);
+    final String view = args[2];
+    @SuppressWarnings("unchecked")
+    final HashMap<String, ChannelData> channels = (HashMap<String, ChannelData>) field(spy, "channelMap");
+    // open the viewer of VIEW_CHANNEL as soon as lcm-spy has seen it (as a double click does)
+    long deadline = System.nanoTime() + (long) (seconds * 1e9);
+    boolean opened = false;
+    while (System.nanoTime() < deadline) {
+      Thread.sleep(100);
+      synchronized (spy) {
+        final ChannelData cd = channels.get(view);
+        if (!opened && cd != null) {
+          final Method m = Spy.class.getDeclaredMethod("createViewer", ChannelData.class);
+          m.setAccessible(true);
+          SwingUtilities.invokeAndWait(() -> {
+            try {
+              m.invoke(spy, cd);
+              // beside lcm-spy's main window rather than over it (for the screenshot)
+              java.awt.Window main = null;
+              for (java.awt.Window w : java.awt.Window.getWindows())
+                if (w != cd.viewerFrame && w.isShowing()) main = w;
+              if (main != null && cd.viewerFrame != null)
+                cd.viewerFrame.setLocation(main.getX() + main.getWidth() + 10, main.getY());
+            } catch (Exception e) {
+              throw new RuntimeException(e);
+            }
+          });
+          opened = true;
+        }
+      }
+    }
+    Thread.sleep(500);  // the viewer repaints at 4 Hz
+    if (args.length > 3) {
+      Rectangle screen = new Rectangle(Toolkit.getDefaultToolkit().getScreenSize());
+      BufferedImage img = new Robot().createScreenCapture(screen);
+      ImageIO.write(img, "png", new File(args[3]));
+    }
+    synchronized (spy) {
+      for (ChannelData cd : new ArrayList<ChannelData>(channels.values())) {
+        System.out.println("channel " + cd.name + " type " + (cd.cls == null ? "null" : cd.cls.getName()) + " received "
+                           + cd.nreceived + " errors " + cd.nerrors);
+        final Object last = cd.last;  // read once: lcm-spy's subscriber replaces it as messages come
+        if (last != null) {
+          StringBuilder b = new StringBuilder("{");
+          for (Field f : last.getClass().getFields()) {
+            if (java.lang.reflect.Modifier.isStatic(f.getModifiers())) continue;
+            b.append(b.length() > 1 ? "," : "").append("\"").append(f.getName()).append("\":").append(DecodeLog.value(f.get(last)));
+          }
+          System.out.println("last " + cd.name + " " + b.append("}"));
+        }
+      }
+    }
+    System.out.println("viewer " + (opened ? "opened" : "not opened") + " on " + view);
+    System.exit(0);
+  }
+}
