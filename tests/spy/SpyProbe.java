@@ -1,6 +1,7 @@
 // SpyProbe: runs lcm-spy itself (lcm.spy.Spy, its Swing window on $DISPLAY, e.g. Xvfb) on an LCM
-// URL for a while, opens its message viewer on one channel (the window a double click opens),
-// then prints what lcm-spy's own channel table holds, for tests/spy/test_spy.py:
+// URL (until it has 50 messages on each of 4 channels of known types and its viewer has been open
+// 1.5 s, at most SECONDS), opens its message viewer on one channel (the window a double click
+// opens), then prints what lcm-spy's own channel table holds, for tests/spy/test_spy.py:
 //   channel NAME type CLASS received N errors E
 //   last NAME {"field":value,...}        (the last message lcm-spy decoded on that channel)
 // and writes a screenshot of the screen (PNG) when asked.
@@ -38,12 +39,18 @@ public class SpyProbe {
     final String view = args[2];
     @SuppressWarnings("unchecked")
     final HashMap<String, ChannelData> channels = (HashMap<String, ChannelData>) field(spy, "channelMap");
-    // open the viewer of VIEW_CHANNEL as soon as lcm-spy has seen it (as a double click does)
-    long deadline = System.nanoTime() + (long) (seconds * 1e9);
+    // open the viewer of VIEW_CHANNEL as soon as lcm-spy has seen it (as a double click does); done
+    // when the viewer has been open 1.5 s and 4 channels of known types have 50 messages each, or
+    // after SECONDS
+    long deadline = System.nanoTime() + (long) (seconds * 1e9), opened_at = 0;
     boolean opened = false;
     while (System.nanoTime() < deadline) {
       Thread.sleep(100);
       synchronized (spy) {
+        int ready = 0;
+        for (ChannelData c : new ArrayList<ChannelData>(channels.values()))
+          if (c.cls != null && c.nreceived >= 50) ready++;
+        if (opened && ready >= 4 && System.nanoTime() - opened_at > 1500000000L) break;
         final ChannelData cd = channels.get(view);
         if (!opened && cd != null) {
           final Method m = Spy.class.getDeclaredMethod("createViewer", ChannelData.class);
@@ -62,6 +69,7 @@ public class SpyProbe {
             }
           });
           opened = true;
+          opened_at = System.nanoTime();
         }
       }
     }

@@ -177,7 +177,7 @@ class XvfbTests(unittest.TestCase):
             shot = os.environ.get("SMARTBEAM_SPY_SCREENSHOT") or os.path.join(WORK, "spy.png")
             env = dict(os.environ, DISPLAY=":%d" % disp)
             cp = os.pathsep.join([LCM_JAR, JCHART, JAR, CLASSES])
-            probe = subprocess.Popen([JAVA, "-Djava.net.preferIPv4Stack=true", "-cp", cp, "SpyProbe", url, "8",
+            probe = subprocess.Popen([JAVA, "-Djava.net.preferIPv4Stack=true", "-cp", cp, "SpyProbe", url, "30",
                                       "BEAM_CMD", shot], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      text=True, start_new_session=True)
             procs.append(probe)
@@ -186,7 +186,7 @@ class XvfbTests(unittest.TestCase):
             while probe.poll() is None and plays < 40:
                 subprocess.run(["lcm-logplayer", "--lcm-url=" + url, LOG], capture_output=True, timeout=60)
                 plays += 1
-                time.sleep(0.2)
+                time.sleep(0.3)
             out, err = probe.communicate(timeout=60)
             self.assertEqual(probe.returncode, 0, err)
         finally:
