@@ -361,14 +361,7 @@ static void note_missing(void) {
 /* Fresh start from the state reconstructed from y and what the plant held over that period
  * (its echo, actuator volts): x = Ly y + Lu u_held. */
 static int restart_from(const ctl_in_t *in, const double *u_held, mrof_status_t *st) {
-  double x0[MROF_MAX_N];
-  for (int r = 0; r < g_gains.n; ++r) {
-    double acc = 0;
-    for (int j = 0; j < g_gains.Np; ++j) acc += g_gains.Ly[r][j] * in->y[j];
-    for (int j = 0; j < g_gains.m; ++j) acc += g_gains.Lu[r][j] * u_held[j];
-    x0[r] = acc;
-  }
-  return mrof_law_start(&g_law, x0, (size_t)g_gains.n, st);
+  return mrof_law_restart_from(&g_law, in->y, (size_t)in->nvalues, u_held, (size_t)g_gains.m, st);
 }
 
 /* One input period: computes and emits the command it calls for. Returns false when the input

@@ -73,6 +73,8 @@ int mrof_law_init(mrof_law_t *law, const mrof_gains_t *g, const mrof_law_options
   PACK(law->F_x, F_x, m, n);
   PACK(law->P, P, m, n);
   PACK(law->PGinv, PGamma_inv, m, m);
+  PACK(law->Ly, Ly, n, Np);
+  PACK(law->Lu, Lu, n, m);
   for (int i = 0; i < m; ++i) {
     law->f0[i] = g->f0[i];
     law->f0_first[i] = g->f0_first[i];
@@ -315,4 +317,27 @@ int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const do
   /* beyond the limit is still what was held: used as it is */
   for (int i = 0; i < m; ++i) law->u_prev[i] = u_applied[i];
   return step(law, y, n_y, out);
+}
+
+int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, size_t n_u,
+                          mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  const int n = law->n, m = law->m, Np = law->Np;
+  const bool bad_y = y == NULL || n_y != (size_t)Np;
+  if (bad_y || u_held == NULL || n_u != (size_t)m) {
+    /* a rejected start: what mrof_law_start does with an x0 it refuses */
+    clear_dynamic(law);
+    law->started = true;
+    return reject(law, out, bad_y ? MROF_ST_REJECT_SIZE : MROF_ST_REJECT_APPLIED, true);
+  }
+  double x0[MROF_MAX_N];
+  for (int r = 0; r < n; ++r) {
+    const double *ly = law->Ly + (size_t)r * (size_t)Np, *lu = law->Lu + (size_t)r * (size_t)m;
+    double acc = 0;
+    for (int j = 0; j < Np; ++j) acc += ly[j] * y[j];
+    for (int j = 0; j < m; ++j) acc += lu[j] * u_held[j];
+    x0[r] = acc;
+  }
+  return mrof_law_start(law, x0, (size_t)n, out);
 }

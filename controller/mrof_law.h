@@ -8,6 +8,7 @@
  *   u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)                      (mrof_law_start, eq. 19)
  *   u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1),  k >= 1   (mrof_law_step)
  *   S(k) = S_y y_k + S_u u(k-1)                                        (reported sliding value)
+ *   x0 = L_y y_k + L_u u(k-1), u(0) from it                            (mrof_law_restart_from)
  *
  * Reaching phase (Bartoszewicz), per component i with delta_i = delta_zeta_i + delta_o_i: when
  * |S_i(k0)| > 2 delta_i at the start of a phase k0, Sd_i(k) = ((n*_i - (k - k0)) / n*_i) S_i(k0)
@@ -33,9 +34,10 @@
  * and the rejection is counted and flagged in the status. A computed voltage that is not finite
  * (gains pathological for the input) is treated the same way.
  *
- * Real-time properties: mrof_law_step, mrof_law_start and mrof_law_reset allocate nothing, print
- * nothing, take no locks and make no system calls; their cost is O(m * N * p). mrof_law_init
- * also allocates nothing (it copies the gains into the struct and may format a message).
+ * Real-time properties: mrof_law_step, mrof_law_start, mrof_law_restart_from and mrof_law_reset
+ * allocate nothing, print nothing, take no locks and make no system calls; their cost is
+ * O(m * N * p) (the restart O(n * N * p)). mrof_law_init also allocates nothing (it copies the
+ * gains into the struct and may format a message).
  *
  * Ownership and threads: mrof_law_t is a plain struct owned by the caller, with no pointers;
  * it can be static. Its fields are private (read them only through mrof_status_t). One instance
@@ -111,7 +113,7 @@ typedef struct mrof_status {
   uint64_t saturated_count;     /* periods with any clamping since init / reset */
 } mrof_status_t;
 
-/* Law state. Private: sized by the maxima so it can be static (about 70 kB). */
+/* Law state. Private: sized by the maxima so it can be static (about 150 kB). */
 typedef struct mrof_law {
   uint32_t magic; /* set by a successful init */
   int n, m, Np;
@@ -140,6 +142,10 @@ typedef struct mrof_law {
     double S0;       /* its S_i(k0) */
   } phase[MROF_MAX_M];
   uint64_t rejected_count, saturated_count;
+  /* the state reconstruction x = L_y y + L_u u(k-1) (mrof_law_restart_from), packed like the
+     gains above; last, so that the step's fields stay where they were */
+  double Ly[MROF_MAX_N * MROF_MAX_NP];
+  double Lu[MROF_MAX_N * MROF_MAX_M];
 } mrof_law_t;
 
 /* Fills *opt with the defaults listed in mrof_law_options_t. */
@@ -191,6 +197,24 @@ int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *o
  * (MROF_ST_REJECT_APPLIED, safe output, as mrof_law_step's rejections). Otherwise as mrof_law_step.
  */
 int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied, size_t n_u,
+                          mrof_status_t *out);
+
+/*
+ * A fresh start (as mrof_law_start) from the state reconstructed from one period of measured
+ * outputs and what the actuators held over it: x0 = L_y y + L_u u_held (the table's Ly, Lu; each
+ * row summed over y first, then over u_held), then u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)
+ * with a reaching phase from S(0) = P x0 where |S_i(0)| > 2 delta_i. This is how a controller
+ * recovers after a gap or a fault, or follows a source that started counting again.
+ * y: the n_y = N*p samples of the period, as for mrof_law_step; u_held: n_u = m actuator volts
+ * (the echo). Both borrowed for the call only. The samples are not held to max_abs_y_v here (only
+ * a non-finite x0 is refused, as mrof_law_start refuses one).
+ * out: receives the status (required). Afterwards k = 1; counters are kept.
+ * Returns 0 when u(0) came from the law; -1 when y is NULL or not N*p values
+ * (MROF_ST_REJECT_SIZE), u_held is NULL or not m values (MROF_ST_REJECT_APPLIED), x0 is not
+ * finite (MROF_ST_REJECT_NONFINITE: a non-finite sample or echo) or the law is not initialised:
+ * out->u then holds the safe output, which becomes u(k-1), as mrof_law_start's rejections.
+ */
+int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, size_t n_u,
                           mrof_status_t *out);
 
 #ifdef __cplusplus

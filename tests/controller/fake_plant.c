@@ -84,19 +84,6 @@ static void advance(double *x, const double *u) {
   }
   memcpy(x, xn, sizeof(double) * (size_t)G.n);
 }
-/* The in-process law restarted as beamctl restarts: from x0 = Ly y + Lu u_held, with u_held the
- * plant's echo in actuator volts (same summation order, so the results are bit-identical). */
-static void restart_ref(const double *y, const double *u_held, mrof_status_t *st) {
-  double x0[MROF_MAX_N];
-  for (int r = 0; r < G.n; ++r) {
-    double acc = 0;
-    for (int j = 0; j < G.Np; ++j) acc += G.Ly[r][j] * y[j];
-    for (int j = 0; j < G.m; ++j) acc += G.Lu[r][j] * u_held[j];
-    x0[r] = acc;
-  }
-  mrof_law_start(&ref, x0, (size_t)G.n, st);
-}
-
 /* The echo the next sensor messages carry: what the plant held over their period, in
  * command-channel units (the plant's), and the source time of the period's first sample. */
 static struct {
@@ -749,8 +736,10 @@ static int forge_scenario(sb_tp_t *l, pid_t ctl, const char *what) {
       printf("  no command for period %lld (plant period %d)\n", (long long)idx + 1, k);
       break;
     } else {
-      if (restart_next) restart_ref(y, uh, &st); /* after an unusable period or a new count: afresh */
-      else mrof_law_step_applied(&ref, y, (size_t)Np, uh, (size_t)m, &st);
+      if (restart_next) /* after an unusable period or a new count: afresh, as beamctl restarts */
+        mrof_law_restart_from(&ref, y, (size_t)Np, uh, (size_t)m, &st);
+      else
+        mrof_law_step_applied(&ref, y, (size_t)Np, uh, (size_t)m, &st);
       restart_next = 0;
       if (differs(&st)) {
         if (mismatches < 3) printf("  period %d: controller %.17g, in-process %.17g\n", k, last_cmd.volts[0], out_gain * st.u[0]);
@@ -1020,13 +1009,14 @@ int main(int argc, char **argv) {
       break;
     } else {
       if (fault && k == pause_at + 5) {
-        restart_ref(y, uh, &st);  /* a fresh start from the reconstructed state, as beamctl must do */
+        /* a fresh start from the reconstructed state, as beamctl must do */
+        mrof_law_restart_from(&ref, y, (size_t)Np, uh, (size_t)m, &st);
         recovered_at = (int)k;
         CHECK(!(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control right after the plant returned");
       } else if (per_sample && (k == 51 || k == 71 || k == 0)) {
         /* after an unusable period, and at the start (per-sample input has no start request),
            beamctl restarts from the reconstructed state and the echoed held voltages */
-        restart_ref(y, uh, &st);
+        mrof_law_restart_from(&ref, y, (size_t)Np, uh, (size_t)m, &st);
       } else {
         mrof_law_step_applied(&ref, y, (size_t)Np, uh, (size_t)m, &st);
       }

@@ -6,7 +6,8 @@
  * model.json (A, B, C, E), discretised here by an independent matrix exponential (Taylor series
  * with scaling and squaring, in states scaled by diag(omega, 1)); the first test checks that this
  * reproduces the table's Phi_tau, Gamma_tau, GammaE_tau, C0 and D0. The tip force r is held over
- * each control period, as the table's bounds assume ("rate": "period").
+ * each control period, as the table's bounds assume ("rate": "period"). The last test checks the
+ * law's restart from measured outputs against the true state of that plant.
  */
 #include <jansson.h>
 
@@ -492,6 +493,54 @@ static void test_rearm_absorbs_kick(void **state) {
   assert_true(u_on < u_off);
 }
 
+/* mrof_law_restart_from on the generated tables: one period of this file's plant from a state
+ * and a held voltage the law never saw; the restart from that period's samples and the held
+ * voltage gives the u(0) and S(0) of mrof_law_start from the true state at the period's end (the
+ * reconstruction x = Ly y + Lu u is exact for the design model, and this plant reproduces the
+ * table's to 1e-9), within 1e-9 of the size of the terms: |F_x| and |P| times the state's scaled
+ * magnitude, |PGamma_inv| times |Sd(1)| (measured: 1e-12). */
+static void restart_run(const variant_t *v, uint64_t seed, double *worst) {
+  const mrof_gains_t *g = &v->g;
+  const plant_t *pl = &v->pl;
+  const int n = g->n, m = g->m;
+  uint64_t rng = seed;
+  double x[MROF_MAX_N], y[MROF_MAX_NP], u[MROF_MAX_M] = {0};
+  for (int l = 0; l < n; ++l) x[l] = 1e-3 * (test_urand(&rng) - 0.5) / pl->scale[l];
+  for (int i = 0; i < m; ++i) u[i] = 100.0 * (test_urand(&rng) - 0.5);
+  sim_period(pl, x, u, 0.0, y); /* x is now the state at the end of the period */
+  double xs = 0;
+  for (int l = 0; l < n; ++l) xs = fmax(xs, fabs(x[l] * pl->scale[l]));
+  init_law(&law, g, MROF_REARM_TABLE);
+  init_law(&law2, g, MROF_REARM_TABLE);
+  mrof_status_t a, b;
+  assert_int_equal(mrof_law_restart_from(&law, y, (size_t)g->Np, u, (size_t)m, &a), 0);
+  assert_int_equal(mrof_law_start(&law2, x, (size_t)n, &b), 0);
+  for (int i = 0; i < m; ++i) {
+    double su = fabs(g->f0_first[i]), ss = 0;
+    for (int l = 0; l < n; ++l) {
+      su += fabs(g->F_x[i][l]) * xs / pl->scale[l];
+      ss += fabs(g->P[i][l]) * xs / pl->scale[l];
+    }
+    for (int j = 0; j < m; ++j) su += fabs(g->PGamma_inv[i][j] * b.Sd_next[j]);
+    assert_int_equal(a.n_star[i], b.n_star[i]);
+    ASSERT_NEAR(a.S[i], b.S[i], 1e-9 * ss);
+    ASSERT_NEAR(a.u[i], b.u[i], 1e-9 * su);
+    worst[0] = fmax(worst[0], fabs(a.S[i] - b.S[i]) / ss);
+    worst[1] = fmax(worst[1], fabs(a.u[i] - b.u[i]) / su);
+  }
+}
+
+static void test_restart_reconstructs_state(void **state) {
+  (void)state;
+  double worst[2] = {0, 0};
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    restart_run(&v_nolimit, seed, worst);
+    restart_run(&v_siso_nolimit, seed, worst);
+  }
+  print_message("  restart from outputs against the true state: S within %.3g, u within %.3g of the terms\n",
+                worst[0], worst[1]);
+}
+
 int main(int argc, char **argv) {
   if (argc != 2) {
     fprintf(stderr, "usage: %s TABLES_DIR (holding default/, siso/, nolimit/, siso_nolimit/)\n", argv[0]);
@@ -504,6 +553,7 @@ int main(int argc, char **argv) {
       cmocka_unit_test(test_reaching_phase_linear),
       cmocka_unit_test(test_saturation_feeds_back_applied_voltage),
       cmocka_unit_test(test_rearm_absorbs_kick),
+      cmocka_unit_test(test_restart_reconstructs_state),
   };
   return cmocka_run_group_tests(tests, setup, NULL);
 }

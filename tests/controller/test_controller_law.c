@@ -2,7 +2,8 @@
  * The control law against values worked out by hand on the tiny table of ctl_test_util.h, plus
  * the behaviours that need no plant: the k = 0 rule, the n* clamp, the linear Sd, re-arming,
  * saturation and its feedback, the safe output on bad input, SISO == MIMO with decoupled channels,
- * u(k-1) from the plant's echo (mrof_law_step_applied) and its refusals.
+ * u(k-1) from the plant's echo (mrof_law_step_applied) and its refusals, the restart from measured
+ * outputs (mrof_law_restart_from) and its refusals.
  */
 #include "ctl_test_util.h"
 #include "mrof_law.h"
@@ -709,6 +710,85 @@ static void test_applied_refusals(void **state) {
   ASSERT_NEAR(st.u[0], ref.u[0], 1e-12);
 }
 
+/* mrof_law_restart_from: x0 = L_y y + L_u u_held worked out by hand on the tiny table with a
+ * reconstruction that mixes both samples and the echo, then u(0) from x0 (eq. 19), and the run
+ * that follows bit-identical to a law started from that x0. */
+static void test_restart_from_outputs(void **state) {
+  (void)state;
+  tiny_table(&g);
+  g.Ly[0][1] = 0.5;
+  g.Ly[1][0] = -0.25;
+  g.Lu[0][0] = 0.5;
+  g.Lu[1][0] = -1.0;
+  init_or_fail(&law, &g, NULL);
+  init_or_fail(&law2, &g, NULL);
+  mrof_status_t st, ref;
+  /* y = [2, 1], u_held = 0.5: x0 = [2 + 0.5 + 0.25, -0.5 + 1 - 0.5] = [2.75, 0]; S(0) = 2.75,
+   * ratio 11 > n_star = 4, so n* = 4 and Sd(1) = 3/4 * 2.75 = 2.0625;
+   * u(0) = -2.75 + 0 + 0.2 + 2 * 2.0625 = 1.575. */
+  const double y[2] = {2.0, 1.0}, held = 0.5;
+  assert_int_equal(mrof_law_restart_from(&law, y, 2, &held, 1, &st), 0);
+  assert_int_equal(st.k, 0);
+  assert_int_equal(st.n_star[0], 4);
+  ASSERT_NEAR(st.S[0], 2.75, TOL);
+  ASSERT_NEAR(st.Sd_next[0], 2.0625, TOL);
+  ASSERT_NEAR(st.u[0], 1.575, TOL);
+  assert_true(st.flags & MROF_ST_REARMED);
+  assert_true(st.flags & MROF_ST_REACHING);
+  const double x0[2] = {2.75, 0.0};
+  assert_int_equal(mrof_law_start(&law2, x0, 2, &ref), 0);
+  assert_memory_equal(&st.u[0], &ref.u[0], sizeof(double));
+  /* from here on the same law: a restart mid-run (k reset to 1, a new reaching plan) */
+  const double ys[][2] = {{1.0, 0.5}, {-1.0, 2.0}, {0.5, 0.25}};
+  for (size_t k = 0; k < 3; ++k) {
+    assert_int_equal(mrof_law_step(&law, ys[k], 2, &st), 0);
+    assert_int_equal(mrof_law_step(&law2, ys[k], 2, &ref), 0);
+    assert_memory_equal(&st.u[0], &ref.u[0], sizeof(double));
+    assert_memory_equal(&st.S[0], &ref.S[0], sizeof(double));
+    assert_int_equal(st.k, k + 1);
+  }
+  assert_int_equal(mrof_law_restart_from(&law, y, 2, &held, 1, &st), 0);
+  assert_int_equal(st.k, 0);
+  ASSERT_NEAR(st.u[0], 1.575, TOL);
+}
+
+/* Refusals, as mrof_law_start's: the safe output, counted (counters kept across restarts), k = 1
+ * afterwards and the law started, so that the next clean period steps. */
+static void test_restart_from_refusals(void **state) {
+  (void)state;
+  tiny_table(&g);
+  mrof_law_options_t o;
+  mrof_law_options_default(&o);
+  o.safe_u_v[0] = 0.25;
+  mrof_status_t st;
+  static mrof_law_t never; /* never initialised */
+  assert_int_equal(mrof_law_restart_from(&never, NULL, 0, NULL, 0, &st), -1);
+  assert_int_equal(st.flags, MROF_ST_NOT_INITIALISED);
+  init_or_fail(&law, &g, &o);
+  const double y[2] = {0.1, 0.2}, nan_y[2] = {NAN, 0.2}, held = 0.3, two[2] = {0.3, 0.3}, inf_u = INFINITY;
+  struct { const double *y; size_t ny; const double *u; size_t nu; unsigned why; } bad[] = {
+      {NULL, 2, &held, 1, MROF_ST_REJECT_SIZE},       {y, 1, &held, 1, MROF_ST_REJECT_SIZE},
+      {y, 3, &held, 1, MROF_ST_REJECT_SIZE},          {y, 2, NULL, 1, MROF_ST_REJECT_APPLIED},
+      {y, 2, two, 2, MROF_ST_REJECT_APPLIED},         {y, 2, &held, 0, MROF_ST_REJECT_APPLIED},
+      {nan_y, 2, &held, 1, MROF_ST_REJECT_NONFINITE}, {y, 2, &inf_u, 1, MROF_ST_REJECT_NONFINITE}};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+    assert_int_equal(mrof_law_restart_from(&law, bad[i].y, bad[i].ny, bad[i].u, bad[i].nu, &st), -1);
+    assert_int_equal(st.flags, bad[i].why);
+    ASSERT_NEAR(st.u[0], 0.25, 0.0);
+    assert_int_equal(st.k, 0);
+    assert_int_equal(st.rejected_count, (uint64_t)i + 1);
+  }
+  /* started: the next period steps from u(k-1) = the safe output, as after a rejected start */
+  init_or_fail(&law2, &g, &o);
+  mrof_status_t ref;
+  const double no_x0[2] = {NAN, 0.0};
+  assert_int_equal(mrof_law_start(&law2, no_x0, 2, &ref), -1);
+  assert_int_equal(mrof_law_step(&law, y, 2, &st), 0);
+  assert_int_equal(mrof_law_step(&law2, y, 2, &ref), 0);
+  assert_int_equal(st.k, 1);
+  assert_memory_equal(&st.u[0], &ref.u[0], sizeof(double));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_hand_computed_sequence),
@@ -723,6 +803,8 @@ int main(void) {
       cmocka_unit_test(test_siso_equals_mimo),
       cmocka_unit_test(test_applied_echo),
       cmocka_unit_test(test_applied_refusals),
+      cmocka_unit_test(test_restart_from_outputs),
+      cmocka_unit_test(test_restart_from_refusals),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
