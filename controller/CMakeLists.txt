@@ -31,9 +31,15 @@ target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 add_library(controller_seq STATIC ctl_seq.c)
 target_include_directories(controller_seq PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# beamctl's supervisor: the state machine around the law (waiting, running, fault, restart, the
+# lockstep and realtime clocks' timeouts), pure, tested alone (tests/controller/test_controller_supervisor.c).
+add_library(controller_supervisor STATIC ctl_supervisor.c)
+target_include_directories(controller_supervisor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(controller_supervisor PUBLIC controller_law controller_seq smartbeam_lcmtypes)
+
 # The service: control loop + I/O thread over LCM.
 add_executable(beamctl beamctl.c ctl_io.c)
-target_link_libraries(beamctl PRIVATE controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
+target_link_libraries(beamctl PRIVATE controller_supervisor controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       smartbeam_rt Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service smartbeam.sysusers DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

@@ -19,7 +19,9 @@
  * publish time, and late, the commands published after their deadline.
  * In both, a period with missing, stale or rejected data is answered with the safe output;
  * after --fault-after such periods in a row the state is FAULT, and when data returns the law
- * restarts from the reconstructed state with a fresh reaching phase.
+ * restarts from the reconstructed state with a fresh reaching phase. Those decisions are the
+ * supervisor's (ctl_supervisor.h); this file holds the options, the files, the signals, the I/O
+ * (ctl_io.h) and the loops that feed the supervisor and publish what it answers.
  *
  * Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP or --periods reached; the safe output is
  * the last command published), 1 refused to start (bad gain table, a table whose verification
@@ -45,15 +47,13 @@
 
 #include "ctl_io.h"
 #include "ctl_seq.h"
+#include "ctl_supervisor.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
 #include "rt_util.h"
 #include "sb_transport.h"
-#include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
-#include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
-#define START_LEAD_NS 50000000 /* realtime: after a start request, the data may take this long */
 
 static volatile sig_atomic_t g_stop = 0, g_signal = 0; /* g_signal: the first signal that stopped the loop */
 static void on_signal(int sig) {
@@ -256,189 +256,14 @@ static int parse_options(int argc, char **argv, options_t *o) {
   return 0;
 }
 
-/* Everything the loop touches lives here, statically: no allocation after start-up. */
+/* Everything the loop touches lives here, statically: no allocation after start-up. The
+ * supervisor (ctl_supervisor.h) holds the law and decides every period; this file feeds it. */
 static mrof_gains_t g_gains;
-static mrof_law_t g_law;
-#define SENT_RING 16 /* commands remembered for the echo check (a power of 2) */
+static ctl_sup_t g_sup;
 static struct {
   options_t opt;
   ctl_io_t *io;
-  int8_t state;
-  int64_t expect;        /* next sensor period expected */
-  int64_t misses_in_row, missed, faults, periods;
-  int64_t stale;         /* periods received after a later one was answered (reordered, duplicated) */
-  int64_t timed_out;     /* periods counted missed by a timeout since the last data (not again as a gap) */
-  int64_t backlog;       /* periods popped with a newer one behind them: only the newest is answered */
-  int64_t echo_mismatch; /* periods whose echo differs from the command sent for them */
-  int64_t clock_implausible; /* --source-clock monotonic, but a deadline over 1 s from the arrival */
-  int64_t delta_ns;      /* Delta: the slack estimate without the source's clock */
-  double safe_u[MROF_MAX_M];
-  ctl_out_t last;        /* last command published (re-sent when the same period is asked again) */
-  bool have_last;
-  struct sent { int64_t period; double v[MROF_MAX_M]; } sent[SENT_RING]; /* command-channel volts */
 } S;
-
-static void fill_out(ctl_out_t *o, const mrof_status_t *st, int64_t period, int64_t answers, int32_t extra_flags,
-                     int32_t latency, int32_t compute) {
-  const int m = g_gains.m;
-  o->period = period;
-  o->answers = answers;
-  o->state = S.state;
-  o->m = (int16_t)m;
-  int32_t f = extra_flags;
-  if (st) {
-    if (st->flags & MROF_ST_SATURATED) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_SATURATED;
-    if (st->flags & MROF_ST_REACHING) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_REACHING;
-    if (st->flags & MROF_ST_REJECTED) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_REJECTED | SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
-  }
-  if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) f |= SMARTBEAM_ACTUATOR_CMD_T_FLAG_FAULT;
-  o->flags = f;
-  for (int i = 0; i < m; ++i) {
-    const bool law = st && !(f & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE);
-    o->u[i] = law ? st->u[i] : S.safe_u[i];
-    o->demanded[i] = st ? st->u_demand[i] : S.safe_u[i];
-    o->S[i] = st ? st->S[i] : 0;
-    o->Sd[i] = st ? st->Sd_next[i] : 0;
-    o->band[i] = g_gains.delta_zeta[i] + g_gains.delta_o[i];
-    o->n_star[i] = st ? st->n_star[i] : 0;
-    o->out_volts[i] = S.opt.out_gain * o->u[i];
-  }
-  o->periods = S.periods;
-  o->rejected = (int64_t)g_law.rejected_count;
-  o->missed = S.missed;
-  o->saturated = (int64_t)g_law.saturated_count;
-  o->faults = S.faults;
-  o->echo_mismatch = S.echo_mismatch;
-  o->stale = S.stale;
-  o->backlog_dropped = S.backlog;
-  o->wake_latency_ns = latency;
-  o->compute_ns = compute;
-  o->deadline_ns = 0;
-  o->slack_ns = 0;
-  o->arrival_ns = 0;
-}
-
-static void emit(const ctl_out_t *o) {
-  S.last = *o;
-  S.have_last = true;
-  struct sent *e = &S.sent[(uint64_t)o->period & (SENT_RING - 1)];
-  e->period = o->period;
-  memcpy(e->v, o->out_volts, sizeof e->v);
-  ctl_io_push_output(S.io, o);
-}
-
-/* The echo of period j (held over it) against the command sent for period j, if any. Compared
- * in command-channel units, as sent and as echoed. */
-static void check_echo(const ctl_in_t *in) {
-  const struct sent *e = &S.sent[(uint64_t)in->period & (SENT_RING - 1)];
-  if (e->period != in->period) return; /* nothing sent for it (start, restart, a long gap) */
-  bool same = in->applied_period == in->period;
-  for (int i = 0; i < g_gains.m; ++i) same = same && in->applied[i] == e->v[i];
-  if (!same) S.echo_mismatch++;
-}
-
-/* The CLOCK_MONOTONIC time by which the command answering `in` is due: the source's (k+1) tau
- * when its clock is this host's CLOCK_MONOTONIC (--source-clock monotonic) and plausible (within
- * 1 s of the arrival: a source on a simulated or foreign clock is not), else the estimate
- * arrival + Delta (the slack the contract leaves after the last sample). */
-static int64_t deadline_of(const ctl_in_t *in) {
-  if (S.opt.source_monotonic) {
-    const int64_t d = (int64_t)((uint64_t)in->deadline_ns - (uint64_t)in->arrival_ns);
-    if (in->deadline_ns != 0 && d > -1000000000 && d < 1000000000) return in->deadline_ns;
-    S.clock_implausible++;
-  }
-  return in->arrival_ns + S.delta_ns;
-}
-
-static void note_missing(void) {
-  S.missed = ctl_sat_add(S.missed, 1);
-  if (++S.misses_in_row >= S.opt.fault_after && S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT) {
-    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_FAULT;
-    S.faults++;
-  }
-}
-
-/* Fresh start from the state reconstructed from y and what the plant held over that period
- * (its echo, actuator volts): x = Ly y + Lu u_held. */
-static int restart_from(const ctl_in_t *in, const double *u_held, mrof_status_t *st) {
-  return mrof_law_restart_from(&g_law, in->y, (size_t)in->nvalues, u_held, (size_t)g_gains.m, st);
-}
-
-/* One input period: computes and emits the command it calls for. Returns false when the input
- * was stale and dropped (no command). */
-static bool handle_input(const ctl_in_t *in, int32_t latency) {
-  mrof_status_t st;
-  const int64_t t0 = rt_now_ns();
-  ctl_out_t o;
-  if (in->period == -1) {  /* start request (taken by the I/O thread only between runs): u(0), beam at rest */
-    mrof_law_start(&g_law, NULL, 0, &st);
-    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
-    S.misses_in_row = 0;
-    S.timed_out = 0;
-    S.expect = 0;
-    S.periods++;
-    fill_out(&o, &st, 0, -1, 0, latency, (int32_t)(rt_now_ns() - t0));
-    o.deadline_ns = in->arrival_ns + S.delta_ns; /* no samples, no source time: the estimate */
-    emit(&o);
-    /* a realtime plant's warm-up request: its beam may be moving at period 0, so the first data
-       starts the law afresh from the state it reconstructs (a reaching phase when needed) */
-    if (in->warmup) S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
-    return true;
-  }
-  const bool restart = in->seq == CTL_SEQ_RESTART; /* a new count (ctl_seq.h) */
-  if (S.have_last && !restart && in->period == S.expect - 1 && S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING) {
-    o = S.last; /* the same period asked again: same answer */
-    o.deadline_ns = deadline_of(in);
-    o.arrival_ns = in->arrival_ns;
-    ctl_io_push_output(S.io, &o);
-    return true;
-  }
-  /* Stale (reordered or repeated): already answered. A new count (a restarted plant or DAQ, a jump
-   * confirmed by the next message, any index after a silence: the I/O thread decides) starts
-   * afresh. */
-  if (in->period < S.expect - 1 && !restart) {
-    S.stale++;
-    return false;
-  }
-  check_echo(in);
-  /* u(k-1) is what the plant says it held over the samples' period (the echo; checked for count
-   * and finiteness by the decoder), in actuator volts */
-  double u_held[MROF_MAX_M];
-  for (int i = 0; i < g_gains.m; ++i) u_held[i] = in->applied[i] / S.opt.out_gain;
-  int rc;
-  const bool fresh = S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING || in->period != S.expect || restart;
-  if (fresh) {
-    /* periods lost in between, less those a timeout already counted (a new count has none) */
-    if (S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING && !restart && in->period - S.expect > S.timed_out)
-      S.missed = ctl_sat_add(S.missed, in->period - S.expect - S.timed_out);
-    rc = restart_from(in, u_held, &st);
-  } else {
-    rc = mrof_law_step_applied(&g_law, in->y, (size_t)in->nvalues, u_held, (size_t)in->nactuators, &st);
-  }
-  const int32_t compute = (int32_t)(rt_now_ns() - t0);
-  S.periods++;
-  S.expect = in->period + 1;
-  S.timed_out = 0;
-  if (rc == 0) {
-    S.misses_in_row = 0;
-    S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING;
-  } else {
-    note_missing();
-  }
-  fill_out(&o, &st, in->period + 1, in->period, 0, latency, compute);
-  o.deadline_ns = deadline_of(in);
-  o.arrival_ns = in->arrival_ns;
-  emit(&o);
-  return true;
-}
-
-/* A safe output without a deadline: for a period whose data never came (it is due at a period
- * boundary already passed or about to pass; the plant holds what it had) or the last word. */
-static void emit_safe(int64_t period, int32_t extra_flags, int32_t latency) {
-  ctl_out_t o;
-  fill_out(&o, NULL, period, -1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE | extra_flags, latency, 0);
-  emit(&o);
-}
 
 /* Latency histograms (--latency-report): 1 us bins up to 20 ms, the last bin overflow. Data:
  * from the arrival of a period's data (complete batch, or its last sample) to the start of the
@@ -450,7 +275,6 @@ typedef struct lat_hist {
   int64_t count, max_ns;
 } lat_hist_t;
 static lat_hist_t g_lat_data, g_lat_timeout;
-static int64_t g_lat_skipped;
 static void lat_record(lat_hist_t *h, int64_t ns) {
   if (ns < 0) ns = 0;
   const int64_t b = ns / 1000;
@@ -467,118 +291,88 @@ static double lat_percentile_us(const lat_hist_t *h, double q) {
   }
   return NAN;
 }
-static int32_t clamp32(int64_t v) { return (int32_t)(v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : v); }
 
-static bool done(void) { return g_stop || (S.opt.periods > 0 && S.periods >= S.opt.periods); }
+static bool done(void) { return g_stop || (S.opt.periods > 0 && g_sup.periods >= S.opt.periods); }
 
-/* Pops every input queued: the last start request (the I/O thread hands one over only between
- * runs) and the newest period after it. An older period has a newer one behind it and its
- * command would answer the past; one before a start request belongs to the run before it: both
- * are dropped (counted in backlog). */
-static void take_queued(ctl_in_t *req, bool *start, ctl_in_t *data, bool *have) {
+/* One input period, at now: the supervisor's answer is published (a stale period has none). */
+static ctl_sup_verdict_t handle_input(const ctl_in_t *in, int64_t now) {
+  ctl_out_t o;
+  const ctl_sup_verdict_t v = ctl_sup_on_input(&g_sup, in, now, &o);
+  if (v >= CTL_SUP_START) ctl_io_push_output(S.io, &o);
+  return v;
+}
+
+/* A wait that timed out at now: the safe output when the supervisor calls for one. */
+static void handle_timeout(int64_t now) {
+  ctl_out_t o;
+  if (ctl_sup_on_timeout(&g_sup, now, &o)) ctl_io_push_output(S.io, &o);
+}
+
+/* Pops every input queued; the supervisor keeps the last start request and the newest period
+ * after it (ctl_sup_queue_add: the older ones are counted in backlog). */
+static void take_queued(ctl_sup_queue_t *q) {
   ctl_in_t in;
-  *start = *have = false;
-  while (ctl_io_pop_input(S.io, &in)) {
-    if (in.period == -1) {
-      if (*have) S.backlog = ctl_sat_add(S.backlog, 1);
-      ctl_in_copy(req, &in);
-      *start = true;
-      *have = false;
-    } else {
-      if (*have && data->period != in.period) S.backlog = ctl_sat_add(S.backlog, 1);
-      ctl_in_copy(data, &in);
-      *have = true;
-    }
-  }
+  ctl_sup_queue_clear(q);
+  while (ctl_io_pop_input(S.io, &in)) ctl_sup_queue_add(&g_sup, q, &in);
 }
 
 static void run_lockstep(void) {
   const int64_t timeout = (int64_t)(S.opt.timeout_s * 1e9);
-  ctl_in_t in, req;
-  bool have, start;
+  ctl_sup_queue_t q;
   while (!done()) {
     const int w = ctl_io_wait_input(S.io, timeout);
-    if (w == 0) {  /* nothing arrived: answer with the safe output for the period we wait on */
-      if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
-        note_missing();
-        S.timed_out++;
-        emit_safe(S.expect + 1, 0, 0);
-      }
+    if (w == 0) {  /* nothing arrived: the safe output for the period we wait on (none while waiting) */
+      handle_timeout(rt_now_ns());
       continue;
     }
-    take_queued(&req, &start, &in, &have);
-    if (start) handle_input(&req, clamp32(rt_now_ns() - req.arrival_ns)); /* u(0) */
-    if (have && !done()) {
-      const int64_t lat = rt_now_ns() - in.arrival_ns;
-      lat_record(&g_lat_data, lat);
-      handle_input(&in, clamp32(lat));
+    take_queued(&q);
+    if (q.start) handle_input(&q.req, rt_now_ns()); /* u(0) */
+    if (q.have && !done()) {
+      const int64_t now = rt_now_ns();
+      lat_record(&g_lat_data, now - q.data.arrival_ns);
+      handle_input(&q.data, now);
     }
   }
 }
 
 /* Realtime: computes as soon as a period's data is complete (no wake grid: the source's clock
  * decides, and the command is due at its next period boundary). Each wait for data has a
- * deadline: the previous period's arrival + --rt-timeout (1.5 tau: the next data is expected one
- * period later); when it passes, the awaited period is answered with the safe output (missed,
- * FAULT after --fault-after in a row), and so is every period after it, one per tau, until data
- * returns. Before any data the waits are one tau long and publish nothing. */
+ * deadline (the supervisor's: the previous period's arrival + --rt-timeout, 1.5 tau: the next data
+ * is expected one period later); when it passes, the awaited period is answered with the safe
+ * output (missed, FAULT after --fault-after in a row), and so is every period after it, one per
+ * tau, until data returns. Before any data the waits are one tau long and publish nothing. */
 static void run_realtime(void) {
-  const int64_t tau = (int64_t)llround(g_gains.tau_s * 1e9);
-  const int64_t after = S.opt.rt_timeout_s > 0 ? (int64_t)llround(S.opt.rt_timeout_s * 1e9) : tau + tau / 2;
   /* the short waits near the data's arrival (ctl_io.h) are not stretched by the default 50 us
      timer slack; nothing to do if refused */
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
-  int64_t deadline = rt_now_ns() + tau;
-  int64_t gap = 0; /* periods timed out since the last data (misses_in_row also counts rejections) */
-  ctl_in_t newest, req;
-  bool have, start;
+  ctl_sup_rt_begin(&g_sup, rt_now_ns());
+  ctl_sup_queue_t q;
   /* --periods counts awaited periods here (answered or timed out), so a controller with no data
    * still stops */
   for (int64_t waits = 0; !g_stop && !(S.opt.periods > 0 && waits >= S.opt.periods);) {
-    const int64_t left = deadline - rt_now_ns();
+    const int64_t deadline = g_sup.deadline_ns, left = deadline - rt_now_ns();
     const int w = left > 0 ? ctl_io_wait_input_until(S.io, deadline) : 0;
     if (g_stop) break;
     if (w != 0) { /* data (or a signal: look anyway) */
       /* the newest period (an older one is past its deadline), after a start request between
          runs if one came (beamsim sends two before period 0) */
-      take_queued(&req, &start, &newest, &have);
-      if (start) {
-        /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
-           then warm for u(1). No period is awaited before the data: the deadline moves past the
-           plant's start lead. */
-        handle_input(&req, clamp32(rt_now_ns() - req.arrival_ns));
-        deadline = req.arrival_ns + START_LEAD_NS;
-      }
-      if (!have) continue;
-      const int64_t lat = rt_now_ns() - newest.arrival_ns;
-      if (S.have_last && newest.seq != CTL_SEQ_RESTART && newest.period == S.expect - 1 &&
-          S.state == SMARTBEAM_CONTROLLER_STATUS_T_STATE_RUNNING)
-        continue; /* a repeat of the period already answered: nothing new */
-      lat_record(&g_lat_data, lat);
-      if (!handle_input(&newest, clamp32(lat))) continue; /* stale: the wait goes on */
+      take_queued(&q);
+      /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
+         then warm for u(1). The deadline moves past the plant's start lead. */
+      if (q.start) handle_input(&q.req, rt_now_ns());
+      if (!q.have) continue;
+      const int64_t now = rt_now_ns();
+      const ctl_sup_verdict_t v = handle_input(&q.data, now);
+      if (v == CTL_SUP_DUPLICATE) continue; /* a repeat of the period already answered: nothing new */
+      lat_record(&g_lat_data, now - q.data.arrival_ns);
+      if (v == CTL_SUP_STALE) continue; /* the wait goes on */
       waits++;
-      gap = 0;
-      deadline = newest.arrival_ns + after;
       continue;
     }
-    const int64_t now = rt_now_ns(), late = now - deadline;
-    lat_record(&g_lat_timeout, late);
+    const int64_t now = rt_now_ns();
+    lat_record(&g_lat_timeout, now - g_sup.deadline_ns);
     waits++;
-    /* a stall of two periods or more (beamctl stopped, a long preemption): the deadlines already
-       past are skipped rather than run back to back (as cyclictest does); the periods they stood
-       for are missed, and the safe output is numbered for the period now due, not for one the
-       source has left behind */
-    const int64_t skip = late >= 2 * tau ? late / tau - 1 : 0;
-    if (S.state != SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING) {
-      note_missing(); /* the awaited period's data did not arrive in time */
-      S.missed = ctl_sat_add(S.missed, skip);
-      S.timed_out = ctl_sat_add(S.timed_out, 1 + skip);
-      S.periods++;
-      gap = ctl_sat_add(gap, skip);
-      emit_safe(S.expect + ++gap, 0, clamp32(late));
-    }
-    deadline += (1 + skip) * tau;
-    g_lat_skipped += skip;
+    handle_timeout(now); /* the awaited period's data did not arrive in time */
   }
 }
 
@@ -659,8 +453,12 @@ int main(int argc, char **argv) {
   mrof_law_options_t lo;
   mrof_law_options_default(&lo);
   lo.max_abs_y_v = o->max_abs_y;
-  for (int i = 0; i < g_gains.m; ++i) lo.safe_u_v[i] = S.safe_u[i] = o->safe_v;
-  if (mrof_law_init(&g_law, &g_gains, &lo, err, sizeof err) != 0) {
+  for (int i = 0; i < g_gains.m; ++i) lo.safe_u_v[i] = o->safe_v;
+  const ctl_sup_opts_t so = {.realtime = o->realtime, .source_monotonic = o->source_monotonic,
+                             .fault_after = o->fault_after, .out_gain = o->out_gain,
+                             .rt_timeout_ns = o->rt_timeout_s > 0 ? (int64_t)llround(o->rt_timeout_s * 1e9) : 0,
+                             .clock_ns = rt_now_ns};
+  if (ctl_sup_init(&g_sup, &g_gains, &lo, &so, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s: %s\n", o->gains, err);
     return 1;
   }
@@ -680,14 +478,12 @@ int main(int argc, char **argv) {
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
                          .in_scale = o->in_scale, .stop_flag = &g_stop, .realtime = o->realtime,
                          .spin_ns = (int64_t)llround((o->spin_us >= 0 ? o->spin_us : o->realtime ? 0 : 20) * 1e3)};
-  S.delta_ns = ioc.delta_ns;
   /* a source silent for the time that makes a period missing may come back with any count; one
      silent until FAULT (--fault-after of them) has gone away, and its start request is taken */
   const int64_t tau_ns = (int64_t)g_gains.N * ioc.delta_ns;
   ioc.silence_ns = o->realtime ? (o->rt_timeout_s > 0 ? (int64_t)llround(o->rt_timeout_s * 1e9) : tau_ns + tau_ns / 2)
                                : (int64_t)(o->timeout_s * 1e9);
   ioc.start_silence_ns = ioc.silence_ns * o->fault_after;
-  for (int i = 0; i < SENT_RING; ++i) S.sent[i].period = INT64_MIN;
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
    * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
    * takes the I/O priority while ctl_io_create starts the I/O thread (and LCM's receive thread),
@@ -719,19 +515,19 @@ int main(int argc, char **argv) {
             g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v, o->realtime ? "realtime" : "lockstep",
             o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
 
-  S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
   if (o->realtime) run_realtime();
   else run_lockstep();
 
   /* last word: the safe output (a lost transport: where its command ring still reaches the plant) */
-  S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_SHUTDOWN;
+  ctl_out_t last;
+  ctl_sup_shutdown(&g_sup, &last);
   char lost[320], why[320];
   const bool tp_lost = ctl_io_lost(S.io, lost, sizeof lost);
   if (tp_lost) fprintf(stderr, "beamctl: transport lost: %s\n", lost);
   if (!tp_lost || ctl_io_cmd_usable(S.io, why, sizeof why)) {
-    emit_safe(S.expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+    ctl_io_push_output(S.io, &last);
     if (tp_lost) fprintf(stderr, "beamctl: published the safe output (%g V, SAFE and SHUTDOWN) for period %lld on the "
-                                 "plant's behalf before exiting\n", o->safe_v, (long long)S.expect + 1);
+                                 "plant's behalf before exiting\n", o->safe_v, (long long)last.period);
   } else {
     fprintf(stderr, "beamctl: the safe output could not be published: %s; the plant goes to 0 V on its own (it sees "
                     "the same loss, or its watchdog)\n", why);
@@ -750,11 +546,11 @@ int main(int argc, char **argv) {
       printf("wake-up latency over %lld timed-out waits [us] (wake-up after the deadline, no data): p50 %.1f p90 %.1f "
              "p99 %.1f p99.9 %.1f max %.1f; wake-ups skipped (a period or more late) %lld\n", (long long)h->count,
              lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9), lat_percentile_us(h, 0.99),
-             lat_percentile_us(h, 0.999), h->max_ns / 1e3, (long long)g_lat_skipped);
+             lat_percentile_us(h, 0.999), h->max_ns / 1e3, (long long)g_sup.skipped);
     if (c.slack_count > 0)
       printf("slack over %lld commands [us] (%s): median %.1f, 10%% below %.1f, 1%% below %.1f, min %.1f; "
              "late commands (slack < 0) %lld\n", (long long)c.slack_count,
-             o->source_monotonic && S.clock_implausible < c.slack_count ? "to the source's period boundary"
+             o->source_monotonic && g_sup.clock_implausible < c.slack_count ? "to the source's period boundary"
                                                                         : "estimated: Delta - (publish - arrival)",
              ctl_io_slack_percentile_us(S.io, 0.5), ctl_io_slack_percentile_us(S.io, 0.1),
              ctl_io_slack_percentile_us(S.io, 0.01), c.slack_min_ns / 1e3, (long long)c.late);
@@ -763,21 +559,21 @@ int main(int argc, char **argv) {
   if (!o->quiet) {
     fprintf(stderr, "beamctl: timing: late commands %lld of %lld with a deadline, slack min %.1f us; echo mismatches %lld",
             (long long)c.late, (long long)c.slack_count, c.slack_count > 0 ? c.slack_min_ns / 1e3 : NAN,
-            (long long)S.echo_mismatch);
-    if (o->source_monotonic && S.clock_implausible > 0)
+            (long long)g_sup.echo_mismatch);
+    if (o->source_monotonic && g_sup.clock_implausible > 0)
       fprintf(stderr, "; %lld periods with a source time over 1 s from the arrival (not this host's CLOCK_MONOTONIC: "
-                      "slack estimated)", (long long)S.clock_implausible);
+                      "slack estimated)", (long long)g_sup.clock_implausible);
     fprintf(stderr, "\n");
     fprintf(stderr,
             "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
             "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
             "periods with differing echoes %lld; periods with conflicting duplicate samples %lld; start requests ignored "
             "(a run in progress) %lld; periods dropped as a backlog %lld; overflow in %lld out %lld\n",
-            (long long)S.periods, (unsigned long long)g_law.rejected_count, (long long)S.missed,
-            (unsigned long long)g_law.saturated_count, (long long)S.faults, (long long)ctl_sat_add(S.stale, c.stale_periods), (long long)c.rejected_msgs,
+            (long long)g_sup.periods, (unsigned long long)g_sup.law.rejected_count, (long long)g_sup.missed,
+            (unsigned long long)g_sup.law.saturated_count, (long long)g_sup.faults, (long long)ctl_sat_add(g_sup.stale, c.stale_periods), (long long)c.rejected_msgs,
             (long long)c.lost_messages, (long long)c.dropped_samples, (long long)c.duplicate_samples,
             (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.conflict_rejected,
-            (long long)c.start_ignored, (long long)ctl_sat_add(S.backlog, c.backlog_dropped), (long long)c.input_overflow,
+            (long long)c.start_ignored, (long long)ctl_sat_add(g_sup.backlog, c.backlog_dropped), (long long)c.input_overflow,
             (long long)c.output_overflow);
   }
   if (tp_lost) return 3;

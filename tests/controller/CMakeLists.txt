@@ -41,10 +41,12 @@ set_tests_properties(controller.closed_loop PROPERTIES FIXTURES_REQUIRED control
 controller_test(gains_load ${CTL_TABLES} ${CMAKE_CURRENT_BINARY_DIR}/scratch)
 set_tests_properties(controller.gains_load PROPERTIES FIXTURES_REQUIRED controller_tables)
 
-# The step allocates nothing: the allocator is wrapped at link time and counted.
+# The step and the supervisor's period functions allocate nothing: the allocator is wrapped at
+# link time and counted.
 controller_test(noalloc ${CTL_TABLES}/default/gains.json)
 target_link_options(test_controller_noalloc PRIVATE
                     -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
+target_link_libraries(test_controller_noalloc PRIVATE controller_supervisor)
 set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_tables)
 
 # The beamctl process against a lockstep test peer over LCM (private udpm port per run):
@@ -95,3 +97,9 @@ set_tests_properties(controller.process.unverified PROPERTIES TIMEOUT 120)
 # restarted counts, silences, and the age of a period's data on the realtime clock (issue 13).
 controller_test(seq)
 target_link_libraries(test_controller_seq PRIVATE controller_seq)
+
+# beamctl's supervisor (controller/ctl_supervisor.h) in-process: every transition of the failure
+# table it decides (start, sequence, repeat, stale, gap, new count, timeout, FAULT, recovery,
+# rejection, echo, deadline, backlog, the realtime clock, shutdown), against the law called directly.
+controller_test(supervisor)
+target_link_libraries(test_controller_supervisor PRIVATE controller_supervisor)

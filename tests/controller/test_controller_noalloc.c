@@ -1,11 +1,13 @@
 /*
- * The real-time calls allocate nothing. This executable is linked with
+ * The real-time calls allocate nothing: the law's step and the supervisor's period functions. This executable is linked with
  * -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free, so every call to those functions
  * from code linked statically into it (the controller libraries and this file) goes through the
  * counters below; they count only while `counting` is set. The instrument is checked first, so a
  * broken wrap cannot make the test pass vacuously.
  * argv[1]: the generated default gains.json (fixture controller_tables).
  */
+#include "ctl_seq.h"
+#include "ctl_supervisor.h"
 #include "ctl_test_util.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
@@ -122,6 +124,67 @@ static void test_step_allocates_nothing(void **state) {
              n_malloc, n_calloc, n_realloc, n_free);
 }
 
+/* The supervisor's period functions (ctl_supervisor.h) on both clocks: start requests, periods in
+ * sequence, repeats, stale and rejected periods, gaps, new counts (restarts from the outputs),
+ * timeouts into FAULT and a stall, the backlog queue and the last word. */
+static ctl_sup_t sup;
+static ctl_sup_queue_t q;
+static ctl_in_t in;
+static int64_t now_ns(void) { static int64_t t; return t += 1000; }
+static void run_supervisor(const mrof_gains_t *t, bool realtime, unsigned long *calls) {
+  char err[256];
+  const ctl_sup_opts_t o = {.realtime = realtime, .source_monotonic = true, .fault_after = 3, .out_gain = 0.5,
+                            .clock_ns = now_ns};
+  assert_int_equal(ctl_sup_init(&sup, t, NULL, &o, err, sizeof err), 0);
+  ctl_out_t out;
+  uint64_t rng = 7;
+  int64_t k = 0, clock = 0;
+  memset(&in, 0, sizeof in);
+  in.period = -1;
+  begin();
+  ctl_sup_rt_begin(&sup, clock);
+  (void)ctl_sup_on_input(&sup, &in, clock, &out);
+  for (int i = 0; i < 10000; ++i, ++*calls) {
+    clock += 1000000;
+    if (i % 50 == 7) { /* the data stops for a while */
+      for (int j = 0; j < 5; ++j) (void)ctl_sup_on_timeout(&sup, clock + j * 3000000, &out);
+      k += 5;
+    }
+    in.period = i % 97 == 3 ? k - 3 : k; /* now and then a stale one */
+    in.seq = i % 89 == 5 ? CTL_SEQ_RESTART : i % 13 == 4 ? CTL_SEQ_REPEAT : CTL_SEQ_NEXT;
+    if (in.seq == CTL_SEQ_REPEAT) in.period = k - 1;
+    in.arrival_ns = clock;
+    in.deadline_ns = clock + 100000;
+    in.nvalues = t->Np;
+    in.nactuators = (int16_t)t->m;
+    in.applied_period = out.period;
+    for (int j = 0; j < t->m; ++j) in.applied[j] = out.out_volts[j];
+    for (int j = 0; j < t->Np; ++j) in.y[j] = (i % 61 == 9 ? 3e4 : 1.0) * (test_urand(&rng) - 0.5);
+    ctl_sup_queue_clear(&q);
+    ctl_sup_queue_add(&sup, &q, &in);
+    if (i % 31 == 2) ctl_sup_queue_add(&sup, &q, &in);
+    (void)ctl_sup_on_input(&sup, &q.data, clock + 500, &out);
+    if (in.seq != CTL_SEQ_REPEAT) ++k;
+  }
+  ctl_sup_shutdown(&sup, &out);
+  end();
+  assert_true(sup.faults > 0 && sup.stale > 0 && sup.missed > 0);
+}
+
+static void test_supervisor_allocates_nothing(void **state) {
+  (void)state;
+  char err[512];
+  assert_int_equal(mrof_gains_load_file(g_path, NULL, &g, err, sizeof err), 0);
+  unsigned long calls = 0;
+  run_supervisor(&g, false, &calls);
+  const unsigned long lockstep = total();
+  run_supervisor(&g, true, &calls);
+  assert_int_equal(calls, 20000);
+  if (lockstep + total() != 0)
+    fail_msg("the supervisor allocated during %lu periods: malloc %lu, calloc %lu, realloc %lu, free %lu", calls,
+             n_malloc, n_calloc, n_realloc, n_free);
+}
+
 int main(int argc, char **argv) {
   if (argc != 2) {
     fprintf(stderr, "usage: %s GAINS.JSON\n", argv[0]);
@@ -131,6 +194,7 @@ int main(int argc, char **argv) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_counter_sees_allocations),
       cmocka_unit_test(test_step_allocates_nothing),
+      cmocka_unit_test(test_supervisor_allocates_nothing),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
