@@ -25,8 +25,8 @@
  *   A period the law rejects is answered with the safe output (flags REJECTED and SAFE) and counts
  *   toward FAULT. Before computing, the echo is compared with the command sent for that period
  *   (command-channel volts and period) and a difference counted in echo_mismatch.
- * Timeouts (ctl_sup_on_timeout): lockstep, the wait for data passed opt's timeout: the safe
- * output for the period awaited (expect + 1), one missed period. Realtime, the deadline
+ * Timeouts (ctl_sup_on_timeout): lockstep, the caller's wait for data timed out (beamctl
+ * --timeout): the safe output for the period awaited (expect + 1), one missed period. Realtime, the deadline
  * (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe output, one per
  * tau, numbered expect + 1, expect + 2, ...; a timeout two periods or more late skips the
  * deadlines already past (counted missed and in skipped) and numbers its safe output for the
@@ -39,7 +39,7 @@
  * for missing data and for the last word.
  *
  * Ownership and threads: ctl_sup_t is a plain struct owned by the caller, with no pointers but
- * the optional clock; it can be static (about 160 kB, the law inside). One thread at a time.
+ * the optional clock; it can be static (about 155 kB, the law inside). One thread at a time.
  * Its fields are read-only outside ctl_supervisor.c (the exit report and the tests read them).
  */
 #ifndef SMARTBEAM_CTL_SUPERVISOR_H
