@@ -26,9 +26,9 @@
  *   toward FAULT. Before computing, the echo is compared with the command sent for that period
  *   (command-channel volts and period) and a difference counted in echo_mismatch.
  * Timeouts (ctl_sup_on_timeout): lockstep, the caller's wait for data timed out (beamctl
- * --timeout): the safe output for the period awaited (expect + 1), one missed period. Realtime, the deadline
- * (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe output, one per
- * tau, numbered expect + 1, expect + 2, ...; a timeout two periods or more late skips the
+ * --timeout): the safe output for the period awaited (expect + 1), one missed period. Realtime,
+ * the deadline (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe
+ * output, one per tau, numbered expect + 1, expect + 2, ...; a timeout two periods or more late skips the
  * deadlines already past (counted missed and in skipped) and numbers its safe output for the
  * period now due; the next deadline is one tau on. The realtime deadline follows the data: one
  * tau after ctl_sup_rt_begin, the start request's arrival + CTL_SUP_START_LEAD_NS, each answered
