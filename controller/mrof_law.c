@@ -325,11 +325,15 @@ int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const do
   if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
   const int n = law->n, m = law->m, Np = law->Np;
   const bool bad_y = y == NULL || n_y != (size_t)Np;
-  if (bad_y || u_held == NULL || n_u != (size_t)m) {
+  unsigned why = bad_y ? MROF_ST_REJECT_SIZE : u_held == NULL || n_u != (size_t)m ? MROF_ST_REJECT_APPLIED : 0u;
+  if (!why) /* the samples held to max_abs_y_v as in mrof_law_step: a restart trusts no more than a step */
+    for (int j = 0; j < Np; ++j)
+      why |= !isfinite(y[j]) ? MROF_ST_REJECT_NONFINITE : fabs(y[j]) > law->max_abs_y ? MROF_ST_REJECT_RANGE : 0u;
+  if (why) {
     /* a rejected start: what mrof_law_start does with an x0 it refuses */
     clear_dynamic(law);
     law->started = true;
-    return reject(law, out, bad_y ? MROF_ST_REJECT_SIZE : MROF_ST_REJECT_APPLIED, true);
+    return reject(law, out, why, true);
   }
   double x0[MROF_MAX_N];
   for (int r = 0; r < n; ++r) {

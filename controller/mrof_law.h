@@ -206,12 +206,13 @@ int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const do
  * with a reaching phase from S(0) = P x0 where |S_i(0)| > 2 delta_i. This is how a controller
  * recovers after a gap or a fault, or follows a source that started counting again.
  * y: the n_y = N*p samples of the period, as for mrof_law_step; u_held: n_u = m actuator volts
- * (the echo). Both borrowed for the call only. The samples are not held to max_abs_y_v here (only
- * a non-finite x0 is refused, as mrof_law_start refuses one).
+ * (the echo). Both borrowed for the call only. The samples are held to max_abs_y_v as in
+ * mrof_law_step (a restart after a fault trusts the data no more than a step would).
  * out: receives the status (required). Afterwards k = 1; counters are kept.
  * Returns 0 when u(0) came from the law; -1 when y is NULL or not N*p values
- * (MROF_ST_REJECT_SIZE), u_held is NULL or not m values (MROF_ST_REJECT_APPLIED), x0 is not
- * finite (MROF_ST_REJECT_NONFINITE: a non-finite sample or echo) or the law is not initialised:
+ * (MROF_ST_REJECT_SIZE), u_held is NULL or not m values (MROF_ST_REJECT_APPLIED), a sample is
+ * not finite (MROF_ST_REJECT_NONFINITE) or above max_abs_y_v (MROF_ST_REJECT_RANGE), x0 is not
+ * finite (MROF_ST_REJECT_NONFINITE: a non-finite echo) or the law is not initialised:
  * out->u then holds the safe output, which becomes u(k-1), as mrof_law_start's rejections.
  */
 int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, size_t n_u,

@@ -766,11 +766,13 @@ static void test_restart_from_refusals(void **state) {
   assert_int_equal(st.flags, MROF_ST_NOT_INITIALISED);
   init_or_fail(&law, &g, &o);
   const double y[2] = {0.1, 0.2}, nan_y[2] = {NAN, 0.2}, held = 0.3, two[2] = {0.3, 0.3}, inf_u = INFINITY;
+  const double big_y[2] = {0.1, 2 * o.max_abs_y_v}; /* finite, out of range: refused as by a step */
   struct { const double *y; size_t ny; const double *u; size_t nu; unsigned why; } bad[] = {
       {NULL, 2, &held, 1, MROF_ST_REJECT_SIZE},       {y, 1, &held, 1, MROF_ST_REJECT_SIZE},
       {y, 3, &held, 1, MROF_ST_REJECT_SIZE},          {y, 2, NULL, 1, MROF_ST_REJECT_APPLIED},
       {y, 2, two, 2, MROF_ST_REJECT_APPLIED},         {y, 2, &held, 0, MROF_ST_REJECT_APPLIED},
-      {nan_y, 2, &held, 1, MROF_ST_REJECT_NONFINITE}, {y, 2, &inf_u, 1, MROF_ST_REJECT_NONFINITE}};
+      {nan_y, 2, &held, 1, MROF_ST_REJECT_NONFINITE}, {y, 2, &inf_u, 1, MROF_ST_REJECT_NONFINITE},
+      {big_y, 2, &held, 1, MROF_ST_REJECT_RANGE}};
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
     assert_int_equal(mrof_law_restart_from(&law, bad[i].y, bad[i].ny, bad[i].u, bad[i].nu, &st), -1);
     assert_int_equal(st.flags, bad[i].why);
