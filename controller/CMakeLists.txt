@@ -37,9 +37,16 @@ add_library(controller_supervisor STATIC ctl_supervisor.c)
 target_include_directories(controller_supervisor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(controller_supervisor PUBLIC controller_law controller_seq smartbeam_lcmtypes)
 
+# beamctl's I/O thread and its rings (ctl_io.h), with its decoders (ctl_decode.h: also a detached
+# instance, fed message by message, for the tests and the fuzz harnesses).
+add_library(controller_io STATIC ctl_io.c)
+target_include_directories(controller_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(controller_io PUBLIC controller_seq controller_law smartbeam_lcmtypes smartbeam_transport
+                      smartbeam_wire smartbeam_rt Threads::Threads m)
+
 # The service: control loop + I/O thread over LCM.
-add_executable(beamctl beamctl.c ctl_io.c)
-target_link_libraries(beamctl PRIVATE controller_supervisor controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
-                      smartbeam_rt Threads::Threads m)
+add_executable(beamctl beamctl.c)
+target_link_libraries(beamctl PRIVATE controller_io controller_supervisor controller_seq controller_law controller_gains_load
+                      smartbeam_lcmtypes smartbeam_transport smartbeam_rt Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service smartbeam.sysusers DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

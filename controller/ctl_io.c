@@ -24,7 +24,7 @@
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
 #include "sb_ring.h"
-#include <lcm/lcm_coretypes.h>
+#include "sb_wire.h"
 
 #define IN_CAP 64
 #define OUT_CAP 256
@@ -124,54 +124,27 @@ static bool echo_ok(int64_t applied_period, int nact, const double *v, int m, bo
   return true;
 }
 
-/* Decodes a sensor_batch_t straight into a ctl_in_t, allocating nothing (the generated decoder
- * mallocs the volts arrays): the same wire format, read with LCM's own coretypes primitives.
+/* Decodes a sensor_batch_t straight into a ctl_in_t, allocating nothing (sb_wire), and checks it.
  * Returns 0 for a valid batch or start request of the expected shape, -1 otherwise. */
 int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_scale, ctl_in_t *in) {
-  int pos = 0, n;
-  int64_t hash, utime, period, first, t0, applied_period;
-  int16_t schema, nsamples, nchannels, nact;
-  int32_t dt, nvalues, applied_flags;
-#define GET(type, ptr, count)                                                      \
-  do {                                                                             \
-    if ((n = __##type##_decode_array(buf, pos, len - pos, ptr, count)) < 0) return -1; \
-    pos += n;                                                                      \
-  } while (0)
-  GET(int64_t, &hash, 1);
-  if (hash != __smartbeam_sensor_batch_t_get_hash()) return -1;
-  GET(int16_t, &schema, 1);
-  GET(int64_t, &utime, 1);
-  GET(int64_t, &period, 1);
-  GET(int64_t, &first, 1);
-  GET(int64_t, &t0, 1);
-  GET(int32_t, &dt, 1);
-  GET(int16_t, &nsamples, 1);
-  GET(int16_t, &nchannels, 1);
-  GET(int32_t, &nvalues, 1);
-  if (schema != SMARTBEAM_SENSOR_BATCH_T_SCHEMA) return -1;
-  const bool start = period == -1 && nsamples == 0 && nvalues == 0;
-  if (!start && !(period >= 0 && period <= CTL_MAX_INDEX && nsamples == N && nchannels == p && nvalues == N * p))
+  sb_wire_batch_t h;
+  if (len < 0 || sb_wire_decode_batch(buf, (size_t)len, &h, in->y, MROF_MAX_NP, in->applied, MROF_MAX_M) != 0)
     return -1;
-  if (nvalues > MROF_MAX_NP) return -1;
-  GET(double, in->y, nvalues);
-  GET(int64_t, &applied_period, 1);
-  GET(int32_t, &applied_flags, 1);
-  GET(int16_t, &nact, 1);
-  if (nact < 0 || nact > MROF_MAX_M) return -1; /* the count against m: echo_ok below */
-  GET(double, in->applied, nact);
-#undef GET
-  if (pos != len) return -1;  /* trailing bytes: not this type after all */
-  if (!echo_ok(applied_period, nact, in->applied, m, start)) return -1;
-  for (int i = 0; i < nvalues; ++i) in->y[i] *= in_scale;
-  in->period = period;
-  in->nvalues = nvalues;
-  in->applied_period = applied_period;
-  in->applied_flags = applied_flags;
-  in->nactuators = nact;
+  if (h.schema != SMARTBEAM_SENSOR_BATCH_T_SCHEMA) return -1;
+  const bool start = h.period == -1 && h.nsamples == 0 && h.nvalues == 0;
+  if (!start && !(h.period >= 0 && h.period <= CTL_MAX_INDEX && h.nsamples == N && h.nchannels == p &&
+                  h.nvalues == N * p))
+    return -1;
+  if (!echo_ok(h.applied_period, h.nactuators, in->applied, m, start)) return -1;
+  for (int i = 0; i < h.nvalues; ++i) in->y[i] *= in_scale;
+  in->period = h.period;
+  in->nvalues = h.nvalues;
+  in->applied_period = h.applied_period;
+  in->applied_flags = h.applied_flags;
+  in->nactuators = h.nactuators;
   /* (k+1) tau on the source's clock; wraps harmlessly on nonsense (only compared, never slept on) */
-  in->deadline_ns = start ? 0 : (int64_t)((uint64_t)t0 + (uint64_t)N * (uint64_t)(int64_t)dt);
-  in->warmup = start && t0 > 0;
-  (void)utime; (void)first;
+  in->deadline_ns = start ? 0 : (int64_t)((uint64_t)h.t0_ns + (uint64_t)N * (uint64_t)(int64_t)h.dt_ns);
+  in->warmup = start && h.t0_ns > 0;
   return 0;
 }
 
@@ -260,20 +233,14 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
   offer_batch(io, &io->rt_in);
 }
 
-int ctl_decode_sample(const void *buf, int len, int p, int m, smartbeam_sensor_sample_t *msg) {
-  /* the generated decoder allocates volts before it reads them: a message cut short in the
-     array fails with the array allocated. Zeroed first, the cleanup frees it (or nothing). */
-  memset(msg, 0, sizeof *msg);
-  if (smartbeam_sensor_sample_t_decode(buf, 0, len, msg) < 0) {
-    smartbeam_sensor_sample_t_decode_cleanup(msg);
+int ctl_decode_sample(const void *buf, int len, int p, int m, ctl_sample_t *msg) {
+  if (len < 0 || sb_wire_decode_sample(buf, (size_t)len, &msg->h, msg->volts, MROF_MAX_P, msg->applied_volts,
+                                       MROF_MAX_M) != 0)
     return -1;
-  }
-  if (msg->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || msg->nchannels != p || msg->sample < 0 ||
-      msg->sample > CTL_MAX_INDEX ||
-      !echo_ok(msg->applied_period, msg->nactuators, msg->applied_volts, m, false)) {
-    smartbeam_sensor_sample_t_decode_cleanup(msg);
+  const sb_wire_sample_t *h = &msg->h;
+  if (h->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || h->nchannels != p || h->sample < 0 || h->sample > CTL_MAX_INDEX ||
+      !echo_ok(h->applied_period, h->nactuators, msg->applied_volts, m, false))
     return -1;
-  }
   return 0;
 }
 
@@ -291,34 +258,33 @@ static void open_period(ctl_io_t *io, int64_t per) {
 
 /* A second copy of sample j of the open period: the same as the first (its values, the period's
  * echo, and for the last sample the time), bit for bit? */
-static bool same_sample(const ctl_io_t *io, const smartbeam_sensor_sample_t *msg, int j) {
+static bool same_sample(const ctl_io_t *io, const ctl_sample_t *msg, int j) {
   const ctl_in_t *a = &io->assembling;
   const int p = io->cfg.p;
   for (int c = 0; c < p; ++c) {
     const double y = io->cfg.in_scale * msg->volts[c];
     if (memcmp(&y, &a->y[j * p + c], sizeof y) != 0) return false;
   }
-  if (j == io->cfg.N - 1 && a->deadline_ns != (int64_t)((uint64_t)msg->t_ns + (uint64_t)io->cfg.delta_ns)) return false;
-  return a->applied_period == msg->applied_period && a->applied_flags == msg->applied_flags &&
-         memcmp(a->applied, msg->applied_volts, sizeof(double) * (size_t)msg->nactuators) == 0;
+  if (j == io->cfg.N - 1 && a->deadline_ns != (int64_t)((uint64_t)msg->h.t_ns + (uint64_t)io->cfg.delta_ns)) return false;
+  return a->applied_period == msg->h.applied_period && a->applied_flags == msg->h.applied_flags &&
+         memcmp(a->applied, msg->applied_volts, sizeof(double) * (size_t)msg->h.nactuators) == 0;
 }
 
 static void on_sample(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
-  smartbeam_sensor_sample_t msg;
+  ctl_sample_t msg;
   if (ctl_decode_sample(data, (int)len, io->cfg.p, io->cfg.m, &msg) != 0) {
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
   const int N = io->cfg.N, p = io->cfg.p;
-  const int64_t now = rt_now_ns(), per = msg.sample / N;
-  const int j = (int)(msg.sample % N);
+  const int64_t now = rt_now_ns(), per = msg.h.sample / N;
+  const int j = (int)(msg.h.sample % N);
   const int64_t was_next = io->seq.next;
-  const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, msg.sample, now);
+  const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, msg.h.sample, now);
   if (v == CTL_SEQ_HELD) { /* off the sequence, unconfirmed: not used */
     count(&io->stale_samples, 1);
-    smartbeam_sensor_sample_t_decode_cleanup(&msg);
     return;
   }
   if (v == CTL_SEQ_RESTART && per != io->next_period) {
@@ -326,7 +292,7 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
        (a jump within the open period is a lost sample: the period is incomplete, nothing more) */
     open_period(io, per);
     io->restarting = true;
-    if (msg.sample < was_next) ctl_age_reset(&io->age); /* a lower count: another time base */
+    if (msg.h.sample < was_next) ctl_age_reset(&io->age); /* a lower count: another time base */
   }
   if (per < io->next_period) {
     count(per == io->next_period - 1 && io->have_count == 0 ? &io->duplicate_samples : &io->stale_samples, 1);
@@ -346,18 +312,18 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
       if (!same_sample(io, &msg, j)) io->conflict = true;
     } else {
       if (io->have_count == 0) {  /* the period's echo, from its first sample */
-        a->applied_period = msg.applied_period;
-        a->applied_flags = msg.applied_flags;
-        a->nactuators = msg.nactuators;
-        for (int i = 0; i < msg.nactuators; ++i) a->applied[i] = msg.applied_volts[i];
-      } else if (a->applied_period != msg.applied_period || a->applied_flags != msg.applied_flags ||
-                 memcmp(a->applied, msg.applied_volts, sizeof(double) * (size_t)msg.nactuators) != 0) {
+        a->applied_period = msg.h.applied_period;
+        a->applied_flags = msg.h.applied_flags;
+        a->nactuators = msg.h.nactuators;
+        for (int i = 0; i < msg.h.nactuators; ++i) a->applied[i] = msg.applied_volts[i];
+      } else if (a->applied_period != msg.h.applied_period || a->applied_flags != msg.h.applied_flags ||
+                 memcmp(a->applied, msg.applied_volts, sizeof(double) * (size_t)msg.h.nactuators) != 0) {
         io->echo_differs = true;  /* nactuators is m in both (ctl_decode_sample) */
       }
       io->have_mask |= 1ull << j;
       io->have_count++;
       for (int c = 0; c < p; ++c) a->y[j * p + c] = io->cfg.in_scale * msg.volts[c];
-      if (j == N - 1) a->deadline_ns = (int64_t)((uint64_t)msg.t_ns + (uint64_t)io->cfg.delta_ns);
+      if (j == N - 1) a->deadline_ns = (int64_t)((uint64_t)msg.h.t_ns + (uint64_t)io->cfg.delta_ns);
       if (io->have_count == N) {
         a->nvalues = N * p;
         a->arrival_ns = now;
@@ -378,19 +344,18 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
       }
     }
   }
-  smartbeam_sensor_sample_t_decode_cleanup(&msg);
 }
 
 static int64_t lost(ctl_io_t *io) {
-  sb_tp_stats_t st, rt = {0};
-  sb_tp_get_stats(io->tp, &st);
+  sb_tp_stats_t st = {0}, rt = {0};
+  if (io->tp) sb_tp_get_stats(io->tp, &st); /* a detached instance has none */
   if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
   return st.overruns + st.abandoned + rt.overruns + rt.abandoned;
 }
 
 static int64_t corrupt_words(ctl_io_t *io) {
-  sb_tp_stats_t st, rt = {0}, pub = {0};
-  sb_tp_get_stats(io->tp, &st);
+  sb_tp_stats_t st = {0}, rt = {0}, pub = {0};
+  if (io->tp) sb_tp_get_stats(io->tp, &st);
   if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
   if (io->pub_tp) sb_tp_get_stats(io->pub_tp, &pub);
   return st.corrupt + rt.corrupt + pub.corrupt;
@@ -425,20 +390,19 @@ static bool expired(ctl_io_t *io, const ctl_out_t *o, int64_t now) {
 }
 
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
-  smartbeam_actuator_cmd_t cmd = {
-      .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .source = (int64_t)io->source,
-      .period = o->period, .answers = o->answers, .flags = o->flags, .nchannels = o->m, .volts = (double *)o->out_volts};
+  const int64_t utime = rt_utime();
   int len;
   int32_t slack = o->slack_ns;
   if (!o->cmd_published) {
     if (expired(io, o, rt_now_ns())) return;
-    len = smartbeam_actuator_cmd_t_encode(io->enc, 0, sizeof io->enc, &cmd);
+    len = sb_wire_encode_cmd(io->enc, sizeof io->enc, (int64_t)io->source, o->period, o->answers, o->flags, o->m,
+                             o->out_volts);
     if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
     slack = note_slack(io, o->deadline_ns, rt_now_ns());
   }
   if (!io->status_ch[0]) return;
   smartbeam_controller_status_t st = {
-      .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = cmd.utime, .period = o->period,
+      .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = utime, .period = o->period,
       .state = o->state, .flags = o->flags, .m = o->m, .sliding = (double *)o->S, .sd = (double *)o->Sd,
       .band = (double *)o->band, .n_star = (int32_t *)o->n_star, .demanded_volts = (double *)o->demanded,
       .periods = o->periods,
@@ -521,7 +485,8 @@ static void init_input(ctl_io_t *io) {
 
 static void copy_str(char *dst, size_t n, const char *src) { snprintf(dst, n, "%s", src ? src : ""); }
 
-ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
+/* What every instance starts from: the configuration, its rings and semaphore, the input state. */
+static ctl_io_t *create_common(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   ctl_io_t *io = calloc(1, sizeof *io);
   if (!io) {
     snprintf(err, errlen, "out of memory");
@@ -541,10 +506,27 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
     return NULL;
   }
   (void)__smartbeam_sensor_batch_t_get_hash();  /* computed once here, not in a handler */
-  io->tp = sb_tp_create(io->url, err, errlen);
-  if (!io->tp) goto fail;
+  (void)__smartbeam_sensor_sample_t_get_hash();
   io->tau_ns = (int64_t)cfg->N * cfg->delta_ns;
   init_input(io);
+  return io;
+}
+
+ctl_io_t *ctl_io_create_detached(const ctl_io_config_t *cfg, char *err, size_t errlen) {
+  return create_common(cfg, err, errlen);
+}
+
+void ctl_io_feed(ctl_io_t *io, const void *data, size_t len) {
+  if (io->cfg.per_sample) on_sample(io->sensor_ch, data, len, io);
+  else on_batch(io->sensor_ch, data, len, io);
+  flush(io);
+}
+
+ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
+  ctl_io_t *io = create_common(cfg, err, errlen);
+  if (!io) return NULL;
+  io->tp = sb_tp_create(io->url, err, errlen);
+  if (!io->tp) goto fail;
   io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
   if (io->direct) {
     io->rt_tp = sb_tp_create(io->url, err, errlen);
@@ -691,11 +673,8 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   copy.cmd_published = false;
   if (io->cmd_tp && expired(io, out, rt_now_ns())) return false;
   if (io->cmd_tp) {  /* the command goes out now, from this thread; the status follows via the ring */
-    smartbeam_actuator_cmd_t cmd = {
-        .schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(), .source = (int64_t)io->source,
-        .period = out->period,
-        .answers = out->answers, .flags = out->flags, .nchannels = out->m, .volts = (double *)out->out_volts};
-    const int len = smartbeam_actuator_cmd_t_encode(io->rt_enc, 0, sizeof io->rt_enc, &cmd);
+    const int len = sb_wire_encode_cmd(io->rt_enc, sizeof io->rt_enc, (int64_t)io->source, out->period, out->answers,
+                                       out->flags, out->m, out->out_volts);
     if (len > 0) sb_tp_publish(io->cmd_tp, io->cmd_ch, io->rt_enc, (size_t)len);
     copy.slack_ns = note_slack(io, out->deadline_ns, rt_now_ns());
     copy.cmd_published = true;

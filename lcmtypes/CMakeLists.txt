@@ -33,6 +33,13 @@ target_include_directories(smartbeam_transport PUBLIC $<BUILD_INTERFACE:${CMAKE_
                                                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 
+# The messages on the wire without allocation (sb_wire.h): the decoders of both processes' I/O
+# threads and the fuzz harnesses, the command's encoder.
+add_library(smartbeam_wire STATIC sb_wire.c)
+target_include_directories(smartbeam_wire PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
+target_link_libraries(smartbeam_wire PUBLIC smartbeam_lcmtypes)
+
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
 # text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
@@ -64,12 +71,13 @@ set_target_properties(smartbeam_transport PROPERTIES EXPORT_NAME transport)
 set_target_properties(smartbeam_schema PROPERTIES EXPORT_NAME schema)
 set_target_properties(smartbeam_canon PROPERTIES EXPORT_NAME canon)
 set_target_properties(smartbeam_runtime PROPERTIES EXPORT_NAME runtime)
-foreach(t IN ITEMS lcmtypes transport schema canon runtime)
+set_target_properties(smartbeam_wire PROPERTIES EXPORT_NAME wire)
+foreach(t IN ITEMS lcmtypes transport schema canon runtime wire)
   add_library(smartbeam::${t} ALIAS smartbeam_${t})
 endforeach()
-install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime
+install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime smartbeam_wire
         EXPORT smartbeamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES sb_transport.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)
+install(FILES sb_transport.h sb_wire.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)
 
 # Java types for lcm-spy (tools/lcm_spy.sh): lcm-gen --java, compiled against Debian's lcm.jar
 # (liblcm-java) into smartbeam_types.jar, installed to share/java. lcm-spy finds a type on its

@@ -2,6 +2,7 @@
 #include "plant_io.h"
 
 #include "rt_util.h"
+#include "sb_wire.h"
 
 #include <errno.h>
 #include <math.h>
@@ -55,23 +56,17 @@ struct plant_io {
 
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd) {
   if (m < 0 || m > PLANT_MAX_M || len > 65536) return -1;
-  /* the generated decoder allocates volts before it reads them: a message cut short in the
-     array fails with the array allocated. Zeroed first, the cleanup frees it (or nothing). */
-  smartbeam_actuator_cmd_t msg = {0};
-  if (smartbeam_actuator_cmd_t_decode(data, 0, (int)len, &msg) < 0) {
-    smartbeam_actuator_cmd_t_decode_cleanup(&msg);
-    return -1;
-  }
-  bool ok = msg.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && msg.source != 0 && msg.nchannels == m &&
-            msg.period >= 0 && msg.answers >= -1;
-  for (int i = 0; ok && i < msg.nchannels; ++i) ok = isfinite(msg.volts[i]);
-  if (ok) {
-    *cmd = (plant_cmd_t){.source = (uint64_t)msg.source, .period = msg.period, .answers = msg.answers,
-                         .flags = msg.flags, .n = msg.nchannels};
-    for (int i = 0; i < msg.nchannels; ++i) cmd->volts[i] = msg.volts[i];
-  }
-  smartbeam_actuator_cmd_t_decode_cleanup(&msg);
-  return ok ? 0 : -1;
+  sb_wire_cmd_t h;
+  double volts[PLANT_MAX_M];
+  if (sb_wire_decode_cmd(data, len, &h, volts, PLANT_MAX_M) != 0) return -1; /* no allocation */
+  bool ok = h.schema == SMARTBEAM_ACTUATOR_CMD_T_SCHEMA && h.source != 0 && h.nchannels == m && h.period >= 0 &&
+            h.answers >= -1;
+  for (int i = 0; ok && i < h.nchannels; ++i) ok = isfinite(volts[i]);
+  if (!ok) return -1;
+  *cmd = (plant_cmd_t){.source = (uint64_t)h.source, .period = h.period, .answers = h.answers, .flags = h.flags,
+                       .n = h.nchannels};
+  for (int i = 0; i < h.nchannels; ++i) cmd->volts[i] = volts[i];
+  return 0;
 }
 
 static void on_cmd(const char *channel, const void *data, size_t len, void *user) {

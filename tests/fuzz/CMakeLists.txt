@@ -45,13 +45,10 @@ function(fuzz_harness name)
   add_test(NAME fuzz.replay.${name} COMMAND fuzz_replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
 endfunction()
 
-set(ctl ${PROJECT_SOURCE_DIR}/controller)
-set(rtu ${PROJECT_SOURCE_DIR}/lcmtypes/runtime)
-fuzz_harness(ctl_batch SOURCES fuzz_ctl_batch.c ${ctl}/ctl_io.c ${ctl}/ctl_seq.c ${rtu}/rt_util.c INCLUDES ${ctl} ${rtu}
-             LIBS controller_law smartbeam_lcmtypes smartbeam_transport Threads::Threads m)
-# includes ctl_io.c (its static handler and context)
-fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c ${ctl}/ctl_seq.c ${rtu}/rt_util.c INCLUDES ${ctl} ${rtu}
-             LIBS controller_law smartbeam_lcmtypes smartbeam_transport Threads::Threads m)
+# the controller's input path through its headers (ctl_decode.h: the decoders and a detached I/O
+# instance fed message by message)
+fuzz_harness(ctl_batch SOURCES fuzz_ctl_batch.c LIBS controller_io)
+fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c LIBS controller_io)
 fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS plant_io plant_sim m)
 fuzz_harness(gains_json SOURCES fuzz_gains_json.c LIBS controller_gains_load)
 fuzz_harness(model_json SOURCES fuzz_model_json.c LIBS plant_sim smartbeam_runtime m)
