@@ -1,8 +1,8 @@
 /*
  * Harness: beamlog's per-event handler on the events of an LCM log: each message recognised by
  * its type fingerprint, decoded with the generated decoder (after beamlog's own checks) and
- * written as a CSV row. beamlog.c is compiled into this harness (its main renamed); the CSV
- * files go to a private scratch folder, emptied after every input.
+ * written as a CSV row (beamlog_conv.h, beamlog's own conversion); the CSV files go to a private
+ * scratch folder, emptied after every input.
  * Input: an LCM log file. Its framing (sync word, event number, timestamp, channel and data
  * lengths, big-endian) is read here as lcm_eventlog_read_next_event reads it, with the same
  * checks, but into buffers of exactly the sizes present: LCM's own reader (liblcm 1.3.1)
@@ -11,13 +11,14 @@
  * fread writes through NULL); that is a defect of the library, not fuzzed here.
  * Verdict: accepted when the log holds at least one event and every event decoded.
  */
-#define main beamlog_main
-#include "beamlog.c"
-#undef main
-
 #include <dirent.h>
 #include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
+
+#include "beamlog_conv.h"
 
 #include "fuzz_common.h"
 
@@ -41,13 +42,14 @@ static void remove_scratch(void) {
   (void)rmdir(scratch);
 }
 
-/* be32 is beamlog.c's */
-static int64_t be64(const uint8_t *p) { return (int64_t)((uint64_t)be32(p) << 32 | be32(p + 4)); }
+static int64_t be64(const uint8_t *p) { return (int64_t)((uint64_t)beamlog_be32(p) << 32 | beamlog_be32(p + 4)); }
+static bool have_outdir;
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
-  if (!outdir) {
+  if (!have_outdir) {
     if (!mkdtemp(scratch)) abort();
-    outdir = scratch;
+    beamlog_set_outdir(scratch);
+    have_outdir = true;
     atexit(remove_scratch);
   }
   int64_t events = 0;
@@ -57,7 +59,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     while (pos < size && magic != 0xEDA1DA01u) magic = magic << 8 | data[pos++];
     if (magic != 0xEDA1DA01u || size - pos < 24) break;
     lcm_eventlog_event_t ev = {.eventnum = be64(data + pos), .timestamp = be64(data + pos + 8),
-                               .channellen = (int32_t)be32(data + pos + 16), .datalen = (int32_t)be32(data + pos + 20)};
+                               .channellen = (int32_t)beamlog_be32(data + pos + 16),
+                               .datalen = (int32_t)beamlog_be32(data + pos + 20)};
     pos += 24;
     if (ev.channellen <= 0 || ev.channellen >= 1000 || ev.datalen < 0) break;
     if (size - pos < (size_t)ev.channellen) break;
@@ -73,26 +76,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (!ev.data) abort();
     memcpy(ev.data, data + pos, (size_t)ev.datalen);
     pos += (size_t)ev.datalen;
-    handle(&ev);
+    beamlog_handle(&ev);
     events++;
     free(ev.channel);
     free(ev.data);
   }
   int64_t messages = 0, undecodable = 0;
   bool files = false;
-  for (int i = 0; i < nchans; ++i) {
-    messages += chans[i].messages;
-    undecodable += chans[i].undecodable;
-    FUZZ_CHECK(chans[i].undecodable <= chans[i].messages);
-    if (chans[i].csv) {
-      FUZZ_CHECK(fclose(chans[i].csv) == 0);
-      files = true;
-    }
+  for (int i = 0; i < beamlog_nchannels(); ++i) {
+    beamlog_channel_t ch;
+    beamlog_channel(i, &ch);
+    messages += ch.messages;
+    undecodable += ch.undecodable;
+    FUZZ_CHECK(ch.undecodable <= ch.messages);
+    files |= ch.has_csv != 0;
   }
+  FUZZ_CHECK(beamlog_close() == 0);
   FUZZ_CHECK(messages <= events);
   fuzz_verdict = events > 0 && undecodable == 0 && messages == events;
-  memset(chans, 0, sizeof chans);
-  nchans = 0;
+  beamlog_reset();
   if (files) empty_scratch();
   return 0;
 }
