@@ -77,25 +77,12 @@ int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen) {
     return fail(err, errlen, "observability_index = %d: must be in 1..N = %d (N below nu cannot "
                              "reconstruct the state)", g->observability_index, N);
 
-  CHECK_MAT(Phi_tau, n, n);
-  CHECK_MAT(Gamma_tau, n, m);
-  CHECK_MAT(C0, Np, n);
-  CHECK_MAT(D0, Np, m);
-  CHECK_MAT(Ly, n, Np);
-  CHECK_MAT(Lu, n, m);
-  CHECK_MAT(P, m, n);
-  CHECK_MAT(PGamma_inv, m, m);
-  CHECK_MAT(F_y, m, Np);
-  CHECK_MAT(F_u, m, m);
-  CHECK_MAT(F_x, m, n);
-  CHECK_MAT(S_y, m, Np);
-  CHECK_MAT(S_u, m, m);
-  CHECK_VEC(f0, m);
-  CHECK_VEC(f0_first, m);
-  CHECK_VEC(zeta0, m);
-  CHECK_VEC(o0, m);
-  CHECK_VEC(delta_zeta, m);
-  CHECK_VEC(delta_o, m);
+#define X_MATRIX(key, rows, cols) CHECK_MAT(key, rows, cols);
+#define X_VECTOR(key, len) CHECK_VEC(key, len);
+  SB_GAINS_MATRICES(X_MATRIX)
+  SB_GAINS_VECTORS(X_VECTOR)
+#undef X_MATRIX
+#undef X_VECTOR
   for (int i = 0; i < m; ++i) {
     if (g->delta_zeta[i] < 0) return fail(err, errlen, "delta_zeta[%d] = %g: must be >= 0", i, g->delta_zeta[i]);
     if (g->delta_o[i] < 0) return fail(err, errlen, "delta_o[%d] = %g: must be >= 0", i, g->delta_o[i]);

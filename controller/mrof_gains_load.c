@@ -9,7 +9,6 @@
 #include <string.h>
 
 #include "sb_canon.h"
-#include "sb_file.h"
 #include "sb_gains_schema.h"
 #include "sb_json.h"
 
@@ -205,14 +204,9 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
   return 0;
 }
 
-static int finish_load(const ctx_t *c, json_t *root, const json_error_t *jerr,
-                       const char *expected_model_sha256, mrof_gains_t *out) {
-  if (c->err && c->errlen > 0) c->err[0] = '\0';
-  if (!root) {
-    if (jerr->line > 0)
-      return sb_json_fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
-    return sb_json_fail(c, "%s", jerr->text);
-  }
+/* The parsed root (NULL: the message is in c) into *out, or nothing changed. */
+static int finish_load(const ctx_t *c, json_t *root, const char *expected_model_sha256, mrof_gains_t *out) {
+  if (!root) return -1;
   int rc = -1;
   /* Parse into scratch so that *out changes only when the whole table is good. */
   mrof_gains_t *t = calloc(1, sizeof *t);
@@ -232,22 +226,16 @@ done:
 int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mrof_gains_t *out,
                          char *err, size_t errlen) {
   const ctx_t c = {path ? path : "<null path>", err, errlen};
+  if (err && errlen > 0) err[0] = '\0';
   if (!path || !out) return sb_json_fail(&c, "mrof_gains_load_file: %s is NULL", !path ? "path" : "out");
-  char *text, why[256];
-  size_t len;
-  if (sb_read_regular_file(path, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES", &text, &len, why, sizeof why) != 0)
-    return sb_json_fail(&c, "%s", why);
-  const int rc = mrof_gains_load_buffer(text, len, path, expected_model_sha256, out, err, errlen);
-  free(text);
-  return rc;
+  return finish_load(&c, sb_json_read_file(&c, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES"), expected_model_sha256, out);
 }
 
 int mrof_gains_load_buffer(const char *text, size_t len, const char *name,
                            const char *expected_model_sha256, mrof_gains_t *out, char *err,
                            size_t errlen) {
   const ctx_t c = {name ? name : "<buffer>", err, errlen};
+  if (err && errlen > 0) err[0] = '\0';
   if (!text || !out) return sb_json_fail(&c, "mrof_gains_load_buffer: %s is NULL", !text ? "text" : "out");
-  json_error_t jerr;
-  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
-  return finish_load(&c, root, &jerr, expected_model_sha256, out);
+  return finish_load(&c, sb_json_parse(&c, text, len), expected_model_sha256, out);
 }

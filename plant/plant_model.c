@@ -9,7 +9,6 @@
 #include <string.h>
 
 #include "sb_canon.h"
-#include "sb_file.h"
 #include "sb_gains_schema.h"
 #include "sb_json.h"
 #include "plant_model_check.h"
@@ -229,11 +228,9 @@ fail:
   return -1;
 }
 
-static int finish(const ctx_t *c, json_t *root, const json_error_t *jerr, const char *expected, plant_model_t **out) {
-  if (!root) {
-    if (jerr->line > 0) return sb_json_fail(c, "invalid JSON: %s (line %d, column %d)", jerr->text, jerr->line, jerr->column);
-    return sb_json_fail(c, "%s", jerr->text);
-  }
+/* The parsed root (NULL: the message is in c) into a new model. */
+static int finish(const ctx_t *c, json_t *root, const char *expected, plant_model_t **out) {
+  if (!root) return -1;
   plant_model_t *md = calloc(1, sizeof *md);
   if (!md) {
     json_decref(root);
@@ -257,13 +254,7 @@ int plant_model_load_file(const char *path, const char *expected_sha256, plant_m
   if (!out) return sb_json_fail(&c, "plant_model_load_file: out is NULL");
   *out = NULL;
   if (!path) return sb_json_fail(&c, "plant_model_load_file: path is NULL");
-  char *text, why[256];
-  size_t len;
-  if (sb_read_regular_file(path, PLANT_MODEL_MAX_BYTES, "PLANT_MODEL_MAX_BYTES", &text, &len, why, sizeof why) != 0)
-    return sb_json_fail(&c, "%s", why);
-  const int rc = plant_model_load_buffer(text, len, path, expected_sha256, out, err, errlen);
-  free(text);
-  return rc;
+  return finish(&c, sb_json_read_file(&c, PLANT_MODEL_MAX_BYTES, "PLANT_MODEL_MAX_BYTES"), expected_sha256, out);
 }
 
 int plant_model_load_buffer(const char *text, size_t len, const char *name, const char *expected_sha256,
@@ -273,7 +264,5 @@ int plant_model_load_buffer(const char *text, size_t len, const char *name, cons
   if (!out) return sb_json_fail(&c, "plant_model_load_buffer: out is NULL");
   *out = NULL;
   if (!text) return sb_json_fail(&c, "plant_model_load_buffer: text is NULL");
-  json_error_t jerr;
-  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
-  return finish(&c, root, &jerr, expected_sha256, out);
+  return finish(&c, sb_json_parse(&c, text, len), expected_sha256, out);
 }

@@ -3,7 +3,10 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include "sb_file.h"
 
 int sb_json_fail(const sb_json_ctx_t *c, const char *fmt, ...) {
   if (!c->err || c->errlen == 0) return -1;
@@ -163,4 +166,26 @@ bool sb_hex_equal(const char *a, const char *b) {
     if (x != y) return false;
   }
   return *a == *b;
+}
+
+json_t *sb_json_parse(const sb_json_ctx_t *c, const char *text, size_t len) {
+  json_error_t jerr;
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  if (!root) {
+    if (jerr.line > 0) sb_json_fail(c, "invalid JSON: %s (line %d, column %d)", jerr.text, jerr.line, jerr.column);
+    else sb_json_fail(c, "%s", jerr.text);
+  }
+  return root;
+}
+
+json_t *sb_json_read_file(const sb_json_ctx_t *c, size_t max, const char *maxname) {
+  char *text, why[256];
+  size_t len;
+  if (sb_read_regular_file(c->name, max, maxname, &text, &len, why, sizeof why) != 0) {
+    sb_json_fail(c, "%s", why);
+    return NULL;
+  }
+  json_t *root = sb_json_parse(c, text, len);
+  free(text);
+  return root;
 }

@@ -23,6 +23,13 @@ typedef struct sb_json_ctx {
   size_t errlen;
 } sb_json_ctx_t;
 
+/* Parses len bytes of JSON text (duplicate keys refused): the root, or NULL with "NAME: invalid
+ * JSON: what (line L, column C)". The caller json_decref's the root. */
+json_t *sb_json_parse(const sb_json_ctx_t *c, const char *text, size_t len);
+/* Reads the file c->name whole (a regular file of at most max bytes, sb_file.h; maxname names
+ * the limit in the message) and parses it. */
+json_t *sb_json_read_file(const sb_json_ctx_t *c, size_t max, const char *maxname);
+
 /* Writes "NAME: " and the formatted message into the context's buffer; returns -1. */
 int sb_json_fail(const sb_json_ctx_t *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* "an object", "an array", "a string", "an integer", "a real", "true", "false", "null". */

@@ -261,16 +261,22 @@ static json verification_json(const Result &r) {
   return v;
 }
 
+// What both files begin with: their format and version, the generator, the hashes.
+static json file_head(const char *format, int version, const Result &r) {
+  json j;
+  j["format"] = format;
+  j["version"] = version;
+  j["generator"] = kGeneratorName;
+  j["config_sha256"] = r.config_sha256;
+  j["model_sha256"] = r.model_sha256;
+  return j;
+}
+
 json gains_json(const Result &r) {
   const auto &d = r.d;
   const auto &g = r.des;
   const auto &c = r.cfg;
-  json j;
-  j["format"] = "smartbeam-mrof-gains";
-  j["version"] = kGainsFormatVersion;
-  j["generator"] = kGeneratorName;
-  j["model_sha256"] = r.model_sha256;
-  j["config_sha256"] = r.config_sha256;
+  json j = file_head("smartbeam-mrof-gains", kGainsFormatVersion, r);
   j["gains_sha256"] = r.gains_sha256;
   j["structure"] = c.siso ? "siso" : "mimo";
   const int n = static_cast<int>(d.Phi.rows()), m = static_cast<int>(d.Gamma.cols()),
@@ -318,13 +324,8 @@ json gains_json(const Result &r) {
 json model_json(const Result &r) {
   const auto &c = r.cfg;
   const auto &b = r.beam;
-  json j;
-  j["format"] = "smartbeam-model";
-  j["version"] = kModelFormatVersion;
-  j["generator"] = kGeneratorName;
+  json j = file_head("smartbeam-model", kModelFormatVersion, r);
   j["config_file"] = c.file;
-  j["config_sha256"] = r.config_sha256;
-  j["model_sha256"] = r.model_sha256;
   j["units"] = "SI: m, kg, s, N, V; frequencies in Hz; x = [a; da/dt] with a the mass-normalised modal coordinates";
   json layout = json::array();
   for (int e = 0; e < b.mesh.ne; ++e) layout.push_back(b.section_names[b.mesh.section_of[e]]);
