@@ -52,16 +52,7 @@ def gains_from_json(path, obj, prefix="", check_hash=True):
     """A Gains from the parsed JSON object obj of file path (prefix: its key in that file, e.g.
     "controller." inside model.json)."""
     f = Fields(path, obj, prefix)
-    fmt = f.string("format")
-    if fmt != FORMAT:
-        f.fail("format", "expected %s, got %s" % (FORMAT, fmt))
-    ver = f.integer("version")
-    if ver != VERSION:
-        f.fail("version", "expected %d, got %d" % (VERSION, ver))
-    g = Gains()
-    g.path, g.raw = path, obj
-    g.model_sha256 = f.hexdigest("model_sha256")
-    g.config_sha256 = f.hexdigest("config_sha256")
+    g = f.head(FORMAT, VERSION, Gains())
     g.gains_sha256 = f.hexdigest("gains_sha256")
     g.structure = f.string("structure", ("mimo", "siso"))
     d = f.sub("dims")

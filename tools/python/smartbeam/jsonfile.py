@@ -95,6 +95,20 @@ class Fields:
     def sub(self, k):
         return Fields(self.path, self.raw(k), self.key(k) + ".")
 
+    def head(self, fmt, version, target):
+        """The head both beamgen files begin with: "format" must be fmt and "version" version;
+        target gets path, raw, model_sha256 and config_sha256."""
+        got = self.string("format")
+        if got != fmt:
+            self.fail("format", "expected %s, got %s" % (fmt, got))
+        ver = self.integer("version")
+        if ver != version:
+            self.fail("version", "expected %d, got %d" % (version, ver))
+        target.path, target.raw = self.path, self.obj
+        target.model_sha256 = self.hexdigest("model_sha256")
+        target.config_sha256 = self.hexdigest("config_sha256")
+        return target
+
     def string(self, k, choices=None):
         v = self.raw(k)
         if not isinstance(v, str):

@@ -39,16 +39,7 @@ def model_hash(A, B, C, E):
 
 def model_from_json(path, obj, check_hash=True):
     f = Fields(path, obj)
-    fmt = f.string("format")
-    if fmt != FORMAT:
-        f.fail("format", "expected %s, got %s" % (FORMAT, fmt))
-    ver = f.integer("version")
-    if ver != VERSION:
-        f.fail("version", "expected %d, got %d" % (VERSION, ver))
-    mo = Model()
-    mo.path, mo.raw = path, obj
-    mo.model_sha256 = f.hexdigest("model_sha256")
-    mo.config_sha256 = f.hexdigest("config_sha256")
+    mo = f.head(FORMAT, VERSION, Model())
     ss = f.sub("state_space")
     mo.n, mo.m, mo.p = ss.integer("n", 2, 4096), ss.integer("m", 1, 64), ss.integer("p", 1, 64)
     if mo.n % 2:
