@@ -44,6 +44,16 @@ def _finish(fig, path, dpi):
     log("wrote plot %s" % path)
 
 
+def _time_axes(ax, title, ylabel, legend):
+    """Title, time axis, y label, grid and (when something was drawn) the legend of a time plot."""
+    ax.set_title(title)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.4)
+    if legend:
+        ax.legend(fontsize=8, loc="upper right")
+
+
 def _no_data(ax, text="no data"):
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="gray")
 
@@ -102,12 +112,7 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
                 ax.axhline(-L, color="red", ls="--", lw=0.7, label="limit ±%g V" % L)
             if not drawn:
                 _no_data(ax, "no closed-loop run drives %s" % a)
-            ax.set_title("u%d (actuator %s), %s" % (i + 1, a, gname))
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("u%d [V]" % (i + 1))
-            ax.grid(True, alpha=0.4)
-            if drawn:
-                ax.legend(fontsize=8, loc="upper right")
+            _time_axes(ax, "u%d (actuator %s), %s" % (i + 1, a, gname), "u%d [V]" % (i + 1), drawn)
     fig.suptitle("Control inputs (commanded actuator voltage, held over each period); grey: disturbance pulse")
     fig.tight_layout()
     _finish(fig, os.path.join(outdir, "control_inputs.png"), dpi)
@@ -129,12 +134,7 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
                 drawn = True
             if not drawn:
                 _no_data(ax)
-            ax.set_title("y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname))
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("y%d [V]" % (i + 1))
-            ax.grid(True, alpha=0.4)
-            if drawn:
-                ax.legend(fontsize=8, loc="upper right")
+            _time_axes(ax, "y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname), "y%d [V]" % (i + 1), drawn)
     fig.suptitle("Sensor outputs (conditioned sensor volts); grey: disturbance pulse")
     fig.tight_layout()
     _finish(fig, os.path.join(outdir, "sensor_outputs.png"), dpi)
