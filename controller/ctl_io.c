@@ -633,6 +633,8 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
                                                                   : wait_step(io, now, left < PENDING_STEP_NS ? left : PENDING_STEP_NS));
       flush(io);
       if (n < 0) return -1;
+      /* a signal ends the transport's wait early (it returns 0 then): the caller's stop flag */
+      if (io->cfg.stop_flag && *io->cfg.stop_flag) return -1;
     }
   }
   /* The count follows the queued inputs, but not exactly: the I/O thread pushes, then posts, and

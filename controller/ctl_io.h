@@ -123,7 +123,8 @@ typedef struct ctl_io_config {
   int N, p, m;                 /* expected samples per period, channels and actuators (echo) */
   int64_t delta_ns;            /* Delta, for the deadline of per-sample input */
   double in_scale;             /* conditioned volts per received volt */
-  volatile int *stop_flag;     /* set to 1 when the transport is lost (may be NULL) */
+  volatile int *stop_flag;     /* set to 1 when the transport is lost (may be NULL); the direct path
+                                  ends a wait when it is set (a stop signal) */
   bool realtime;               /* the source runs on a period clock: data older than 2 tau is dropped */
   int64_t silence_ns;          /* no data this long: the next index may start a new count */
   int64_t start_silence_ns;    /* no data this long: a start request is taken (a restarted source) */
