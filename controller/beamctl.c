@@ -640,13 +640,8 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamctl: --url: %s\n", err);
     return 2;
   }
-  if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
-    fprintf(stderr, "beamctl: warning: --url %s: ttl %d: commands leave this host and sensor data is accepted from "
-                    "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
-  if (sb_tp_udpm_route(o->url, err, sizeof err) == 1 && !o->quiet)
-    fprintf(stderr, "beamctl: warning: --url %s: the group is routed via %s, not the loopback: ttl=0 datagrams "
-                    "have reached the network when that interface changed (LCM issue 158); pin the group to this "
-                    "host with `ip route add GROUP/32 dev lo`, or use shm:// (README: threat model)\n", o->url, err);
+  if (!o->quiet)
+    sb_tp_warn_udpm("beamctl", "--url", o->url, "commands leave this host and sensor data is accepted from the network");
   if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
     return 1;

@@ -103,3 +103,14 @@ int sb_tp_udpm_route(const char *url, char *out, size_t outlen) {
   snprintf(out, outlen, "%s", ifname);
   return 1;
 }
+
+void sb_tp_warn_udpm(const char *prog, const char *opt, const char *url, const char *leaves) {
+  const int ttl = sb_tp_udpm_ttl(url);
+  if (ttl > 0)
+    fprintf(stderr, "%s: warning: %s %s: ttl %d: %s (README: threat model)\n", prog, opt, url, ttl, leaves);
+  char ifname[64];
+  if (sb_tp_udpm_route(url, ifname, sizeof ifname) == 1)
+    fprintf(stderr, "%s: warning: %s %s: the group is routed via %s, not the loopback: ttl=0 datagrams have reached "
+                    "the network when that interface changed (LCM issue 158); pin the group to this host with `ip "
+                    "route add GROUP/32 dev lo`, or use shm:// (README: threat model)\n", prog, opt, url, ifname);
+}

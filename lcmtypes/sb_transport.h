@@ -113,6 +113,10 @@ int sb_tp_udpm_ttl(const char *url);
  * -1 when no route (out: the reason). Callers warn on 1: LCM issue 158 reports ttl=0 datagrams
  * leaking to the network when that interface changes (README, threat model). Sends nothing. */
 int sb_tp_udpm_route(const char *url, char *out, size_t outlen);
+/* The two warnings on stderr, "PROG: warning: OPT URL: ...": ttl > 0 (leaves says what then leaves
+ * this host, e.g. "commands leave this host"), and a ttl=0 group not routed via the loopback
+ * (sb_tp_udpm_route). Nothing for any other URL. */
+void sb_tp_warn_udpm(const char *prog, const char *opt, const char *url, const char *leaves);
 
 #ifdef __cplusplus
 }

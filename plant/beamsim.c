@@ -351,13 +351,8 @@ static int check_values(const options_t *o) {
       {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--truth-channel", o->truth_ch, 1}};
   if (!sb_tp_check_channels(ch, 3, err, sizeof err)) BAD("%s", err);
   if (!sb_tp_valid_url(o->url, err, sizeof err)) BAD("--url: %s", err);
-  if (sb_tp_udpm_ttl(o->url) > 0 && !o->quiet)
-    fprintf(stderr, "beamsim: warning: --url %s: ttl %d: sensor data leaves this host and commands are accepted from "
-                    "the network (README: threat model)\n", o->url, sb_tp_udpm_ttl(o->url));
-  if (!o->csv && sb_tp_udpm_route(o->url, err, sizeof err) == 1 && !o->quiet)
-    fprintf(stderr, "beamsim: warning: --url %s: the group is routed via %s, not the loopback: ttl=0 datagrams "
-                    "have reached the network when that interface changed (LCM issue 158); pin the group to this "
-                    "host with `ip route add GROUP/32 dev lo`, or use shm:// (README: threat model)\n", o->url, err);
+  if (!o->csv && !o->quiet) /* (--csv: no bus) */
+    sb_tp_warn_udpm("beamsim", "--url", o->url, "sensor data leaves this host and commands are accepted from the network");
   if (o->csv && o->realtime) BAD("--csv runs offline as fast as it can: it cannot be combined with --clock realtime");
   return 0;
 #undef BAD
