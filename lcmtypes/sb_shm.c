@@ -70,6 +70,7 @@
 typedef struct sub {
   int chan;
   uint64_t cursor;
+  int64_t lost; /* its share of overruns and abandoned (sb_tp_channel_lost); the handling thread's */
   sb_tp_handler_t handler;
   void *user;
   char name[sizeof(((shm_chan_t *)0)->name)]; /* handed to the handler: the segment's copy is
@@ -656,6 +657,7 @@ static int poll_ring(sb_shm_t *s, sub_t *sub) {
     if (avail > SB_SHM_SLOTS) { /* a ring behind: to the oldest still there */
       const uint64_t oldest = head - SB_SHM_SLOTS + 1;
       atomic_fetch_add(&s->overruns, (int64_t)(oldest - sub->cursor));
+      sub->lost += (int64_t)(oldest - sub->cursor);
       sub->cursor = oldest;
       continue;
     }
@@ -690,7 +692,9 @@ static int poll_ring(sb_shm_t *s, sub_t *sub) {
     if (next == head) break;
     for (uint64_t j = sub->cursor; j != next; ++j) {
       const uint64_t sj = atomic_load_explicit(&sb_shm_slot_at(s->h, sub->chan, j)->seq, memory_order_relaxed);
-      atomic_fetch_add(plausible_pending(sj, j) ? &s->abandoned : &s->corrupt, 1);
+      const bool pending = plausible_pending(sj, j);
+      atomic_fetch_add(pending ? &s->abandoned : &s->corrupt, 1);
+      sub->lost += pending;
     }
     sub->cursor = next;
   }
@@ -796,6 +800,13 @@ void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st) {
   st->too_large = atomic_load(&s->too_large);
   st->stuck_claims = atomic_load(&s->stuck_claims);
   st->corrupt = atomic_load(&s->corrupt);
+}
+
+int64_t sb_shm_channel_lost(const sb_shm_t *s, const char *channel) {
+  int64_t n = 0;
+  for (int i = 0; i < s->nsubs; ++i)
+    if (!strcmp(s->subs[i].name, channel)) n += s->subs[i].lost;
+  return n;
 }
 
 /* ---- health while attached ---- */

@@ -17,6 +17,7 @@ int sb_shm_handle_ns(sb_shm_t *s, int64_t timeout_ns);
 void sb_shm_wake(sb_shm_t *s);
 void sb_shm_set_spin_ns(sb_shm_t *s, int64_t spin_ns); /* sb_tp_set_spin_ns */
 void sb_shm_stats(const sb_shm_t *s, sb_tp_stats_t *st);
+int64_t sb_shm_channel_lost(const sb_shm_t *s, const char *channel); /* sb_tp_channel_lost */
 /* The segment's health (sb_tp_check): 0 healthy, 1 healthy but inconsistent ring words were
  * skipped since the last call (warning in err), -1 lost (reason in err). */
 int sb_shm_check(sb_shm_t *s, char *err, size_t errlen);

@@ -356,6 +356,10 @@ void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s) {
   if (t->shm) sb_shm_stats(t->shm, s);
 }
 
+int64_t sb_tp_channel_lost(const sb_tp_t *t, const char *channel) {
+  return t->shm ? sb_shm_channel_lost(t->shm, channel) : 0;
+}
+
 int sb_tp_check(sb_tp_t *t, char *err, size_t errlen) { return t->shm ? sb_shm_check(t->shm, err, errlen) : 0; }
 
 int sb_tp_check_set(sb_tp_t *const *tps, int n, const char *prog, _Atomic int *lost, char *why, size_t whylen) {

@@ -87,6 +87,10 @@ int sb_tp_can_publish(sb_tp_t *t, const char *channel, char *why, size_t n);
 /* "lcm" or "shm". */
 const char *sb_tp_kind(const sb_tp_t *t);
 void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s);
+/* Messages lost on this handle's subscription to channel: shm://, its share of overruns and
+ * abandoned (over all subscriptions they add up to those two counters); 0 for LCM, which cannot
+ * tell, and for a channel not subscribed to. For the thread that calls sb_tp_handle. */
+int64_t sb_tp_channel_lost(const sb_tp_t *t, const char *channel);
 
 /* Checks a channel name: 1..63 characters of [A-Za-z0-9_.-/]. 1 valid, 0 not. */
 int sb_tp_valid_channel(const char *name);

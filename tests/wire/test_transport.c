@@ -158,6 +158,8 @@ static void test_overrun_and_oversize(void **st) {
   sb_tp_get_stats(b, &s);
   printf("  overrun: %d published, %d received (the newest), %lld counted lost\n", K, r.count, (long long)s.overruns);
   assert_int_equal(r.count + s.overruns, K);
+  assert_int_equal(sb_tp_channel_lost(b, "T.O"), s.overruns); /* the channel's share: all of it */
+  assert_int_equal(sb_tp_channel_lost(b, "T.X"), 0);          /* not subscribed */
   assert_true(r.count >= SB_SHM_SLOTS - 1);
   assert_int_equal(r.bad_order + r.bad_content, 0);
   /* larger than a slot: refused and counted */
@@ -346,6 +348,7 @@ static void test_recovery(void **st) {
   printf("  recovery: after a dead writer, %d message(s) received, %lld slot(s) abandoned\n", r.count, (long long)s.abandoned);
   assert_int_equal(r.count, 1);
   assert_int_equal(s.abandoned, 1);
+  assert_int_equal(sb_tp_channel_lost(b, "T.K"), 1);
   munmap(base, TOTAL_BYTES);
   munmap(h, HEADER_BYTES);
   sb_tp_destroy(a);
