@@ -2,7 +2,10 @@ add_executable(beamlog beamlog.c)
 target_link_libraries(beamlog PRIVATE smartbeam_lcmtypes PkgConfig::LCM)
 install(TARGETS beamlog RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
+# The reading half of beamrec and beambridge (tap.h): channels of a transport URL to a sink.
+add_library(beamtap STATIC tap.c)
+target_link_libraries(beamtap PUBLIC smartbeam_transport)
 # beamrec: any transport URL (shm:// included, which lcm-logger cannot reach) into an LCM log file.
 add_executable(beamrec beamrec.c)
-target_link_libraries(beamrec PRIVATE smartbeam_transport PkgConfig::LCM)
+target_link_libraries(beamrec PRIVATE beamtap PkgConfig::LCM)
 install(TARGETS beamrec RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
