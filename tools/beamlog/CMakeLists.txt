@@ -8,4 +8,7 @@ target_link_libraries(beamtap PUBLIC smartbeam_transport)
 # beamrec: any transport URL (shm:// included, which lcm-logger cannot reach) into an LCM log file.
 add_executable(beamrec beamrec.c)
 target_link_libraries(beamrec PRIVATE beamtap PkgConfig::LCM)
-install(TARGETS beamrec RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# beambridge: a shm:// segment's channels mirrored to an LCM URL (lcm-logger, lcm-spy).
+add_executable(beambridge beambridge.c)
+target_link_libraries(beambridge PRIVATE beamtap)
+install(TARGETS beamrec beambridge RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
