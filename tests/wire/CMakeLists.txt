@@ -26,3 +26,12 @@ add_test(NAME wire.route
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_route.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim>
                  $<TARGET_FILE:beamgen>)
 set_tests_properties(wire.route PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS faults)
+# The shm-to-LCM mirror (issue 16): a lockstep shm run through beambridge to a private udpm port,
+# recorded by lcm-logger: the log's counts are the loop's own, and its sensors replayed with
+# lcm-logplayer reproduce the commands bit for bit; the segment's removal, SIGTERM, bad options.
+add_test(NAME wire.bridge
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_bridge.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>
+                 $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog> $<TARGET_FILE:beambridge>)
+set_tests_properties(wire.bridge PROPERTIES TIMEOUT 120)
+# the folder's tests as a group: ctest -L wire
+set_property(TEST wire.replay wire.transport wire.netns wire.beamlog wire.route wire.bridge APPEND PROPERTY LABELS wire)
