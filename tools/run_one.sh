@@ -7,8 +7,9 @@
 #   --structure mimo|siso (default mimo)
 #   --limit V|inf         actuator limit for the controller and the plant (default: the config's)
 #   --duration S          simulated seconds (default 1.0)
-#   --transport udpm|shm  udpm (default; logged with lcm-logger) or shm:// (logged with beamrec,
-#                         since lcm-logger reaches only LCM's own transports)
+#   --transport udpm|shm  udpm (default) or shm://, both logged with lcm-logger on a private udpm
+#                         port (shm: mirrored there by beambridge, since lcm-logger reaches only
+#                         LCM's own transports; the bridge is one more reader of the segment)
 #   --rt-priority P       SCHED_FIFO priority P for both processes' loops and I/O threads (root)
 #   --open-loop           no controller
 #   --model reduced|full  what the plant integrates (default full: shows spillover)
@@ -19,7 +20,8 @@
 #   --allow-unverified    generate and run a table whose verification fails (e.g. the paper's design,
 #                         tools/config/beam-paper.toml): for comparison, not for deployment
 #   --build DIR           build folder with the programs (default build-release)
-# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each).
+# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each;
+# bridge.log: what beambridge forwarded and dropped per channel).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=() prio=()
@@ -40,7 +42,7 @@ while [ $# -gt 0 ]; do
     --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); shift 2 ;;
     --allow-unverified) allow=(--allow-unverified); shift ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -49,7 +51,7 @@ case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: 
 case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
 for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog \
-         beamrec:tools/beamlog/beamrec; do
+         beambridge:tools/beamlog/beambridge; do
   [ -x "$build/${p#*:}" ] || { echo "run_one.sh: $build/${p#*:} missing: build first (cmake --build $build)" >&2; exit 2; }
 done
 mkdir -p "$out"
@@ -70,18 +72,23 @@ gen=(--out "$out/gen" --quiet "${allow[@]}")
 [ -n "$config" ] && gen+=(--config "$config")
 "$build/tools/beamgen/beamgen" "${gen[@]}" "${sets[@]}"
 
+lcm_url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
+url=$lcm_url bridge=""
+[ "$transport" = shm ] && url="shm://$name"
+# a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
+lcm-logger -q -f --lcm-url="$lcm_url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
+logger=$!
 if [ "$transport" = shm ]; then
-  url="shm://$name"
-  "$build/tools/beamlog/beamrec" --url "$url" --out "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
-  logger=$!
-  sleep 0.3
-else
-  url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
-  # a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
-  lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
-  logger=$!
-  sleep 0.3
+  # the segment's channels to the logger's port (it creates the segment; the loop attaches it).
+  # Realtime: under SCHED_IDLE (--idle), or its wake-ups at each message cost the loop about 25 us
+  # of its 185 us deadline slack (README: recording a shm run); lockstep: at normal priority, so
+  # that it keeps up with a loop that keeps both CPUs busy
+  idle=(); [ "$clock" = realtime ] && idle=(--idle)
+  "$build/tools/beamlog/beambridge" --from "$url" --to "$lcm_url" "${idle[@]}" 2> "$out/bridge.log" & pids+=($!)
+  bridge=$!
+  for _ in $(seq 100); do grep -q "reading .* channels" "$out/bridge.log" && break; sleep 0.05; done
 fi
+sleep 0.3
 if [ "$open" -eq 0 ]; then
   "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
     2> "$out/beamctl.log" &
@@ -100,7 +107,17 @@ if [ "$open" -eq 0 ]; then
   wait "$ctl" || { echo "run_one.sh: beamctl exit status $?" >&2; tail -3 "$out/beamctl.log" >&2; }
 fi
 sleep 0.3
+if [ -n "$bridge" ]; then
+  kill -INT "$bridge"; wait "$bridge" || { echo "run_one.sh: beambridge exit status $?" >&2; tail -3 "$out/bridge.log" >&2; }
+  sleep 0.3
+fi
 kill -INT "$logger"; wait "$logger" || true
 "$build/tools/beamlog/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
+if [ -n "$bridge" ]; then  # the log against what the bridge sent: lcm-logger loses what it cannot queue
+  fwd=$(sed -nE 's/^beambridge: total: ([0-9]+) forwarded, ([0-9]+) dropped.*/\1 \2/p' "$out/bridge.log")
+  logged=$(/usr/bin/python3 -c "import json,sys; print(sum(c['messages'] for n, c in json.load(open(sys.argv[1]))['channels'].items() if n.startswith('BEAM_')))" "$out/csv/summary.json")
+  read -r nf nd <<< "${fwd:-? ?}"
+  [ "$nf" = "$logged" ] && [ "$nd" = 0 ] || echo "run_one.sh: warning: the log holds $logged of the $nf messages beambridge forwarded, which dropped $nd (bridge.log; README: recording a shm run)" >&2
+fi
 cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
