@@ -8,8 +8,9 @@
 #  3. the verified design (tools/config/beam.toml) on the full beam: open loop, MIMO at +-200 V and
 #     without the limit in lockstep, and MIMO at +-200 V with both processes on their own realtime
 #     clocks (the DAQ case: the plant latches each command at its period boundary), over shm://
-#     (recorded with beamrec) with the exact-ZOH integrator: udpm's round trip exceeds the Delta
-#     slack on one host, and CVODE on the full 40-state model runs slower than real time.
+#     (mirrored to lcm-logger by beambridge) with the exact-ZOH integrator: udpm's round trip
+#     exceeds the Delta slack on one host, and CVODE on the full 40-state model runs slower than
+#     real time.
 # The two paper tables fail verification: they are generated and run with --allow-unverified.
 #   tools/run_demo.sh [OUTDIR] [DURATION_S]     defaults out/demo-YYYYmmdd-HHMMSS, 1.0
 # Any single run again, with other options: tools/run_one.sh --help
