@@ -690,6 +690,9 @@ static int poll_ring(sb_shm_t *s, sub_t *sub) {
       ++next;
     if (want != 0 && atomic_load_explicit(&sl->seq, memory_order_acquire) == want) continue; /* completed meanwhile */
     if (next == head) break;
+    /* lapped since the head was read: these slots may already hold a later lap's messages; the
+       overrun is counted at the top (the words are not corrupt) */
+    if (atomic_load(headp) - sub->cursor > SB_SHM_SLOTS) continue;
     for (uint64_t j = sub->cursor; j != next; ++j) {
       const uint64_t sj = atomic_load_explicit(&sb_shm_slot_at(s->h, sub->chan, j)->seq, memory_order_relaxed);
       const bool pending = plausible_pending(sj, j);

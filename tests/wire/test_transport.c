@@ -1,6 +1,7 @@
 /*
  * Transport tests (sb_transport.h): round trip and order over shm://, memq:// and udpm://;
- * loss under a paced stream; ring overrun and oversize accounting; every wait times out;
+ * loss under a paced stream; ring overrun and oversize accounting, and a reader lapped again and
+ * again by a writer in another process (every message received or counted lost); every wait times out;
  * the shm segment is created 0600, refuses another layout, open permissions or another owner,
  * and recovers from a creator that died, a process killed with SIGKILL and a writer that died
  * in the middle of a message; a channel table with a dead claim and a duplicated name works,
@@ -167,6 +168,52 @@ static void test_overrun_and_oversize(void **st) {
   sb_tp_get_stats(a, &s);
   assert_int_equal(s.too_large, 1);
   sb_tp_destroy(a);
+  sb_tp_destroy(b);
+}
+
+/* A reader lapped again and again by a writer in another process (it reads slower than the
+ * writer publishes): every message is received or counted lost (overruns, abandoned), nothing
+ * counted as a corrupt word (a slot overwritten by a later lap between the reader's look at the
+ * head and at the slot was counted corrupt, not lost, and the check warned of a foreign writer). */
+static void slow_handler(const char *ch, const void *data, size_t len, void *user) {
+  on_msg(ch, data, len, user);
+  const int64_t until = now_ns() + 2000;
+  while (now_ns() < until) {
+  }
+}
+static void test_lapped_reader(void **st) {
+  (void)st;
+  char err[256];
+  sb_tp_t *b = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(b);
+  rx_t r = {0};
+  assert_int_equal(sb_tp_subscribe(b, "T.L", slow_handler, &r), 0);
+  const int K = 200000;
+  const pid_t w = fork();
+  assert_true(w >= 0);
+  if (w == 0) {
+    sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
+    uint8_t buf[64];
+    for (int k = 0; a && k < K; ++k) {
+      make_msg(buf, (uint32_t)k, sizeof buf);
+      sb_tp_publish(a, "T.L", buf, sizeof buf);
+    }
+    _exit(a ? 0 : 1);
+  }
+  int status = 0;
+  while (waitpid(w, &status, WNOHANG) == 0) sb_tp_handle(b, 1);
+  while (sb_tp_handle(b, 0) > 0) {
+  }
+  sb_tp_stats_t s;
+  sb_tp_get_stats(b, &s);
+  printf("  lapped: %d published, %d received, %lld overrun, %lld abandoned, %lld corrupt\n", K, r.count,
+         (long long)s.overruns, (long long)s.abandoned, (long long)s.corrupt);
+  assert_true(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  assert_int_equal(r.count + s.overruns + s.abandoned, K);
+  assert_int_equal(s.corrupt, 0);
+  assert_int_equal(sb_tp_channel_lost(b, "T.L"), s.overruns + s.abandoned);
+  assert_int_equal(r.bad_order + r.bad_content, 0);
+  assert_true(s.overruns > 0); /* it was lapped */
   sb_tp_destroy(b);
 }
 
@@ -830,6 +877,7 @@ int main(void) {
       cmocka_unit_test(test_round_trip_memq),
       cmocka_unit_test(test_round_trip_udpm),
       cmocka_unit_test_teardown(test_overrun_and_oversize, teardown),
+      cmocka_unit_test_teardown(test_lapped_reader, teardown),
       cmocka_unit_test_teardown(test_waits_time_out, teardown),
       cmocka_unit_test_teardown(test_private_wake_and_ns_wait, teardown),
       cmocka_unit_test_teardown(test_created_0600_and_refusals, teardown),
