@@ -23,6 +23,10 @@ if [ "${1:-}" = "--bench" ]; then PACKAGES+=("${BENCH_PACKAGES[@]}"); fi
 # OpenMP (SUNDIALS' CMake package requires it of the compiler).
 FUZZ_PACKAGES=(clang libclang-rt-14-dev libomp-14-dev)
 if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=("${FUZZ_PACKAGES[@]}"); fi
+# Watching a run in lcm-spy with the messages decoded (tools/run_spy.sh): --spy adds a JRE, javac
+# for the Java classes of the types, and the spy's jars.
+SPY_PACKAGES=(default-jre default-jdk-headless liblcm-java libjchart2d-java)
+if [ "${1:-}" = "--spy" ]; then PACKAGES+=("${SPY_PACKAGES[@]}"); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
