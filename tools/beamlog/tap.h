@@ -41,7 +41,7 @@ struct tap {
   int nch;                   /* 0 after tap_init: tap_run takes the five smartbeam channels */
   double duration_s;         /* wall seconds; 0 until a signal */
   int idle;                  /* run under SCHED_IDLE */
-  int quiet;                 /* no start line */
+  int quiet;                 /* --quiet: no start line (nor counts: the programs print them) */
   int started;               /* tap_run subscribed (the counts mean something) */
   tap_sink_t sink;
   void *sink_user;
