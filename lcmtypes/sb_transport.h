@@ -87,6 +87,10 @@ int sb_tp_can_publish(sb_tp_t *t, const char *channel, char *why, size_t n);
 /* "lcm" or "shm". */
 const char *sb_tp_kind(const sb_tp_t *t);
 void sb_tp_get_stats(const sb_tp_t *t, sb_tp_stats_t *s);
+/* Messages lost on this handle's subscription to channel: shm://, its share of overruns and
+ * abandoned (over all subscriptions they add up to those two counters); 0 for LCM, which cannot
+ * tell, and for a channel not subscribed to. For the thread that calls sb_tp_handle. */
+int64_t sb_tp_channel_lost(const sb_tp_t *t, const char *channel);
 
 /* Checks a channel name: 1..63 characters of [A-Za-z0-9_.-/]. 1 valid, 0 not. */
 int sb_tp_valid_channel(const char *name);
@@ -113,6 +117,10 @@ int sb_tp_udpm_ttl(const char *url);
  * -1 when no route (out: the reason). Callers warn on 1: LCM issue 158 reports ttl=0 datagrams
  * leaking to the network when that interface changes (README, threat model). Sends nothing. */
 int sb_tp_udpm_route(const char *url, char *out, size_t outlen);
+/* The two warnings on stderr, "PROG: warning: OPT URL: ...": ttl > 0 (leaves says what then leaves
+ * this host, e.g. "commands leave this host"), and a ttl=0 group not routed via the loopback
+ * (sb_tp_udpm_route). Nothing for any other URL. */
+void sb_tp_warn_udpm(const char *prog, const char *opt, const char *url, const char *leaves);
 
 #ifdef __cplusplus
 }

@@ -6,7 +6,13 @@ add_executable(beamlog beamlog.c)
 target_link_libraries(beamlog PRIVATE beamlog_conv)
 install(TARGETS beamlog RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
+# The reading half of beamrec and beambridge (tap.h): channels of a transport URL to a sink.
+add_library(beamtap STATIC tap.c)
+target_link_libraries(beamtap PUBLIC smartbeam_transport)
 # beamrec: any transport URL (shm:// included, which lcm-logger cannot reach) into an LCM log file.
 add_executable(beamrec beamrec.c)
-target_link_libraries(beamrec PRIVATE smartbeam_transport PkgConfig::LCM)
-install(TARGETS beamrec RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+target_link_libraries(beamrec PRIVATE beamtap PkgConfig::LCM)
+# beambridge: a shm:// segment's channels mirrored to an LCM URL (lcm-logger, lcm-spy).
+add_executable(beambridge beambridge.c)
+target_link_libraries(beambridge PRIVATE beamtap)
+install(TARGETS beamrec beambridge RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
