@@ -24,6 +24,7 @@
 # bridge.log: what beambridge forwarded and dropped per channel).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+args=("$@")
 out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=() prio=()
 extra=()
 while [ $# -gt 0 ]; do
@@ -118,6 +119,21 @@ if [ -n "$bridge" ]; then  # the log against what the bridge sent: lcm-logger lo
   logged=$(/usr/bin/python3 -c "import json,sys; print(sum(c['messages'] for n, c in json.load(open(sys.argv[1]))['channels'].items() if n.startswith('BEAM_')))" "$out/csv/summary.json")
   read -r nf nd <<< "${fwd:-? ?}"
   [ "$nf" = "$logged" ] && [ "$nd" = 0 ] || echo "run_one.sh: warning: the log holds $logged of the $nf messages beambridge forwarded, which dropped $nd (bridge.log; README: recording a shm run)" >&2
+fi
+# The log against what beamsim published (sensor batches or samples, truth): lcm-logger (LCM 1.3.1)
+# queues at most 30 messages and drops the rest without a word when its thread is descheduled on
+# a loaded machine. A lockstep run is deterministic: it is run again (at most twice more); a
+# realtime run is what it was, and the shortfall is said.
+published=$(sed -nE 's/.*messages published ([0-9]+),.*/\1/p' "$out/beamsim.log" | tail -1)
+plant_logged=$(/usr/bin/python3 -c "import json,sys; c=json.load(open(sys.argv[1]))['channels']; print(sum(v['messages'] for n, v in c.items() if v['type'] in ('sensor_batch_t', 'sensor_sample_t', 'plant_truth_t')))" "$out/csv/summary.json")
+if [ -n "$published" ] && [ "$plant_logged" != "$published" ]; then
+  attempt=${RUN_ONE_ATTEMPT:-1}
+  echo "run_one.sh: warning: the log holds $plant_logged of the $published messages beamsim published (lcm-logger lost some; attempt $attempt)" >&2
+  if [ "$clock" = lockstep ] && [ "$attempt" -lt 3 ]; then
+    cleanup; trap - EXIT
+    rm -rf "$out/csv" "$out/run.lcmlog"
+    RUN_ONE_ATTEMPT=$((attempt + 1)) exec "$0" "${args[@]}"
+  fi
 fi
 cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
