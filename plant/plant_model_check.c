@@ -12,6 +12,22 @@
 
 typedef sb_json_ctx_t ctx_t;
 
+/* A deviation against the check's tolerance tol: the largest kept in worst; above tol, the
+ * message (FAIL_OVER: then to the clean-up at done; REFUSE_OVER: returned at once). */
+#define FAIL_OVER(dev, ...)                  \
+  do {                                       \
+    worst = fmax(worst, (dev));              \
+    if ((dev) > tol) {                       \
+      sb_json_fail(c, __VA_ARGS__);          \
+      goto done;                             \
+    }                                        \
+  } while (0)
+#define REFUSE_OVER(dev, ...)                                    \
+  do {                                                           \
+    worst = fmax(worst, (dev));                                  \
+    if ((dev) > tol) return sb_json_fail(c, __VA_ARGS__);        \
+  } while (0)
+
 /* ---- small dense helpers (row-major) ---- */
 
 static double max_abs(const double *x, size_t n) {
@@ -91,10 +107,10 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
       else expect = 0.0;
       if (free_entry) continue;
       const double dev = fabs(a - expect) / (i < r ? 1.0 : anorm);
-      worst = fmax(worst, dev);
-      if (dev > tol)
-        return sb_json_fail(c, "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
-                       "(modal form, x = [a; da/dt])", i, j, a, expect);
+      REFUSE_OVER(dev,
+                "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
+                "(modal form, x = [a; da/dt])",
+                i, j, a, expect);
     }
   for (int i = 0; i < r; ++i) {
     const double w2 = -A[(size_t)(r + i) * n + i], cd = -A[(size_t)(r + i) * n + r + i];
@@ -102,10 +118,10 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
     if (cd < 0) return sb_json_fail(c, "state_space.A: mode %d has negative damping %.17g", i + 1, cd);
     const double want = md->alpha + md->beta * w2;
     const double dev = fabs(cd - want) / fmax(want, 1e-300);
-    worst = fmax(worst, dev);
-    if (dev > tol)
-      return sb_json_fail(c, "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
-                     "(relative %.2e, tolerance %.0e)", i + 1, cd, want, dev, tol);
+    REFUSE_OVER(dev,
+              "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
+              "(relative %.2e, tolerance %.0e)",
+              i + 1, cd, want, dev, tol);
   }
   const double bnorm = fmax(max_abs(md->B, (size_t)n * m), 1e-300), enorm = fmax(max_abs(md->E, (size_t)n), 1e-300),
                cnorm = fmax(max_abs(md->C, (size_t)p * n), 1e-300);
@@ -147,11 +163,10 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
     for (int k = 0; k < 4; ++k) {
       const double got = Phi[(size_t)idx[k][0] * n + idx[k][1]];
       const double dev = fabs(got - e[k]) * scl[k];
-      worst = fmax(worst, dev);
-      if (dev > tol)
-        return sb_json_fail(c, "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
-                       "%.17g (scaled difference %.2e, tolerance %.0e)", idx[k][0], idx[k][1], got, i + 1, dt, e[k],
-                    dev, tol);
+      REFUSE_OVER(dev,
+                "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
+                "%.17g (scaled difference %.2e, tolerance %.0e)",
+                idx[k][0], idx[k][1], got, i + 1, dt, e[k], dev, tol);
     }
     for (int j = 0; j < n; ++j) {
       if (j == i || j == r + i) continue;
@@ -231,12 +246,10 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
   for (int i = 0; i < r; ++i)
     for (int j = 0; j < r; ++j) {
       const double dev = fabs(Y[(size_t)i * r + j] - (i == j));
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "mode_shapes: T' M T differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes of "
-                "full.M", dev, i, j, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "mode_shapes: T' M T differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes of "
+                "full.M",
+                dev, i, j, tol);
     }
   /* T' K T = diag(w^2) */
   matmul(md->K, md->T, X, nd, nd, r);
@@ -246,12 +259,10 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
       const double wi2 = -md->A[(size_t)(r + i) * n + i], wj2 = -md->A[(size_t)(r + j) * n + j];
       const double want = i == j ? wi2 : 0.0;
       const double dev = fabs(Y[(size_t)i * r + j] - want) / sqrt(wi2 * wj2);
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "mode_shapes: T' K T at (%d, %d) = %.17g, state_space.A gives %.17g (relative %.2e, tolerance %.0e): "
-                "the reduced model does not come from full.K", i, j, Y[(size_t)i * r + j], want, dev, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "mode_shapes: T' K T at (%d, %d) = %.17g, state_space.A gives %.17g (relative %.2e, tolerance %.0e): "
+                "the reduced model does not come from full.K",
+                i, j, Y[(size_t)i * r + j], want, dev, tol);
     }
   /* lower B = T' g, lower E = T' f, right C = b T */
   matmul_tn(md->T, md->g, Y, nd, r, m);
@@ -259,35 +270,26 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
   for (int i = 0; i < r; ++i)
     for (int j = 0; j < m; ++j) {
       const double dev = fabs(Y[(size_t)i * m + j] - md->B[(size_t)(r + i) * m + j]) / gmag;
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)", r + i,
-             j, md->B[(size_t)(r + i) * m + j], Y[(size_t)i * m + j], dev, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)",
+                r + i, j, md->B[(size_t)(r + i) * m + j], Y[(size_t)i * m + j], dev, tol);
     }
   matmul_tn(md->T, md->f, Y, nd, r, 1);
   const double fmag = fmax(max_abs(Y, (size_t)r), 1e-300);
   for (int i = 0; i < r; ++i) {
     const double dev = fabs(Y[i] - md->E[r + i]) / fmag;
-    worst = fmax(worst, dev);
-    if (dev > tol) {
-      sb_json_fail(c, "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)", r + i, md->E[r + i],
-           Y[i], dev, tol);
-      goto done;
-    }
+    FAIL_OVER(dev,
+              "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)",
+              r + i, md->E[r + i], Y[i], dev, tol);
   }
   matmul(md->b, md->T, Y, p, nd, r);
   const double bmag = fmax(max_abs(Y, (size_t)p * r), 1e-300);
   for (int i = 0; i < p; ++i)
     for (int j = 0; j < r; ++j) {
       const double dev = fabs(Y[(size_t)i * r + j] - md->C[(size_t)i * n + r + j]) / bmag;
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)", i, r + j,
-             md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)",
+                i, r + j, md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
     }
   md->resid_full = worst;
   rc = 0;
@@ -317,12 +319,10 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
   for (int i = 0; i < nd; ++i)
     for (int j = 0; j < nd; ++j) {
       const double dev = fabs(Y[(size_t)i * nd + j] - (i == j));
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "full.modes: Phi' M Phi differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes "
-                "of full.M", dev, i, j, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "full.modes: Phi' M Phi differs from I by %.2e at (%d, %d) (tolerance %.0e): not mass-normalised modes "
+                "of full.M",
+                dev, i, j, tol);
     }
   matmul(md->K, P, X, nd, nd, nd);
   matmul_tn(P, X, Y, nd, nd, nd);
@@ -337,24 +337,20 @@ static int check_full_modes(const ctx_t *c, plant_model_t *md) {
     for (int j = 0; j < nd; ++j) {
       if (i == j) continue;
       const double dev = fabs(Y[(size_t)i * nd + j]) / sqrt(md->omega2_full[i] * md->omega2_full[j]);
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "full.modes: Phi' K Phi is not diagonal: (%d, %d) = %.17g (relative %.2e, tolerance %.0e): not modes "
-                "of (full.K, full.M)", i, j, Y[(size_t)i * nd + j], dev, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "full.modes: Phi' K Phi is not diagonal: (%d, %d) = %.17g (relative %.2e, tolerance %.0e): not modes "
+                "of (full.K, full.M)",
+                i, j, Y[(size_t)i * nd + j], dev, tol);
     }
   for (int j = 0; j < r; ++j) {
     double mx = 0;
     for (int i = 0; i < nd; ++i) mx = fmax(mx, fabs(md->T[(size_t)i * r + j]));
     for (int i = 0; i < nd; ++i) {
       const double dev = fabs(P[(size_t)i * nd + j] - md->T[(size_t)i * r + j]) / fmax(mx, 1e-300);
-      worst = fmax(worst, dev);
-      if (dev > tol) {
-        sb_json_fail(c, "full.modes: column %d differs from mode_shapes at row %d (relative %.2e, tolerance %.0e): the first "
-                "retained_modes columns must be the retained modes", j, i, dev, tol);
-        goto done;
-      }
+      FAIL_OVER(dev,
+                "full.modes: column %d differs from mode_shapes at row %d (relative %.2e, tolerance %.0e): the first "
+                "retained_modes columns must be the retained modes",
+                j, i, dev, tol);
     }
   }
   md->resid_full_modes = worst;
@@ -406,12 +402,10 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
   const double ref = norm_inf(Af, nx, nx) * norm_inf(Phi, nx, nx);
   for (size_t i = 0; i < (size_t)nx * nx; ++i) {
     const double dev = fabs(P1[i] - P2[i]) / ref;
-    worst = fmax(worst, dev);
-    if (dev > tol) {
-      sb_json_fail(c, "full.zoh.Phi: does not commute with the full A at (%zu, %zu) (relative %.2e, tolerance %.0e): not the "
-              "exponential of this model", i / nx, i % nx, dev, tol);
-      goto done;
-    }
+    FAIL_OVER(dev,
+              "full.zoh.Phi: does not commute with the full A at (%zu, %zu) (relative %.2e, tolerance %.0e): not the "
+              "exponential of this model",
+              i / nx, i % nx, dev, tol);
   }
   /* A [Gamma GammaE] = (Phi - I) [Bg Bf] column by column */
   for (int j = 0; j < m + 1; ++j) {
@@ -428,12 +422,9 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
       lmax = fmax(lmax, fmax(fabs(lhs), fabs(rhs)));
     }
     const double dev = dmax / fmax(lmax, 1e-300);
-    worst = fmax(worst, dev);
-    if (dev > tol) {
-      sb_json_fail(c, "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)",
-           j < m ? "Gamma" : "GammaE", gj, dev, tol);
-      goto done;
-    }
+    FAIL_OVER(dev,
+              "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)", j < m ? "Gamma" : "GammaE",
+              gj, dev, tol);
   }
   /* blkdiag(T' M) Phi_full blkdiag(T) = Phi (the retained modes) */
   matmul_tn(md->T, md->M, TtM, nd, r, nd);
@@ -454,13 +445,10 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
           const double wi = sqrt(-md->A[(size_t)(r + i) * n + i]), wj = sqrt(-md->A[(size_t)(r + j) * n + j]);
           const double scl = (bi == 0 ? wi : 1.0) / (bj == 0 ? wj : 1.0);
           const double dev = fabs(s - want) * scl;
-          worst = fmax(worst, dev);
-          if (dev > tol) {
-            sb_json_fail(c, "full.zoh.Phi: its restriction to retained mode %d differs from state_space.zoh.Phi at (%d, %d): "
-                    "%.17g vs %.17g (scaled difference %.2e, tolerance %.0e)", i + 1, bi * r + i, bj * r + j, s, want,
-                 dev, tol);
-            goto done;
-          }
+          FAIL_OVER(dev,
+                    "full.zoh.Phi: its restriction to retained mode %d differs from state_space.zoh.Phi at (%d, %d): "
+                    "%.17g vs %.17g (scaled difference %.2e, tolerance %.0e)",
+                    i + 1, bi * r + i, bj * r + j, s, want, dev, tol);
         }
     }
   md->resid_full_zoh = worst;
