@@ -44,6 +44,19 @@ def _finish(fig, path, dpi):
     log("wrote plot %s" % path)
 
 
+def _panels(names, groups, pulse_end):
+    """A figure of one row per channel name and one column per group of runs, the disturbance
+    pulse shaded in each panel: (fig, [(ax, row, name, group name, its runs), ...]), column by column."""
+    import matplotlib.pyplot as plt  # imported where it is used (make_plots sets the backend first)
+    fig, axes = plt.subplots(len(names), len(groups), figsize=(max(6.5 * len(groups), 10), 3.2 * len(names)), squeeze=False)
+    panels = []
+    for j, (gname, rs) in enumerate(groups):
+        for i, name in enumerate(names):
+            _pulse(axes[i][j], pulse_end)
+            panels.append((axes[i][j], i, name, gname, rs))
+    return fig, panels
+
+
 def _time_axes(ax, title, ylabel, legend):
     """Title, time axis, y label, grid and (when something was drawn) the legend of a time plot."""
     ax.set_title(title)
@@ -93,48 +106,42 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
 
     # 1. control inputs
     acts = channel_union([r for r in closed if r.cmd is not None], "act_names") or ["A1", "A2"]
-    fig, axes = plt.subplots(len(acts), len(groups), figsize=(max(6.5 * len(groups), 10), 3.2 * len(acts)), squeeze=False)
-    for j, (gname, rs) in enumerate(groups):
-        for i, a in enumerate(acts):
-            ax = axes[i][j]
-            _pulse(ax, pulse_end)
-            drawn = False
-            for r in rs:
-                if r.cmd is None or a not in r.act_names:
-                    continue
-                k = r.act_names.index(a)
-                t = r.cmd["period"] * r.tau
-                ax.step(t, r.cmd.indexed("u")[:, k], where="post", lw=0.8, color=color_of(r.name, order), label=lab(r))
-                drawn = True
-            lims = sorted({r.limit for r in rs if r.limit})
-            for L in lims:
-                ax.axhline(L, color="red", ls="--", lw=0.7)
-                ax.axhline(-L, color="red", ls="--", lw=0.7, label="limit ±%g V" % L)
-            if not drawn:
-                _no_data(ax, "no closed-loop run drives %s" % a)
-            _time_axes(ax, "u%d (actuator %s), %s" % (i + 1, a, gname), "u%d [V]" % (i + 1), drawn)
+    fig, panels = _panels(acts, groups, pulse_end)
+    for ax, i, a, gname, rs in panels:
+        drawn = False
+        for r in rs:
+            if r.cmd is None or a not in r.act_names:
+                continue
+            k = r.act_names.index(a)
+            t = r.cmd["period"] * r.tau
+            ax.step(t, r.cmd.indexed("u")[:, k], where="post", lw=0.8, color=color_of(r.name, order), label=lab(r))
+            drawn = True
+        lims = sorted({r.limit for r in rs if r.limit})
+        for L in lims:
+            ax.axhline(L, color="red", ls="--", lw=0.7)
+            ax.axhline(-L, color="red", ls="--", lw=0.7, label="limit ±%g V" % L)
+        if not drawn:
+            _no_data(ax, "no closed-loop run drives %s" % a)
+        _time_axes(ax, "u%d (actuator %s), %s" % (i + 1, a, gname), "u%d [V]" % (i + 1), drawn)
     fig.suptitle("Control inputs (commanded actuator voltage, held over each period); grey: disturbance pulse")
     fig.tight_layout()
     _finish(fig, os.path.join(outdir, "control_inputs.png"), dpi)
 
     # 2. sensor outputs
     sens = channel_union([r for r in good if r.sensors is not None], "sens_names") or ["S1", "S2"]
-    fig, axes = plt.subplots(len(sens), len(groups), figsize=(max(6.5 * len(groups), 10), 3.2 * len(sens)), squeeze=False)
-    for j, (gname, rs) in enumerate(groups):
-        for i, s in enumerate(sens):
-            ax = axes[i][j]
-            _pulse(ax, pulse_end)
-            drawn = False
-            for r in opens + rs:
-                if r.sensors is None or s not in r.sens_names:
-                    continue
-                k = r.sens_names.index(s)
-                ax.plot(r.sensors["t_s"], r.sensors.indexed("y")[:, k], lw=0.7, color=color_of(r.name, order),
-                        label=lab(r), alpha=0.9 if not r.is_open else 0.7)
-                drawn = True
-            if not drawn:
-                _no_data(ax)
-            _time_axes(ax, "y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname), "y%d [V]" % (i + 1), drawn)
+    fig, panels = _panels(sens, groups, pulse_end)
+    for ax, i, s, gname, rs in panels:
+        drawn = False
+        for r in opens + rs:
+            if r.sensors is None or s not in r.sens_names:
+                continue
+            k = r.sens_names.index(s)
+            ax.plot(r.sensors["t_s"], r.sensors.indexed("y")[:, k], lw=0.7, color=color_of(r.name, order),
+                    label=lab(r), alpha=0.9 if not r.is_open else 0.7)
+            drawn = True
+        if not drawn:
+            _no_data(ax)
+        _time_axes(ax, "y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname), "y%d [V]" % (i + 1), drawn)
     fig.suptitle("Sensor outputs (conditioned sensor volts); grey: disturbance pulse")
     fig.tight_layout()
     _finish(fig, os.path.join(outdir, "sensor_outputs.png"), dpi)
