@@ -31,9 +31,25 @@ target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 add_library(controller_seq STATIC ctl_seq.c)
 target_include_directories(controller_seq PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# systemd's Type=notify (READY=1, the watchdog pings, STATUS=): libsystemd's sd_notify, sent from
+# a thread of its own, never from the control loop (ctl_notify.h). Optional: without libsystemd
+# (libsystemd-dev, tools/install_deps.sh) beamctl builds and runs, and says at start, when systemd
+# started it, that it cannot notify.
+pkg_check_modules(LIBSYSTEMD QUIET IMPORTED_TARGET libsystemd)
+add_library(controller_notify STATIC ctl_notify.c)
+target_include_directories(controller_notify PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(controller_notify PRIVATE smartbeam_rt Threads::Threads)
+if(LIBSYSTEMD_FOUND)
+  target_compile_definitions(controller_notify PRIVATE SMARTBEAM_HAVE_SYSTEMD SMARTBEAM_SYSTEMD_VERSION=${LIBSYSTEMD_VERSION})
+  target_link_libraries(controller_notify PRIVATE PkgConfig::LIBSYSTEMD)
+else()
+  message(WARNING "libsystemd not found: beamctl's sd_notify (READY=1, the watchdog) is a no-op, and its unit "
+                  "(Type=notify) cannot start; install libsystemd-dev (tools/install_deps.sh)")
+endif()
+
 # The service: control loop + I/O thread over LCM.
 add_executable(beamctl beamctl.c ctl_io.c)
 target_link_libraries(beamctl PRIVATE controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
-                      smartbeam_rt Threads::Threads m)
+                      smartbeam_rt controller_notify Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES beamctl.service smartbeam.sysusers DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

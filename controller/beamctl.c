@@ -29,6 +29,9 @@
  * the safe output where its command ring still reaches the plant), 128 + n stopped by another
  * catchable signal n (SIGUSR1, SIGALRM, SIGXCPU, ...: the safe output is still the last command;
  * rt_util.h lists them). SIGPIPE is ignored.
+ *
+ * Under systemd (NOTIFY_SOCKET, ctl_notify.h): READY=1 once the loop runs, WATCHDOG=1 only while
+ * periods are answered from data (the loop counts them; a thread of ctl_notify sends), STOPPING=1.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -44,6 +47,7 @@
 #include <sys/prctl.h>
 
 #include "ctl_io.h"
+#include "ctl_notify.h"
 #include "ctl_seq.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
@@ -124,7 +128,10 @@ static void usage(FILE *f) {
           "  -h, --help                this text\n\n"
           "Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP), 1 refused to start (bad gains, unverified gains\n"
           "or values), 2 bad command line, 3 run-time failure (LCM, threads, the shm segment lost mid-run), 128+N\n"
-          "stopped by another signal N (the safe output with SHUTDOWN is the last command in every case).\n");
+          "stopped by another signal N (the safe output with SHUTDOWN is the last command in every case).\n\n"
+          "Under systemd (Type=notify: NOTIFY_SOCKET set): READY=1 once the loop runs, then, with WATCHDOG_USEC,\n"
+          "WATCHDOG=1 every WATCHDOG_USEC/2 only while periods are answered from data (no data, or a stalled loop:\n"
+          "no pings, and systemd restarts beamctl), STATUS= lines, STOPPING=1 at the end.\n");
 }
 
 static int parse_double(const char *s, double *out) {
@@ -436,6 +443,7 @@ static bool handle_input(const ctl_in_t *in, int32_t latency) {
   o.deadline_ns = deadline_of(in);
   o.arrival_ns = in->arrival_ns;
   emit(&o);
+  ctl_notify_served(); /* a period answered from data: the systemd watchdog may be fed */
   return true;
 }
 
@@ -682,6 +690,12 @@ int main(int argc, char **argv) {
   if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
 
+  /* systemd (NOTIFY_SOCKET): the notify thread starts here, before any thread takes SCHED_FIFO */
+  char nmsg[320];
+  const int nt = ctl_notify_start(nmsg, sizeof nmsg);
+  if (nt < 0) fprintf(stderr, "beamctl: warning: %s\n", nmsg);
+  else if (nt > 0 && !o->quiet) fprintf(stderr, "beamctl: %s\n", nmsg);
+
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
@@ -727,8 +741,12 @@ int main(int argc, char **argv) {
             o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
 
   S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_WAITING;
+  snprintf(nmsg, sizeof nmsg, "waiting for data on %s (%s clock)", o->sensor_ch, o->realtime ? "realtime" : "lockstep");
+  ctl_notify_ready(nmsg);
   if (o->realtime) run_realtime();
   else run_lockstep();
+  snprintf(nmsg, sizeof nmsg, "stopping after %lld periods: the safe output last", (long long)S.periods);
+  ctl_notify_stopping(nmsg);
 
   /* last word: the safe output (a lost transport: where its command ring still reaches the plant) */
   S.state = SMARTBEAM_CONTROLLER_STATUS_T_STATE_SHUTDOWN;

@@ -11,6 +11,7 @@ PACKAGES=(
   libsundials-dev                         # plant: CVODE
   liblcm-dev liblcm-bin libglib2.0-dev    # wire: LCM runtime, lcm-gen, lcm-logger/logplayer
   libjansson-dev                          # controller/plant: loading model and gain files
+  libsystemd-dev                          # controller: sd_notify (the service's READY and watchdog)
   libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report

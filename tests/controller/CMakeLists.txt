@@ -95,3 +95,9 @@ set_tests_properties(controller.process.unverified PROPERTIES TIMEOUT 120)
 # restarted counts, silences, and the age of a period's data on the realtime clock (issue 13).
 controller_test(seq)
 target_link_libraries(test_controller_seq PRIVATE controller_seq)
+
+# The service (issue 16): ctl_notify alone, with the test as systemd: READY=1, WATCHDOG=1 while the
+# count of periods served advances and none while a loop that lives on stops counting, STOPPING=1
+# (skipped without libsystemd).
+controller_test(notify)
+target_link_libraries(test_controller_notify PRIVATE controller_notify Threads::Threads)
