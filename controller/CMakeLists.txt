@@ -52,4 +52,8 @@ add_executable(beamctl beamctl.c ctl_io.c)
 target_link_libraries(beamctl PRIVATE controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       smartbeam_rt controller_notify Threads::Threads m)
 install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES beamctl.service smartbeam.sysusers DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)
+# The example unit, with ExecStart pointing at the installed beamctl (tests/controller: systemd-analyze
+# verify and the watchdog test).
+configure_file(beamctl.service.in ${CMAKE_CURRENT_BINARY_DIR}/beamctl.service @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/beamctl.service smartbeam.sysusers
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/systemd)

@@ -13,6 +13,7 @@ PACKAGES=(
   libjansson-dev                          # controller/plant: loading model and gain files
   libsystemd-dev                          # controller: sd_notify (the service's READY and watchdog)
   libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
+  systemd                                 # tests: systemd-analyze verify of the example unit
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report
 )

@@ -96,8 +96,21 @@ set_tests_properties(controller.process.unverified PROPERTIES TIMEOUT 120)
 controller_test(seq)
 target_link_libraries(test_controller_seq PRIVATE controller_seq)
 
-# The service (issue 16): ctl_notify alone, with the test as systemd: READY=1, WATCHDOG=1 while the
-# count of periods served advances and none while a loop that lives on stops counting, STOPPING=1
-# (skipped without libsystemd).
+# The service (issue 16): ctl_notify alone (a loop that stops counting while the notify thread
+# lives: no pings); beamctl with this test as systemd (its own NOTIFY_SOCKET, WATCHDOG_USEC 200 ms)
+# against the realtime beamsim: READY=1, the WATCHDOG=1 rhythm, no pings while the data or the
+# loop is stopped or the plant gone, STOPPING=1 (skipped without libsystemd); the unit file
+# (systemd-analyze verify, the sysusers entry).
 controller_test(notify)
 target_link_libraries(test_controller_notify PRIVATE controller_notify Threads::Threads)
+add_test(NAME controller.service.unit
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_unit.sh ${PROJECT_BINARY_DIR}/controller/beamctl.service
+                 ${PROJECT_SOURCE_DIR}/controller/smartbeam.sysusers $<TARGET_FILE:beamctl> ${CMAKE_INSTALL_FULL_BINDIR})
+set_tests_properties(controller.service.unit PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+if(TARGET beamsim)
+  add_test(NAME controller.service.watchdog
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_watchdog.py $<TARGET_FILE:beamctl>
+                   $<TARGET_FILE:beamsim> $<TARGET_FILE:beamgen>)
+  # the watchdog's rhythm is timed: alone
+  set_tests_properties(controller.service.watchdog PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+endif()
