@@ -58,6 +58,8 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
 
 enable_testing()
+# --version and man pages of every installed program (smartbeam_program)
+include(tools/programs.cmake)
 
 add_subdirectory(tools)
 set(SMARTBEAM_PARTS "lcmtypes;controller;plant" CACHE STRING "Runtime parts to build (subset of lcmtypes;controller;plant)")

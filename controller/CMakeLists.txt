@@ -51,7 +51,7 @@ endif()
 add_executable(beamctl beamctl.c ctl_io.c)
 target_link_libraries(beamctl PRIVATE controller_seq controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport
                       smartbeam_rt controller_notify Threads::Threads m)
-install(TARGETS beamctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+smartbeam_program(beamctl "MROF-DSMC controller of the smart beam (real-time loop over LCM or shm)")
 # The example unit, with ExecStart pointing at the installed beamctl (tests/controller: systemd-analyze
 # verify and the watchdog test).
 configure_file(beamctl.service.in ${CMAKE_CURRENT_BINARY_DIR}/beamctl.service @ONLY)

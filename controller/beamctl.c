@@ -55,6 +55,7 @@
 #include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
+#include "smartbeam_version.h"
 
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 #define START_LEAD_NS 50000000 /* realtime: after a start request, the data may take this long */
@@ -76,7 +77,7 @@ typedef struct options {
 
 static void usage(FILE *f) {
   fprintf(f,
-          "usage: beamctl --gains FILE [options]\n"
+          "Usage: beamctl --gains FILE [options]\n"
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
           "      --expect-model HEX    refuse a table made for another model (its model_sha256: the\n"
@@ -125,7 +126,9 @@ static void usage(FILE *f) {
           "      --latency-report      print at exit (stdout) the latency from data arrival to compute\n"
           "                            start, the wake-up latency of timed-out waits and the slack\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
-          "  -h, --help                this text\n\n"
+          "  -h, --help                this text\n"
+          "      --version             the version (smartbeam's, with the git commit) and how beamctl\n"
+          "                            notifies systemd (sd_notify)\n\n"
           "Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP), 1 refused to start (bad gains, unverified gains\n"
           "or values), 2 bad command line, 3 run-time failure (LCM, threads, the shm segment lost mid-run), 128+N\n"
           "stopped by another signal N (the safe output with SHUTDOWN is the last command in every case).\n\n"
@@ -159,7 +162,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_EXPECT_GAINS, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
          O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
-         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED, O_SPIN };
+         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED, O_SPIN, O_VERSION };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"expect-gains", required_argument, 0, O_EXPECT_GAINS},
@@ -175,7 +178,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
       {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO},
       {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK},
-      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"spin-us", required_argument, 0, O_SPIN}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"spin-us", required_argument, 0, O_SPIN}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+      {"version", no_argument, 0, O_VERSION}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -253,6 +257,10 @@ static int parse_options(int argc, char **argv, options_t *o) {
         o->dma_latency_us = (int)l; break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(0);
+      case O_VERSION:
+        printf("beamctl (smartbeam) %s\n%s\nsd_notify: %s\n", SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE,
+               ctl_notify_backend());
+        exit(0);
       default: usage(stderr); return 2;
     }
   }

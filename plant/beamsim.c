@@ -37,6 +37,7 @@
 #include "smartbeam/lcmtypes/smartbeam_plant_truth_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+#include "smartbeam_version.h"
 
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
@@ -71,7 +72,7 @@ typedef struct options {
 
 static void usage(FILE *f) {
   fprintf(f,
-          "usage: beamsim --model-file MODEL.json [options]\n"
+          "Usage: beamsim --model-file MODEL.json [options]\n"
           "Simulates the smart sandwich beam of a beamgen model.json and plays it on the LCM bus (or\n"
           "offline with --csv). The sensors are sampled every Delta = tau/N, before each sub-interval.\n\n"
           "Model and integrator:\n"
@@ -144,7 +145,8 @@ static void usage(FILE *f) {
           "                            force, y...) to FILE or stdout\n"
           "      --csv-every K         one row every K sub-intervals (default 1)\n\n"
           "  -q, --quiet               no start-up line, progress or final report on stderr\n"
-          "  -h, --help                this text\n\n"
+          "  -h, --help                this text\n"
+          "      --version             the version (smartbeam's, with the git commit)\n\n"
           "Exit status: 0 done (or stopped by SIGINT/SIGTERM/SIGHUP), 1 bad model file or option values,\n"
           "2 bad command line, 3 run-time failure (transport, integrator, no controller, output file; the\n"
           "shm segment lost mid-run), 128+N stopped cleanly by another signal N (SIGUSR1, SIGALRM, ...).\n"
@@ -183,7 +185,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
   enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
          O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
-         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK, O_SPIN, O_SLACKREP };
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK, O_SPIN, O_SLACKREP, O_VERSION };
   static const struct option lo[] = {
       {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
@@ -207,7 +209,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"slack-report", no_argument, 0, O_SLACKREP},
       {"csv", required_argument, 0, O_CSV},
       {"csv-every", required_argument, 0, O_CSVE}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
-      {0, 0, 0, 0}};
+      {"version", no_argument, 0, O_VERSION}, {0, 0, 0, 0}};
   int c, idx = 0;
   double d;
   long l;
@@ -298,6 +300,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_CSVE: INT(o->csv_every); break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(EXIT_DONE);
+      case O_VERSION: printf("beamsim (smartbeam) %s\n%s\n", SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE); exit(EXIT_DONE);
       default: fprintf(stderr, "beamsim: see --help\n"); return EXIT_USAGE;
     }
   }

@@ -1,6 +1,6 @@
 add_subdirectory(beamgen)
-foreach(part IN ITEMS controller plant wire report demo faults fuzz)
-  if((part IN_LIST SMARTBEAM_PARTS OR part MATCHES "wire|report|demo|faults|fuzz") AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+foreach(part IN ITEMS controller plant wire report demo faults fuzz install)
+  if((part IN_LIST SMARTBEAM_PARTS OR part MATCHES "wire|report|demo|faults|fuzz|install") AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
 endforeach()

@@ -12,6 +12,7 @@ PACKAGES=(
   liblcm-dev liblcm-bin libglib2.0-dev    # wire: LCM runtime, lcm-gen, lcm-logger/logplayer
   libjansson-dev                          # controller/plant: loading model and gain files
   libsystemd-dev                          # controller: sd_notify (the service's READY and watchdog)
+  help2man                                # man pages of every program, from its --help
   libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
   systemd                                 # tests: systemd-analyze verify of the example unit
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load

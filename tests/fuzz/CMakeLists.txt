@@ -60,7 +60,7 @@ fuzz_harness(beamgen_config SOURCES fuzz_beamgen_config.cpp ${bg}/config.cpp
              INCLUDES ${bg} ${PROJECT_BINARY_DIR}/tools/beamgen LIBS Eigen3::Eigen PkgConfig::TOMLPP)
 # includes beamlog.c (its static handler), main renamed
 fuzz_harness(beamlog SOURCES fuzz_beamlog.c INCLUDES ${PROJECT_SOURCE_DIR}/tools/beamlog
-             LIBS smartbeam_lcmtypes PkgConfig::LCM)
+             LIBS smartbeam_lcmtypes smartbeam_version PkgConfig::LCM)
 fuzz_harness(shm SOURCES fuzz_shm.c LIBS smartbeam_transport)
 
 # Writes the binary seeds (make_corpus.sh runs it).

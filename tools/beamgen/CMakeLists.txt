@@ -7,10 +7,9 @@ target_link_libraries(beamcore PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE OpenSSL::Crypto)
 
 add_executable(beamgen main.cpp)
-target_compile_definitions(beamgen PRIVATE BEAMGEN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(beamgen PRIVATE beamcore CLI11::CLI11)
 
 add_executable(beamgen_bench bench.cpp)
 target_link_libraries(beamgen_bench PRIVATE beamcore CLI11::CLI11)
 
-install(TARGETS beamgen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+smartbeam_program(beamgen "model and MROF-DSMC gain table generator of the smart beam")

@@ -8,6 +8,7 @@
 
 #include "config.hpp"
 #include "output.hpp"
+#include "smartbeam_version.h"
 
 int main(int argc, char **argv) {
   CLI::App app{
@@ -32,7 +33,9 @@ int main(int argc, char **argv) {
                "write the table even when its verification against the truth plants of [verify] fails "
                "(for comparison, e.g. the paper's design; marked not deployable)");
   app.add_flag("--print-default-config", print_default, "print the path of the default configuration and exit");
-  app.set_version_flag("--version", std::string("beamgen ") + BEAMGEN_VERSION);
+  app.set_version_flag("--version", std::string("beamgen (smartbeam) ") + SMARTBEAM_VERSION + "\n" +
+                                         SMARTBEAM_VERSION_COMMIT_LINE,
+                       "print the version (smartbeam's, with the git commit) and exit");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError &e) {

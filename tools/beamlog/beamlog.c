@@ -26,6 +26,7 @@
 #include <sys/stat.h>
 
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
+#include "smartbeam_version.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 #include "smartbeam/lcmtypes/smartbeam_plant_truth_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
@@ -325,16 +326,23 @@ static void handle(const lcm_eventlog_event_t *ev) {
 }
 
 int main(int argc, char **argv) {
-  static const struct option lo[] = {{"out", required_argument, 0, 'o'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+  static const struct option lo[] = {
+      {"out", required_argument, 0, 'o'}, {"help", no_argument, 0, 'h'}, {"version", no_argument, 0, 'V'}, {0, 0, 0, 0}};
   int c;
   while ((c = getopt_long(argc, argv, "o:h", lo, NULL)) != -1) {
     if (c == 'o') outdir = optarg;
     else if (c == 'h') {
-      printf("usage: beamlog LOGFILE --out DIR\n"
+      printf("Usage: beamlog LOGFILE --out DIR\n"
              "Writes DIR/<channel>.csv for every channel of a smartbeam LCM log (types recognised by\n"
-             "fingerprint) and DIR/summary.json (messages, undecodable, period gaps and repeats).\n"
+             "fingerprint) and DIR/summary.json (messages, undecodable, period gaps and repeats).\n\n"
+             "  -o, --out DIR     output directory (created if missing); required\n"
+             "  -h, --help        this text\n"
+             "      --version     the version (smartbeam's, with the git commit)\n\n"
              "Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage\n"
              "are converted; summary.json gives its byte offset) or output directory, 2 bad command line.\n");
+      return 0;
+    } else if (c == 'V') {
+      printf("beamlog (smartbeam) %s\n%s\n", SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE);
       return 0;
     } else return 2;
   }

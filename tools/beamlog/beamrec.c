@@ -19,6 +19,7 @@
 #include <time.h>
 
 #include "sb_transport.h"
+#include "smartbeam_version.h"
 
 enum { MAX_CH = 16 };
 static volatile sig_atomic_t g_stop;
@@ -51,11 +52,19 @@ static void on_message(const char *channel, const void *data, size_t len, void *
 }
 
 static void usage(FILE *f) {
-  fprintf(f, "usage: beamrec --url URL --out FILE [--channel CH ...] [--duration S] [--quiet]\n"
+  fprintf(f, "Usage: beamrec --url URL --out FILE [--channel CH ...] [--duration S] [--quiet]\n"
              "Records the channels (default BEAM_SENSORS, BEAM_SAMPLES, BEAM_CMD, BEAM_CTRL_STATUS,\n"
              "BEAM_TRUTH) of any transport URL, shm:// included, into an LCM log file (lcm-logger's\n"
              "format: lcm-logplayer and beamlog read it). Stops on SIGINT/SIGTERM or after --duration\n"
-             "seconds. Exit status: 0 recorded, 1 transport or file error, 2 bad command line.\n");
+             "seconds.\n\n"
+             "  -u, --url URL        transport: an LCM URL (udpm://, tcpq://, ...) or shm://NAME; required\n"
+             "  -o, --out FILE       the LCM log file to write; required\n"
+             "  -c, --channel CH     a channel to record instead of the defaults (repeatable, up to 16)\n"
+             "  -d, --duration S     stop after S seconds of wall time (default 0: until a signal)\n"
+             "  -q, --quiet          no counts on stderr\n"
+             "  -h, --help           this text\n"
+             "      --version        the version (smartbeam's, with the git commit)\n\n"
+             "Exit status: 0 recorded, 1 transport or file error, 2 bad command line.\n");
 }
 
 int main(int argc, char **argv) {
@@ -67,7 +76,7 @@ int main(int argc, char **argv) {
   static const struct option lo[] = {{"url", required_argument, 0, 'u'},     {"out", required_argument, 0, 'o'},
                                      {"channel", required_argument, 0, 'c'}, {"duration", required_argument, 0, 'd'},
                                      {"quiet", no_argument, 0, 'q'},         {"help", no_argument, 0, 'h'},
-                                     {0, 0, 0, 0}};
+                                     {"version", no_argument, 0, 'V'},       {0, 0, 0, 0}};
   int c;
   while ((c = getopt_long(argc, argv, "u:o:c:d:qh", lo, NULL)) != -1) {
     switch (c) {
@@ -96,6 +105,7 @@ int main(int argc, char **argv) {
       }
       case 'q': quiet = 1; break;
       case 'h': usage(stdout); return 0;
+      case 'V': printf("beamrec (smartbeam) %s\n%s\n", SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE); return 0;
       default: usage(stderr); return 2;
     }
   }
