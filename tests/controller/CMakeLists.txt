@@ -100,7 +100,8 @@ target_link_libraries(test_controller_seq PRIVATE controller_seq)
 # lives: no pings); beamctl with this test as systemd (its own NOTIFY_SOCKET, WATCHDOG_USEC 200 ms)
 # against the realtime beamsim: READY=1, the WATCHDOG=1 rhythm, no pings while the data or the
 # loop is stopped or the plant gone, STOPPING=1 (skipped without libsystemd); the unit file
-# (systemd-analyze verify, the sysusers entry).
+# (systemd-analyze verify, the sysusers entry); both loops at SCHED_FIFO with memory locked, as the
+# unit runs beamctl (skipped, 77, where SCHED_FIFO or mlockall is refused).
 controller_test(notify)
 target_link_libraries(test_controller_notify PRIVATE controller_notify Threads::Threads)
 add_test(NAME controller.service.unit
@@ -111,6 +112,10 @@ if(TARGET beamsim)
   add_test(NAME controller.service.watchdog
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_watchdog.py $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:beamsim> $<TARGET_FILE:beamgen>)
-  # the watchdog's rhythm is timed: alone
+  add_test(NAME controller.process.rt
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_rt.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim>
+                   $<TARGET_FILE:beamgen>)
+  # the watchdog's rhythm is timed, and the SCHED_FIFO pair would preempt the rest: alone
   set_tests_properties(controller.service.watchdog PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  set_tests_properties(controller.process.rt PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()

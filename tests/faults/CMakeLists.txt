@@ -38,7 +38,9 @@ set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE
 # hostile shared memory (issue 13): the segment truncated, removed, its header, table or ring words
 # overwritten while the pair runs; a FIFO, symlink, device or empty file at its path; creation
 # with too little room. The mid-run scenarios run the realtime pair: alone.
-foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink device empty full)
+# device and full_tmpfs need privileges (CAP_MKNOD; a private mount): skipped (77) with the reason
+# where they are missing (a container, a chroot).
+foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink device empty full full_tmpfs)
   add_test(NAME faults.shm_hostile.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_shm_hostile.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>
                    $<TARGET_FILE:beamsim> ${scenario})

@@ -14,9 +14,11 @@
 #             the loop goes on with a command for every period, both exit 0 on SIGTERM
 #   fifo, symlink, device, empty   that at the path before the start: both refuse it by name
 #             and kind (exit 3) and leave it as it was (a symlink's target is never created)
-#   full      creation under a file size limit (and on a 4 MiB tmpfs when a private mount is
-#             permitted): beamctl exits 3 naming the segment and its size, not killed by
-#             SIGXFSZ or SIGBUS, and leaves nothing at the path
+#   full      creation under a file size limit: beamctl exits 3 naming the segment and its
+#             size, not killed by SIGXFSZ, and leaves nothing at the path
+#   full_tmpfs  the same on a 4 MiB tmpfs over /dev/shm, in a private mount namespace (not
+#             killed by SIGBUS either); skipped (77) with the reason where no private mount is
+#             permitted (a container, a chroot, no CAP_SYS_ADMIN)
 # usage: test_shm_hostile.sh BEAMGEN BEAMCTL BEAMSIM SCENARIO
 # Everything started is stopped (and the segment removed) whatever happens.
 set -u
@@ -113,7 +115,8 @@ case "$SCEN" in
       fifo) mkfifo -m 600 "$seg"; kind="is a FIFO"; test_kind=-p ;;
       symlink) ln -s "$victim" "$seg"; kind="is a symbolic link to $victim"; test_kind=-L ;;
       device)
-        mknod -m 600 "$seg" c 1 3 2>/dev/null || { echo "SKIP: mknod needs CAP_MKNOD (the unit test wire.transport checks the rest)"; exit 77; }
+        mknod -m 600 "$seg" c 1 3 2> "$work/mknod.err" ||
+          { echo "SKIP: no device node can be made here (mknod needs CAP_MKNOD): $(cat "$work/mknod.err")"; exit 77; }
         kind="is a character device 1:3"; test_kind=-c ;;
       empty) (umask 077; : > "$seg"); kind="an empty regular file"; test_kind=-f ;;
     esac
@@ -137,16 +140,20 @@ case "$SCEN" in
     expect_msg ctl "$seg: cannot allocate the segment's [0-9]* bytes: File too large"
     [ -e "$seg" ] && fail "something was left at $seg"
     echo "--- file size limit: $(head -c 220 "$work/ctl.err")"
-    if unshare -m true 2>/dev/null; then
-      unshare -m bash -c 'mount --make-rprivate / && mount -t tmpfs -o size=4m tmpfs /dev/shm && exec timeout 10 "$@"' \
-        _ "$CTL" "${ctl_args[@]}" 2> "$work/ctl2.err"; rc_ctl=$?
-      [ "$rc_ctl" = 124 ] && fail "beamctl ran on a 4 MiB /dev/shm"
-      expect_rc beamctl "$rc_ctl" 3
-      expect_msg ctl2 "$seg: cannot allocate the segment's [0-9]* bytes: No space left on device"
-      echo "--- a 4 MiB /dev/shm: $(head -c 220 "$work/ctl2.err")"
-    else
-      echo "a 4 MiB tmpfs: not checked here (no private mount permitted); the file size limit takes the same path"
+    ;;
+  full_tmpfs)
+    private_shm='mount --make-rprivate / && mount -t tmpfs -o size=4m tmpfs /dev/shm'
+    if ! unshare -m sh -c "$private_shm" 2> "$work/unshare.err"; then
+      echo "SKIP: no private mount of a tmpfs over /dev/shm here (needs a mount namespace, CAP_SYS_ADMIN):" \
+           "$(tr '\n' ' ' < "$work/unshare.err")(faults.shm_hostile.full checks the same path under a file size limit)"
+      exit 77
     fi
+    unshare -m bash -c "$private_shm"' && exec timeout 10 "$@"' _ "$CTL" "${ctl_args[@]}" 2> "$work/ctl.err"; rc_ctl=$?
+    [ "$rc_ctl" = 124 ] && fail "beamctl ran on a 4 MiB /dev/shm"
+    expect_rc beamctl "$rc_ctl" 3
+    expect_msg ctl "$seg: cannot allocate the segment's [0-9]* bytes: No space left on device"
+    [ -e "$seg" ] && fail "something was left at $seg"
+    echo "--- a 4 MiB /dev/shm: $(head -c 220 "$work/ctl.err")"
     ;;
   *) fail "unknown scenario $SCEN" ;;
 esac

@@ -10,6 +10,12 @@ add_executable(test_transport test_transport.c)
 target_link_libraries(test_transport PRIVATE smartbeam_transport PkgConfig::CMOCKA)
 add_test(NAME wire.transport COMMAND test_transport)
 set_tests_properties(wire.transport PROPERTIES TIMEOUT 120)
+# the cases that need privileges, alone: skipped (77) with the reason where refused (a container, a
+# chroot, a user without the capability)
+foreach(case IN ITEMS other_owner device_at_path full_tmpfs)
+  add_test(NAME wire.transport.${case} COMMAND test_transport test_${case})
+  set_tests_properties(wire.transport.${case} PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+endforeach()
 
 add_test(NAME wire.netns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>

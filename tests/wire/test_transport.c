@@ -10,6 +10,10 @@
  * limit, a full tmpfs); a segment truncated, removed or replaced while attached, or whose header
  * or channel table is overwritten, is reported lost without a SIGBUS; heads moved back or near
  * 2^64, foreign sequence words and lengths are skipped, counted, never replayed.
+ * Three cases need privileges, each run alone (test_transport CASE, its own ctest test) and
+ * skipped with the reason (exit 77) where the operation is refused: another owner
+ * (test_other_owner: chown, CAP_CHOWN), a device at the path (test_device_at_path: mknod,
+ * CAP_MKNOD), a full tmpfs (test_full_tmpfs: a private mount namespace, CAP_SYS_ADMIN).
  */
 #define _GNU_SOURCE
 #include <fcntl.h>
@@ -32,11 +36,23 @@
 #include <time.h>
 #include <unistd.h>
 #include <cmocka.h>
+#include <errno.h>
 
 #include "sb_shm.h"
 #include "sb_transport.h"
 
 static char shm_url[96], shm_path[128], shm_name[32];
+
+/* A privileged case whose operation was refused: says why, and main exits 77 (ctest's skip). */
+static int g_skipped;
+#define SKIP_BECAUSE(...)  \
+  do {                     \
+    printf("SKIP: ");      \
+    printf(__VA_ARGS__);   \
+    printf("\n");          \
+    g_skipped = 1;         \
+    skip();                \
+  } while (0)
 
 static int64_t now_ns(void) {
   struct timespec t;
@@ -241,16 +257,7 @@ static void test_created_0600_and_refusals(void **st) {
   printf("  refused: %s\n", err);
   assert_non_null(strstr(err, "gives access to other users"));
   assert_int_equal(chmod(shm_path, 0600), 0);
-  /* another owner (needs root to arrange) */
-  if (geteuid() == 0) {
-    assert_int_equal(chown(shm_path, 65534, 65534), 0);
-    assert_null(sb_tp_create(shm_url, err, sizeof err));
-    printf("  refused: %s\n", err);
-    assert_non_null(strstr(err, "owned by uid 65534"));
-    assert_int_equal(chown(shm_path, 0, 0), 0);
-  } else {
-    printf("  another owner: not checked (needs root to chown the segment)\n");
-  }
+  /* another owner: test_other_owner (privileged) */
   /* another layout: same size, other version */
   int fd = open(shm_path, O_RDWR);
   assert_true(fd >= 0);
@@ -498,54 +505,96 @@ static void test_hostile_path(void **st) {
   assert_null(sb_tp_create(shm_url, err, sizeof err));
   assert_non_null(strstr(err, "is a directory"));
   rmdir(shm_path);
-  if (mknod(shm_path, S_IFCHR | 0600, makedev(1, 3)) == 0) { /* /dev/null's numbers; needs CAP_MKNOD */
-    assert_null(sb_tp_create(shm_url, err, sizeof err));
-    printf("  refused: %s\n", err);
-    assert_non_null(strstr(err, "is a character device 1:3"));
-    assert_int_equal(lstat(shm_path, &sb), 0);
-    assert_true(S_ISCHR(sb.st_mode));
-    unlink(shm_path);
-  } else {
-    printf("  a device at the path: not checked (mknod needs CAP_MKNOD)\n");
-  }
+  /* a device: test_device_at_path (privileged) */
 }
 
-/* Item 1: the creator allocates the whole segment (no holes to fault in later), or fails with a
- * message naming the segment and its size: under a file size limit (SIGXFSZ does not kill it),
- * and on a tmpfs too small for it when a private mount is permitted. Nothing is left behind. */
-static void test_allocation(void **st) {
+/* Privileged (CAP_CHOWN): a segment of another owner is refused. */
+static void test_other_owner(void **st) {
   (void)st;
+  char err[256];
+  sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
+  assert_non_null(a);
+  sb_tp_destroy(a);
+  if (chown(shm_path, 65534, 65534) != 0)
+    SKIP_BECAUSE("another owner: chown of the segment to uid 65534: %s (needs CAP_CHOWN)", strerror(errno));
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "owned by uid 65534"));
+}
+
+/* Privileged (CAP_MKNOD): a character device at the path is refused by name and kind, and left. */
+static void test_device_at_path(void **st) {
+  (void)st;
+  char err[512];
+  struct stat sb;
+  unlink(shm_path);
+  if (mknod(shm_path, S_IFCHR | 0600, makedev(1, 3)) != 0) /* /dev/null's numbers */
+    SKIP_BECAUSE("a device at the path: mknod: %s (needs CAP_MKNOD)", strerror(errno));
+  assert_null(sb_tp_create(shm_url, err, sizeof err));
+  printf("  refused: %s\n", err);
+  assert_non_null(strstr(err, "is a character device 1:3"));
+  assert_int_equal(lstat(shm_path, &sb), 0);
+  assert_true(S_ISCHR(sb.st_mode));
+}
+
+/* Creation that cannot allocate, in a child: under a file size limit (variant 0) or on a 4 MiB
+ * tmpfs over /dev/shm in a private mount namespace (variant 1). The child's exit status: 0 refused
+ * as it should be, 77 no private mount here (the reason printed), else what went wrong. */
+static int create_short_of_room(int variant) {
   char size[32];
   snprintf(size, sizeof size, "%zu bytes", TOTAL_BYTES);
   unlink(shm_path);
-  for (int variant = 0; variant < 2; ++variant) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-      if (variant == 0) {
-        const struct rlimit rl = {1 << 20, 1 << 20};
-        if (setrlimit(RLIMIT_FSIZE, &rl) != 0) _exit(10);
-      } else if (unshare(CLONE_NEWNS) != 0 || mount("none", "/", NULL, MS_REC | MS_PRIVATE, NULL) != 0 ||
-                 mount("tmpfs", "/dev/shm", "tmpfs", 0, "size=4m") != 0) {
-        _exit(77); /* no private mount here */
+  fflush(stdout);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (variant == 0) {
+      const struct rlimit rl = {1 << 20, 1 << 20};
+      if (setrlimit(RLIMIT_FSIZE, &rl) != 0) _exit(10);
+    } else {
+      const char *what = "unshare(CLONE_NEWNS)";
+      int ok = unshare(CLONE_NEWNS) == 0;
+      if (ok && !(ok = mount("none", "/", NULL, MS_REC | MS_PRIVATE, NULL) == 0)) what = "mount --make-rprivate /";
+      if (ok && !(ok = mount("tmpfs", "/dev/shm", "tmpfs", 0, "size=4m") == 0)) what = "mount -t tmpfs /dev/shm";
+      if (!ok) {
+        printf("SKIP: a full tmpfs: no private mount here: %s: %s (needs CAP_SYS_ADMIN; test_allocation checks "
+               "the same path under a file size limit)\n", what, strerror(errno));
+        fflush(stdout);
+        _exit(77);
       }
-      char err[512];
-      sb_tp_t *t = sb_tp_create(shm_url, err, sizeof err);
-      if (t) _exit(1);
-      printf("  refused (%s): %s\n", variant == 0 ? "RLIMIT_FSIZE 1 MiB" : "a 4 MiB tmpfs", err);
-      fflush(stdout);
-      if (!strstr(err, shm_path) || !strstr(err, "cannot allocate") || !strstr(err, size)) _exit(2);
-      if (variant == 1 && !strstr(err, "No space left")) _exit(3);
-      _exit(access(shm_path, F_OK) == 0 ? 4 : 0); /* nothing left at the path */
     }
-    int status = 0;
-    assert_int_equal(waitpid(pid, &status, 0), pid);
-    assert_true(WIFEXITED(status)); /* not killed by SIGXFSZ or SIGBUS */
-    if (variant == 1 && WEXITSTATUS(status) == 77) {
-      printf("  a full tmpfs: not checked (no private mount permitted; the file size limit checks the same path)\n");
-      continue;
-    }
-    assert_int_equal(WEXITSTATUS(status), 0);
+    char err[512];
+    sb_tp_t *t = sb_tp_create(shm_url, err, sizeof err);
+    if (t) _exit(1);
+    printf("  refused (%s): %s\n", variant == 0 ? "RLIMIT_FSIZE 1 MiB" : "a 4 MiB tmpfs", err);
+    fflush(stdout);
+    if (!strstr(err, shm_path) || !strstr(err, "cannot allocate") || !strstr(err, size)) _exit(2);
+    if (variant == 1 && !strstr(err, "No space left")) _exit(3);
+    _exit(access(shm_path, F_OK) == 0 ? 4 : 0); /* nothing left at the path */
   }
+  int status = 0;
+  assert_int_equal(waitpid(pid, &status, 0), pid);
+  assert_true(WIFEXITED(status)); /* not killed by SIGXFSZ or SIGBUS */
+  return WEXITSTATUS(status);
+}
+
+/* Privileged (a private mount namespace): creation on a tmpfs too small for the segment fails
+ * with a message naming it and its size, without a SIGBUS, and leaves nothing. */
+static void test_full_tmpfs(void **st) {
+  (void)st;
+  const int rc = create_short_of_room(1);
+  if (rc == 77) {
+    g_skipped = 1;
+    skip();
+  }
+  assert_int_equal(rc, 0);
+}
+
+/* Item 1: the creator allocates the whole segment (no holes to fault in later), or fails with a
+ * message naming the segment and its size: under a file size limit (SIGXFSZ does not kill it;
+ * a full tmpfs: test_full_tmpfs). Nothing is left behind. */
+static void test_allocation(void **st) {
+  (void)st;
+  assert_int_equal(create_short_of_room(0), 0);
   char err[256];
   sb_tp_t *a = sb_tp_create(shm_url, err, sizeof err);
   assert_non_null(a);
@@ -818,7 +867,10 @@ static int teardown(void **st) {
   return 0;
 }
 
-int main(void) {
+/* test_transport: every case that needs no privilege. test_transport CASE: that case alone (the
+ * privileged ones: test_other_owner, test_device_at_path, test_full_tmpfs); exit 77 when it was
+ * skipped for want of the privilege. */
+int main(int argc, char **argv) {
   snprintf(shm_name, sizeof shm_name, "ttest%d", (int)getpid());
   snprintf(shm_url, sizeof shm_url, "shm://%s", shm_name);
   snprintf(shm_path, sizeof shm_path, "/dev/shm/smartbeam.%s", shm_name);
@@ -840,5 +892,13 @@ int main(void) {
       cmocka_unit_test_teardown(test_header_overwritten, teardown),
       cmocka_unit_test_teardown(test_ring_words_corrupted, teardown),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  const struct CMUnitTest privileged[] = {
+      cmocka_unit_test_teardown(test_other_owner, teardown),
+      cmocka_unit_test_teardown(test_device_at_path, teardown),
+      cmocka_unit_test_teardown(test_full_tmpfs, teardown),
+  };
+  if (argc < 2) return cmocka_run_group_tests(tests, NULL, NULL);
+  cmocka_set_test_filter(argv[1]);
+  const int rc = cmocka_run_group_tests(privileged, NULL, NULL);
+  return rc ? rc : g_skipped ? 77 : 0;
 }
