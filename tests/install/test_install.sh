@@ -3,7 +3,7 @@
 #   - every program in bin/ answers --version, exit 0, with "NAME (smartbeam) VERSION" first, the
 #     same VERSION for all, the one the build generated (build/generated/smartbeam_version.h:
 #     project(VERSION) of CMakeLists.txt, +g and the commit), and "git commit HASH" second, the
-#     source tree's HEAD when it is a git checkout;
+#     commit the header was generated from (the source tree's HEAD at the build);
 #   - (with help2man) each has share/man/man1/NAME.1, which man -l renders, and which names every
 #     long option (--xyz) the program's --help lists;
 #   - the service unit (ExecStart at the installed beamctl) and smartbeam.sysusers are installed.
@@ -25,14 +25,17 @@ expect=$(sed -n 's/^#define SMARTBEAM_VERSION "\(.*\)"/\1/p' "$BUILD/generated/s
 number=$(sed -n 's/^project(smartbeam VERSION \([0-9.]*\).*/\1/p' "$SRC/CMakeLists.txt")
 [ -n "$expect" ] && [ -n "$number" ] || fail "no version in the generated header or CMakeLists.txt"
 case "$expect" in "$number"|"$number+"*) ;; *) fail "the generated version $expect is not project(VERSION) $number" ;; esac
-commit=$(git -C "$SRC" rev-parse HEAD 2>/dev/null) || commit=""
+commit=$(sed -n 's/^#define SMARTBEAM_GIT_COMMIT "\([0-9a-f]*\|unknown\)".*/\1/p' "$BUILD/generated/smartbeam_version.h")
+[ -n "$commit" ] || fail "no commit in the generated header"
+head=$(git -C "$SRC" rev-parse HEAD 2>/dev/null) && [ "$head" != "$commit" ] &&
+  echo "note: the source tree's HEAD is $head now, the build's commit $commit (rebuild to update)"
 
 for p in $progs; do
   out=$("$bin/$p" --version 2> "$work/err"); rc=$?
   [ "$rc" = 0 ] || fail "$p --version: exit status $rc ($(cat "$work/err"))"
   first=$(head -1 <<<"$out") second=$(sed -n 2p <<<"$out")
   [ "$first" = "$p (smartbeam) $expect" ] || fail "$p --version: \"$first\", expected \"$p (smartbeam) $expect\""
-  case "$second" in "git commit ${commit:-unknown}"*) ;; *) fail "$p --version: \"$second\", expected the commit ${commit:-unknown}" ;; esac
+  case "$second" in "git commit $commit"*) ;; *) fail "$p --version: \"$second\", expected the commit $commit" ;; esac
   echo "  $p: $first; $second"
 done
 
