@@ -70,6 +70,8 @@ if(BUILD_TESTING AND SMARTBEAM_BUILD_GENERATOR)
   set(SMARTBEAM_TESTS ON)
   pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
 endif()
+# --version and man pages of every installed program (smartbeam_program)
+include(tools/programs.cmake)
 
 add_subdirectory(tools)
 set(SMARTBEAM_PARTS "lcmtypes;controller;plant" CACHE STRING "Runtime parts to build (subset of lcmtypes;controller;plant)")

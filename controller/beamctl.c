@@ -31,6 +31,9 @@
  * the safe output where its command ring still reaches the plant), 128 + n stopped by another
  * catchable signal n (SIGUSR1, SIGALRM, SIGXCPU, ...: the safe output is still the last command;
  * rt_util.h lists them). SIGPIPE is ignored.
+ *
+ * Under systemd (NOTIFY_SOCKET, ctl_notify.h): READY=1 once the loop runs, WATCHDOG=1 only while
+ * periods are answered from data (the loop counts them; a thread of ctl_notify sends), STOPPING=1.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -46,12 +49,14 @@
 #include <sys/prctl.h>
 
 #include "ctl_io.h"
+#include "ctl_notify.h"
 #include "ctl_seq.h"
 #include "ctl_supervisor.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
 #include "rt_util.h"
 #include "sb_transport.h"
+#include "smartbeam_version.h"
 
 #define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 
@@ -72,7 +77,7 @@ typedef struct options {
 
 static void usage(FILE *f) {
   fprintf(f,
-          "usage: beamctl --gains FILE [options]\n"
+          "Usage: beamctl --gains FILE [options]\n"
           "Runs the MROF-DSMC law of a beamgen gain table once per period over LCM.\n\n"
           "  -g, --gains FILE          gain table (gains.json from beamgen); required\n"
           "      --expect-model HEX    refuse a table made for another model (its model_sha256: the\n"
@@ -121,10 +126,15 @@ static void usage(FILE *f) {
           "      --latency-report      print at exit (stdout) the latency from data arrival to compute\n"
           "                            start, the wake-up latency of timed-out waits and the slack\n"
           "  -q, --quiet               no start-up and exit report on stderr\n"
-          "  -h, --help                this text\n\n"
+          "  -h, --help                this text\n"
+          "      --version             the version (smartbeam's, with the git commit) and how beamctl\n"
+          "                            notifies systemd (sd_notify)\n\n"
           "Exit status: 0 clean shutdown (SIGINT, SIGTERM, SIGHUP), 1 refused to start (bad gains, unverified gains\n"
           "or values), 2 bad command line, 3 run-time failure (LCM, threads, the shm segment lost mid-run), 128+N\n"
-          "stopped by another signal N (the safe output with SHUTDOWN is the last command in every case).\n");
+          "stopped by another signal N (the safe output with SHUTDOWN is the last command in every case).\n\n"
+          "Under systemd (Type=notify: NOTIFY_SOCKET set): READY=1 once the loop runs, then, with WATCHDOG_USEC,\n"
+          "WATCHDOG=1 every WATCHDOG_USEC/2 only while periods are answered from data (no data, or a stalled loop:\n"
+          "no pings, and systemd restarts beamctl), STATUS= lines, STOPPING=1 at the end.\n");
 }
 
 static int parse_double(const char *s, double *out) {
@@ -152,7 +162,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
                    .rt_priority = 0, .io_priority = -1, .cpu = -1, .dma_latency_us = -1};
   enum { O_EXPECT = 256, O_EXPECT_GAINS, O_INPUT, O_SENS, O_CMD, O_STAT, O_CLOCK, O_TIMEOUT, O_OFFSET, O_FAULT, O_OUTG,
          O_INS, O_LIMIT, O_SAFE, O_MAXY, O_PRIO, O_MLOCK, O_CPU, O_PERIODS, O_LATREP, O_DMA, O_SYNC, O_IOPRIO,
-         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED, O_SPIN };
+         O_RTTIMEOUT, O_SRCCLOCK, O_UNVERIFIED, O_SPIN, O_VERSION };
   static const struct option lo[] = {
       {"gains", required_argument, 0, 'g'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"expect-gains", required_argument, 0, O_EXPECT_GAINS},
@@ -168,7 +178,8 @@ static int parse_options(int argc, char **argv, options_t *o) {
       {"latency-report", no_argument, 0, O_LATREP}, {"cpu-dma-latency", required_argument, 0, O_DMA},
       {"sync", required_argument, 0, O_SYNC}, {"io-priority", required_argument, 0, O_IOPRIO},
       {"rt-timeout", required_argument, 0, O_RTTIMEOUT}, {"source-clock", required_argument, 0, O_SRCCLOCK},
-      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"spin-us", required_argument, 0, O_SPIN}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+      {"allow-unverified", no_argument, 0, O_UNVERIFIED}, {"spin-us", required_argument, 0, O_SPIN}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+      {"version", no_argument, 0, O_VERSION}, {0, 0, 0, 0}};
   int c;
   long l;
   double d;
@@ -246,6 +257,10 @@ static int parse_options(int argc, char **argv, options_t *o) {
         o->dma_latency_us = (int)l; break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(0);
+      case O_VERSION:
+        printf("beamctl (smartbeam) %s\n%s\nsd_notify: %s\n", SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE,
+               ctl_notify_backend());
+        exit(0);
       default: usage(stderr); return 2;
     }
   }
@@ -299,6 +314,7 @@ static ctl_sup_verdict_t handle_input(const ctl_in_t *in, int64_t now) {
   ctl_out_t o;
   const ctl_sup_verdict_t v = ctl_sup_on_input(&g_sup, in, now, &o);
   if (v >= CTL_SUP_START) ctl_io_push_output(S.io, &o);
+  if (v == CTL_SUP_COMMAND) ctl_notify_served(); /* a period answered from data: the systemd watchdog may be fed */
   return v;
 }
 
@@ -468,6 +484,12 @@ int main(int argc, char **argv) {
   if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
 
+  /* systemd (NOTIFY_SOCKET): the notify thread starts here, before any thread takes SCHED_FIFO */
+  char nmsg[320];
+  const int nt = ctl_notify_start(nmsg, sizeof nmsg);
+  if (nt < 0) fprintf(stderr, "beamctl: warning: %s\n", nmsg);
+  else if (nt > 0 && !o->quiet) fprintf(stderr, "beamctl: %s\n", nmsg);
+
   ctl_io_config_t ioc = {.url = o->url, .sensor_channel = o->sensor_ch, .cmd_channel = o->cmd_ch,
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
@@ -510,8 +532,12 @@ int main(int argc, char **argv) {
             g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v, o->realtime ? "realtime" : "lockstep",
             o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
 
+  snprintf(nmsg, sizeof nmsg, "waiting for data on %s (%s clock)", o->sensor_ch, o->realtime ? "realtime" : "lockstep");
+  ctl_notify_ready(nmsg);
   if (o->realtime) run_realtime();
   else run_lockstep();
+  snprintf(nmsg, sizeof nmsg, "stopping after %lld periods: the safe output last", (long long)g_sup.periods);
+  ctl_notify_stopping(nmsg);
 
   /* last word: the safe output (a lost transport: where its command ring still reaches the plant) */
   ctl_out_t last;

@@ -22,7 +22,7 @@ static int forward(const char *channel, const void *data, size_t len, void *user
 }
 
 static void usage(FILE *f) {
-  fprintf(f, "usage: beambridge --from shm://NAME --to URL [--channel CH ...] [--duration S] [--idle]\n"
+  fprintf(f, "Usage: beambridge --from shm://NAME --to URL [--channel CH ...] [--duration S] [--idle]\n"
              "                  [--quiet]\n"
              "Copies channels of a shm:// segment to an LCM URL, so that lcm-logger records a shm run and\n"
              "lcm-spy shows it. One more reader of the segment: no writer waits for it (it cannot block\n"

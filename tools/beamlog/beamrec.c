@@ -39,7 +39,7 @@ static int write_event(const char *channel, const void *data, size_t len, void *
 }
 
 static void usage(FILE *f) {
-  fprintf(f, "usage: beamrec --url URL --out FILE [--channel CH ...] [--duration S] [--idle] [--quiet]\n"
+  fprintf(f, "Usage: beamrec --url URL --out FILE [--channel CH ...] [--duration S] [--idle] [--quiet]\n"
              "Records channels of any transport URL, shm:// included, into an LCM log file (lcm-logger's\n"
              "format: lcm-logplayer and beamlog read it). Over shm:// it is one more reader of the segment,\n"
              "which no writer waits for; it stops when the segment is removed, replaced or truncated.\n"

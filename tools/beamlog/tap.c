@@ -10,6 +10,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "smartbeam_version.h"
+
 #define CHECK_NS 20000000LL /* the source's health every 20 ms, as the loop's I/O threads check it */
 
 static volatile sig_atomic_t g_stop;
@@ -65,6 +67,7 @@ static int tap_option(tap_t *t, int code, const char *arg, void (*usage)(FILE *)
     case 'i': t->idle = 1; return -1;
     case 'q': t->quiet = 1; return -1;
     case 'h': usage(stdout); return 0;
+    case 'V': printf("%s (smartbeam) %s\n%s\n", t->prog, SMARTBEAM_VERSION, SMARTBEAM_VERSION_COMMIT_LINE); return 0;
     default: usage(stderr); return 2;
   }
 }
@@ -77,6 +80,7 @@ int tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*us
                               {"idle", no_argument, 0, 'i'},
                               {"quiet", no_argument, 0, 'q'},
                               {"help", no_argument, 0, 'h'},
+                              {"version", no_argument, 0, 'V'},
                               {0, 0, 0, 0}};
   char shortopts[32];
   snprintf(shortopts, sizeof shortopts, "%c:%c:c:d:iqh", own[0].letter, own[1].letter);

@@ -62,12 +62,14 @@ typedef struct tap_arg {
   "  --duration S     stop after S seconds of wall time (default 0: at SIGINT/SIGTERM/SIGHUP)\n"           \
   "  --idle           run under SCHED_IDLE: only on CPU time nothing else wants (a realtime loop\n"      \
   "                   keeps its slack; behind a loop that keeps every CPU busy, more is dropped)\n"       \
-  "  --quiet          no start line and no counts on stderr (errors still)\n"
+  "  --quiet          no start line and no counts on stderr (errors still)\n"                         \
+  "  --help           this text\n"                                                                    \
+  "  --version        the version (smartbeam's, with the git commit)\n"
 
 void tap_init(tap_t *t, const char *prog);
 /* Parses the command line: the program's two required options (own) and the tap's
- * (TAP_OPTIONS_HELP), --help (usage on stdout). Returns -1 to go on, else the exit status to end
- * with now: 0 after --help, 2 for a bad, missing or unexpected argument (said on stderr). */
+ * (TAP_OPTIONS_HELP), --help (usage on stdout), --version. Returns -1 to go on, else the exit status to end
+ * with now: 0 after --help or --version, 2 for a bad, missing or unexpected argument (said on stderr). */
 int tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*usage)(FILE *));
 /* Opens url, subscribes to the channels and hands what arrives to sink until a stop (idle: the
  * calling thread to SCHED_IDLE first, a warning if refused). Exit status:
