@@ -123,4 +123,6 @@ set(SMARTBEAM_TYPES_JAR ${SMARTBEAM_TYPES_JAR} CACHE INTERNAL "the project's Jav
 if(SMARTBEAM_TYPES_JAR)
   # lcm-spy with these types, installed as a command (it finds the jar in ../share/java)
   install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/lcm_spy.sh DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME smartbeam-lcm-spy)
+  smartbeam_script_man(smartbeam-lcm-spy "lcm-spy with the smartbeam message types"
+                       DEPENDS ${SMARTBEAM_TYPES_JAR} COMMAND ${PROJECT_SOURCE_DIR}/tools/lcm_spy.sh)
 endif()

@@ -12,6 +12,7 @@
 #                    BUILD/lcmtypes/smartbeam_types.jar of build/ then build-release/)
 #   --build DIR      look for the jar in DIR/lcmtypes first
 #   --print-command  print the java command line and exit
+#   --version        the version (smartbeam's, with the git commit) and exit
 # Needs a display (X11; under ssh: ssh -X). Exit status: java's; 2 bad command line or a missing jar.
 set -euo pipefail
 here=$(cd "$(dirname "$(readlink -f "$0")")" && pwd)
@@ -24,7 +25,14 @@ while [ $# -gt 0 ]; do
     --build) build=$2; shift 2 ;;
     --print-command) print=1; shift ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    --version)  # the project's, written at build time: beside the installed prefix, else the build's
+      for v in "$here/../share/smartbeam/smartbeam_version.sh" ${build:+"$build/generated/smartbeam_version.sh"} \
+               "$here/../build/generated/smartbeam_version.sh" "$here/../build-release/generated/smartbeam_version.sh"; do
+        # shellcheck disable=SC1090
+        if [ -f "$v" ]; then . "$v"; echo "$(basename "$0") (smartbeam) $SMARTBEAM_VERSION"; echo "$SMARTBEAM_VERSION_COMMIT_LINE"; exit 0; fi
+      done
+      echo "$(basename "$0") (smartbeam) unknown"; echo "git commit unknown (no build found)"; exit 0 ;;
     *) echo "lcm_spy.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done

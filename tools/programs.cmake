@@ -4,9 +4,15 @@
 
 set(SMARTBEAM_VERSION_H ${PROJECT_BINARY_DIR}/generated/smartbeam_version.h)
 add_custom_target(smartbeam_version_h
+                  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/python/smartbeam
                   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${SMARTBEAM_VERSION_H}
+                          -DPY_OUT=${PROJECT_BINARY_DIR}/python/smartbeam/_version.py
+                          -DSH_OUT=${PROJECT_BINARY_DIR}/generated/smartbeam_version.sh
                           -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/tools/version.cmake
-                  BYPRODUCTS ${SMARTBEAM_VERSION_H} VERBATIM)
+                  BYPRODUCTS ${SMARTBEAM_VERSION_H} ${PROJECT_BINARY_DIR}/python/smartbeam/_version.py
+                             ${PROJECT_BINARY_DIR}/generated/smartbeam_version.sh VERBATIM)
+# the scripts' version (tools/lcm_spy.sh reads it beside its prefix)
+install(FILES ${PROJECT_BINARY_DIR}/generated/smartbeam_version.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam)
 # what links smartbeam_version is built after the header (CMake follows an INTERFACE library's
 # dependencies in its place)
 add_library(smartbeam_version INTERFACE)
@@ -36,4 +42,26 @@ function(smartbeam_program target description)
     add_custom_target(${target}_man ALL DEPENDS ${man})
     install(FILES ${man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
   endif()
+endfunction()
+
+# smartbeam_script_man(NAME "description" DEPENDS target... COMMAND cmd...): the man page of an
+# installed script or Python command NAME, generated as smartbeam_program's from `cmd --help`
+# (run from the build tree through a wrapper in build/man/bin/) and installed.
+function(smartbeam_script_man name description)
+  cmake_parse_arguments(S "" "" "DEPENDS;COMMAND" ${ARGN})
+  if(NOT HELP2MAN)
+    return()
+  endif()
+  set(wrapper ${PROJECT_BINARY_DIR}/man/bin/${name})
+  list(JOIN S_COMMAND "\" \"" cmdline)
+  file(GENERATE OUTPUT ${wrapper} CONTENT "#!/bin/sh\nexec \"${cmdline}\" \"$@\"\n"
+       FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  set(man ${PROJECT_BINARY_DIR}/man/${name}.1)
+  add_custom_command(OUTPUT ${man}
+                     COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/man
+                     COMMAND ${HELP2MAN} --no-info --name=${description}
+                             "--version-string=${name} (smartbeam) ${PROJECT_VERSION}" --output=${man} ${wrapper}
+                     DEPENDS ${S_DEPENDS} ${wrapper} COMMENT "help2man ${name}" VERBATIM)
+  add_custom_target(${name}_man ALL DEPENDS ${man})
+  install(FILES ${man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 endfunction()

@@ -58,10 +58,11 @@ file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/smartbeam-env.sh CONTENT
 export PYTHONPATH=\"${py_out}\${PYTHONPATH:+:\$PYTHONPATH}\"
 ")
 add_custom_target(smartbeam_python ALL DEPENDS ${py_copies} ${py_type_files})
+add_dependencies(smartbeam_python smartbeam_version_h) # smartbeam/_version.py (tools/version.cmake)
 
 # Installed: the package, its types, and the commands (each finds the package beside its prefix,
 # whether or not that folder is on the interpreter's path).
-install(FILES ${PY_SOURCES} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
+install(FILES ${PY_SOURCES} ${py_out}/smartbeam/_version.py DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
 install(FILES ${py_type_files} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
 foreach(cmd IN ITEMS report:report lcmlog:log)
   string(REPLACE ":" ";" _pair ${cmd})
@@ -78,3 +79,7 @@ sys.exit(main())
 ")
   install(PROGRAMS ${_script} DESTINATION ${CMAKE_INSTALL_BINDIR})
 endforeach()
+smartbeam_script_man(smartbeam-report "the smartbeam report: plots, summary.json and report.md of runs"
+                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.report)
+smartbeam_script_man(smartbeam-log "list or dump the messages of a smartbeam LCM log"
+                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.lcmlog)

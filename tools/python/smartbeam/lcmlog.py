@@ -30,6 +30,8 @@ import struct
 import sys
 from collections import namedtuple
 
+from .version import add_version_option
+
 SYNC = 0xEDA1DA01
 _SYNC_BYTES = struct.pack(">I", SYNC)
 _HEADER = struct.Struct(">qqii")  # after the sync word: event number, timestamp, channel and data length
@@ -192,6 +194,7 @@ def main(argv=None):
     ap.add_argument("log", metavar="LOG", help="an LCM log file (lcm-logger, beamrec)")
     ap.add_argument("--dump", metavar="CHANNEL", help="print each message of CHANNEL as one JSON line")
     ap.add_argument("-n", type=int, default=None, metavar="K", help="with --dump: the first K messages only")
+    add_version_option(ap, "smartbeam.lcmlog")
     a = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         if a.dump is None:

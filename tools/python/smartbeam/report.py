@@ -53,6 +53,7 @@ from .metrics import DEFINITIONS, SETTLE_FRACTION, compute_metrics, ratios_to_op
 from .plots import make_plots
 from .progress import log
 from .runs import is_open_name, load_json, load_run
+from .version import add_version_option
 
 
 def clean_json(x):
@@ -73,6 +74,7 @@ def parse_args(argv):
     ap = argparse.ArgumentParser(prog="python3 -m smartbeam.report", description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n", 2)[2])
+    add_version_option(ap, "smartbeam.report")
     ap.add_argument("--run", action="append", default=[], metavar="NAME=DIR",
                     help="a run folder and its name (open_loop, siso, mimo, mimo_unlimited, siso_unlimited, ...); "
                          "repeatable; DIR alone takes its base name")
