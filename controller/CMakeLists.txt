@@ -63,7 +63,7 @@ endif()
 # The service: control loop + I/O thread over LCM.
 add_executable(beamctl beamctl.c)
 target_link_libraries(beamctl PRIVATE controller_io controller_supervisor controller_seq controller_law controller_gains_load
-                      controller_notify smartbeam_lcmtypes smartbeam_transport smartbeam_rt Threads::Threads m)
+                      controller_notify smartbeam_lcmtypes smartbeam_transport smartbeam_rt smartbeam_runtime Threads::Threads m)
 smartbeam_program(beamctl "MROF-DSMC controller of the smart beam (real-time loop over LCM or shm)")
 # The example unit, with ExecStart pointing at the installed beamctl (tests/controller: systemd-analyze
 # verify and the watchdog test).

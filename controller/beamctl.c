@@ -55,10 +55,10 @@
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
 #include "rt_util.h"
+#include "sb_cli.h"
 #include "sb_transport.h"
 #include "smartbeam_version.h"
 
-#define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 
 static volatile sig_atomic_t g_stop = 0, g_signal = 0; /* g_signal: the first signal that stopped the loop */
 static void on_signal(int sig) {
@@ -88,7 +88,7 @@ static void usage(FILE *f) {
           "                            paper's design, for comparison) or that has none (an older\n"
           "                            beamgen), with a warning; refused without it\n"
           "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
-          "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
+          "                            shm://NAME for same-host shared memory (default " SB_TP_DEFAULT_URL ")\n"
           "      --input batch|sample  sensor input: one message per period (default) or per sample\n"
           "      --sensor-channel CH   default BEAM_SENSORS (batch) or BEAM_SAMPLES (sample)\n"
           "      --cmd-channel CH      default BEAM_CMD\n"
@@ -137,25 +137,9 @@ static void usage(FILE *f) {
           "no pings, and systemd restarts beamctl), STATUS= lines, STOPPING=1 at the end.\n");
 }
 
-static int parse_double(const char *s, double *out) {
-  char *end;
-  errno = 0;
-  const double v = strtod(s, &end);
-  if (errno || end == s || *end) return -1;
-  *out = v;
-  return 0;
-}
-static int parse_long(const char *s, long *out) {
-  char *end;
-  errno = 0;
-  const long v = strtol(s, &end, 10);
-  if (errno || end == s || *end) return -1;
-  *out = v;
-  return 0;
-}
 
 static int parse_options(int argc, char **argv, options_t *o) {
-  *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
+  *o = (options_t){.url = SB_TP_DEFAULT_URL, .cmd_ch = "BEAM_CMD", .status_ch = "BEAM_CTRL_STATUS",
                    .timeout_s = 1.0, .out_gain = 1, .in_scale = 1, .limit_v = INFINITY, .safe_v = 0,
                    .max_abs_y = MROF_DEFAULT_MAX_ABS_Y_V, .rt_timeout_s = 0, .spin_us = -1, .fault_after = 3,
                    .source_monotonic = true,
@@ -185,7 +169,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   double d;
 #define NEED_D(name, cond)                                                                  \
   do {                                                                                      \
-    if (parse_double(optarg, &d) || !(cond)) {                                              \
+    if (sb_parse_double(optarg, &d) || !(cond)) {                                              \
       fprintf(stderr, "beamctl: --%s %s: expected %s\n", name, optarg, #cond);              \
       return 2;                                                                             \
     }                                                                                       \
@@ -230,7 +214,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
         else { fprintf(stderr, "beamctl: --source-clock %s: expected monotonic or unknown\n", optarg); return 2; }
         break;
       case O_FAULT:
-        if (parse_long(optarg, &l) || l < 1 || l > 1000000) { fprintf(stderr, "beamctl: --fault-after %s: expected 1..1000000\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 1 || l > 1000000) { fprintf(stderr, "beamctl: --fault-after %s: expected 1..1000000\n", optarg); return 2; }
         o->fault_after = (int)l; break;
       case O_OUTG: NEED_D("out-gain", isfinite(d) && d != 0); o->out_gain = d; break;
       case O_INS: NEED_D("in-scale", isfinite(d) && d != 0); o->in_scale = d; break;
@@ -238,22 +222,22 @@ static int parse_options(int argc, char **argv, options_t *o) {
       case O_SAFE: NEED_D("safe-volts", isfinite(d)); o->safe_v = d; break;
       case O_MAXY: NEED_D("max-abs-y", d > 0); o->max_abs_y = d; break;
       case O_PRIO:
-        if (parse_long(optarg, &l) || l < 1 || l > 99) { fprintf(stderr, "beamctl: --rt-priority %s: expected 1..99\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 1 || l > 99) { fprintf(stderr, "beamctl: --rt-priority %s: expected 1..99\n", optarg); return 2; }
         o->rt_priority = (int)l; break;
       case O_IOPRIO:
-        if (parse_long(optarg, &l) || l < 0 || l > 99) { fprintf(stderr, "beamctl: --io-priority %s: expected 0..99\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 0 || l > 99) { fprintf(stderr, "beamctl: --io-priority %s: expected 0..99\n", optarg); return 2; }
         o->io_priority = (int)l; break;
       case O_MLOCK: o->mlock = true; break;
       case O_CPU:
-        if (parse_long(optarg, &l) || l < 0 || l > 1023) { fprintf(stderr, "beamctl: --cpu %s: expected 0..1023\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 0 || l > 1023) { fprintf(stderr, "beamctl: --cpu %s: expected 0..1023\n", optarg); return 2; }
         o->cpu = (int)l; break;
       case O_PERIODS:
-        if (parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 0) { fprintf(stderr, "beamctl: --periods %s: expected >= 0\n", optarg); return 2; }
         o->periods = l; break;
       case O_LATREP: o->latency_report = true; break;
       case O_UNVERIFIED: o->allow_unverified = true; break;
       case O_DMA:
-        if (parse_long(optarg, &l) || l < 0 || l > 1000000) { fprintf(stderr, "beamctl: --cpu-dma-latency %s: expected 0..1000000\n", optarg); return 2; }
+        if (sb_parse_long(optarg, &l) || l < 0 || l > 1000000) { fprintf(stderr, "beamctl: --cpu-dma-latency %s: expected 0..1000000\n", optarg); return 2; }
         o->dma_latency_us = (int)l; break;
       case 'q': o->quiet = true; break;
       case 'h': usage(stdout); exit(0);

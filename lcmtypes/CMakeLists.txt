@@ -53,7 +53,7 @@ add_library(smartbeam_canon STATIC runtime/sb_canon.c)
 target_include_directories(smartbeam_canon PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
                                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_canon PRIVATE OpenSSL::Crypto)
-add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_linalg.c)
+add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_linalg.c runtime/sb_cli.c)
 target_include_directories(smartbeam_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSON)

@@ -19,6 +19,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* The URL beamctl and beamsim use without --url: LCM's own default group and port, on this host
+ * only (ttl=0). */
+#define SB_TP_DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
+
 #ifdef __cplusplus
 extern "C" {
 #endif

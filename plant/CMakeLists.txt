@@ -17,7 +17,7 @@ target_link_libraries(plant_io PUBLIC smartbeam_lcmtypes smartbeam_transport sma
 
 # The process: options, clocks, the lockstep protocol (README.md).
 add_executable(beamsim beamsim.c)
-target_link_libraries(beamsim PRIVATE plant_sim plant_io smartbeam_lcmtypes m)
+target_link_libraries(beamsim PRIVATE plant_sim plant_io smartbeam_lcmtypes smartbeam_runtime m)
 smartbeam_program(beamsim "simulated smart sandwich beam (plant) on the LCM or shm bus")
 
 # Simulated seconds per wall second, reduced/full x CVODE/ZOH, open loop, default scenario:

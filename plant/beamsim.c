@@ -30,6 +30,7 @@
 #include "plant_dist.h"
 #include "plant_io.h"
 #include "rt_util.h"
+#include "sb_cli.h"
 #include "plant_model.h"
 #include "plant_sim.h"
 #include "sb_transport.h"
@@ -39,7 +40,6 @@
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
 #include "smartbeam_version.h"
 
-#define DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
 #define START_REPEAT_NS 100000000LL /* start request every 100 ms */
 #define LOCKSTEP_PUBLISH_WAIT_NS 1000000000LL
@@ -103,7 +103,7 @@ static void usage(FILE *f) {
           "                            table's controller.voltage_limit_v in model.json)\n\n"
           "Bus and clock:\n"
           "  -u, --url URL             transport: an LCM URL (udpm://, tcpq://, memq://, file://) or\n"
-          "                            shm://NAME for same-host shared memory (default " DEFAULT_URL ")\n"
+          "                            shm://NAME for same-host shared memory (default " SB_TP_DEFAULT_URL ")\n"
           "      --clock lockstep|realtime  lockstep: advance when the command for the next period has\n"
           "                            arrived; realtime: paced to the wall clock at tau (default lockstep)\n"
           "      --open-loop           no controller: 0 V, no waiting\n"
@@ -156,27 +156,10 @@ static void usage(FILE *f) {
           PLANT_ADC_DEFAULT_RANGE_V);
 }
 
-static int parse_double(const char *s, double *out) {
-  char *end;
-  errno = 0;
-  const double v = strtod(s, &end);
-  if (errno == ERANGE && isinf(v)) return -1;
-  if (end == s || *end || isnan(v)) return -1;
-  *out = v;
-  return 0;
-}
-static int parse_long(const char *s, long *out) {
-  char *end;
-  errno = 0;
-  const long v = strtol(s, &end, 10);
-  if (errno || end == s || *end) return -1;
-  *out = v;
-  return 0;
-}
 
 /* 0 ok, EXIT_USAGE on a malformed command line (message printed). */
 static int parse_options(int argc, char **argv, options_t *o) {
-  *o = (options_t){.url = DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
+  *o = (options_t){.url = SB_TP_DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
                    .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
                    .pub_gap_us = 50, .spin_us = 20, .io_priority = -1,
                    .limit_v = INFINITY, .seed = 1, .csv_every = 1};
@@ -215,7 +198,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   long l;
 #define NUM(dst)                                                                                  \
   do {                                                                                            \
-    if (parse_double(optarg, &d)) {                                                               \
+    if (sb_parse_double(optarg, &d)) {                                                               \
       fprintf(stderr, "beamsim: --%s %s: not a number\n", lo[idx].name, optarg);                  \
       return EXIT_USAGE;                                                                          \
     }                                                                                             \
@@ -223,7 +206,7 @@ static int parse_options(int argc, char **argv, options_t *o) {
   } while (0)
 #define INT(dst)                                                                                  \
   do {                                                                                            \
-    if (parse_long(optarg, &l) || l < -1000000000L || l > 1000000000L) {                          \
+    if (sb_parse_long(optarg, &l) || l < -1000000000L || l > 1000000000L) {                          \
       fprintf(stderr, "beamsim: --%s %s: not an integer\n", lo[idx].name, optarg);                \
       return EXIT_USAGE;                                                                          \
     }                                                                                             \
