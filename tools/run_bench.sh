@@ -340,7 +340,9 @@ log "realtime latency: $R x (beamctl, cyclictest) x (1 kHz, 10 kHz), $lat_secs s
 pctl() { awk -v q="0.5 0.99" -f tools/cyclictest_pct.awk "$1"; }  # "p50 V p99 V max M" of a cyclictest histogram
 for r in $(seq "$R"); do
   for per in 1000 100; do
-    g=$work/g-default; [ "$per" = 100 ] && g=$work/g-10k
+    # the 1 kHz and 10 kHz timing tables (the default design's period is 2.96 ms: at 1 kHz its
+    # --periods would outlast the run's timeout)
+    g=$work/g-1k; [ "$per" = 100 ] && g=$work/g-10k
     n=$((lat_secs * 1000000 / per))
     T "$work/rt.kb" timeout -s INT $((lat_secs + 30)) "$CTL" --gains "$g/gains.json" --allow-unverified --clock realtime --periods "$n" --latency-report \
       --rt-priority "$prio" --mlock --cpu "$cpu" --cpu-dma-latency 0 --url "$(next_url)" --quiet > "$work/lat.txt" ||
