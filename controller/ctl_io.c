@@ -603,20 +603,31 @@ static bool retry_pending(ctl_io_t *io) {
 /* A wait's step while an output is kept: the I/O thread is looked at again within 1 ms. */
 #define PENDING_STEP_NS 1000000
 
+/* A stop signal may be taken by any of the process's threads (the I/O thread, LCM's): it does not
+ * interrupt this thread's wait. So with a stop flag a wait looks at it at least every
+ * STOP_POLL_NS (and returns -1 once it is set): a SIGTERM ends a lockstep wait of seconds at
+ * once, not at its timeout (which would add a safe output and a missed period first). */
+#define STOP_POLL_NS 20000000 /* 20 ms */
+static bool stopping(const ctl_io_t *io) { return io->cfg.stop_flag && *io->cfg.stop_flag; }
+static int64_t step_of(const ctl_io_t *io, int64_t now, int64_t left) {
+  int64_t limit = io->has_pending && left > PENDING_STEP_NS ? PENDING_STEP_NS : left;
+  if (io->cfg.stop_flag && limit > STOP_POLL_NS) limit = STOP_POLL_NS;
+  return wait_step(io, now, limit);
+}
+
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
   if (io->direct) {
     /* the doorbell rings for every message on the segment (status, truth, other channels):
        wait again until input arrives or the deadline passes; near the next data in short steps */
     for (;;) {
       if (!sb_ring_empty(&io->inq)) return 1;
+      if (stopping(io)) return -1;
       const int64_t now = rt_now_ns(), left = deadline - now;
       if (left <= 0) return 0;
-      const int n = sb_tp_handle_ns(io->rt_tp, retry_pending(io) ? wait_step(io, now, left)
-                                                                  : wait_step(io, now, left < PENDING_STEP_NS ? left : PENDING_STEP_NS));
+      (void)retry_pending(io);
+      const int n = sb_tp_handle_ns(io->rt_tp, step_of(io, now, left));
       flush(io);
       if (n < 0) return -1;
-      /* a signal ends the transport's wait early (it returns 0 then): the caller's stop flag */
-      if (io->cfg.stop_flag && *io->cfg.stop_flag) return -1;
     }
   }
   /* The count follows the queued inputs, but not exactly: the I/O thread pushes, then posts, and
@@ -631,9 +642,9 @@ int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
         if (!sb_ring_empty(&io->inq)) return sem_post(&io->in_ready), 1;
       return sb_ring_empty(&io->inq) ? 0 : 1;
     }
-    const int64_t left = deadline - now;
-    const struct timespec ts =
-        rt_ts(now + wait_step(io, now, retry_pending(io) || left < PENDING_STEP_NS ? left : PENDING_STEP_NS));
+    if (stopping(io)) return sb_ring_empty(&io->inq) ? -1 : 1;
+    (void)retry_pending(io);
+    const struct timespec ts = rt_ts(now + step_of(io, now, deadline - now));
     if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
       if (sb_ring_empty(&io->inq)) continue; /* a token whose input was already popped */
       sem_post(&io->in_ready);  /* the count stays with the queued inputs; pop consumes */

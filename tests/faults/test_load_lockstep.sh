@@ -9,7 +9,7 @@
 set -u
 GEN=$1 CTL=$2 SIM=$3 LOG=$4
 . "$(dirname "$0")/lib.sh" 17
-fail() { echo "FAIL: $*"; tail -3 "$work"/*.err; exit 1; }
+fail() { echo "FAIL: $*"; tail -n 4 "$work"/*.err; exit 1; }
 command -v stress-ng > /dev/null || fail "stress-ng is not installed (tools/install_deps.sh installs it)"
 
 "$GEN" --out "$work/g" -q || fail beamgen
