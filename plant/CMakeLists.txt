@@ -16,7 +16,7 @@ target_include_directories(plant_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(plant_io PUBLIC smartbeam_lcmtypes smartbeam_transport smartbeam_rt PRIVATE smartbeam_wire Threads::Threads m)
 
 # The process: options, clocks, the lockstep protocol (README.md).
-add_executable(beamsim beamsim.c)
+add_executable(beamsim beamsim.c beamsim_options.c beamsim_wire.c beamsim_latch.c beamsim_lockstep.c beamsim_realtime.c)
 target_link_libraries(beamsim PRIVATE plant_sim plant_io smartbeam_lcmtypes smartbeam_runtime m)
 smartbeam_program(beamsim "simulated smart sandwich beam (plant) on the LCM or shm bus")
 
