@@ -238,8 +238,8 @@ int ctl_decode_sample(const void *buf, int len, int p, int m, ctl_sample_t *msg)
                                        MROF_MAX_M) != 0)
     return -1;
   const sb_wire_sample_t *h = &msg->h;
-  if (h->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || h->nchannels != p || h->sample < 0 || h->sample > CTL_MAX_INDEX ||
-      !echo_ok(h->applied_period, h->nactuators, msg->applied_volts, m, false))
+  if (h->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || h->nchannels != p || h->sample < 0 ||
+      h->sample > CTL_MAX_INDEX || !echo_ok(h->applied_period, h->nactuators, msg->applied_volts, m, false))
     return -1;
   return 0;
 }
@@ -265,7 +265,8 @@ static bool same_sample(const ctl_io_t *io, const ctl_sample_t *msg, int j) {
     const double y = io->cfg.in_scale * msg->volts[c];
     if (memcmp(&y, &a->y[j * p + c], sizeof y) != 0) return false;
   }
-  if (j == io->cfg.N - 1 && a->deadline_ns != (int64_t)((uint64_t)msg->h.t_ns + (uint64_t)io->cfg.delta_ns)) return false;
+  if (j == io->cfg.N - 1 && a->deadline_ns != (int64_t)((uint64_t)msg->h.t_ns + (uint64_t)io->cfg.delta_ns))
+    return false;
   return a->applied_period == msg->h.applied_period && a->applied_flags == msg->h.applied_flags &&
          memcmp(a->applied, msg->applied_volts, sizeof(double) * (size_t)msg->h.nactuators) == 0;
 }

@@ -63,11 +63,13 @@ static int read_verification(const ctx_t *c, const json_t *root, mrof_verificati
     return sb_json_fail(c, "verification.max_radius: expected a finite limit > 0, got %g", ver->max_radius);
   const json_t *w = sb_json_field(c, v, "worst_case", "verification.worst_case");
   if (!w) return -1;
-  if (!json_is_string(w)) return sb_json_fail(c, "verification.worst_case: expected a string, got %s", sb_json_type_name(w));
+  if (!json_is_string(w))
+    return sb_json_fail(c, "verification.worst_case: expected a string, got %s", sb_json_type_name(w));
   snprintf(ver->worst_case, sizeof ver->worst_case, "%s", json_string_value(w)); /* truncated to fit */
   const json_t *cases = sb_json_field(c, v, "cases", "verification.cases");
   if (!cases) return -1;
-  if (!json_is_array(cases)) return sb_json_fail(c, "verification.cases: expected an array, got %s", sb_json_type_name(cases));
+  if (!json_is_array(cases))
+    return sb_json_fail(c, "verification.cases: expected an array, got %s", sb_json_type_name(cases));
   if (json_array_size(cases) > 10000)
     return sb_json_fail(c, "verification.cases: %zu entries, at most 10000", json_array_size(cases));
   for (size_t i = 0; i < json_array_size(cases); ++i) {
@@ -87,7 +89,7 @@ static int read_verification(const ctx_t *c, const json_t *root, mrof_verificati
   ver->ncases = (int)json_array_size(cases);
   if ((ver->passed || ver->deployable) && !(ver->worst_radius <= ver->max_radius))
     return sb_json_fail(c, "verification: %s is true, but worst_radius %g (case \"%s\") exceeds max_radius %g",
-                ver->passed ? "passed" : "deployable", ver->worst_radius, ver->worst_case, ver->max_radius);
+                        ver->passed ? "passed" : "deployable", ver->worst_radius, ver->worst_case, ver->max_radius);
   return 0;
 }
 
@@ -104,9 +106,9 @@ int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
     model[i] = (char)(ch >= 'A' && ch <= 'F' ? ch - 'A' + 'a' : ch);
   }
   sb_canon_add(&b, "model_sha256:%.64s;structure:%s;dims:%d,%d,%d,%d;", model,
-      t->structure == MROF_STRUCTURE_SISO ? "siso" : "mimo", t->n, t->m, t->p, t->N);
-  sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;", t->tau_s,
-      t->delta_s, t->observability_index, t->n_star, t->rearm ? 1 : 0, t->voltage_limit_v);
+               t->structure == MROF_STRUCTURE_SISO ? "siso" : "mimo", t->n, t->m, t->p, t->N);
+  sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
+               t->tau_s, t->delta_s, t->observability_index, t->n_star, t->rearm ? 1 : 0, t->voltage_limit_v);
   const int n = t->n, m = t->m, Np = t->Np;
 #define X_MATRIX(key, rows, cols) ADD_MATRIX(key, rows, cols);
 #define X_VECTOR(key, len) ADD_VECTOR(key, len);
@@ -120,26 +122,30 @@ int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
 /* Fills t from root; t was zeroed by the caller. */
 static int parse(const ctx_t c_in, const json_t *root, const char *expected_model_sha256, mrof_gains_t *t) {
   const ctx_t c = c_in;
-  if (!json_is_object(root)) return sb_json_fail(&c, "expected a JSON object at the top level, got %s", sb_json_type_name(root));
+  if (!json_is_object(root))
+    return sb_json_fail(&c, "expected a JSON object at the top level, got %s", sb_json_type_name(root));
 
   const json_t *v = sb_json_field(&c, root, "format", "format");
   if (!v) return -1;
-  if (!json_is_string(v)) return sb_json_fail(&c, "format: expected \"%s\", got %s", MROF_GAINS_FORMAT, sb_json_type_name(v));
+  if (!json_is_string(v))
+    return sb_json_fail(&c, "format: expected \"%s\", got %s", MROF_GAINS_FORMAT, sb_json_type_name(v));
   if (strcmp(json_string_value(v), MROF_GAINS_FORMAT) != 0)
     return sb_json_fail(&c, "format: expected \"%s\", got \"%.80s\"", MROF_GAINS_FORMAT, json_string_value(v));
   v = sb_json_field(&c, root, "version", "version");
   if (!v) return -1;
-  if (!json_is_integer(v)) return sb_json_fail(&c, "version: expected %d, got %s", MROF_GAINS_VERSION, sb_json_type_name(v));
+  if (!json_is_integer(v))
+    return sb_json_fail(&c, "version: expected %d, got %s", MROF_GAINS_VERSION, sb_json_type_name(v));
   if (json_integer_value(v) != MROF_GAINS_VERSION)
     return sb_json_fail(&c, "version: expected %d, got %lld", MROF_GAINS_VERSION, (long long)json_integer_value(v));
 
   char stored_gains[MROF_SHA256_HEX + 1];
-  if (sb_json_sha256(&c, root, "model_sha256", "model_sha256", t->model_sha256) || sb_json_sha256(&c, root, "config_sha256", "config_sha256", t->config_sha256) ||
+  if (sb_json_sha256(&c, root, "model_sha256", "model_sha256", t->model_sha256) ||
+      sb_json_sha256(&c, root, "config_sha256", "config_sha256", t->config_sha256) ||
       sb_json_sha256(&c, root, "gains_sha256", "gains_sha256", stored_gains))
     return -1;
   if (expected_model_sha256 && !sb_hex_equal(expected_model_sha256, t->model_sha256))
     return sb_json_fail(&c, "model_sha256: expected %.80s, got %s (the table was made for a different model)",
-                expected_model_sha256, t->model_sha256);
+                        expected_model_sha256, t->model_sha256);
 
   v = sb_json_field(&c, root, "structure", "structure");
   if (!v) return -1;
@@ -154,12 +160,15 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 
   const json_t *dims = sb_json_object(&c, root, "dims", "dims");
   if (!dims) return -1;
-  if (sb_json_int(&c, dims, "n", "dims.n", -INT_LIMIT, INT_LIMIT, &t->n) || sb_json_int(&c, dims, "m", "dims.m", -INT_LIMIT, INT_LIMIT, &t->m) ||
-      sb_json_int(&c, dims, "p", "dims.p", -INT_LIMIT, INT_LIMIT, &t->p) || sb_json_int(&c, dims, "N", "dims.N", -INT_LIMIT, INT_LIMIT, &t->N) ||
+  if (sb_json_int(&c, dims, "n", "dims.n", -INT_LIMIT, INT_LIMIT, &t->n) ||
+      sb_json_int(&c, dims, "m", "dims.m", -INT_LIMIT, INT_LIMIT, &t->m) ||
+      sb_json_int(&c, dims, "p", "dims.p", -INT_LIMIT, INT_LIMIT, &t->p) ||
+      sb_json_int(&c, dims, "N", "dims.N", -INT_LIMIT, INT_LIMIT, &t->N) ||
       sb_json_int(&c, dims, "Np", "dims.Np", -INT_LIMIT, INT_LIMIT, &t->Np))
     return -1;
   /* The dimensions size every array read below: they must be trusted before anything else. */
-  if (check_dim(&c, t->n, MROF_MAX_N, "dims.n", "MROF_MAX_N") || check_dim(&c, t->m, MROF_MAX_M, "dims.m", "MROF_MAX_M") ||
+  if (check_dim(&c, t->n, MROF_MAX_N, "dims.n", "MROF_MAX_N") ||
+      check_dim(&c, t->m, MROF_MAX_M, "dims.m", "MROF_MAX_M") ||
       check_dim(&c, t->p, MROF_MAX_P, "dims.p", "MROF_MAX_P") ||
       check_dim(&c, t->N, MROF_MAX_SAMPLES, "dims.N", "MROF_MAX_SAMPLES"))
     return -1;
@@ -173,8 +182,10 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
   if (sb_json_names(&c, root, "actuators", "actuators", m, t->actuators[0], MROF_NAME_MAX) ||
       sb_json_names(&c, root, "sensors", "sensors", t->p, t->sensors[0], MROF_NAME_MAX))
     return -1;
-  if (sb_json_number(&c, root, "tau_s", "tau_s", &t->tau_s) || sb_json_number(&c, root, "delta_s", "delta_s", &t->delta_s) ||
-      sb_json_int(&c, root, "observability_index", "observability_index", -INT_LIMIT, INT_LIMIT, &t->observability_index))
+  if (sb_json_number(&c, root, "tau_s", "tau_s", &t->tau_s) ||
+      sb_json_number(&c, root, "delta_s", "delta_s", &t->delta_s) ||
+      sb_json_int(&c, root, "observability_index", "observability_index", -INT_LIMIT, INT_LIMIT,
+                  &t->observability_index))
     return -1;
 
 #define X_MATRIX(key, rows, cols) || READ_MATRIX(key, rows, cols)
@@ -190,7 +201,8 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
   if (json_is_null(v))
     t->voltage_limit_v = INFINITY;
   else if (sb_json_number_value(&c, v, "voltage_limit_v", &t->voltage_limit_v) != 0)
-    return sb_json_fail(&c, "voltage_limit_v: expected a number of volts or null (no limit), got %s", sb_json_type_name(v));
+    return sb_json_fail(&c, "voltage_limit_v: expected a number of volts or null (no limit), got %s",
+                        sb_json_type_name(v));
 
   char why[256];
   if (mrof_gains_check(t, why, sizeof why) != 0) return sb_json_fail(&c, "%s", why);
@@ -199,8 +211,10 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
      wrote it (an F_y entry of 1e308 passes every check above) no longer matches its own hash. */
   if (mrof_gains_hash(t, t->gains_sha256) != 0) return sb_json_fail(&c, "gains_sha256: could not compute SHA-256");
   if (!sb_hex_equal(stored_gains, t->gains_sha256))
-    return sb_json_fail(&c, "gains_sha256: the file says %s, but its tables hash to %s: the table was edited or corrupted "
-                    "after beamgen wrote it; regenerate it", stored_gains, t->gains_sha256);
+    return sb_json_fail(&c,
+                        "gains_sha256: the file says %s, but its tables hash to %s: the table was edited or corrupted "
+                        "after beamgen wrote it; regenerate it",
+                        stored_gains, t->gains_sha256);
   return 0;
 }
 
@@ -228,7 +242,8 @@ int mrof_gains_load_file(const char *path, const char *expected_model_sha256, mr
   const ctx_t c = {path ? path : "<null path>", err, errlen};
   if (err && errlen > 0) err[0] = '\0';
   if (!path || !out) return sb_json_fail(&c, "mrof_gains_load_file: %s is NULL", !path ? "path" : "out");
-  return finish_load(&c, sb_json_read_file(&c, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES"), expected_model_sha256, out);
+  return finish_load(&c, sb_json_read_file(&c, MROF_GAINS_MAX_BYTES, "MROF_GAINS_MAX_BYTES"), expected_model_sha256,
+                     out);
 }
 
 int mrof_gains_load_buffer(const char *text, size_t len, const char *name,

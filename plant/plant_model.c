@@ -56,16 +56,20 @@ void plant_model_free(plant_model_t *md) {
 }
 
 static int parse(const ctx_t *c, const json_t *root, const char *expected, plant_model_t *md) {
-  if (!json_is_object(root)) return sb_json_fail(c, "expected a JSON object at the top level, got %s", sb_json_type_name(root));
+  if (!json_is_object(root))
+    return sb_json_fail(c, "expected a JSON object at the top level, got %s", sb_json_type_name(root));
   const json_t *v = sb_json_field(c, root, "format", "format");
   if (!v) return -1;
-  if (!json_is_string(v)) return sb_json_fail(c, "format: expected \"%s\", got %s", PLANT_MODEL_FORMAT, sb_json_type_name(v));
+  if (!json_is_string(v))
+    return sb_json_fail(c, "format: expected \"%s\", got %s", PLANT_MODEL_FORMAT, sb_json_type_name(v));
   if (strcmp(json_string_value(v), PLANT_MODEL_FORMAT) != 0)
-    return sb_json_fail(c, "format: expected \"%s\", got \"%.80s\"%s", PLANT_MODEL_FORMAT, json_string_value(v),
-                strcmp(json_string_value(v), "smartbeam-mrof-gains") == 0 ? " (this is a gain table: give model.json)" : "");
+    return sb_json_fail(
+        c, "format: expected \"%s\", got \"%.80s\"%s", PLANT_MODEL_FORMAT, json_string_value(v),
+        strcmp(json_string_value(v), "smartbeam-mrof-gains") == 0 ? " (this is a gain table: give model.json)" : "");
   v = sb_json_field(c, root, "version", "version");
   if (!v) return -1;
-  if (!json_is_integer(v)) return sb_json_fail(c, "version: expected %d, got %s", PLANT_MODEL_VERSION, sb_json_type_name(v));
+  if (!json_is_integer(v))
+    return sb_json_fail(c, "version: expected %d, got %s", PLANT_MODEL_VERSION, sb_json_type_name(v));
   if (json_integer_value(v) != PLANT_MODEL_VERSION)
     return sb_json_fail(c, "version: expected %d, got %lld", PLANT_MODEL_VERSION, (long long)json_integer_value(v));
   if (sb_json_sha256(c, root, "model_sha256", "model_sha256", md->model_sha256)) return -1;
@@ -90,7 +94,8 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   if (sb_json_int(c, full, "ndof", "full.ndof", 1, PLANT_MAX_NDOF, &md->ndof) ||
       sb_json_int(c, full, "tip_dof", "full.tip_dof", 0, PLANT_MAX_NDOF, &md->tip_dof))
     return -1;
-  if (md->tip_dof >= md->ndof) return sb_json_fail(c, "full.tip_dof = %d: expected 0..%d (full.ndof - 1)", md->tip_dof, md->ndof - 1);
+  if (md->tip_dof >= md->ndof)
+    return sb_json_fail(c, "full.tip_dof = %d: expected 0..%d (full.ndof - 1)", md->tip_dof, md->ndof - 1);
   if (md->r > md->ndof) return sb_json_fail(c, "retained_modes = %d exceeds full.ndof = %d", md->r, md->ndof);
   if (sb_json_number(c, full, "rayleigh_alpha", "full.rayleigh_alpha", &md->alpha) ||
       sb_json_number(c, full, "rayleigh_beta", "full.rayleigh_beta", &md->beta))
@@ -103,9 +108,11 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
 
   const int n = md->n, m = md->m, p = md->p, r = md->r, nd = md->ndof;
   double *D = NULL;
-  if (read_matrix(c, ss, "A", "state_space.A", n, n, &md->A) || read_matrix(c, ss, "B", "state_space.B", n, m, &md->B) ||
-      read_matrix(c, ss, "C", "state_space.C", p, n, &md->C) || read_matrix(c, ss, "E", "state_space.E", n, 1, &md->E) ||
-      read_matrix(c, ss, "D", "state_space.D", p, m, &D) || read_matrix(c, root, "mode_shapes", "mode_shapes", nd, r, &md->T))
+  if (read_matrix(c, ss, "A", "state_space.A", n, n, &md->A) ||
+      read_matrix(c, ss, "B", "state_space.B", n, m, &md->B) ||
+      read_matrix(c, ss, "C", "state_space.C", p, n, &md->C) ||
+      read_matrix(c, ss, "E", "state_space.E", n, 1, &md->E) || read_matrix(c, ss, "D", "state_space.D", p, m, &D) ||
+      read_matrix(c, root, "mode_shapes", "mode_shapes", nd, r, &md->T))
     goto fail;
 
   /* the hash covers the reduced model: an edited A, B, C or E is refused here */
@@ -115,8 +122,10 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
     goto fail;
   }
   if (!sb_hex_equal(hex, md->model_sha256)) {
-    sb_json_fail(c, "model_sha256: %s does not match the SHA-256 of state_space A, B, C, E (%s): the file was edited or "
-            "corrupted; regenerate it with beamgen", md->model_sha256, hex);
+    sb_json_fail(c,
+                 "model_sha256: %s does not match the SHA-256 of state_space A, B, C, E (%s): the file was edited or "
+                 "corrupted; regenerate it with beamgen",
+                 md->model_sha256, hex);
     goto fail;
   }
 
@@ -128,8 +137,8 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   /* bounded as the gain table's: tau and Delta in whole ns stay above 0 (a tau of 1e-10 s once
      rounded Delta to 0 ns) and the period count and k tau stay far inside int64 */
   if (!(md->tau_s >= PLANT_MIN_TAU_S && md->tau_s <= PLANT_MAX_TAU_S)) {
-    sb_json_fail(c, "sampling.tau_s = %g: expected %g to %g s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)", md->tau_s, PLANT_MIN_TAU_S,
-         PLANT_MAX_TAU_S);
+    sb_json_fail(c, "sampling.tau_s = %g: expected %g to %g s (PLANT_MIN_TAU_S..PLANT_MAX_TAU_S)", md->tau_s,
+                 PLANT_MIN_TAU_S, PLANT_MAX_TAU_S);
     goto fail;
   }
   if (fabs(md->delta_s - md->tau_s / md->N) > SB_TIMING_RTOL * md->tau_s) {
@@ -137,8 +146,8 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
     goto fail;
   }
   if (!(md->delta_s >= PLANT_MIN_DELTA_S)) {
-    sb_json_fail(c, "sampling.delta_s = %g (tau_s %g / N %d): expected >= %g s (PLANT_MIN_DELTA_S)", md->delta_s, md->tau_s,
-         md->N, PLANT_MIN_DELTA_S);
+    sb_json_fail(c, "sampling.delta_s = %g (tau_s %g / N %d): expected >= %g s (PLANT_MIN_DELTA_S)", md->delta_s,
+                 md->tau_s, md->N, PLANT_MIN_DELTA_S);
     goto fail;
   }
   const json_t *zoh = sb_json_object(c, ss, "zoh", "state_space.zoh");
@@ -160,14 +169,16 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   int cN;
   if (sb_json_sha256(c, ctl, "model_sha256", "controller.model_sha256", chash)) goto fail;
   if (!sb_hex_equal(chash, md->model_sha256)) {
-    sb_json_fail(c, "controller.model_sha256 = %s differs from model_sha256 = %s: the gains belong to another model", chash,
-         md->model_sha256);
+    sb_json_fail(c, "controller.model_sha256 = %s differs from model_sha256 = %s: the gains belong to another model",
+                 chash, md->model_sha256);
     goto fail;
   }
-  if (sb_json_number(c, ctl, "tau_s", "controller.tau_s", &ctau) || sb_json_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
+  if (sb_json_number(c, ctl, "tau_s", "controller.tau_s", &ctau) ||
+      sb_json_int(c, ctl, "N", "controller.N", 1, PLANT_MAX_N, &cN))
     goto fail;
   if (fabs(ctau - md->tau_s) > SB_TIMING_RTOL * md->tau_s || cN != md->N) {
-    sb_json_fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s, md->N);
+    sb_json_fail(c, "controller: tau_s = %g, N = %d differ from sampling tau_s = %g, N = %d", ctau, cN, md->tau_s,
+                 md->N);
     goto fail;
   }
   v = sb_json_field(c, ctl, "voltage_limit_v", "controller.voltage_limit_v");
@@ -175,7 +186,8 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
   if (json_is_null(v)) {
     md->voltage_limit_v = INFINITY;
   } else if (!json_is_number(v)) {
-    sb_json_fail(c, "controller.voltage_limit_v: expected a number of volts or null (no limit), got %s", sb_json_type_name(v));
+    sb_json_fail(c, "controller.voltage_limit_v: expected a number of volts or null (no limit), got %s",
+                 sb_json_type_name(v));
     goto fail;
   } else {
     md->voltage_limit_v = json_number_value(v);

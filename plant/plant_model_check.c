@@ -14,18 +14,18 @@ typedef sb_json_ctx_t ctx_t;
 
 /* A deviation against the check's tolerance tol: the largest kept in worst; above tol, the
  * message (FAIL_OVER: then to the clean-up at done; REFUSE_OVER: returned at once). */
-#define FAIL_OVER(dev, ...)                  \
-  do {                                       \
-    worst = fmax(worst, (dev));              \
-    if ((dev) > tol) {                       \
-      sb_json_fail(c, __VA_ARGS__);          \
-      goto done;                             \
-    }                                        \
+#define FAIL_OVER(dev, ...)         \
+  do {                              \
+    worst = fmax(worst, (dev));     \
+    if ((dev) > tol) {              \
+      sb_json_fail(c, __VA_ARGS__); \
+      goto done;                    \
+    }                               \
   } while (0)
-#define REFUSE_OVER(dev, ...)                                    \
-  do {                                                           \
-    worst = fmax(worst, (dev));                                  \
-    if ((dev) > tol) return sb_json_fail(c, __VA_ARGS__);        \
+#define REFUSE_OVER(dev, ...)                             \
+  do {                                                    \
+    worst = fmax(worst, (dev));                           \
+    if ((dev) > tol) return sb_json_fail(c, __VA_ARGS__); \
   } while (0)
 
 /* ---- small dense helpers (row-major) ---- */
@@ -108,9 +108,9 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
       if (free_entry) continue;
       const double dev = fabs(a - expect) / (i < r ? 1.0 : anorm);
       REFUSE_OVER(dev,
-                "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
-                "(modal form, x = [a; da/dt])",
-                i, j, a, expect);
+                  "state_space.A: entry (%d, %d) = %.17g, expected %g: A must be [0 I; -diag(w^2) -diag(c)] "
+                  "(modal form, x = [a; da/dt])",
+                  i, j, a, expect);
     }
   for (int i = 0; i < r; ++i) {
     const double w2 = -A[(size_t)(r + i) * n + i], cd = -A[(size_t)(r + i) * n + r + i];
@@ -119,30 +119,33 @@ static int check_structure(const ctx_t *c, plant_model_t *md, const double *D) {
     const double want = md->alpha + md->beta * w2;
     const double dev = fabs(cd - want) / fmax(want, 1e-300);
     REFUSE_OVER(dev,
-              "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
-              "(relative %.2e, tolerance %.0e)",
-              i + 1, cd, want, dev, tol);
+                "state_space.A: mode %d damping %.17g differs from rayleigh_alpha + rayleigh_beta w^2 = %.17g "
+                "(relative %.2e, tolerance %.0e)",
+                i + 1, cd, want, dev, tol);
   }
   const double bnorm = fmax(max_abs(md->B, (size_t)n * m), 1e-300), enorm = fmax(max_abs(md->E, (size_t)n), 1e-300),
                cnorm = fmax(max_abs(md->C, (size_t)p * n), 1e-300);
   for (int i = 0; i < r; ++i) {
     for (int j = 0; j < m; ++j)
       if (fabs(md->B[(size_t)i * m + j]) > tol * bnorm)
-        return sb_json_fail(c, "state_space.B: entry (%d, %d) = %.17g, expected 0: inputs act on the modal accelerations", i, j,
-                    md->B[(size_t)i * m + j]);
+        return sb_json_fail(c,
+                            "state_space.B: entry (%d, %d) = %.17g, expected 0: inputs act on the modal accelerations",
+                            i, j, md->B[(size_t)i * m + j]);
     if (fabs(md->E[i]) > tol * enorm)
-      return sb_json_fail(c, "state_space.E: entry (%d, 0) = %.17g, expected 0: the tip force acts on the modal accelerations",
-                  i, md->E[i]);
+      return sb_json_fail(
+          c, "state_space.E: entry (%d, 0) = %.17g, expected 0: the tip force acts on the modal accelerations", i,
+          md->E[i]);
   }
   for (int i = 0; i < p; ++i)
     for (int j = 0; j < r; ++j)
       if (fabs(md->C[(size_t)i * n + j]) > tol * cnorm)
-        return sb_json_fail(c, "state_space.C: entry (%d, %d) = %.17g, expected 0: the sensors see modal velocities only", i, j,
-                    md->C[(size_t)i * n + j]);
+        return sb_json_fail(c,
+                            "state_space.C: entry (%d, %d) = %.17g, expected 0: the sensors see modal velocities only",
+                            i, j, md->C[(size_t)i * n + j]);
   for (int i = 0; i < p * m; ++i)
     if (D[i] != 0.0)
-      return sb_json_fail(c, "state_space.D: entry (%d, %d) = %.17g, expected 0: the sensors have no feedthrough", i / m, i % m,
-                  D[i]);
+      return sb_json_fail(c, "state_space.D: entry (%d, %d) = %.17g, expected 0: the sensors have no feedthrough",
+                          i / m, i % m, D[i]);
   md->resid_structure = worst;
   return 0;
 }
@@ -164,16 +167,16 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
       const double got = Phi[(size_t)idx[k][0] * n + idx[k][1]];
       const double dev = fabs(got - e[k]) * scl[k];
       REFUSE_OVER(dev,
-                "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
-                "%.17g (scaled difference %.2e, tolerance %.0e)",
-                idx[k][0], idx[k][1], got, i + 1, dt, e[k], dev, tol);
+                  "state_space.zoh.Phi: entry (%d, %d) = %.17g, the exponential of mode %d over delta_s = %g s is "
+                  "%.17g (scaled difference %.2e, tolerance %.0e)",
+                  idx[k][0], idx[k][1], got, i + 1, dt, e[k], dev, tol);
     }
     for (int j = 0; j < n; ++j) {
       if (j == i || j == r + i) continue;
       const double a = Phi[(size_t)i * n + j], b = Phi[(size_t)(r + i) * n + j];
       if (fabs(a) * w > tol || fabs(b) > tol) {
-        return sb_json_fail(c, "state_space.zoh.Phi: row %d or %d couples mode %d to state %d: the modes are uncoupled", i, r + i,
-                    i + 1, j);
+        return sb_json_fail(c, "state_space.zoh.Phi: row %d or %d couples mode %d to state %d: the modes are uncoupled",
+                            i, r + i, i + 1, j);
       }
     }
   }
@@ -197,9 +200,11 @@ static int check_reduced_zoh(const ctx_t *c, plant_model_t *md) {
         const double dev = fabs(lhs - rhs) / ref;
         worst = fmax(worst, dev);
         if (dev > tol && fabs(lhs - rhs) > 0)
-          return sb_json_fail(c, "state_space.zoh.%s: column %d does not satisfy A %s = (Phi - I) %s at row %d (relative %.2e, "
-                         "tolerance %.0e): not the zero-order hold of this A", names[s], j, names[s],
-                      s ? "E" : "B", i, dev, tol);
+          return sb_json_fail(
+              c,
+              "state_space.zoh.%s: column %d does not satisfy A %s = (Phi - I) %s at row %d (relative %.2e, "
+              "tolerance %.0e): not the zero-order hold of this A",
+              names[s], j, names[s], s ? "E" : "B", i, dev, tol);
       }
     }
   }
@@ -229,8 +234,8 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
     for (int i = 0; i < nd; ++i)
       for (int j = 0; j < i; ++j)
         if (fabs(S[(size_t)i * nd + j] - S[(size_t)j * nd + i]) > tol * mx) {
-          sb_json_fail(c, "%s: not symmetric: (%d, %d) = %.17g but (%d, %d) = %.17g", mnames[s], i, j, S[(size_t)i * nd + j], j,
-               i, S[(size_t)j * nd + i]);
+          sb_json_fail(c, "%s: not symmetric: (%d, %d) = %.17g but (%d, %d) = %.17g", mnames[s], i, j,
+                       S[(size_t)i * nd + j], j, i, S[(size_t)j * nd + i]);
           goto done;
         }
     memcpy(L, S, sizeof(double) * (size_t)nd * nd);
@@ -270,26 +275,23 @@ static int check_full(const ctx_t *c, plant_model_t *md) {
   for (int i = 0; i < r; ++i)
     for (int j = 0; j < m; ++j) {
       const double dev = fabs(Y[(size_t)i * m + j] - md->B[(size_t)(r + i) * m + j]) / gmag;
-      FAIL_OVER(dev,
-                "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)",
+      FAIL_OVER(dev, "state_space.B: row %d, column %d = %.17g but T' g gives %.17g (relative %.2e, tolerance %.0e)",
                 r + i, j, md->B[(size_t)(r + i) * m + j], Y[(size_t)i * m + j], dev, tol);
     }
   matmul_tn(md->T, md->f, Y, nd, r, 1);
   const double fmag = fmax(max_abs(Y, (size_t)r), 1e-300);
   for (int i = 0; i < r; ++i) {
     const double dev = fabs(Y[i] - md->E[r + i]) / fmag;
-    FAIL_OVER(dev,
-              "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)",
-              r + i, md->E[r + i], Y[i], dev, tol);
+    FAIL_OVER(dev, "state_space.E: row %d = %.17g but T' f gives %.17g (relative %.2e, tolerance %.0e)", r + i,
+              md->E[r + i], Y[i], dev, tol);
   }
   matmul(md->b, md->T, Y, p, nd, r);
   const double bmag = fmax(max_abs(Y, (size_t)p * r), 1e-300);
   for (int i = 0; i < p; ++i)
     for (int j = 0; j < r; ++j) {
       const double dev = fabs(Y[(size_t)i * r + j] - md->C[(size_t)i * n + r + j]) / bmag;
-      FAIL_OVER(dev,
-                "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)",
-                i, r + j, md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
+      FAIL_OVER(dev, "state_space.C: row %d, column %d = %.17g but b T gives %.17g (relative %.2e, tolerance %.0e)", i,
+                r + j, md->C[(size_t)i * n + r + j], Y[(size_t)i * r + j], dev, tol);
     }
   md->resid_full = worst;
   rc = 0;
@@ -422,9 +424,8 @@ static int check_full_zoh(const ctx_t *c, plant_model_t *md) {
       lmax = fmax(lmax, fmax(fabs(lhs), fabs(rhs)));
     }
     const double dev = dmax / fmax(lmax, 1e-300);
-    FAIL_OVER(dev,
-              "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)", j < m ? "Gamma" : "GammaE",
-              gj, dev, tol);
+    FAIL_OVER(dev, "full.zoh.%s: column %d does not satisfy A Gamma = (Phi - I) B (relative %.2e, tolerance %.0e)",
+              j < m ? "Gamma" : "GammaE", gj, dev, tol);
   }
   /* blkdiag(T' M) Phi_full blkdiag(T) = Phi (the retained modes) */
   matmul_tn(md->T, md->M, TtM, nd, r, nd);
