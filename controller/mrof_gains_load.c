@@ -17,8 +17,11 @@ typedef sb_json_ctx_t ctx_t;
 #define READ_MATRIX(key, rows, cols) \
   sb_json_matrix(&c, root, #key, #key, (rows), (cols), &t->key[0][0], sizeof t->key[0] / sizeof(double))
 #define READ_VECTOR(key, len) sb_json_vector(&c, root, #key, #key, (len), t->key)
-/* An integer that sizes or indexes something: range-checked before narrowing (checked again below). */
-#define INT_LIMIT 1000000000
+/* An integer of the table: range-checked before narrowing to int (|v| <= 10^9), its own range
+ * checked after (check_dim, mrof_gains_check), where the message can name the limit. */
+static int read_int(const ctx_t *c, const json_t *obj, const char *key, const char *label, int *out) {
+  return sb_json_int(c, obj, key, label, -1000000000, 1000000000, out);
+}
 
 static int check_dim(const ctx_t *c, int v, int max, const char *label, const char *maxname) {
   if (v < 1) return sb_json_fail(c, "%s = %d: must be >= 1", label, v);
@@ -160,11 +163,9 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 
   const json_t *dims = sb_json_object(&c, root, "dims", "dims");
   if (!dims) return -1;
-  if (sb_json_int(&c, dims, "n", "dims.n", -INT_LIMIT, INT_LIMIT, &t->n) ||
-      sb_json_int(&c, dims, "m", "dims.m", -INT_LIMIT, INT_LIMIT, &t->m) ||
-      sb_json_int(&c, dims, "p", "dims.p", -INT_LIMIT, INT_LIMIT, &t->p) ||
-      sb_json_int(&c, dims, "N", "dims.N", -INT_LIMIT, INT_LIMIT, &t->N) ||
-      sb_json_int(&c, dims, "Np", "dims.Np", -INT_LIMIT, INT_LIMIT, &t->Np))
+  if (read_int(&c, dims, "n", "dims.n", &t->n) || read_int(&c, dims, "m", "dims.m", &t->m) ||
+      read_int(&c, dims, "p", "dims.p", &t->p) || read_int(&c, dims, "N", "dims.N", &t->N) ||
+      read_int(&c, dims, "Np", "dims.Np", &t->Np))
     return -1;
   /* The dimensions size every array read below: they must be trusted before anything else. */
   if (check_dim(&c, t->n, MROF_MAX_N, "dims.n", "MROF_MAX_N") ||
@@ -175,7 +176,7 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
   if (t->Np != t->N * t->p)
     return sb_json_fail(&c, "dims.Np: expected N*p = %d*%d = %d, got %d", t->N, t->p, t->N * t->p, t->Np);
   int N_top = 0;
-  if (sb_json_int(&c, root, "N", "N", -INT_LIMIT, INT_LIMIT, &N_top)) return -1;
+  if (read_int(&c, root, "N", "N", &N_top)) return -1;
   if (N_top != t->N) return sb_json_fail(&c, "N: expected dims.N = %d, got %d", t->N, N_top);
   const int n = t->n, m = t->m, Np = t->Np;
 
@@ -184,8 +185,7 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
     return -1;
   if (sb_json_number(&c, root, "tau_s", "tau_s", &t->tau_s) ||
       sb_json_number(&c, root, "delta_s", "delta_s", &t->delta_s) ||
-      sb_json_int(&c, root, "observability_index", "observability_index", -INT_LIMIT, INT_LIMIT,
-                  &t->observability_index))
+      read_int(&c, root, "observability_index", "observability_index", &t->observability_index))
     return -1;
 
 #define X_MATRIX(key, rows, cols) || READ_MATRIX(key, rows, cols)
@@ -194,7 +194,7 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 #undef X_MATRIX
 #undef X_VECTOR
 
-  if (sb_json_int(&c, root, "n_star", "n_star", -INT_LIMIT, INT_LIMIT, &t->n_star)) return -1;
+  if (read_int(&c, root, "n_star", "n_star", &t->n_star)) return -1;
   if (sb_json_bool(&c, root, "rearm", "rearm", &t->rearm)) return -1;
   v = sb_json_field(&c, root, "voltage_limit_v", "voltage_limit_v");
   if (!v) return -1;
