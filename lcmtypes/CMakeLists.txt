@@ -38,7 +38,7 @@ target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
 add_library(smartbeam_wire STATIC sb_wire.c)
 target_include_directories(smartbeam_wire PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-target_link_libraries(smartbeam_wire PUBLIC smartbeam_lcmtypes)
+target_link_libraries(smartbeam_wire PUBLIC smartbeam_lcmtypes PRIVATE smartbeam_rt)
 
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
@@ -61,7 +61,8 @@ target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSO
 # processes (rt_util): no file format, no JSON.
 find_package(Threads REQUIRED)
 add_library(smartbeam_rt STATIC runtime/rt_util.c)
-target_include_directories(smartbeam_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_include_directories(smartbeam_rt PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 
 # Exported (find_package(smartbeam), the top-level CMakeLists): the message types and the transport
@@ -72,10 +73,11 @@ set_target_properties(smartbeam_schema PROPERTIES EXPORT_NAME schema)
 set_target_properties(smartbeam_canon PROPERTIES EXPORT_NAME canon)
 set_target_properties(smartbeam_runtime PROPERTIES EXPORT_NAME runtime)
 set_target_properties(smartbeam_wire PROPERTIES EXPORT_NAME wire)
+set_target_properties(smartbeam_rt PROPERTIES EXPORT_NAME rt)
 foreach(t IN ITEMS lcmtypes transport schema canon runtime wire)
   add_library(smartbeam::${t} ALIAS smartbeam_${t})
 endforeach()
-install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime smartbeam_wire
+install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime smartbeam_wire smartbeam_rt
         EXPORT smartbeamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES sb_transport.h sb_wire.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)
 

@@ -1,7 +1,8 @@
 #include "sb_wire.h"
 
 #include <lcm/lcm_coretypes.h>
-#include <time.h>
+
+#include "rt_util.h"
 
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
@@ -85,10 +86,7 @@ int sb_wire_decode_cmd(const void *buf, size_t len, sb_wire_cmd_t *h, double *vo
 
 int sb_wire_encode_cmd(void *buf, size_t cap, int64_t source, int64_t period, int64_t answers, int32_t flags,
                        int nchannels, const double *volts) {
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  const smartbeam_actuator_cmd_t cmd = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA,
-                                        .utime = (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000,
+  const smartbeam_actuator_cmd_t cmd = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(),
                                         .source = source, .period = period, .answers = answers, .flags = flags,
                                         .nchannels = (int16_t)nchannels, .volts = (double *)volts};
   return smartbeam_actuator_cmd_t_encode(buf, 0, cap > 1 << 24 ? 1 << 24 : (int)cap, &cmd);
