@@ -604,10 +604,12 @@ static bool retry_pending(ctl_io_t *io) {
 /* A wait's step while an output is kept: the I/O thread is looked at again within 1 ms. */
 #define PENDING_STEP_NS 1000000
 
-/* A stop signal may be taken by any of the process's threads (the I/O thread, LCM's): it does not
- * interrupt this thread's wait. So with a stop flag a wait looks at it at least every
- * STOP_POLL_NS (and returns -1 once it is set): a SIGTERM ends a lockstep wait of seconds at
- * once, not at its timeout (which would add a safe output and a missed period first). */
+/* A stop signal interrupts the wait's system call only if it comes while this thread is inside
+ * it (EINTR). One that comes between two steps of the wait (near the next data the steps are
+ * short: this thread is often between them), or just before the wait, leaves the next step
+ * asleep. So with a stop flag the wait looks at it before every step, and sleeps at most
+ * STOP_POLL_NS at a time: a SIGTERM ends a lockstep wait of seconds at once, not at its timeout
+ * (which would add a safe output and a missed period first). */
 #define STOP_POLL_NS 20000000 /* 20 ms */
 static bool stopping(const ctl_io_t *io) { return io->cfg.stop_flag && *io->cfg.stop_flag; }
 static int64_t step_of(const ctl_io_t *io, int64_t now, int64_t left) {
