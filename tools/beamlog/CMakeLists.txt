@@ -8,7 +8,7 @@ smartbeam_program(beamlog "smartbeam LCM log to CSV per channel and summary.json
 
 # The reading half of beamrec and beambridge (tap.h): channels of a transport URL to a sink.
 add_library(beamtap STATIC tap.c)
-target_link_libraries(beamtap PUBLIC smartbeam_transport PRIVATE smartbeam_version)
+target_link_libraries(beamtap PUBLIC smartbeam_transport smartbeam_rt PRIVATE smartbeam_version)
 # beamrec: any transport URL (shm:// included, which lcm-logger cannot reach) into an LCM log file.
 add_executable(beamrec beamrec.c)
 target_link_libraries(beamrec PRIVATE beamtap PkgConfig::LCM)

@@ -16,6 +16,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "rt_util.h"
 #include "tap.h"
 
 typedef struct rec {
@@ -23,15 +24,9 @@ typedef struct rec {
   int64_t eventnum;
 } rec_t;
 
-static int64_t now_us(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
-
 static int write_event(const char *channel, const void *data, size_t len, void *user) {
   rec_t *r = user;
-  lcm_eventlog_event_t ev = {.eventnum = r->eventnum, .timestamp = now_us(), .channellen = (int32_t)strlen(channel),
+  lcm_eventlog_event_t ev = {.eventnum = r->eventnum, .timestamp = rt_utime(), .channellen = (int32_t)strlen(channel),
                              .datalen = (int32_t)len, .channel = (char *)channel, .data = (void *)data};
   if (lcm_eventlog_write_event(r->log, &ev) != 0) return -1;
   r->eventnum++;
