@@ -1,6 +1,9 @@
 #define _GNU_SOURCE
 #include "sb_transport.h"
 
+/* messages LCM may queue per subscription (its default is 30) */
+#define SB_TP_LCM_QUEUE 1024
+
 #include <errno.h>
 #include <lcm/lcm.h>
 #include <stdatomic.h>
@@ -296,7 +299,12 @@ int sb_tp_subscribe(sb_tp_t *t, const char *channel, sb_tp_handler_t handler, vo
   lcm_sub_t *s = &t->subs[t->nsubs];
   s->handler = handler;
   s->user = user;
-  if (!lcm_subscribe(t->lcm, re, lcm_stub, s)) return -1;
+  lcm_subscription_t *sub = lcm_subscribe(t->lcm, re, lcm_stub, s);
+  if (!sub) return -1;
+  /* LCM queues at most 30 received messages per subscription and drops the rest, uncounted, when
+     the thread that handles them is descheduled for a few periods (a loaded host): a deeper queue,
+     so that the receiver's own rules (a backlog handled newest first, overruns counted) decide */
+  (void)lcm_subscription_set_queue_capacity(sub, SB_TP_LCM_QUEUE);
   t->nsubs++;
   return 0;
 }
