@@ -41,7 +41,7 @@ target_link_libraries(controller_supervisor PUBLIC controller_law controller_seq
 # instance, fed message by message, for the tests and the fuzz harnesses).
 add_library(controller_io STATIC ctl_io.c)
 target_include_directories(controller_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(controller_io PUBLIC controller_seq controller_law smartbeam_lcmtypes smartbeam_transport
+target_link_libraries(controller_io PUBLIC controller_seq controller_law smartbeam_lcmtypes smartbeam_transport smartbeam_io
                       smartbeam_wire smartbeam_rt Threads::Threads m)
 
 # systemd's Type=notify (READY=1, the watchdog pings, STATUS=): libsystemd's sd_notify, sent from

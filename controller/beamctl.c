@@ -30,7 +30,7 @@
  * creation; the shm:// segment lost mid-run: truncated, removed, replaced or overwritten, after
  * the safe output where its command ring still reaches the plant), 128 + n stopped by another
  * catchable signal n (SIGUSR1, SIGALRM, SIGXCPU, ...: the safe output is still the last command;
- * rt_util.h lists them). SIGPIPE is ignored.
+ * sb_rt.h lists them). SIGPIPE is ignored.
  *
  * Under systemd (NOTIFY_SOCKET, ctl_notify.h): READY=1 once the loop runs, WATCHDOG=1 only while
  * periods are answered from data (the loop counts them; a thread of ctl_notify sends), STOPPING=1.
@@ -54,7 +54,7 @@
 #include "ctl_supervisor.h"
 #include "mrof_gains_load.h"
 #include "mrof_law.h"
-#include "rt_util.h"
+#include "sb_rt.h"
 #include "sb_cli.h"
 #include "sb_transport.h"
 #include "smartbeam_version.h"
@@ -65,6 +65,9 @@ static void on_signal(int sig) {
   if (!g_signal) g_signal = sig;
   g_stop = 1;
 }
+
+/* The I/O side's constructor, as sb_rt_start_io calls it. */
+static void *create_io(void *cfg, char *err, size_t errlen) { return ctl_io_create((ctl_io_config_t *)cfg, err, errlen); }
 
 typedef struct options {
   const char *gains, *expect_hash, *expect_gains, *url, *sensor_ch, *cmd_ch, *status_ch;
@@ -322,13 +325,13 @@ static void run_lockstep(void) {
   while (!done()) {
     const int w = ctl_io_wait_input(S.io, timeout);
     if (w == 0) {  /* nothing arrived: the safe output for the period we wait on (none while waiting) */
-      handle_timeout(rt_now_ns());
+      handle_timeout(sb_rt_now_ns());
       continue;
     }
     take_queued(&q);
-    if (q.start) handle_input(&q.req, rt_now_ns()); /* u(0) */
+    if (q.start) handle_input(&q.req, sb_rt_now_ns()); /* u(0) */
     if (q.have && !done()) {
-      const int64_t now = rt_now_ns();
+      const int64_t now = sb_rt_now_ns();
       lat_record(&g_lat_data, now - q.data.arrival_ns);
       handle_input(&q.data, now);
     }
@@ -345,12 +348,12 @@ static void run_realtime(void) {
   /* the short waits near the data's arrival (ctl_io.h) are not stretched by the default 50 us
      timer slack; nothing to do if refused */
   (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
-  ctl_sup_rt_begin(&g_sup, rt_now_ns());
+  ctl_sup_rt_begin(&g_sup, sb_rt_now_ns());
   ctl_sup_queue_t q;
   /* --periods counts awaited periods here (answered or timed out), so a controller with no data
    * still stops */
   for (int64_t waits = 0; !g_stop && !(S.opt.periods > 0 && waits >= S.opt.periods);) {
-    const int64_t deadline = g_sup.deadline_ns, left = deadline - rt_now_ns();
+    const int64_t deadline = g_sup.deadline_ns, left = deadline - sb_rt_now_ns();
     const int w = left > 0 ? ctl_io_wait_input_until(S.io, deadline) : 0;
     if (g_stop) break;
     if (w != 0) { /* data (or a signal: look anyway) */
@@ -359,9 +362,9 @@ static void run_realtime(void) {
       take_queued(&q);
       /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
          then warm for u(1). The deadline moves past the plant's start lead. */
-      if (q.start) handle_input(&q.req, rt_now_ns());
+      if (q.start) handle_input(&q.req, sb_rt_now_ns());
       if (!q.have) continue;
-      const int64_t now = rt_now_ns();
+      const int64_t now = sb_rt_now_ns();
       const ctl_sup_verdict_t v = handle_input(&q.data, now);
       if (v == CTL_SUP_DUPLICATE) continue; /* a repeat of the period already answered: nothing new */
       lat_record(&g_lat_data, now - q.data.arrival_ns);
@@ -369,7 +372,7 @@ static void run_realtime(void) {
       waits++;
       continue;
     }
-    const int64_t now = rt_now_ns();
+    const int64_t now = sb_rt_now_ns();
     lat_record(&g_lat_timeout, now - g_sup.deadline_ns);
     waits++;
     handle_timeout(now); /* the awaited period's data did not arrive in time */
@@ -412,8 +415,8 @@ int main(int argc, char **argv) {
    * output with SHUTDOWN is the last command (a SIGHUP once killed beamctl with -200 V as its last
    * command; one during start-up ends the run right after its first word); SIGPIPE is ignored,
    * from here on: a message to a closed stderr must not kill beamctl either. */
-  sigset_t stop_set, old_mask;
-  if (rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
+  sigset_t stop_set;
+  if (sb_rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
   }
@@ -452,20 +455,20 @@ int main(int argc, char **argv) {
   const ctl_sup_opts_t so = {.realtime = o->realtime, .source_monotonic = o->source_monotonic,
                              .fault_after = o->fault_after, .out_gain = o->out_gain,
                              .rt_timeout_ns = o->rt_timeout_s > 0 ? (int64_t)llround(o->rt_timeout_s * 1e9) : 0,
-                             .clock_ns = rt_now_ns};
+                             .clock_ns = sb_rt_now_ns};
   if (ctl_sup_init(&g_sup, &g_gains, &lo, &so, err, sizeof err) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s: %s\n", o->gains, err);
     return 1;
   }
   char msg[160];
   if (o->dma_latency_us >= 0) {
-    if (rt_set_cpu_dma_latency(o->dma_latency_us, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+    if (sb_rt_set_cpu_dma_latency(o->dma_latency_us, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
   }
   /* Before any thread exists: the I/O thread and LCM's receive thread need little stack, and
    * with --mlock all of it is locked (8 MiB each at the default). */
-  if (rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
-  if (o->mlock && rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+  if (sb_rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+  if (o->mlock && sb_rt_lock_memory(256 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
   else if (o->mlock && !o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
 
   /* systemd (NOTIFY_SOCKET): the notify thread starts here, before any thread takes SCHED_FIFO */
@@ -486,28 +489,16 @@ int main(int argc, char **argv) {
                                : (int64_t)(o->timeout_s * 1e9);
   ioc.start_silence_ns = ioc.silence_ns * o->fault_after;
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
-   * I/O thread makes the loop miss periods. Threads inherit the creator's policy, so this thread
-   * takes the I/O priority while ctl_io_create starts the I/O thread (and LCM's receive thread),
-   * then its own. */
-  const int io_prio = rt_io_priority(o->io_priority, o->rt_priority);
-  if (io_prio > 0) {
-    if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: I/O thread: %s\n", msg);
-    else if (!o->quiet) fprintf(stderr, "beamctl: I/O thread: %s\n", msg);
-  }
-  /* The I/O and LCM threads start with the stop signals blocked: they reach this thread, whose
-   * waits they cut short. */
-  pthread_sigmask(SIG_BLOCK, &stop_set, &old_mask);
-  S.io = ctl_io_create(&ioc, err, sizeof err);
-  pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
+   * I/O thread makes the loop miss periods. It (and LCM's receive thread) starts with the I/O
+   * priority and the stop signals blocked: they reach this thread, whose waits they cut short. */
+  S.io = sb_rt_start_io("beamctl", "control loop", o->io_priority, o->rt_priority, o->quiet, &stop_set, create_io, &ioc,
+                     err, sizeof err);
   if (!S.io) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
   }
-  const int lp = rt_set_loop_policy(o->rt_priority, io_prio, msg, sizeof msg);
-  if (lp < 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
-  else if (lp == 0 && !o->quiet) fprintf(stderr, "beamctl: control loop: %s\n", msg);
   if (o->cpu >= 0) {
-    if (rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
+    if (sb_rt_set_affinity(o->cpu, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
   }
   if (!o->quiet)
@@ -583,7 +574,7 @@ int main(int argc, char **argv) {
   }
   if (tp_lost) return 3;
   const int sig = g_signal;
-  if (sig && !rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
+  if (sig && !sb_rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
     fprintf(stderr, "beamctl: stopped by signal %d (%s), the safe output published; exit status %d\n", sig,
             strsignal(sig), 128 + sig);
     return 128 + sig;

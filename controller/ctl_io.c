@@ -3,26 +3,22 @@
 #include "ctl_decode.h"
 #include "ctl_seq.h"
 
-#include <errno.h>
 #include <math.h>
-#include <pthread.h>
-#include <sched.h>
-#include <semaphore.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/prctl.h>
 #include <sys/random.h>
 #include <time.h>
 #include <unistd.h>
 
-#include "rt_util.h"
+#include "sb_rt.h"
 #include "sb_transport.h"
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_controller_status_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_sample_t.h"
+#include "sb_io.h"
 #include "sb_ring.h"
 #include "sb_wire.h"
 
@@ -30,14 +26,10 @@
 #define OUT_CAP 256
 
 struct ctl_io {
+  sb_io_t base;               /* the thread, the rings, the transports and their health (sb_io.h) */
   ctl_io_config_t cfg;
   char url[256], sensor_ch[64], cmd_ch[64], status_ch[64];
-  sb_tp_t *tp;
-  pthread_t thread;
-  bool thread_started;
-  atomic_int stop;
-  sem_t in_ready;
-  sb_ring_t inq, outq;
+  sb_tp_t *tp;                /* this thread's transport instance (base.tp[0]; NULL when detached) */
   ctl_in_t in_slots[IN_CAP];
   ctl_out_t out_slots[OUT_CAP];
   ctl_out_t pending;          /* control thread: the newest output, kept while the ring is full */
@@ -61,24 +53,20 @@ struct ctl_io {
                                                       publisher of commands, read after it stopped */
   uint8_t enc[65536];         /* encode buffer for publishing (this thread only) */
   bool direct;                /* shm:// + batches: the control thread reads and publishes itself */
-  sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path) */
+  sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path; base.tp[1]) */
   sb_tp_t *pub_tp;            /* a publish-only instance of the control thread (udpm://, or
-                                 shm:// with per-sample input): its commands go out directly */
+                                 shm:// with per-sample input): its commands go out directly
+                                 (base.tp[2]) */
   sb_tp_t *cmd_tp;            /* rt_tp, pub_tp or NULL (commands through this thread) */
   ctl_in_t rt_in;             /* its decode buffer */
   uint8_t rt_enc[4096];       /* its encode buffer */
   int64_t tau_ns;             /* N Delta */
   _Atomic int64_t next_expected_ns; /* the last input's arrival + tau (0: none yet) */
-  /* the transport's health (sb_tp_check): checked by this thread every CHECK_NS */
-  _Atomic int lost;           /* 0 healthy, 1 the reason being written, 2 lost (lost_why set) */
-  char lost_why[320];
-  int64_t next_check_ns;      /* this thread only */
   uint64_t source;            /* this process's id in every command (the plant takes one source) */
   int64_t last_wake_ns;       /* control thread: when it last woke this thread for its outputs */
   int64_t active_until_ns;    /* this thread: it published lately; its waits are STATUS_BATCH_NS */
 };
 
-#define CHECK_NS 20000000 /* 20 ms */
 /* Telemetry in batches: where the command goes out from the control thread, the I/O thread is
  * woken for the statuses at most once per STATUS_BATCH_NS (or when a quarter of the ring is
  * queued), and while it has something to publish it looks again every STATUS_BATCH_NS: a status
@@ -101,9 +89,9 @@ static uint64_t draw_source(void) {
 }
 
 /* The next wait of a receiving thread, at most `limit` ns, near the next period's data (one tau
- * after the last arrival): rt_wait_step. */
+ * after the last arrival): sb_rt_wait_step. */
 static int64_t wait_step(const ctl_io_t *io, int64_t now, int64_t limit) {
-  return rt_wait_step(now, atomic_load_explicit(&io->next_expected_ns, memory_order_relaxed), io->tau_ns, limit);
+  return sb_rt_wait_step(now, atomic_load_explicit(&io->next_expected_ns, memory_order_relaxed), io->tau_ns, limit);
 }
 
 static void expect_next(ctl_io_t *io, int64_t arrival_ns) {
@@ -149,14 +137,13 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
 }
 
 static void deliver(ctl_io_t *io, const ctl_in_t *in) {
-  void *slot = sb_ring_claim(&io->inq);
+  void *slot = sb_io_inbox_claim(&io->base);
   if (!slot) {
     atomic_fetch_add(&io->input_overflow, 1);
     return;
   }
   ctl_in_copy(slot, in);
-  sb_ring_commit(&io->inq);
-  if (!io->direct) sem_post(&io->in_ready); /* the direct path's reader is the loop itself */
+  sb_io_inbox_commit(&io->base);
 }
 
 /* A complete period: kept until the transport has nothing more queued (flush), so that only the
@@ -217,7 +204,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
-  in.arrival_ns = rt_now_ns();
+  in.arrival_ns = sb_rt_now_ns();
   offer_batch(io, &in);
 }
 
@@ -229,7 +216,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
-  io->rt_in.arrival_ns = rt_now_ns();
+  io->rt_in.arrival_ns = sb_rt_now_ns();
   offer_batch(io, &io->rt_in);
 }
 
@@ -280,7 +267,7 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
     return;
   }
   const int N = io->cfg.N, p = io->cfg.p;
-  const int64_t now = rt_now_ns(), per = msg.h.sample / N;
+  const int64_t now = sb_rt_now_ns(), per = msg.h.sample / N;
   const int j = (int)(msg.h.sample % N);
   const int64_t was_next = io->seq.next;
   const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, msg.h.sample, now);
@@ -347,19 +334,18 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
   }
 }
 
+/* Messages the transports lost before decoding, and words of the segment no transport wrote, over
+ * every instance (a detached instance has none). */
 static int64_t lost(ctl_io_t *io) {
-  sb_tp_stats_t st = {0}, rt = {0};
-  if (io->tp) sb_tp_get_stats(io->tp, &st); /* a detached instance has none */
-  if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
-  return st.overruns + st.abandoned + rt.overruns + rt.abandoned;
+  sb_tp_stats_t st;
+  sb_io_stats(&io->base, &st);
+  return st.overruns + st.abandoned;
 }
 
 static int64_t corrupt_words(ctl_io_t *io) {
-  sb_tp_stats_t st = {0}, rt = {0}, pub = {0};
-  if (io->tp) sb_tp_get_stats(io->tp, &st);
-  if (io->rt_tp) sb_tp_get_stats(io->rt_tp, &rt);
-  if (io->pub_tp) sb_tp_get_stats(io->pub_tp, &pub);
-  return st.corrupt + rt.corrupt + pub.corrupt;
+  sb_tp_stats_t st;
+  sb_io_stats(&io->base, &st);
+  return st.corrupt;
 }
 
 /* The slack of a command just published (deadline 0: none, reported as 0). */
@@ -391,15 +377,15 @@ static bool expired(ctl_io_t *io, const ctl_out_t *o, int64_t now) {
 }
 
 static void publish(ctl_io_t *io, const ctl_out_t *o) {
-  const int64_t utime = rt_utime();
+  const int64_t utime = sb_rt_utime();
   int len;
   int32_t slack = o->slack_ns;
   if (!o->cmd_published) {
-    if (expired(io, o, rt_now_ns())) return;
+    if (expired(io, o, sb_rt_now_ns())) return;
     len = sb_wire_encode_cmd(io->enc, sizeof io->enc, (int64_t)io->source, o->period, o->answers, o->flags, o->m,
                              o->out_volts);
     if (len > 0) sb_tp_publish(io->tp, io->cmd_ch, io->enc, (size_t)len);
-    slack = note_slack(io, o->deadline_ns, rt_now_ns());
+    slack = note_slack(io, o->deadline_ns, sb_rt_now_ns());
   }
   if (!io->status_ch[0]) return;
   smartbeam_controller_status_t st = {
@@ -422,24 +408,14 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
   if (len > 0) sb_tp_publish(io->tp, io->status_ch, io->enc, (size_t)len);
 }
 
-/* Every instance's health: a lost one ends the run (the loop's stop flag; the wait for input is
- * woken); inconsistent words skipped are said on stderr (this thread prints, never the loop). */
-static void check_transport(ctl_io_t *io) {
-  sb_tp_t *const tps[3] = {io->tp, io->rt_tp, io->pub_tp};
-  if (sb_tp_check_set(tps, 3, "beamctl", &io->lost, io->lost_why, sizeof io->lost_why)) {
-    if (io->cfg.stop_flag) *io->cfg.stop_flag = 1;
-    sem_post(&io->in_ready); /* a waiting loop looks at once (the direct path's wait times out) */
-  }
-}
-
 static void drain_outputs(ctl_io_t *io) {
   ctl_out_t o;
   bool any = false;
-  while (sb_ring_pop(&io->outq, &o)) {
+  while (sb_ring_pop(&io->base.outq, &o)) {
     publish(io, &o);
     any = true;
   }
-  if (any) io->active_until_ns = rt_now_ns() + 10 * STATUS_BATCH_NS;
+  if (any) io->active_until_ns = sb_rt_now_ns() + 10 * STATUS_BATCH_NS;
 }
 
 /* The I/O thread's next wait: at most `limit`, and STATUS_BATCH_NS while it is publishing (the
@@ -448,14 +424,14 @@ static int64_t io_wait(const ctl_io_t *io, int64_t now, int64_t limit) {
   return now < io->active_until_ns && limit > STATUS_BATCH_NS ? STATUS_BATCH_NS : limit;
 }
 
+/* Reads the transport, hands the newest complete period over, publishes the outputs and watches
+ * the transports' health (sb_io_check: a lost one ends the run; this thread prints, never the loop). */
 static void *io_thread(void *arg) {
   ctl_io_t *io = arg;
-  /* the short waits near the data's arrival: not stretched by the default 50 us timer slack */
-  (void)prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
-  while (!atomic_load(&io->stop)) {
+  while (!sb_io_stopping(&io->base)) {
     /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data; then
        reads whatever else is queued (a backlog) before handing the newest period over */
-    const int64_t now = rt_now_ns();
+    const int64_t now = sb_rt_now_ns();
     int n = sb_tp_handle_ns(io->tp, io_wait(io, now, io->direct ? 50000000 : wait_step(io, now, 50000000)));
     /* sb_tp_handle_ns reads at most 64 at a time; a backlog of up to 1024 messages is read at
        once, a flood does not keep the outputs waiting longer than that */
@@ -463,10 +439,7 @@ static void *io_thread(void *arg) {
     if (n < 0) break;
     if (!io->direct) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
-    if (rt_now_ns() >= io->next_check_ns) {
-      check_transport(io);
-      io->next_check_ns = rt_now_ns() + CHECK_NS;
-    }
+    (void)sb_io_check(&io->base, sb_rt_now_ns(), false);
   }
   drain_outputs(io);
   return NULL;
@@ -484,8 +457,6 @@ static void init_input(ctl_io_t *io) {
   io->conflict = false;
 }
 
-static void copy_str(char *dst, size_t n, const char *src) { snprintf(dst, n, "%s", src ? src : ""); }
-
 /* What every instance starts from: the configuration, its rings and semaphore, the input state. */
 static ctl_io_t *create_common(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   ctl_io_t *io = calloc(1, sizeof *io);
@@ -495,14 +466,12 @@ static ctl_io_t *create_common(const ctl_io_config_t *cfg, char *err, size_t err
   }
   io->cfg = *cfg;
   io->source = draw_source();
-  copy_str(io->url, sizeof io->url, cfg->url);
-  copy_str(io->sensor_ch, sizeof io->sensor_ch, cfg->sensor_channel);
-  copy_str(io->cmd_ch, sizeof io->cmd_ch, cfg->cmd_channel);
-  copy_str(io->status_ch, sizeof io->status_ch, cfg->status_channel);
-  sb_ring_init(&io->inq, io->in_slots, IN_CAP, sizeof(ctl_in_t));
-  sb_ring_init(&io->outq, io->out_slots, OUT_CAP, sizeof(ctl_out_t));
-  if (sem_init(&io->in_ready, 0, 0) != 0) {
-    snprintf(err, errlen, "sem_init: %s", strerror(errno));
+  sb_io_copy_str(io->url, sizeof io->url, cfg->url);
+  sb_io_copy_str(io->sensor_ch, sizeof io->sensor_ch, cfg->sensor_channel);
+  sb_io_copy_str(io->cmd_ch, sizeof io->cmd_ch, cfg->cmd_channel);
+  sb_io_copy_str(io->status_ch, sizeof io->status_ch, cfg->status_channel);
+  if (sb_io_init(&io->base, "beamctl", cfg->stop_flag, io->in_slots, IN_CAP, sizeof(ctl_in_t), io->out_slots, OUT_CAP,
+                 sizeof(ctl_out_t), err, errlen) != 0) {
     free(io);
     return NULL;
   }
@@ -528,10 +497,13 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   if (!io) return NULL;
   io->tp = sb_tp_create(io->url, err, errlen);
   if (!io->tp) goto fail;
+  sb_io_set_tp(&io->base, 0, io->tp);
   io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
   if (io->direct) {
     io->rt_tp = sb_tp_create(io->url, err, errlen);
     if (!io->rt_tp) goto fail;
+    sb_io_set_tp(&io->base, 1, io->rt_tp);
+    sb_io_set_direct(&io->base, io->rt_tp);
     if (sb_tp_subscribe(io->rt_tp, io->sensor_ch, on_batch_direct, io) != 0) {
       snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
       goto fail;
@@ -543,34 +515,23 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
        second instance is another connection, another queue or a second writer of the file) */
     io->pub_tp = sb_tp_create(io->url, err, errlen);
     if (!io->pub_tp) goto fail;
+    sb_io_set_tp(&io->base, 2, io->pub_tp);
     io->cmd_tp = io->pub_tp;
   }
   if (!io->direct && sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
     snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
     goto fail;
   }
-  const int rc = pthread_create(&io->thread, NULL, io_thread, io);
-  if (rc != 0) {
-    snprintf(err, errlen, "pthread_create: %s", strerror(rc));
-    goto fail;
-  }
-  io->thread_started = true;
+  if (sb_io_start(&io->base, io_thread, io, err, errlen) != 0) goto fail;
   return io;
 fail:
-  sb_tp_destroy(io->pub_tp);
-  sb_tp_destroy(io->rt_tp);
-  sb_tp_destroy(io->tp);
-  sem_destroy(&io->in_ready);
+  sb_io_fini(&io->base);
   free(io);
   return NULL;
 }
 
 void ctl_io_stop(ctl_io_t *io) {
-  if (!io || !io->thread_started) return;
-  atomic_store(&io->stop, 1);
-  sb_tp_wake(io->tp);
-  pthread_join(io->thread, NULL);
-  io->thread_started = false;
+  if (!io || !sb_io_stop(&io->base)) return;
   if (io->has_pending) { /* the thread is gone: its encoder and instance are this thread's now */
     publish(io, &io->pending);
     io->has_pending = false;
@@ -580,10 +541,7 @@ void ctl_io_stop(ctl_io_t *io) {
 void ctl_io_destroy(ctl_io_t *io) {
   if (!io) return;
   ctl_io_stop(io);
-  sb_tp_destroy(io->pub_tp);
-  sb_tp_destroy(io->rt_tp);
-  sb_tp_destroy(io->tp);
-  sem_destroy(&io->in_ready);
+  sb_io_fini(&io->base);
   free(io);
 }
 
@@ -591,12 +549,12 @@ void ctl_io_destroy(ctl_io_t *io) {
  * (control thread): false while it still waits. */
 static bool retry_pending(ctl_io_t *io) {
   if (!io->has_pending) return true;
-  if (!sb_ring_push(&io->outq, &io->pending)) {
+  if (!sb_ring_push(&io->base.outq, &io->pending)) {
     sb_tp_wake(io->tp);
     return false;
   }
   io->has_pending = false;
-  io->last_wake_ns = rt_now_ns();
+  io->last_wake_ns = sb_rt_now_ns();
   sb_tp_wake(io->tp);
   return true;
 }
@@ -604,101 +562,54 @@ static bool retry_pending(ctl_io_t *io) {
 /* A wait's step while an output is kept: the I/O thread is looked at again within 1 ms. */
 #define PENDING_STEP_NS 1000000
 
-/* A stop signal interrupts the wait's system call only if it comes while this thread is inside
- * it (EINTR). One that comes between two steps of the wait (near the next data the steps are
- * short: this thread is often between them), or just before the wait, leaves the next step
- * asleep. So with a stop flag the wait looks at it before every step, and sleeps at most
- * STOP_POLL_NS at a time: a SIGTERM ends a lockstep wait of seconds at once, not at its timeout
- * (which would add a safe output and a missed period first). */
-#define STOP_POLL_NS 20000000 /* 20 ms */
-static bool stopping(const ctl_io_t *io) { return io->cfg.stop_flag && *io->cfg.stop_flag; }
-static int64_t step_of(const ctl_io_t *io, int64_t now, int64_t left) {
-  int64_t limit = io->has_pending && left > PENDING_STEP_NS ? PENDING_STEP_NS : left;
-  if (io->cfg.stop_flag && limit > STOP_POLL_NS) limit = STOP_POLL_NS;
-  return wait_step(io, now, limit);
+/* Before every sleep of a wait for input: the kept output is offered again, and the sleep is near
+ * the next data (wait_step), at most PENDING_STEP_NS while an output is kept (sb_io_wait_until
+ * adds the stop flag's limit). */
+static int64_t wait_hook(void *user, int64_t now, int64_t left) {
+  ctl_io_t *io = user;
+  (void)retry_pending(io);
+  return wait_step(io, now, io->has_pending && left > PENDING_STEP_NS ? PENDING_STEP_NS : left);
 }
+/* After every read of the direct path's instance: the newest complete period is handed over. */
+static void after_read(void *user) { flush(user); }
 
 int ctl_io_wait_input_until(ctl_io_t *io, int64_t deadline) {
-  if (io->direct) {
-    /* the doorbell rings for every message on the segment (status, truth, other channels):
-       wait again until input arrives or the deadline passes; near the next data in short steps */
-    for (;;) {
-      if (!sb_ring_empty(&io->inq)) return 1;
-      if (stopping(io)) return -1;
-      const int64_t now = rt_now_ns(), left = deadline - now;
-      if (left <= 0) return 0;
-      (void)retry_pending(io);
-      const int n = sb_tp_handle_ns(io->rt_tp, step_of(io, now, left));
-      flush(io);
-      if (n < 0) return -1;
-    }
-  }
-  /* The count follows the queued inputs, but not exactly: the I/O thread pushes, then posts, and
-     a pop between the two finds the input with no token to take. The token then posted has no
-     input behind it: taken here and dropped (kept, it would make every later wait return at once
-     with nothing to pop, and a lockstep timeout, the safe output when data stops, would never
-     come). */
-  for (;;) {
-    const int64_t now = rt_now_ns();
-    if (deadline - now <= 0) {
-      while (sem_trywait(&io->in_ready) == 0)
-        if (!sb_ring_empty(&io->inq)) return sem_post(&io->in_ready), 1;
-      return sb_ring_empty(&io->inq) ? 0 : 1;
-    }
-    if (stopping(io)) return sb_ring_empty(&io->inq) ? -1 : 1;
-    (void)retry_pending(io);
-    const struct timespec ts = rt_ts(now + step_of(io, now, deadline - now));
-    if (sem_clockwait(&io->in_ready, CLOCK_MONOTONIC, &ts) == 0) {
-      if (sb_ring_empty(&io->inq)) continue; /* a token whose input was already popped */
-      sem_post(&io->in_ready);  /* the count stays with the queued inputs; pop consumes */
-      return 1;
-    }
-    if (errno != ETIMEDOUT) return -1; /* EINTR: a signal, the caller looks at its stop flag */
-  }
+  return sb_io_wait_until(&io->base, deadline, wait_hook, after_read, io);
 }
 
 int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
-  return ctl_io_wait_input_until(io, rt_now_ns() + timeout_ns);
+  return ctl_io_wait_input_until(io, sb_rt_now_ns() + timeout_ns);
 }
 
-/* The oldest queued input, copied out (its used bytes only). */
-static bool pop_in(ctl_io_t *io, ctl_in_t *in) {
-  const void *slot = sb_ring_peek(&io->inq);
+/* The oldest queued input, copied out (its used bytes only); on the direct path what the transport
+ * holds is read first when nothing is queued. */
+bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
+  if (io->direct && sb_io_inbox_empty(&io->base)) {
+    sb_tp_handle(io->rt_tp, 0);
+    flush(io);
+  }
+  const void *slot = sb_io_inbox_peek(&io->base);
   if (!slot) return false;
   ctl_in_copy(in, slot);
-  sb_ring_release(&io->inq);
-  return true;
-}
-
-bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
-  if (io->direct) {
-    if (sb_ring_empty(&io->inq)) {
-      sb_tp_handle(io->rt_tp, 0);
-      flush(io);
-    }
-    return pop_in(io, in);
-  }
-  if (!pop_in(io, in)) return false;
-  while (sem_trywait(&io->in_ready) != 0 && errno == EINTR) {
-  }
+  sb_io_inbox_release(&io->base);
   return true;
 }
 
 bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
   ctl_out_t copy = *out;
   copy.cmd_published = false;
-  if (io->cmd_tp && expired(io, out, rt_now_ns())) return false;
+  if (io->cmd_tp && expired(io, out, sb_rt_now_ns())) return false;
   if (io->cmd_tp) {  /* the command goes out now, from this thread; the status follows via the ring */
     const int len = sb_wire_encode_cmd(io->rt_enc, sizeof io->rt_enc, (int64_t)io->source, out->period, out->answers,
                                        out->flags, out->m, out->out_volts);
     if (len > 0) sb_tp_publish(io->cmd_tp, io->cmd_ch, io->rt_enc, (size_t)len);
-    copy.slack_ns = note_slack(io, out->deadline_ns, rt_now_ns());
+    copy.slack_ns = note_slack(io, out->deadline_ns, sb_rt_now_ns());
     copy.cmd_published = true;
   }
   /* The ring full (the I/O thread starved): the newest output is kept, the one kept before it is
      dropped and counted; it goes in when there is room (the next output, the waits for input,
      ctl_io_stop). The last status before a silence is never lost. */
-  if (!retry_pending(io) || !sb_ring_push(&io->outq, &copy)) {
+  if (!retry_pending(io) || !sb_ring_push(&io->base.outq, &copy)) {
     if (io->has_pending) atomic_fetch_add(&io->output_overflow, 1);
     io->pending = copy;
     io->has_pending = true;
@@ -706,9 +617,9 @@ bool ctl_io_push_output(ctl_io_t *io, const ctl_out_t *out) {
     return true;
   }
   /* the command through the I/O thread: at once; else the status in a batch */
-  const int64_t now = rt_now_ns();
-  const size_t queued = atomic_load_explicit(&io->outq.head, memory_order_relaxed) -
-                        atomic_load_explicit(&io->outq.tail, memory_order_acquire);
+  const int64_t now = sb_rt_now_ns();
+  const size_t queued = atomic_load_explicit(&io->base.outq.head, memory_order_relaxed) -
+                        atomic_load_explicit(&io->base.outq.tail, memory_order_acquire);
   if (!copy.cmd_published || queued >= STATUS_BATCH_COUNT || now - io->last_wake_ns >= STATUS_BATCH_NS) {
     io->last_wake_ns = now;
     sb_tp_wake(io->tp);
@@ -734,13 +645,7 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->conflict_rejected = atomic_load(&io->conflict_rejected);
 }
 
-bool ctl_io_lost(ctl_io_t *io, char *why, size_t n) {
-  if (atomic_load(&io->lost) == 0) check_transport(io); /* what happened since this thread's last look */
-  while (atomic_load(&io->lost) == 1) sched_yield(); /* the other thread is writing the reason */
-  if (atomic_load(&io->lost) != 2) return false;
-  snprintf(why, n, "%s", io->lost_why);
-  return true;
-}
+bool ctl_io_lost(ctl_io_t *io, char *why, size_t n) { return sb_io_lost(&io->base, why, n); }
 
 bool ctl_io_cmd_usable(ctl_io_t *io, char *why, size_t n) {
   return sb_tp_can_publish(io->cmd_tp ? io->cmd_tp : io->tp, io->cmd_ch, why, n) == 1;

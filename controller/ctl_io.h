@@ -48,9 +48,9 @@
  * Waking near the data: a thread that sleeps for milliseconds is woken 30-60 us late (hundreds
  * at p90) on a virtual machine whose idle CPUs halt, ~10 us late after sleeps below ~0.2 ms.
  * So the receiving thread (the control thread on the direct path, else this thread and the
- * control thread's wait for it) waits in steps of at most RT_POLL_STEP_NS from
- * RT_POLL_LEAD_NS before the next period's data is expected (the last arrival + tau) to tau/2
- * after it (rt_wait_step); otherwise as long as the caller's timeout (50 ms for this thread).
+ * control thread's wait for it) waits in steps of at most SB_RT_POLL_STEP_NS from
+ * SB_RT_POLL_LEAD_NS before the next period's data is expected (the last arrival + tau) to tau/2
+ * after it (sb_rt_wait_step); otherwise as long as the caller's timeout (50 ms for this thread).
  */
 #ifndef SMARTBEAM_CTL_IO_H
 #define SMARTBEAM_CTL_IO_H

@@ -14,7 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "rt_util.h"
+#include "sb_rt.h"
 
 #ifdef SMARTBEAM_HAVE_SYSTEMD
 #include <systemd/sd-daemon.h>
@@ -39,13 +39,13 @@ static struct {
 static void *notify_thread(void *arg) {
   (void)arg;
   uint64_t last = atomic_load_explicit(&ctl_notify_periods, memory_order_relaxed);
-  int64_t next = rt_now_ns() + N.step_ns, last_served_ns = 0;
+  int64_t next = sb_rt_now_ns() + N.step_ns, last_served_ns = 0;
   bool serving = false;
   while (!atomic_load(&N.stop)) {
-    const struct timespec ts = rt_ts(next);
+    const struct timespec ts = sb_rt_ts(next);
     if (sem_clockwait(&N.wake, CLOCK_MONOTONIC, &ts) == 0) continue; /* woken: look at stop */
     if (errno == EINTR) continue;
-    const int64_t now = rt_now_ns();
+    const int64_t now = sb_rt_now_ns();
     /* an absolute grid: the pings keep WATCHDOG_USEC / 2 apart on average; after a stall of this
        thread (the host, a SIGSTOP) the grid restarts from now instead of pinging back to back */
     next += N.step_ns;

@@ -1,22 +1,13 @@
 #include "mrof_law.h"
 
+#include "mrof_err.h"
+
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
 #define MROF_LAW_MAGIC 0x4d524f46u /* "MROF" */
 
-static int fail(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int fail(char *err, size_t errlen, const char *fmt, ...) {
-  if (err && errlen > 0) {
-    va_list ap;
-    va_start(ap, fmt);
-    (void)vsnprintf(err, errlen, fmt, ap); /* truncation is acceptable for a message */
-    va_end(ap);
-  }
-  return -1;
-}
 
 void mrof_law_options_default(mrof_law_options_t *opt) {
   if (!opt) return;
@@ -44,20 +35,20 @@ static void clear_dynamic(mrof_law_t *law) {
 int mrof_law_init(mrof_law_t *law, const mrof_gains_t *g, const mrof_law_options_t *opt,
                   char *err, size_t errlen) {
   if (err && errlen > 0) err[0] = '\0';
-  if (!law) return fail(err, errlen, "mrof_law_init: law is NULL");
+  if (!law) return mrof_fail(err, errlen, "mrof_law_init: law is NULL");
   if (mrof_gains_check(g, err, errlen) != 0) return -1;
   mrof_law_options_t o;
   if (opt)
     o = *opt;
   else
     mrof_law_options_default(&o);
-  if (!(o.max_abs_y_v > 0)) return fail(err, errlen, "options: max_abs_y_v = %g: must be > 0", o.max_abs_y_v);
+  if (!(o.max_abs_y_v > 0)) return mrof_fail(err, errlen, "options: max_abs_y_v = %g: must be > 0", o.max_abs_y_v);
   if (o.rearm != MROF_REARM_TABLE && o.rearm != MROF_REARM_OFF && o.rearm != MROF_REARM_ON)
-    return fail(err, errlen, "options: rearm = %d: not a mrof_rearm_t value", (int)o.rearm);
+    return mrof_fail(err, errlen, "options: rearm = %d: not a mrof_rearm_t value", (int)o.rearm);
   for (int i = 0; i < g->m; ++i)
     /* The safe output bypasses the clamp, so it must already be a voltage the plant accepts. */
     if (!(isfinite(o.safe_u_v[i]) && fabs(o.safe_u_v[i]) <= g->voltage_limit_v))
-      return fail(err, errlen, "options: safe_u_v[%d] = %g: must be finite and within +-%g V", i,
+      return mrof_fail(err, errlen, "options: safe_u_v[%d] = %g: must be finite and within +-%g V", i,
                   o.safe_u_v[i], g->voltage_limit_v);
 
   /* Everything is validated: from here on nothing can fail, so *law changes all or nothing. */

@@ -27,6 +27,7 @@ target_link_libraries(smartbeam_lcmtypes PUBLIC PkgConfig::LCM)
 install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam/lcmtypes)
 install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtypes)
 
+find_package(Threads REQUIRED)
 # The transport interface of the plant and the controller: LCM providers, or shm://NAME.
 add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
 target_include_directories(smartbeam_transport PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
@@ -39,6 +40,13 @@ add_library(smartbeam_wire STATIC sb_wire.c)
 target_include_directories(smartbeam_wire PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_wire PUBLIC smartbeam_lcmtypes PRIVATE smartbeam_rt)
+
+# The skeleton of both processes' I/O threads (sb_io.h): the thread, its two rings, the loop's
+# wait with a deadline, the transports' health. Inside the build only (beamctl's ctl_io, beamsim's
+# plant_io).
+add_library(smartbeam_io STATIC sb_io.c)
+target_include_directories(smartbeam_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(smartbeam_io PUBLIC smartbeam_transport PRIVATE smartbeam_rt Threads::Threads)
 
 # The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
 # checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
@@ -58,9 +66,8 @@ target_include_directories(smartbeam_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CU
                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSON)
 # Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both
-# processes (rt_util): no file format, no JSON.
-find_package(Threads REQUIRED)
-add_library(smartbeam_rt STATIC runtime/rt_util.c)
+# processes (sb_rt): no file format, no JSON.
+add_library(smartbeam_rt STATIC runtime/sb_rt.c)
 target_include_directories(smartbeam_rt PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)

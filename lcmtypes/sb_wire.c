@@ -2,7 +2,7 @@
 
 #include <lcm/lcm_coretypes.h>
 
-#include "rt_util.h"
+#include "sb_rt.h"
 
 #include "smartbeam/lcmtypes/smartbeam_actuator_cmd_t.h"
 #include "smartbeam/lcmtypes/smartbeam_sensor_batch_t.h"
@@ -86,7 +86,7 @@ int sb_wire_decode_cmd(const void *buf, size_t len, sb_wire_cmd_t *h, double *vo
 
 int sb_wire_encode_cmd(void *buf, size_t cap, int64_t source, int64_t period, int64_t answers, int32_t flags,
                        int nchannels, const double *volts) {
-  const smartbeam_actuator_cmd_t cmd = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = rt_utime(),
+  const smartbeam_actuator_cmd_t cmd = {.schema = SMARTBEAM_ACTUATOR_CMD_T_SCHEMA, .utime = sb_rt_utime(),
                                         .source = source, .period = period, .answers = answers, .flags = flags,
                                         .nchannels = (int16_t)nchannels, .volts = (double *)volts};
   return smartbeam_actuator_cmd_t_encode(buf, 0, cap > 1 << 24 ? 1 << 24 : (int)cap, &cmd);

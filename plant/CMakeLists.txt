@@ -13,7 +13,7 @@ find_package(Threads REQUIRED)
 # The I/O thread of beamsim (transport in and out, off the simulation loop).
 add_library(plant_io STATIC plant_io.c)
 target_include_directories(plant_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(plant_io PUBLIC smartbeam_lcmtypes smartbeam_transport smartbeam_rt PRIVATE smartbeam_wire Threads::Threads m)
+target_link_libraries(plant_io PUBLIC smartbeam_lcmtypes smartbeam_transport smartbeam_rt PRIVATE smartbeam_io smartbeam_wire m)
 
 # The process: options, clocks, the lockstep protocol (README.md).
 add_executable(beamsim beamsim.c beamsim_options.c beamsim_wire.c beamsim_latch.c beamsim_lockstep.c beamsim_realtime.c)

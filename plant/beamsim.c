@@ -10,7 +10,7 @@
  * file or option values, 2 bad command line, 3 run-time failure (LCM, integrator, no controller
  * answered the start request, output file; the shm:// segment lost mid-run: truncated, removed,
  * replaced or overwritten, the run stopped with the actuators at 0 V), 128 + n stopped (cleanly)
- * by another catchable signal n (SIGUSR1, SIGALRM, ...: rt_util.h). SIGPIPE is ignored.
+ * by another catchable signal n (SIGUSR1, SIGALRM, ...: sb_rt.h). SIGPIPE is ignored.
  */
 #define _GNU_SOURCE
 #include "beamsim.h"
@@ -21,6 +21,9 @@ static void on_signal(int sig) {
   if (!g_signal) g_signal = sig;
   g_stop = 1;
 }
+
+/* The I/O side's constructor, as sb_rt_start_io calls it. */
+static void *create_io(void *cfg, char *err, size_t errlen) { return plant_io_create((plant_io_config_t *)cfg, err, errlen); }
 
 /* ---- the run ---- */
 
@@ -56,7 +59,7 @@ static void progress_tick(void *user) {
   report_sources(R);
   if (R->o->quiet) return;
   const int64_t k = atomic_load(&R->k_done);
-  const double wall = (rt_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
+  const double wall = (sb_rt_now_ns() - R->wall_start) * 1e-9, t = (double)k * R->tau;
   if (k == 0 && !R->o->open_loop && !R->o->csv && !R->o->realtime) {
     fprintf(stderr, "beamsim: waiting for the controller: start request on %s, answer expected on %s (%.0f s of %g s)\n",
             R->o->sensor_ch, R->o->cmd_ch, wall, R->o->start_timeout_s);
@@ -118,7 +121,7 @@ static int run_csv(run_t *R) {
   for (int i = 0; i < R->p; ++i) fprintf(f, ",y_%s_v", R->md->outputs[i]);
   fputc('\n', f);
   const int64_t total = R->periods * R->N;
-  int64_t next_report = rt_now_ns() + 1000000000;
+  int64_t next_report = sb_rt_now_ns() + 1000000000;
   int rc = EXIT_DONE;
   for (int64_t j = 0; j < total && !g_stop; ++j) {
     double w, v;
@@ -134,9 +137,9 @@ static int run_csv(run_t *R) {
       fputc('\n', f);
     }
     if ((j + 1) % R->N == 0) atomic_store(&R->k_done, (j + 1) / R->N);
-    if (!o->quiet && rt_now_ns() >= next_report) {
+    if (!o->quiet && sb_rt_now_ns() >= next_report) {
       progress_tick(R);
-      next_report = rt_now_ns() + 1000000000;
+      next_report = sb_rt_now_ns() + 1000000000;
     }
   }
   const bool werr = ferror(f) != 0;
@@ -153,12 +156,12 @@ int main(int argc, char **argv) {
   if (rc) return rc;
   const options_t *o = &opt;
   char err[1024];
-  /* Every catchable signal that would end the process stops the run cleanly (rt_util.h; no
+  /* Every catchable signal that would end the process stops the run cleanly (sb_rt.h; no
      SA_RESTART: waits return EINTR and the loops see g_stop); SIGPIPE is ignored, so a line to a
      stderr whose reader went away (the progress line) fails quietly instead of killing the
      plant. The I/O thread starts with them blocked (below), so they reach the loop. */
-  sigset_t stop_set, old_mask;
-  if (rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
+  sigset_t stop_set;
+  if (sb_rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
     fprintf(stderr, "beamsim: %s\n", err);
     return EXIT_RUNTIME;
   }
@@ -231,7 +234,7 @@ int main(int argc, char **argv) {
     goto out;
   }
 
-  R.wall_start = rt_now_ns();
+  R.wall_start = sb_rt_now_ns();
 
   if (o->csv) {
     if (!o->quiet)
@@ -270,26 +273,17 @@ int main(int argc, char **argv) {
        receive thread, which it starts) inherit the policy this thread has while it is created */
     char msg[160];
     if (o->mlock) {
-      if (rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
-      if (rt_lock_memory(64 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (sb_rt_set_thread_stack(1024 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
+      if (sb_rt_lock_memory(64 * 1024, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
       else if (!o->quiet) fprintf(stderr, "beamsim: %s\n", msg);
     }
-    const int io_prio = rt_io_priority(o->io_priority, o->rt_priority);
-    if (io_prio > 0) {
-      if (rt_set_fifo(io_prio, msg, sizeof msg) != 0) fprintf(stderr, "beamsim: warning: I/O thread: %s\n", msg);
-      else if (!o->quiet) fprintf(stderr, "beamsim: I/O thread: %s\n", msg);
-    }
-    pthread_sigmask(SIG_BLOCK, &stop_set, &old_mask);
-    R.io = plant_io_create(&ioc, err, sizeof err);
-    pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
+    R.io = sb_rt_start_io("beamsim", "simulation loop", o->io_priority, o->rt_priority, o->quiet, &stop_set, create_io,
+                       &ioc, err, sizeof err);
     if (!R.io) {
       fprintf(stderr, "beamsim: %s\n", err);
       rc = EXIT_RUNTIME;
       goto out;
     }
-    const int lp = rt_set_loop_policy(o->rt_priority, io_prio, msg, sizeof msg);
-    if (lp < 0) fprintf(stderr, "beamsim: warning: %s\n", msg);
-    else if (lp == 0 && !o->quiet) fprintf(stderr, "beamsim: simulation loop: %s\n", msg);
     R.ch_sensor = plant_io_add_channel(R.io, o->sensor_ch);
     if (o->truth_ch[0]) R.ch_truth = plant_io_add_channel(R.io, o->truth_ch);
     if (!o->quiet)
@@ -317,7 +311,7 @@ int main(int argc, char **argv) {
   atomic_store(&R.finished, true);
   report_sources(&R); /* a foreign source seen since the last tick */
   if (!o->quiet && R.sim) {
-    const double wall = (rt_now_ns() - R.wall_start) * 1e-9;
+    const double wall = (sb_rt_now_ns() - R.wall_start) * 1e-9;
     const int64_t k = atomic_load(&R.k_done);
     plant_sim_stats_t st;
     plant_sim_get_stats(R.sim, &st);
@@ -365,7 +359,7 @@ out:
   free(R.enc);
   free(R.margin_hist);
   const int sig = g_signal;
-  if (sig && !rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
+  if (sig && !sb_rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
     fprintf(stderr, "beamsim: stopped by signal %d (%s); exit status %d\n", sig, strsignal(sig), 128 + sig);
     return 128 + sig;
   }

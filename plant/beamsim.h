@@ -23,7 +23,7 @@
 #include "plant_daq.h"
 #include "plant_dist.h"
 #include "plant_io.h"
-#include "rt_util.h"
+#include "sb_rt.h"
 #include "sb_cli.h"
 #include "plant_model.h"
 #include "plant_sim.h"

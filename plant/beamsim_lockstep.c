@@ -21,7 +21,7 @@ static int await_cmd(run_t *R, hold_t *H, int64_t want, int64_t slice_ns, int at
       again(R, k);
       atomic_fetch_add(&R->republished, 1);
     }
-    const int64_t deadline = rt_now_ns() + slice_ns;
+    const int64_t deadline = sb_rt_now_ns() + slice_ns;
     for (;;) {
       plant_cmd_t c;
       while (plant_io_pop_cmd(R->io, &c)) {
@@ -34,7 +34,7 @@ static int await_cmd(run_t *R, hold_t *H, int64_t want, int64_t slice_ns, int at
         else atomic_fetch_add(&R->stale, 1);
       }
       if (g_stop) return -1;
-      const int64_t left = deadline - rt_now_ns();
+      const int64_t left = deadline - sb_rt_now_ns();
       if (left <= 0) break;
       (void)plant_io_wait_cmd(R->io, left); /* -1 (signal): the loop re-checks g_stop */
     }
@@ -79,7 +79,7 @@ int run_lockstep(run_t *R) {
               o->sensor_ch, o->start_timeout_s, o->cmd_ch, o->url);
       return EXIT_RUNTIME;
     }
-    latch(R, &H, &c, true, rt_now_ns(), &E[cur]);
+    latch(R, &H, &c, true, sb_rt_now_ns(), &E[cur]);
   } else {
     /* open loop: 0 V throughout; per-sample output has no start request: period 0 at 0 V, unflagged */
     latch(R, &H, NULL, false, 0, &E[cur]);
@@ -119,7 +119,7 @@ int run_lockstep(run_t *R) {
                       "with --input sample on %s?\n", o->sensor_ch, o->start_timeout_s, o->url);
       return EXIT_RUNTIME;
     }
-    latch(R, &H, rc == 1 ? &c : NULL, true, rt_now_ns(), En);
+    latch(R, &H, rc == 1 ? &c : NULL, true, sb_rt_now_ns(), En);
     publish_truth(R, k, Ek);
     if (rc == 1 && (c.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) {
       /* not waiting any more (a plant that waited for a controller that left would stall); the

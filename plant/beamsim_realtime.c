@@ -57,20 +57,20 @@ int run_realtime(run_t *R) {
   /* wake within ~1 us of each period boundary rather than the default 50 us timer slack */
   if (prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL) != 0 && !o->quiet)
     fprintf(stderr, "beamsim: warning: prctl(PR_SET_TIMERSLACK) failed: %s\n", strerror(errno));
-  const int64_t t0 = rt_now_ns() + 20000000; /* 20 ms to settle */
+  const int64_t t0 = sb_rt_now_ns() + 20000000; /* 20 ms to settle */
   /* A start request 20 and 10 ms before period 0 (batched output): the controller starts its law
    * and answers with u(0), which is latched at t0 when it is there; its first command on data,
    * u(1), then runs on warm paths (without this, u(1) was late in every realtime run measured). */
   if (!o->open_loop && !R->per_sample) {
     publish_start_request(R, t0);
-    rt_sleep_until(t0 - 10000000, &g_stop);
+    sb_rt_sleep_until(t0 - 10000000, &g_stop);
     publish_start_request(R, t0);
   }
   int64_t k = 0;
   for (; k < R->periods && !g_stop; ++k) {
     echo_t *Ek = &E[cur], *Eprev = &E[cur ^ 1];
     const int64_t latch_ns = t0 + k * R->tau_ns, due_ns = latch_ns + R->tau_ns - R->delta_ns;
-    rt_sleep_until(latch_ns, &g_stop);
+    sb_rt_sleep_until(latch_ns, &g_stop);
     if (g_stop) break;
     bool late_k = late_pending;
     late_pending = false;
@@ -97,21 +97,21 @@ int run_realtime(run_t *R) {
     if (sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
     if (R->per_sample) {
       for (int j = 0; j < R->N && !g_stop; ++j) {
-        rt_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
+        sb_rt_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
         publish_sample(R, k, j, Ek);
       }
     } else {
-      rt_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
+      sb_rt_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
       publish_sensors(R, k, Ek);
     }
-    if (rt_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
+    if (sb_rt_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
     atomic_store(&R->k_done, k + 1);
     truth_due = true;
     if (!o->open_loop) rt_collect(R, &H, &P, k + 1, latch_ns + R->tau_ns, Ek, &late_pending);
     cur ^= 1;
   }
   if (truth_due) { /* the last period's truth: at its end, once a late command for it is known */
-    if (!g_stop) rt_sleep_until(t0 + k * R->tau_ns, &g_stop);
+    if (!g_stop) sb_rt_sleep_until(t0 + k * R->tau_ns, &g_stop);
     bool late_next = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, t0 + k * R->tau_ns, &E[cur ^ 1], &late_next);
     publish_truth(R, k - 1, &E[cur ^ 1]);

@@ -65,7 +65,7 @@ typedef struct plant_io_config {
   bool direct_receive;     /* the loop receives the commands itself (plant_io_wait_cmd / pop_cmd) */
   int64_t spin_ns;         /* direct_receive over shm://: a wait polls this long before it sleeps */
   int64_t period_ns;       /* > 0: commands come once per period; this thread then waits near the
-                              next (the last arrival + period: rt_wait_step) so that it is awake
+                              next (the last arrival + period: sb_rt_wait_step) so that it is awake
                               to take it */
   void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
   void *tick_user;
@@ -111,8 +111,8 @@ bool plant_io_lost(plant_io_t *io, char *why, size_t n);
  * simulation loop's decision: beamsim.c.) 0 with *cmd filled (all but arrival_ns), or -1 (rejected, *cmd untouched). */
 int plant_io_decode_cmd(const void *data, size_t len, int m, plant_cmd_t *cmd);
 
-/* Clocks and sleeps (rt_now_ns, rt_utime, rt_sleep_until, rt_sleep_until_precise) and the real-time
- * set-up (SCHED_FIFO, mlockall, thread stacks): rt_util.h, shared with beamctl. */
+/* Clocks and sleeps (sb_rt_now_ns, sb_rt_utime, sb_rt_sleep_until, sb_rt_sleep_until_precise) and the real-time
+ * set-up (SCHED_FIFO, mlockall, thread stacks): sb_rt.h, shared with beamctl. */
 
 #ifdef __cplusplus
 }

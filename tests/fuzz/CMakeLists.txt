@@ -52,7 +52,7 @@ fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c LIBS controller_io)
 fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS plant_io plant_sim m)
 fuzz_harness(gains_json SOURCES fuzz_gains_json.c LIBS controller_gains_load)
 fuzz_harness(model_json SOURCES fuzz_model_json.c LIBS plant_sim smartbeam_runtime m)
-# config.cpp alone (not beamcore: the loader needs none of the numerics)
+# config.cpp alone (not beamgen_core: the loader needs none of the numerics)
 set(bg ${PROJECT_SOURCE_DIR}/tools/beamgen)
 fuzz_harness(beamgen_config SOURCES fuzz_beamgen_config.cpp ${bg}/config.cpp
              INCLUDES ${bg} ${PROJECT_BINARY_DIR}/tools/beamgen LIBS Eigen3::Eigen PkgConfig::TOMLPP)

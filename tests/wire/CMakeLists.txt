@@ -17,6 +17,13 @@ foreach(case IN ITEMS other_owner device_at_path full_tmpfs)
   set_tests_properties(wire.transport.${case} PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
 endforeach()
 
+# The I/O-thread skeleton both processes share (sb_io.h): the loop's wait (deadline, tokens, a
+# token with nothing behind it, the stop flag, the direct path), the thread, the outbox, the health.
+add_executable(test_io test_io.c)
+target_link_libraries(test_io PRIVATE smartbeam_io smartbeam_rt Threads::Threads PkgConfig::CMOCKA)
+add_test(NAME wire.io COMMAND test_io)
+set_tests_properties(wire.io PROPERTIES TIMEOUT 60)
+
 add_test(NAME wire.netns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
                  $<TARGET_FILE:beamgen>)

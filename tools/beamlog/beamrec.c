@@ -16,7 +16,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "rt_util.h"
+#include "sb_rt.h"
 #include "tap.h"
 
 typedef struct rec {
@@ -26,7 +26,7 @@ typedef struct rec {
 
 static int write_event(const char *channel, const void *data, size_t len, void *user) {
   rec_t *r = user;
-  lcm_eventlog_event_t ev = {.eventnum = r->eventnum, .timestamp = rt_utime(), .channellen = (int32_t)strlen(channel),
+  lcm_eventlog_event_t ev = {.eventnum = r->eventnum, .timestamp = sb_rt_utime(), .channellen = (int32_t)strlen(channel),
                              .datalen = (int32_t)len, .channel = (char *)channel, .data = (void *)data};
   if (lcm_eventlog_write_event(r->log, &ev) != 0) return -1;
   r->eventnum++;

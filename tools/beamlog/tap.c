@@ -10,7 +10,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "rt_util.h"
+#include "sb_rt.h"
 #include "smartbeam_version.h"
 
 #define CHECK_NS 20000000LL /* the source's health every 20 ms, as the loop's I/O threads check it */
@@ -144,12 +144,12 @@ int tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user) {
     for (int i = 0; i < t->nch; ++i) fprintf(stderr, "%s%s", i ? ", " : "", t->ch[i].name);
     fprintf(stderr, ")%s\n", t->idle ? ", SCHED_IDLE" : "");
   }
-  const int64_t t0 = rt_now_ns();
+  const int64_t t0 = sb_rt_now_ns();
   const int64_t end = t->duration_s > 0 ? t0 + (int64_t)(t->duration_s * 1e9) : INT64_MAX;
   int64_t next_check = t0 + CHECK_NS;
   int rc = 0;
   while (!g_stop) {
-    const int64_t now = rt_now_ns();
+    const int64_t now = sb_rt_now_ns();
     if (now >= end) break;
     if (now >= next_check) {
       next_check = now + CHECK_NS;

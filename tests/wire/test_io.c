@@ -1,0 +1,295 @@
+/*
+ * The I/O-thread skeleton (lcmtypes/sb_io.h) both processes' I/O threads are built on: the loop's
+ * wait for input (deadline, tokens, a token with nothing behind it, the stop flag without a
+ * signal, the direct path over a transport), the thread's start and stop with the stop signals
+ * blocked in it, the outbox flush and the transports' health on a removed shm segment.
+ * The time bounds are one-sided and wide (a loaded host only makes waits longer).
+ */
+#define _GNU_SOURCE
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "sb_io.h"
+#include "sb_rt.h"
+
+#define CAP 8
+#define MS 1000000LL
+
+typedef struct fixture {
+  sb_io_t io;
+  int64_t in[CAP], out[CAP];
+  volatile int stop;
+} fixture_t;
+
+static int setup(void **st) {
+  static fixture_t f;
+  memset(&f, 0, sizeof f);
+  char err[128];
+  if (sb_io_init(&f.io, "test_io", &f.stop, f.in, CAP, sizeof(int64_t), f.out, CAP, sizeof(int64_t), err,
+                 sizeof err) != 0)
+    return -1;
+  *st = &f;
+  return 0;
+}
+
+static int teardown(void **st) {
+  fixture_t *f = *st;
+  sb_io_fini(&f->io);
+  return 0;
+}
+
+static void put(sb_io_t *io, int64_t v) {
+  int64_t *slot = sb_io_inbox_claim(io);
+  assert_non_null(slot);
+  *slot = v;
+  sb_io_inbox_commit(io);
+}
+
+static int64_t take(sb_io_t *io) {
+  const int64_t *slot = sb_io_inbox_peek(io);
+  assert_non_null(slot);
+  const int64_t v = *slot;
+  sb_io_inbox_release(io);
+  return v;
+}
+
+/* Nothing queued: 0 at the deadline, not before. */
+static void test_deadline(void **st) {
+  fixture_t *f = *st;
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 30 * MS, NULL, NULL, NULL), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 30 * MS);
+}
+
+/* Queued inputs: the wait returns at once, in order, and every release takes its token (after
+ * three taken, the next wait runs to its deadline). */
+static void test_tokens_follow_inputs(void **st) {
+  fixture_t *f = *st;
+  for (int64_t v = 1; v <= 3; ++v) put(&f->io, v);
+  for (int64_t v = 1; v <= 3; ++v) {
+    assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), 1);
+    assert_int_equal(take(&f->io), v);
+  }
+  assert_true(sb_io_inbox_empty(&f->io));
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, NULL, NULL), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
+}
+
+/* A token with nothing behind it (the producer commits, the loop takes the input before the post,
+ * then the post comes): the wait does not return 1 for it, neither at once nor repeatedly, and
+ * still times out at its deadline. */
+static void test_stale_token(void **st) {
+  fixture_t *f = *st;
+  for (int i = 0; i < 3; ++i) sb_io_wake_loop(&f->io);
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, NULL, NULL), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
+  put(&f->io, 7); /* and an input after them is still seen */
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), 1);
+  assert_int_equal(take(&f->io), 7);
+}
+
+static void *late_producer(void *arg) {
+  fixture_t *f = arg;
+  usleep(10000);
+  put(&f->io, 42);
+  return NULL;
+}
+
+/* An input committed by another thread during the wait ends it. */
+static void test_wakes_on_input(void **st) {
+  fixture_t *f = *st;
+  pthread_t t;
+  assert_int_equal(pthread_create(&t, NULL, late_producer, f), 0);
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), 1);
+  assert_true(sb_rt_now_ns() - t0 < 4000 * MS);
+  assert_int_equal(take(&f->io), 42);
+  pthread_join(t, NULL);
+}
+
+static void *late_stop(void *arg) {
+  fixture_t *f = arg;
+  usleep(10000);
+  f->stop = 1; /* no signal, no post: only the flag */
+  return NULL;
+}
+
+/* The stop flag set with no signal and no token ends a wait of seconds within a few of its
+ * SB_IO_STOP_POLL_NS steps (-1), not at its deadline. */
+static void test_stop_flag(void **st) {
+  fixture_t *f = *st;
+  pthread_t t;
+  assert_int_equal(pthread_create(&t, NULL, late_stop, f), 0);
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), -1);
+  assert_true(sb_rt_now_ns() - t0 < 2000 * MS);
+  pthread_join(t, NULL);
+  f->stop = 0;
+}
+
+typedef struct hook_log {
+  int calls;
+  int64_t max_left;
+} hook_log_t;
+
+static int64_t step_5ms(void *user, int64_t now, int64_t left) {
+  (void)now;
+  hook_log_t *h = user;
+  h->calls++;
+  if (left > h->max_left) h->max_left = left;
+  return 5 * MS;
+}
+
+/* The step hook runs before every sleep and sets its length. */
+static void test_step_hook(void **st) {
+  fixture_t *f = *st;
+  hook_log_t h = {0};
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 40 * MS, step_5ms, NULL, &h), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 40 * MS);
+  assert_true(h.calls >= 4); /* 40 ms in steps of 5: at least 4 even when each sleep overshoots */
+  assert_true(h.max_left <= 40 * MS);
+}
+
+typedef struct thread_probe {
+  sb_io_t *io;
+  volatile int term_blocked, int_blocked, hup_blocked, ran;
+} thread_probe_t;
+
+static void *body(void *arg) {
+  thread_probe_t *p = arg;
+  sigset_t cur;
+  pthread_sigmask(SIG_BLOCK, NULL, &cur);
+  p->term_blocked = sigismember(&cur, SIGTERM);
+  p->int_blocked = sigismember(&cur, SIGINT);
+  p->hup_blocked = sigismember(&cur, SIGHUP);
+  while (!sb_io_stopping(p->io)) usleep(1000);
+  p->ran = 1;
+  return NULL;
+}
+
+/* The thread starts with the stop signals blocked (they must reach the loop) and leaves the
+ * caller's mask as it was; sb_io_stop ends and joins it, once. */
+static void test_thread(void **st) {
+  fixture_t *f = *st;
+  thread_probe_t p = {.io = &f->io};
+  char err[128];
+  sigset_t before, after;
+  pthread_sigmask(SIG_BLOCK, NULL, &before);
+  assert_int_equal(sb_io_start(&f->io, body, &p, err, sizeof err), 0);
+  pthread_sigmask(SIG_BLOCK, NULL, &after);
+  assert_int_equal(sigismember(&after, SIGTERM), sigismember(&before, SIGTERM));
+  usleep(20000);
+  assert_true(sb_io_stop(&f->io));
+  assert_int_equal(p.ran, 1);
+  assert_int_equal(p.term_blocked, 1);
+  assert_int_equal(p.int_blocked, 1);
+  assert_int_equal(p.hup_blocked, 1);
+  assert_false(sb_io_stop(&f->io));
+}
+
+/* The outbox flush: true once the consumer has taken everything, false at its timeout before. */
+static void test_outbox_flush(void **st) {
+  fixture_t *f = *st;
+  const int64_t v = 5;
+  assert_true(sb_io_outbox_flush(&f->io, 0));
+  assert_true(sb_ring_push(&f->io.outq, &v));
+  const int64_t t0 = sb_rt_now_ns();
+  assert_false(sb_io_outbox_flush(&f->io, 10 * MS));
+  assert_true(sb_rt_now_ns() - t0 >= 10 * MS);
+  int64_t got;
+  assert_true(sb_ring_pop(&f->io.outq, &got));
+  assert_true(sb_io_outbox_flush(&f->io, 0));
+}
+
+typedef struct direct_ctx {
+  sb_io_t *io;
+  int after_calls;
+} direct_ctx_t;
+
+static void on_msg(const char *channel, const void *data, size_t len, void *user) {
+  (void)channel;
+  direct_ctx_t *c = user;
+  int64_t v = 0;
+  memcpy(&v, data, len < sizeof v ? len : sizeof v);
+  put(c->io, v);
+}
+
+static void count_after(void *user) { ((direct_ctx_t *)user)->after_calls++; }
+
+/* The direct path: the loop reads its own instance inside the wait (no tokens), `after` runs after
+ * each read; the deadline and the stop flag hold there too. */
+static void test_direct(void **st) {
+  fixture_t *f = *st;
+  char err[256];
+  sb_tp_t *tp = sb_tp_create("memq://", err, sizeof err);
+  assert_non_null(tp);
+  direct_ctx_t c = {.io = &f->io};
+  assert_int_equal(sb_tp_subscribe(tp, "IO_TEST", on_msg, &c), 0);
+  sb_io_set_tp(&f->io, 1, tp); /* freed by sb_io_fini */
+  sb_io_set_direct(&f->io, tp);
+  const int64_t v = 99;
+  assert_int_equal(sb_tp_publish(tp, "IO_TEST", &v, sizeof v), 0);
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, count_after, &c), 1);
+  assert_true(c.after_calls >= 1);
+  assert_int_equal(take(&f->io), 99);
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, count_after, &c), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
+  f->stop = 1;
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), -1);
+  f->stop = 0;
+}
+
+/* The health: a removed shm segment is found by sb_io_check (when due, or forced), which sets the
+ * loop's stop flag once, and sb_io_lost gives the reason from any thread. */
+static void test_health(void **st) {
+  fixture_t *f = *st;
+  char name[64], url[80], err[256], why[320];
+  snprintf(name, sizeof name, "sbio_test_%d", (int)getpid());
+  snprintf(url, sizeof url, "shm://%s", name);
+  sb_tp_t *tp = sb_tp_create(url, err, sizeof err);
+  if (!tp) {
+    print_message("shm:// unavailable here (%s): health part not run\n", err);
+    skip();
+  }
+  sb_io_set_tp(&f->io, 0, tp);
+  assert_false(sb_io_check(&f->io, sb_rt_now_ns(), true));
+  assert_false(sb_io_lost(&f->io, why, sizeof why));
+  assert_int_equal(f->stop, 0);
+  char path[96];
+  snprintf(path, sizeof path, "/dev/shm/smartbeam.%s", name);
+  assert_int_equal(unlink(path), 0);
+  assert_true(sb_io_check(&f->io, sb_rt_now_ns(), true));
+  assert_int_equal(f->stop, 1);
+  assert_false(sb_io_check(&f->io, sb_rt_now_ns(), true)); /* once */
+  assert_true(sb_io_lost(&f->io, why, sizeof why));
+  assert_true(strlen(why) > 0);
+  print_message("lost: %s\n", why);
+  f->stop = 0;
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test_setup_teardown(test_deadline, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_tokens_follow_inputs, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_stale_token, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_wakes_on_input, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_stop_flag, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_step_hook, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_thread, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_outbox_flush, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_direct, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_health, setup, teardown),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
