@@ -1,7 +1,7 @@
 #include "mrof_gains.h"
 #include "mrof_err.h"
 
-#include "sb_gains_schema.h"
+#include "sb_schema.h"
 
 #include <math.h>
 #include <stdarg.h>

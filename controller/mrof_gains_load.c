@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "sb_canon.h"
-#include "sb_gains_schema.h"
+#include "sb_schema.h"
 #include "sb_json.h"
 
 typedef sb_json_ctx_t ctx_t;

@@ -56,7 +56,7 @@ add_library(smartbeam_schema INTERFACE)
 target_include_directories(smartbeam_schema INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 # sb_canon alone (libcrypto, no JSON) is also beamgen's: the generator and both loaders hash the
-# same text by the same code, in the order of sb_gains_schema.h.
+# same text by the same code, in the order of sb_schema.h.
 add_library(smartbeam_canon STATIC runtime/sb_canon.c)
 target_include_directories(smartbeam_canon PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
                                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)

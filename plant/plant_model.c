@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "sb_canon.h"
-#include "sb_gains_schema.h"
+#include "sb_schema.h"
 #include "sb_json.h"
 #include "plant_model_check.h"
 
@@ -37,10 +37,9 @@ static int read_array(const ctx_t *c, const json_t *obj, const char *key, const 
 int plant_model_hash_abce(const double *A, const double *B, const double *C, const double *E, int n, int m,
                           int p, char hex[65]) {
   sb_canon_t b = {0};
-  sb_canon_matrix(&b, "A", A, n, n, (size_t)n, 1);
-  sb_canon_matrix(&b, "B", B, n, m, (size_t)m, 1);
-  sb_canon_matrix(&b, "C", C, p, n, (size_t)n, 1);
-  sb_canon_matrix(&b, "E", E, n, 1, 1, 1);
+#define X_HASH(name, rows, cols) sb_canon_matrix(&b, #name, name, rows, cols, (size_t)(cols), 1);
+  SB_MODEL_MATRICES(X_HASH) /* row-major, as read */
+#undef X_HASH
   return sb_canon_sha256(&b, hex);
 }
 
@@ -108,12 +107,11 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
 
   const int n = md->n, m = md->m, p = md->p, r = md->r, nd = md->ndof;
   double *D = NULL;
-  if (read_matrix(c, ss, "A", "state_space.A", n, n, &md->A) ||
-      read_matrix(c, ss, "B", "state_space.B", n, m, &md->B) ||
-      read_matrix(c, ss, "C", "state_space.C", p, n, &md->C) ||
-      read_matrix(c, ss, "E", "state_space.E", n, 1, &md->E) || read_matrix(c, ss, "D", "state_space.D", p, m, &D) ||
+#define X_READ(name, rows, cols) read_matrix(c, ss, #name, "state_space." #name, rows, cols, &md->name) ||
+  if (SB_MODEL_MATRICES(X_READ) read_matrix(c, ss, "D", "state_space.D", p, m, &D) ||
       read_matrix(c, root, "mode_shapes", "mode_shapes", nd, r, &md->T))
     goto fail;
+#undef X_READ
 
   /* the hash covers the reduced model: an edited A, B, C or E is refused here */
   char hex[65];

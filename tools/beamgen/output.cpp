@@ -1,7 +1,7 @@
 #include "output.hpp"
 
 #include "sb_canon.h"
-#include "sb_gains_schema.h"
+#include "sb_schema.h"
 
 #include <fcntl.h>
 #include <sys/random.h>
@@ -66,7 +66,7 @@ static std::string canon_sha256(sb_canon_t &b) {
   return hex;
 }
 
-// The law's arrays by their gains.json names (lcmtypes/runtime/sb_gains_schema.h: the one list the
+// The law's arrays by their gains.json names (lcmtypes/runtime/sb_schema.h: the one list the
 // loader reads and hashes in the same order).
 struct LawArrays {
 #define X_MATRIX(key, rows, cols) const Eigen::MatrixXd *key = nullptr;
@@ -201,10 +201,9 @@ Result generate(const Config &cfg, std::ostream *progress) {
     throw std::runtime_error("non-finite disturbance bound");
   r.config_sha256 = sha256_hex(cfg.canonical);
   sb_canon_t h{};
-  hash_matrix(h, "A", r.ss.A);
-  hash_matrix(h, "B", r.ss.B);
-  hash_matrix(h, "C", r.ss.C);
-  hash_matrix(h, "E", r.ss.E);
+#define X_HASH(name, rows, cols) hash_matrix(h, #name, r.ss.name);
+  SB_MODEL_MATRICES(X_HASH) // lcmtypes/runtime/sb_schema.h: the plant's loader hashes the same list
+#undef X_HASH
   r.model_sha256 = canon_sha256(h);
   r.gains_sha256 = gains_hash(r);
   stage("done");
@@ -368,10 +367,12 @@ json model_json(const Result &r) {
   for (int i : s.sens_idx) out.push_back(c.sensors[i].name);
   j["state_space"] = {{"n", s.A.rows()}, {"m", s.B.cols()}, {"p", s.C.rows()},
                       {"inputs", in}, {"outputs", out}, {"disturbance", "tip force r [N]"},
-                      {"A", mat(s.A)}, {"B", mat(s.B)}, {"C", mat(s.C)}, {"E", mat(s.E)},
                       {"D", mat(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()))},
                       {"zoh", {{"delta_s", r.d.delta}, {"Phi", mat(r.d.Phi)}, {"Gamma", mat(r.d.Gamma)},
                                {"GammaE", mat(r.d.GammaE)}}}};
+#define X_WRITE(name, rows, cols) j["state_space"][#name] = mat(s.name);
+  SB_MODEL_MATRICES(X_WRITE) // the hashed arrays, by the names the plant reads
+#undef X_WRITE
   const int ndof = b.mesh.ndof();
   json full = {{"ndof", ndof}, {"rayleigh_alpha", c.alpha}, {"rayleigh_beta", c.beta},
                {"tip_dof", b.mesh.tip_w()}};
