@@ -15,11 +15,11 @@
 #define _GNU_SOURCE
 #include "beamsim.h"
 
-volatile int g_stop = 0;
-volatile sig_atomic_t g_signal = 0; /* the first signal that stopped the run */
+volatile int beamsim_stop = 0;
+volatile sig_atomic_t beamsim_signal = 0; /* the first signal that stopped the run */
 static void on_signal(int sig) {
-  if (!g_signal) g_signal = sig;
-  g_stop = 1;
+  if (!beamsim_signal) beamsim_signal = sig;
+  beamsim_stop = 1;
 }
 
 /* The I/O side's constructor, as sb_rt_start_io calls it. */
@@ -29,7 +29,7 @@ static void *create_io(void *cfg, char *err, size_t errlen) { return plant_io_cr
 
 /* --slack-report: the slack of a command, the boundary of the period it names minus its arrival
  * (negative: late), binned (floor to 1 us). */
-void note_slack(run_t *R, int64_t slack_ns) {
+void beamsim_note_slack(run_t *R, int64_t slack_ns) {
   if (!R->margin_hist) return;
   int64_t b = slack_ns / 1000;
   if (slack_ns < 0 && slack_ns % 1000) b--;
@@ -91,7 +91,7 @@ static int sim_failed(run_t *R) {
 
 /* Simulates period k: over the first cmd_delay_subs sub-intervals the previous period's voltages
  * (--cmd-delay), then the ones latched for period k. */
-int sim_period(run_t *R, int64_t k, const double *u_prev, const double *u) {
+int beamsim_sim_period(run_t *R, int64_t k, const double *u_prev, const double *u) {
   for (int jj = 0; jj < R->N; ++jj)
     if (sub_step(R, k * R->N + jj, jj, jj < R->cmd_delay_subs ? u_prev : u)) return sim_failed(R);
   return 0;
@@ -123,7 +123,7 @@ static int run_csv(run_t *R) {
   const int64_t total = R->periods * R->N;
   int64_t next_report = sb_rt_now_ns() + 1000000000;
   int rc = EXIT_DONE;
-  for (int64_t j = 0; j < total && !g_stop; ++j) {
+  for (int64_t j = 0; j < total && !beamsim_stop; ++j) {
     double w, v;
     plant_sim_tip(R->sim, &w, &v); /* the state at t_j, when y is sampled */
     const double r = plant_dist_force(&R->dist, j);
@@ -152,12 +152,12 @@ static int run_csv(run_t *R) {
 
 int main(int argc, char **argv) {
   static options_t opt;
-  int rc = parse_options(argc, argv, &opt);
+  int rc = beamsim_parse_options(argc, argv, &opt);
   if (rc) return rc;
   const options_t *o = &opt;
   char err[1024];
   /* Every catchable signal that would end the process stops the run cleanly (sb_rt.h; no
-     SA_RESTART: waits return EINTR and the loops see g_stop); SIGPIPE is ignored, so a line to a
+     SA_RESTART: waits return EINTR and the loops see beamsim_stop); SIGPIPE is ignored, so a line to a
      stderr whose reader went away (the progress line) fails quietly instead of killing the
      plant. The I/O thread starts with them blocked (below), so they reach the loop. */
   sigset_t stop_set;
@@ -165,7 +165,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamsim: %s\n", err);
     return EXIT_RUNTIME;
   }
-  if ((rc = check_values(o)) != 0) return rc;
+  if ((rc = beamsim_check_values(o)) != 0) return rc;
 
   plant_model_t *md = NULL;
   if (plant_model_load_file(o->model_file, o->expect, &md, err, sizeof err) != 0) {
@@ -268,7 +268,7 @@ int main(int argc, char **argv) {
                              .min_gap_ns = o->realtime ? 0 : (int64_t)llround(o->pub_gap_us * 1e3),
                              .direct_publish = o->realtime || direct_ls, .direct_receive = direct_ls,
                              .spin_ns = (int64_t)llround(o->spin_us * 1e3), .period_ns = o->realtime ? R.tau_ns : 0,
-                             .tick = progress_tick, .tick_user = &R, .stop_flag = &g_stop};
+                             .tick = progress_tick, .tick_user = &R, .stop_flag = &beamsim_stop};
     /* real-time set-up, as beamctl's: stacks before any thread exists; the I/O thread (and LCM's
        receive thread, which it starts) inherit the policy this thread has while it is created */
     char msg[160];
@@ -295,10 +295,10 @@ int main(int argc, char **argv) {
               o->realtime ? "realtime" : "lockstep", o->open_loop ? "open loop, " : "",
               o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->open_loop ? "(none)" : o->cmd_ch,
               o->truth_ch[0] ? o->truth_ch : "(none)");
-    rc = o->realtime ? run_realtime(&R) : run_lockstep(&R);
+    rc = o->realtime ? beamsim_run_realtime(&R) : beamsim_run_lockstep(&R);
     /* last word, however the run ended: the actuators are left at 0 V */
     const echo_t stopped = {.applied_period = -1, .truth_flags = SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED};
-    publish_truth(&R, atomic_load(&R.k_done), &stopped);
+    beamsim_publish_truth(&R, atomic_load(&R.k_done), &stopped);
     char lost[320];
     if (plant_io_lost(R.io, lost, sizeof lost)) {
       fprintf(stderr, "beamsim: transport lost: %s: stopped with the actuators at 0 V\n", lost);
@@ -317,7 +317,7 @@ int main(int argc, char **argv) {
     plant_sim_get_stats(R.sim, &st);
     fprintf(stderr, "beamsim: %s after %" PRId64 " of %" PRId64 " periods (%.3f s simulated) in %.3f s wall (%.2f sim s "
                     "per wall s); %s: %ld steps, %ld right-hand sides, %ld re-inits",
-            g_stop ? "stopped" : rc == EXIT_DONE ? "done" : "failed", k, R.periods, (double)k * R.tau, wall,
+            beamsim_stop ? "stopped" : rc == EXIT_DONE ? "done" : "failed", k, R.periods, (double)k * R.tau, wall,
             wall > 0 ? (double)k * R.tau / wall : 0.0, plant_integrator_name(o->sim.integrator), st.steps, st.rhs_evals, st.reinits);
     if (atomic_load(&R.adc_clipped)) fprintf(stderr, "; ADC clipped %" PRId64 " values", atomic_load(&R.adc_clipped));
     if (R.io) {
@@ -358,7 +358,7 @@ out:
   free(R.y);
   free(R.enc);
   free(R.margin_hist);
-  const int sig = g_signal;
+  const int sig = beamsim_signal;
   if (sig && !sb_rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
     fprintf(stderr, "beamsim: stopped by signal %d (%s); exit status %d\n", sig, strsignal(sig), 128 + sig);
     return 128 + sig;

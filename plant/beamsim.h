@@ -39,8 +39,8 @@ enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
 #define LOCKSTEP_PUBLISH_WAIT_NS 1000000000LL
 
 /* set by the stop signals (beamsim.c); every wait and loop looks at it */
-extern volatile int g_stop;
-extern volatile sig_atomic_t g_signal;
+extern volatile int beamsim_stop;
+extern volatile sig_atomic_t beamsim_signal;
 
 typedef struct options {
   const char *model_file, *expect, *url, *sensor_ch, *cmd_ch, *truth_ch, *csv;
@@ -118,7 +118,7 @@ typedef struct hold {
   bool owner_heard;     /* a command from the owner came since the last latch (in time or not) */
   int64_t owner_quiet;  /* latches in a row without one */
   int64_t owner_heard_ns; /* the arrival of its last command */
-  int64_t heard;        /* commands that passed screen(), SHUTDOWNs left out: a controller is there */
+  int64_t heard;        /* commands that passed beamsim_screen(), SHUTDOWNs left out: a controller is there */
   bool clamped;
 } hold_t;
 
@@ -132,24 +132,24 @@ typedef struct hold {
 
 /* beamsim_options.c: the command line (0 ok, EXIT_USAGE on a malformed one: message printed), and
  * the values against each other and the model (0, or EXIT_VALUE) */
-int parse_options(int argc, char **argv, options_t *o);
-int check_values(const options_t *o);
+int beamsim_parse_options(int argc, char **argv, options_t *o);
+int beamsim_check_values(const options_t *o);
 /* beamsim_wire.c: what the plant publishes */
-void publish_start_request(run_t *R, int64_t t0_ns);
-void publish_sample(run_t *R, int64_t k, int j, const echo_t *E);
-void publish_sensors(run_t *R, int64_t k, const echo_t *E);
-void publish_truth(run_t *R, int64_t k, const echo_t *E);
+void beamsim_publish_start_request(run_t *R, int64_t t0_ns);
+void beamsim_publish_sample(run_t *R, int64_t k, int j, const echo_t *E);
+void beamsim_publish_sensors(run_t *R, int64_t k, const echo_t *E);
+void beamsim_publish_truth(run_t *R, int64_t k, const echo_t *E);
 /* beamsim_latch.c: the command channel's owner and which command is latched */
-void claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns);
-bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last);
-void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E);
-void past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last);
+void beamsim_claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns);
+bool beamsim_screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last);
+void beamsim_latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E);
+void beamsim_past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last);
 /* the two clocks' loops (EXIT_* codes) */
-int run_lockstep(run_t *R);
-int run_realtime(run_t *R);
+int beamsim_run_lockstep(run_t *R);
+int beamsim_run_realtime(run_t *R);
 /* beamsim.c: --slack-report's bins; one period simulated and sampled (u_prev over the first
  * --cmd-delay sub-intervals, then u) */
-void note_slack(run_t *R, int64_t slack_ns);
-int sim_period(run_t *R, int64_t k, const double *u_prev, const double *u);
+void beamsim_note_slack(run_t *R, int64_t slack_ns);
+int beamsim_sim_period(run_t *R, int64_t k, const double *u_prev, const double *u);
 
 #endif

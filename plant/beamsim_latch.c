@@ -6,7 +6,7 @@ static void release_owner(run_t *R, hold_t *H) {
   H->owner = 0;
   atomic_store(&R->owner, 0);
 }
-void claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns) {
+void beamsim_claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns) {
   H->owner = source;
   H->owner_heard = true;
   H->owner_heard_ns = arrival_ns;
@@ -22,7 +22,7 @@ void claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns) {
  * periods before the period it names, or not yet published (answers >= next), counted outdated
  * (answers -1: no data, u(0) or a safe output). The first command that passes claims an unowned
  * channel; the owner's SHUTDOWN for a period already past releases it. */
-bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
+bool beamsim_screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
   if (H->owner && c->source == H->owner) { /* alive, whatever its data */
     H->owner_heard = true;
     H->owner_heard_ns = c->arrival_ns;
@@ -46,7 +46,7 @@ bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_l
     if (H->owner == c->source) release_owner(R, H);
     return true;
   }
-  if (!H->owner) claim_owner(R, H, c->source, c->arrival_ns);
+  if (!H->owner) beamsim_claim_owner(R, H, c->source, c->arrival_ns);
   if (!(c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN)) H->heard++;
   return true;
 }
@@ -57,7 +57,7 @@ bool screen(run_t *R, hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_l
  * latches and OWNER_SILENCE_NS. A SHUTDOWN is latched as 0 V, whatever volts it carries, and
  * releases the channel; the watchdog stays armed (the periods after it expect a command: a new
  * controller may take over). Updates the hold and fills E for period k. */
-void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
+void beamsim_latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E) {
   E->applied_flags = E->truth_flags = E->margin_ns = 0;
   if (expect) R->margin_expected++;
   if (c || expect) { /* an owner that sent nothing for more than --watchdog periods fell silent (late
@@ -106,7 +106,7 @@ void latch(run_t *R, hold_t *H, const plant_cmd_t *c, bool expect, int64_t latch
  * period's truth when it is still to be published, E_last = the echo of period next - 1),
  * outdated when older (a controller that answers a backlog: its data are periods old); else
  * stale. */
-void past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
+void beamsim_past_cmd(run_t *R, const hold_t *H, const plant_cmd_t *c, int64_t next, echo_t *E_last) {
   if (c->period > H->last_latched && c->period == next - 1) {
     atomic_fetch_add(&R->late, 1);
     if (E_last) E_last->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;

@@ -90,7 +90,7 @@ static void usage(FILE *f) {
 
 
 /* 0 ok, EXIT_USAGE on a malformed command line (message printed). */
-int parse_options(int argc, char **argv, options_t *o) {
+int beamsim_parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = SB_TP_DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
                    .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
                    .pub_gap_us = 50, .spin_us = 20, .io_priority = -1,
@@ -237,7 +237,7 @@ int parse_options(int argc, char **argv, options_t *o) {
 }
 
 /* Values that do not need the model. 0 ok, EXIT_VALUE with a message. */
-int check_values(const options_t *o) {
+int beamsim_check_values(const options_t *o) {
 #define BAD(...)                                 \
   do {                                           \
     fprintf(stderr, "beamsim: " __VA_ARGS__);    \

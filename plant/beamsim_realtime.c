@@ -9,19 +9,19 @@ typedef struct rt_pending {
   plant_cmd_t c[RT_SLOTS];
 } rt_pending_t;
 
-/* Moves the queued commands that pass screen() into the slots: for period next (arrived by
+/* Moves the queued commands that pass beamsim_screen() into the slots: for period next (arrived by
  * latch_ns), next + 1 or next + 2 (kept: a newer one for another period never pushes one out);
- * for a past period late, outdated or stale (past_cmd); beyond next + 2 stale (a controller still
+ * for a past period late, outdated or stale (beamsim_past_cmd); beyond next + 2 stale (a controller still
  * counting the periods of a plant run that died). *late_next: a command for `next` arrived after
  * latch_ns (the loop woke late). */
 static void rt_collect(run_t *R, hold_t *H, rt_pending_t *P, int64_t next, int64_t latch_ns, echo_t *E_last,
                        bool *late_next) {
   plant_cmd_t c;
   while (plant_io_pop_cmd(R->io, &c)) {
-    if (!screen(R, H, &c, next, E_last)) continue;
-    if (c.period >= next - 1 && c.period <= next + 2) note_slack(R, latch_ns + (c.period - next) * R->tau_ns - c.arrival_ns);
+    if (!beamsim_screen(R, H, &c, next, E_last)) continue;
+    if (c.period >= next - 1 && c.period <= next + 2) beamsim_note_slack(R, latch_ns + (c.period - next) * R->tau_ns - c.arrival_ns);
     if (c.period < next) {
-      past_cmd(R, H, &c, next, E_last);
+      beamsim_past_cmd(R, H, &c, next, E_last);
     } else if (c.period > next + 2) {
       atomic_fetch_add(&R->stale, 1);
     } else if (c.period == next && c.arrival_ns > latch_ns) {
@@ -45,7 +45,7 @@ static void rt_collect(run_t *R, hold_t *H, rt_pending_t *P, int64_t next, int64
  * one; per-sample output, sample j at t0 + k tau + j Delta. The command for period k + 1 is due by
  * t0 + (k+1) tau, Delta later; one that arrives after is never applied (rt_collect: late). The
  * loop neither allocates nor prints, and publishes without waiting. */
-int run_realtime(run_t *R) {
+int beamsim_run_realtime(run_t *R) {
   const options_t *o = R->o;
   hold_t H = {.period = -1, .last_latched = -1};
   rt_pending_t P = {0};
@@ -62,16 +62,16 @@ int run_realtime(run_t *R) {
    * and answers with u(0), which is latched at t0 when it is there; its first command on data,
    * u(1), then runs on warm paths (without this, u(1) was late in every realtime run measured). */
   if (!o->open_loop && !R->per_sample) {
-    publish_start_request(R, t0);
-    sb_rt_sleep_until(t0 - 10000000, &g_stop);
-    publish_start_request(R, t0);
+    beamsim_publish_start_request(R, t0);
+    sb_rt_sleep_until(t0 - 10000000, &beamsim_stop);
+    beamsim_publish_start_request(R, t0);
   }
   int64_t k = 0;
-  for (; k < R->periods && !g_stop; ++k) {
+  for (; k < R->periods && !beamsim_stop; ++k) {
     echo_t *Ek = &E[cur], *Eprev = &E[cur ^ 1];
     const int64_t latch_ns = t0 + k * R->tau_ns, due_ns = latch_ns + R->tau_ns - R->delta_ns;
-    sb_rt_sleep_until(latch_ns, &g_stop);
-    if (g_stop) break;
+    sb_rt_sleep_until(latch_ns, &beamsim_stop);
+    if (beamsim_stop) break;
     bool late_k = late_pending;
     late_pending = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, latch_ns, truth_due ? Eprev : NULL, &late_k);
@@ -89,20 +89,20 @@ int run_realtime(run_t *R) {
       late_k = true;
       atomic_fetch_add(&R->late, 1);
     }
-    if (have && !H.owner) claim_owner(R, &H, P.c[s].source, P.c[s].arrival_ns);
-    latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && k > 0, latch_ns, Ek);
+    if (have && !H.owner) beamsim_claim_owner(R, &H, P.c[s].source, P.c[s].arrival_ns);
+    beamsim_latch(R, &H, have ? &P.c[s] : NULL, !o->open_loop && k > 0, latch_ns, Ek);
     P.used[s] = false;
     if (late_k) Ek->truth_flags |= SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE;
-    if (truth_due) publish_truth(R, k - 1, Eprev);
-    if (sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
+    if (truth_due) beamsim_publish_truth(R, k - 1, Eprev);
+    if (beamsim_sim_period(R, k, k > 0 ? Eprev->u : zero, Ek->u)) return EXIT_RUNTIME;
     if (R->per_sample) {
-      for (int j = 0; j < R->N && !g_stop; ++j) {
-        sb_rt_sleep_until_precise(latch_ns + j * R->delta_ns, &g_stop);
-        publish_sample(R, k, j, Ek);
+      for (int j = 0; j < R->N && !beamsim_stop; ++j) {
+        sb_rt_sleep_until_precise(latch_ns + j * R->delta_ns, &beamsim_stop);
+        beamsim_publish_sample(R, k, j, Ek);
       }
     } else {
-      sb_rt_sleep_until_precise(due_ns, &g_stop); /* the batch on time: the slack starts here */
-      publish_sensors(R, k, Ek);
+      sb_rt_sleep_until_precise(due_ns, &beamsim_stop); /* the batch on time: the slack starts here */
+      beamsim_publish_sensors(R, k, Ek);
     }
     if (sb_rt_now_ns() - due_ns > R->tau_ns / 2) atomic_fetch_add(&R->overruns, 1);
     atomic_store(&R->k_done, k + 1);
@@ -111,10 +111,10 @@ int run_realtime(run_t *R) {
     cur ^= 1;
   }
   if (truth_due) { /* the last period's truth: at its end, once a late command for it is known */
-    if (!g_stop) sb_rt_sleep_until(t0 + k * R->tau_ns, &g_stop);
+    if (!beamsim_stop) sb_rt_sleep_until(t0 + k * R->tau_ns, &beamsim_stop);
     bool late_next = false;
     if (!o->open_loop) rt_collect(R, &H, &P, k, t0 + k * R->tau_ns, &E[cur ^ 1], &late_next);
-    publish_truth(R, k - 1, &E[cur ^ 1]);
+    beamsim_publish_truth(R, k - 1, &E[cur ^ 1]);
   }
   return EXIT_DONE;
 }

@@ -8,7 +8,7 @@ static void publish(run_t *R, int ch, int len) {
 
 /* t0_ns: 0 in lockstep; in realtime the plant's period-0 time (a warm-up request: the controller
  * answers u(0) and starts its law afresh on the first data). */
-void publish_start_request(run_t *R, int64_t t0_ns) {
+void beamsim_publish_start_request(run_t *R, int64_t t0_ns) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = sb_rt_utime(), .period = -1,
                                 .first_sample = 0, .t0_ns = t0_ns, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
                                 .nchannels = 0, .nvalues = 0, .volts = R->y, .applied_period = -1,
@@ -17,7 +17,7 @@ void publish_start_request(run_t *R, int64_t t0_ns) {
 }
 
 /* Sample j of period k (per-sample output), with the echo of what was held over the period. */
-void publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
+void beamsim_publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
   smartbeam_sensor_sample_t s = {.schema = SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA, .utime = sb_rt_utime(),
                                  .sample = k * R->N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
                                  .nchannels = (int16_t)R->p, .volts = R->y + (size_t)j * R->p,
@@ -27,7 +27,7 @@ void publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
 }
 
 /* The batch (or the N samples) of period k, with the echo of what was held over it. */
-void publish_sensors(run_t *R, int64_t k, const echo_t *E) {
+void beamsim_publish_sensors(run_t *R, int64_t k, const echo_t *E) {
   const int N = R->N, p = R->p;
   if (!R->per_sample) {
     const int64_t ut = sb_rt_utime();
@@ -39,11 +39,11 @@ void publish_sensors(run_t *R, int64_t k, const echo_t *E) {
     publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
     return;
   }
-  for (int j = 0; j < N; ++j) publish_sample(R, k, j, E);
+  for (int j = 0; j < N; ++j) beamsim_publish_sample(R, k, j, E);
 }
 
 /* The truth of period k from the simulator's current state (at (k+1) tau). */
-void publish_truth(run_t *R, int64_t k, const echo_t *E) {
+void beamsim_publish_truth(run_t *R, int64_t k, const echo_t *E) {
   if (R->ch_truth < 0) return;
   double w, v;
   plant_sim_tip(R->sim, &w, &v);

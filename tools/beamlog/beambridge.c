@@ -40,9 +40,9 @@ static void usage(FILE *f) {
 int main(int argc, char **argv) {
   const char *from = NULL, *to = NULL;
   tap_t tap;
-  tap_init(&tap, "beambridge");
+  beamlog_tap_init(&tap, "beambridge");
   const tap_arg_t own[2] = {{"from", 'f', &from}, {"to", 't', &to}};
-  const int st = tap_parse(&tap, argc, argv, own, usage);
+  const int st = beamlog_tap_parse(&tap, argc, argv, own, usage);
   if (st >= 0) return st;
   char err[320];
   const char *bad = !sb_tp_valid_url(from, err, sizeof err) ? "--from" : !sb_tp_valid_url(to, err, sizeof err) ? "--to" : NULL;
@@ -66,10 +66,10 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beambridge: --to: %s\n", err);
     return 1;
   }
-  const int rc = tap_run(&tap, from, forward, dst);
+  const int rc = beamlog_tap_run(&tap, from, forward, dst);
   sb_tp_destroy(dst);
   char route[600];
   snprintf(route, sizeof route, "from %s to %s", from, to);
-  if (!tap.quiet && tap.started) tap_report(&tap, stderr, "forwarded", route);
+  if (!tap.quiet && tap.started) beamlog_tap_report(&tap, stderr, "forwarded", route);
   return rc;
 }

@@ -49,9 +49,9 @@ static void usage(FILE *f) {
 int main(int argc, char **argv) {
   const char *url = NULL, *out = NULL;
   tap_t tap;
-  tap_init(&tap, "beamrec");
+  beamlog_tap_init(&tap, "beamrec");
   const tap_arg_t own[2] = {{"url", 'u', &url}, {"out", 'o', &out}};
-  const int st = tap_parse(&tap, argc, argv, own, usage);
+  const int st = beamlog_tap_parse(&tap, argc, argv, own, usage);
   if (st >= 0) return st;
   char err[256];
   if (!sb_tp_valid_url(url, err, sizeof err)) {
@@ -64,7 +64,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamrec: cannot write %s: %s\n", out, strerror(errno));
     return 1;
   }
-  int rc = tap_run(&tap, url, write_event, &r);
+  int rc = beamlog_tap_run(&tap, url, write_event, &r);
   lcm_eventlog_destroy(r.log);
   int64_t failed = 0;
   for (int i = 0; i < tap.nch; ++i) failed += tap.ch[i].failed;
@@ -74,6 +74,6 @@ int main(int argc, char **argv) {
   }
   char route[600];
   snprintf(route, sizeof route, "from %s into %s", url, out);
-  if (!tap.quiet && tap.started) tap_report(&tap, stderr, "recorded", route);
+  if (!tap.quiet && tap.started) beamlog_tap_report(&tap, stderr, "recorded", route);
   return rc;
 }

@@ -18,7 +18,7 @@
 static volatile sig_atomic_t g_stop;
 static void on_signal(int s) { g_stop = s; }
 
-void tap_init(tap_t *t, const char *prog) {
+void beamlog_tap_init(tap_t *t, const char *prog) {
   memset(t, 0, sizeof *t);
   t->prog = prog;
 }
@@ -67,7 +67,7 @@ static int tap_option(tap_t *t, int code, const char *arg, void (*usage)(FILE *)
   }
 }
 
-int tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*usage)(FILE *)) {
+int beamlog_tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*usage)(FILE *)) {
   const struct option lo[] = {{own[0].name, required_argument, 0, own[0].letter},
                               {own[1].name, required_argument, 0, own[1].letter},
                               {"channel", required_argument, 0, 'c'},
@@ -109,7 +109,7 @@ static void on_message(const char *channel, const void *data, size_t len, void *
   c->bytes += (int64_t)len;
 }
 
-int tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user) {
+int beamlog_tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user) {
   static const char *def[] = {"BEAM_SENSORS", "BEAM_SAMPLES", "BEAM_CMD", "BEAM_CTRL_STATUS", "BEAM_TRUTH"};
   if (t->nch == 0)
     for (size_t i = 0; i < sizeof def / sizeof def[0]; ++i) add_channel(t, def[i]);
@@ -175,7 +175,7 @@ int tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user) {
   return rc;
 }
 
-void tap_report(const tap_t *t, FILE *f, const char *verb, const char *route) {
+void beamlog_tap_report(const tap_t *t, FILE *f, const char *verb, const char *route) {
   int64_t n = 0, bytes = 0, failed = 0, lost = 0;
   for (int i = 0; i < t->nch; ++i) {
     const tap_chan_t *c = &t->ch[i];

@@ -38,11 +38,11 @@ typedef struct tap_chan {
 struct tap {
   const char *prog;          /* message prefix */
   tap_chan_t ch[TAP_MAX_CH];
-  int nch;                   /* 0 after tap_init: tap_run takes the five smartbeam channels */
+  int nch;                   /* 0 after beamlog_tap_init: beamlog_tap_run takes the five smartbeam channels */
   double duration_s;         /* wall seconds; 0 until a signal */
   int idle;                  /* run under SCHED_IDLE */
   int quiet;                 /* --quiet: no start line (nor counts: the programs print them) */
-  int started;               /* tap_run subscribed (the counts mean something) */
+  int started;               /* beamlog_tap_run subscribed (the counts mean something) */
   tap_sink_t sink;
   void *sink_user;
   sb_tp_stats_t stats;       /* the source's counters at the end */
@@ -66,19 +66,19 @@ typedef struct tap_arg {
   "  --help           this text\n"                                                                    \
   "  --version        the version (smartbeam's, with the git commit)\n"
 
-void tap_init(tap_t *t, const char *prog);
+void beamlog_tap_init(tap_t *t, const char *prog);
 /* Parses the command line: the program's two required options (own) and the tap's
  * (TAP_OPTIONS_HELP), --help (usage on stdout), --version. Returns -1 to go on, else the exit status to end
  * with now: 0 after --help or --version, 2 for a bad, missing or unexpected argument (said on stderr). */
-int tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*usage)(FILE *));
+int beamlog_tap_parse(tap_t *t, int argc, char **argv, const tap_arg_t own[2], void (*usage)(FILE *));
 /* Opens url, subscribes to the channels and hands what arrives to sink until a stop (idle: the
  * calling thread to SCHED_IDLE first, a warning if refused). Exit status:
  * 0 stopped (signal or duration), 1 the source could not be opened or read, 3 the source was lost
  * mid-run (shm://: its segment removed, replaced, truncated or overwritten; sb_tp_check), each
  * said on stderr. The counts are in t->ch and t->stats. */
-int tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user);
+int beamlog_tap_run(tap_t *t, const char *url, tap_sink_t sink, void *user);
 /* One line per channel and a total, "PROG: CH: N VERB, D dropped (L lost on the source, F not VERB),
  * B bytes", on f. */
-void tap_report(const tap_t *t, FILE *f, const char *verb, const char *route);
+void beamlog_tap_report(const tap_t *t, FILE *f, const char *verb, const char *route);
 
 #endif /* SMARTBEAM_TAP_H */
