@@ -60,7 +60,10 @@
 #include "smartbeam_version.h"
 
 
-static volatile sig_atomic_t g_stop = 0, g_signal = 0; /* g_signal: the first signal that stopped the loop */
+/* g_stop: set by the handler and by the I/O thread (a lost transport), read by the loop: a lock-free
+ * atomic, safe in a handler; g_signal: the first signal that stopped the loop */
+static atomic_int g_stop = 0;
+static volatile sig_atomic_t g_signal = 0;
 static void on_signal(int sig) {
   if (!g_signal) g_signal = sig;
   g_stop = 1;

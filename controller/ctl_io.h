@@ -55,6 +55,7 @@
 #ifndef SMARTBEAM_CTL_IO_H
 #define SMARTBEAM_CTL_IO_H
 
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -123,7 +124,7 @@ typedef struct ctl_io_config {
   int N, p, m;                 /* expected samples per period, channels and actuators (echo) */
   int64_t delta_ns;            /* Delta, for the deadline of per-sample input */
   double in_scale;             /* conditioned volts per received volt */
-  volatile int *stop_flag;     /* set to 1 when the transport is lost (may be NULL); the direct path
+  atomic_int *stop_flag;       /* set to 1 when the transport is lost (may be NULL); the direct path
                                   ends a wait when it is set (a stop signal) */
   bool realtime;               /* the source runs on a period clock: data older than 2 tau is dropped */
   int64_t silence_ns;          /* no data this long: the next index may start a new count */

@@ -2,7 +2,6 @@
 #include "sb_io.h"
 
 #include <errno.h>
-#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
@@ -13,8 +12,9 @@
 
 void sb_io_copy_str(char *dst, size_t n, const char *src) { (void)snprintf(dst, n, "%s", src ? src : ""); }
 
-int sb_io_init(sb_io_t *io, const char *prog, volatile int *stop_flag, void *in_slots, size_t in_cap,
+int sb_io_init(sb_io_t *io, const char *prog, atomic_int *stop_flag, void *in_slots, size_t in_cap,
                size_t in_size, void *out_slots, size_t out_cap, size_t out_size, char *err, size_t errlen) {
+  memset(io, 0, sizeof *io); /* no transport, no thread, not direct, healthy */
   io->prog = prog;
   io->stop_flag = stop_flag;
   sb_ring_init(&io->inq, in_slots, in_cap, in_size);
@@ -44,6 +44,10 @@ static void *trampoline(void *self) {
 }
 
 int sb_io_start(sb_io_t *io, void *(*fn)(void *), void *arg, char *err, size_t errlen) {
+  if (io->started) {
+    (void)snprintf(err, errlen, "sb_io_start: the I/O thread is already running");
+    return -1;
+  }
   io->run = fn;
   io->arg = arg;
   /* the stop signals go to the loop, whose waits they interrupt, not to this thread */
@@ -107,7 +111,7 @@ void sb_io_wake_loop(sb_io_t *io) {
   if (io->sem_ok) sem_post(&io->ready);
 }
 
-static bool stopping_loop(const sb_io_t *io) { return io->stop_flag && *io->stop_flag; }
+static bool stopping_loop(const sb_io_t *io) { return io->stop_flag && atomic_load(io->stop_flag); }
 
 /* One sleep of the wait: the caller's step, at most SB_IO_STOP_POLL_NS with a stop flag. */
 static int64_t sleep_of(const sb_io_t *io, sb_io_step_fn step, void *user, int64_t now, int64_t left) {
@@ -156,7 +160,7 @@ int sb_io_wait_until(sb_io_t *io, int64_t deadline, sb_io_step_fn step, sb_io_af
 /* Every instance's health now: a lost one sets the stop flag and wakes the loop. */
 static bool look(sb_io_t *io) {
   if (!sb_tp_check_set(io->tp, SB_IO_MAX_TP, io->prog, &io->lost, io->why, sizeof io->why)) return false;
-  if (io->stop_flag) *io->stop_flag = 1;
+  if (io->stop_flag) atomic_store(io->stop_flag, 1);
   sb_io_wake_loop(io); /* a waiting loop looks at once (the direct wait at its next step) */
   return true;
 }
@@ -169,7 +173,10 @@ bool sb_io_check(sb_io_t *io, int64_t now, bool force) {
 
 bool sb_io_lost(sb_io_t *io, char *why, size_t n) {
   if (atomic_load(&io->lost) == 0) (void)look(io); /* what happened since the I/O thread's last look */
-  while (atomic_load(&io->lost) == 1) sched_yield(); /* the other thread is writing the reason */
+  /* the other thread is writing the reason (a few hundred bytes): a loop at a higher SCHED_FIFO
+     priority on its CPU would never let it finish by yielding, so it sleeps */
+  const struct timespec nap = {.tv_sec = 0, .tv_nsec = 100000};
+  while (atomic_load(&io->lost) == 1) nanosleep(&nap, NULL);
   if (atomic_load(&io->lost) != 2) return false;
   (void)snprintf(why, n, "%s", io->why);
   return true;

@@ -48,7 +48,8 @@ extern "C" {
 
 typedef struct sb_io {
   const char *prog;             /* for the warnings on stderr (I/O thread only) */
-  volatile int *stop_flag;      /* the loop's: set when a transport is lost; ends its waits (may be NULL) */
+  atomic_int *stop_flag;        /* the loop's: set when a transport is lost (by the I/O thread, or by
+                                   a signal handler: a lock-free atomic); ends its waits (may be NULL) */
   sb_tp_t *tp[SB_IO_MAX_TP];    /* tp[0]: the I/O thread's; the others the loop's (NULL: none) */
   sb_tp_t *direct;              /* the loop's receiving instance (one of tp[]), or NULL */
   sb_ring_t inq, outq;
@@ -64,9 +65,10 @@ typedef struct sb_io {
   void *arg;
 } sb_io_t;
 
-/* The rings over the caller's slots (capacities powers of two; out_slots may be NULL when set
- * later with sb_ring_init on io->outq) and the semaphore. 0, or -1 with the reason in err. */
-int sb_io_init(sb_io_t *io, const char *prog, volatile int *stop_flag, void *in_slots, size_t in_cap,
+/* Zeroes *io, then sets up the rings over the caller's slots (capacities powers of two; out_slots
+ * may be NULL when set later with sb_ring_init on io->outq) and the semaphore. 0, or -1 with the
+ * reason in err (then sb_io_fini is still safe). */
+int sb_io_init(sb_io_t *io, const char *prog, atomic_int *stop_flag, void *in_slots, size_t in_cap,
                size_t in_size, void *out_slots, size_t out_cap, size_t out_size, char *err, size_t errlen);
 /* Stops the thread (sb_io_stop), destroys the transport instances and the semaphore. Idempotent. */
 void sb_io_fini(sb_io_t *io);
@@ -75,8 +77,9 @@ void sb_io_set_tp(sb_io_t *io, int i, sb_tp_t *tp);
 /* The loop reads tp itself inside sb_io_wait_until (the inbox gets no tokens). */
 void sb_io_set_direct(sb_io_t *io, sb_tp_t *tp);
 
-/* Starts fn(arg) on a thread of its own, with SIGINT, SIGTERM and SIGHUP blocked in it and a
- * timer slack of 1 us (the default 50 us would stretch every short wait). 0, or -1 (err). */
+/* Starts fn(arg) on a thread of its own, with SIGINT, SIGTERM and SIGHUP blocked in it (not the
+ * faults: the shm transport catches SIGBUS) and a timer slack of 1 us (the default 50 us would
+ * stretch every short wait). 0, or -1 (err; also when it is already running). */
 int sb_io_start(sb_io_t *io, void *(*fn)(void *), void *arg, char *err, size_t errlen);
 /* Whether the thread was asked to stop (its loop condition). */
 static inline bool sb_io_stopping(sb_io_t *io) { return atomic_load(&io->stop) != 0; }
@@ -109,7 +112,9 @@ void sb_io_wake_loop(sb_io_t *io);
  * look (force: now). Inconsistent words skipped are said on stderr. A lost instance sets the stop
  * flag and wakes the loop; true then (once). */
 bool sb_io_check(sb_io_t *io, int64_t now, bool force);
-/* Whether a transport was lost, with the reason in why (any thread; looks now if not yet lost). */
+/* Whether a transport was lost, with the reason in why. Any thread, but not inside a period: when
+ * not yet lost it looks now (sb_tp_check_set, which may print a warning on stderr), and it waits
+ * (sleeping) while the I/O thread writes the reason. */
 bool sb_io_lost(sb_io_t *io, char *why, size_t n);
 /* The transport statistics of every instance, summed. */
 void sb_io_stats(sb_io_t *io, sb_tp_stats_t *sum);

@@ -345,6 +345,7 @@ int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns) {
 }
 
 void sb_tp_wake(sb_tp_t *t) {
+  if (!t) return; /* a detached user (no transport): nothing to wake */
   if (t->shm) {
     sb_shm_wake(t->shm);
     return;

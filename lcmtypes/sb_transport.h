@@ -63,7 +63,7 @@ int sb_tp_handle(sb_tp_t *t, int timeout_ms);
 int sb_tp_handle_ns(sb_tp_t *t, int64_t timeout_ns);
 
 /* Makes a concurrent or the next sb_tp_handle return promptly. Async-signal-safe. */
-void sb_tp_wake(sb_tp_t *t);
+void sb_tp_wake(sb_tp_t *t); /* NULL: a no-op */
 /* shm:// only (ignored by LCM): a wait of sb_tp_handle_ns first polls the segment for up to
  * spin_ns (0, the default: never) before it sleeps on the doorbell. On a host whose idle CPUs
  * take microseconds to wake (a VM halts them), a lockstep peer that answers within the spin is

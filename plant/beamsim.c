@@ -15,7 +15,7 @@
 #define _GNU_SOURCE
 #include "beamsim.h"
 
-volatile int beamsim_stop = 0;
+atomic_int beamsim_stop = 0; /* the handler's and the I/O thread's (a lost transport): a lock-free atomic */
 volatile sig_atomic_t beamsim_signal = 0; /* the first signal that stopped the run */
 static void on_signal(int sig) {
   if (!beamsim_signal) beamsim_signal = sig;

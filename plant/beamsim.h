@@ -39,7 +39,7 @@ enum { EXIT_DONE = 0, EXIT_VALUE = 1, EXIT_USAGE = 2, EXIT_RUNTIME = 3 };
 #define LOCKSTEP_PUBLISH_WAIT_NS 1000000000LL
 
 /* set by the stop signals (beamsim.c); every wait and loop looks at it */
-extern volatile int beamsim_stop;
+extern atomic_int beamsim_stop;
 extern volatile sig_atomic_t beamsim_signal;
 
 typedef struct options {

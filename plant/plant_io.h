@@ -31,6 +31,7 @@
 #ifndef SMARTBEAM_PLANT_IO_H
 #define SMARTBEAM_PLANT_IO_H
 
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -69,7 +70,7 @@ typedef struct plant_io_config {
                               to take it */
   void (*tick)(void *user);/* called by the I/O thread about once a second; may be NULL */
   void *tick_user;
-  volatile int *stop_flag; /* set to 1 when the transport is lost (may be NULL) */
+  atomic_int *stop_flag;   /* set to 1 when the transport is lost (may be NULL) */
 } plant_io_config_t;
 
 typedef struct plant_io_counters {

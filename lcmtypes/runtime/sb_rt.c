@@ -135,13 +135,13 @@ int64_t sb_rt_wait_step(int64_t now, int64_t expected, int64_t period, int64_t l
   return limit < SB_RT_POLL_STEP_NS ? limit : SB_RT_POLL_STEP_NS;
 }
 
-void sb_rt_sleep_until(int64_t t_ns, const volatile int *stop) {
+void sb_rt_sleep_until(int64_t t_ns, const atomic_int *stop) {
   const struct timespec ts = sb_rt_ts(t_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
     if (stop && *stop) return;
 }
 
-void sb_rt_sleep_until_precise(int64_t t_ns, const volatile int *stop) {
+void sb_rt_sleep_until_precise(int64_t t_ns, const atomic_int *stop) {
   int64_t now = sb_rt_now_ns();
   if (t_ns - now > SB_RT_PRECISE_LEAD_NS) {
     sb_rt_sleep_until(t_ns - SB_RT_PRECISE_LEAD_NS, stop);

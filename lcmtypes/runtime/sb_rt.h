@@ -6,6 +6,7 @@
 #define SMARTBEAM_SB_RT_H
 
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -30,8 +31,11 @@ int sb_rt_set_cpu_dma_latency(int us, char *msg, size_t len);
 int64_t sb_rt_now_ns(void);
 /* CLOCK_REALTIME in microseconds (LCM utime convention). */
 int64_t sb_rt_utime(void);
+/* The stop flags are atomic_int, written by signal handlers and by other threads: lock-free, so a
+ * handler may store to them (C11 7.14.1.1). */
+_Static_assert(ATOMIC_INT_LOCK_FREE == 2, "atomic_int must be lock-free: the stop flags are set in signal handlers");
 /* Sleeps until the absolute CLOCK_MONOTONIC time t_ns (restarts on EINTR unless *stop). */
-void sb_rt_sleep_until(int64_t t_ns, const volatile int *stop);
+void sb_rt_sleep_until(int64_t t_ns, const atomic_int *stop);
 /* The same, on time: a thread woken after a sleep of milliseconds is late by 30-60 us median
  * (hundreds at p90) on a virtual machine whose idle CPU halts, against ~10 us after a sleep
  * below ~0.2 ms. So this sleeps until t_ns - SB_RT_PRECISE_LEAD_NS, then in steps of at most
@@ -40,7 +44,7 @@ void sb_rt_sleep_until(int64_t t_ns, const volatile int *stop);
 #define SB_RT_PRECISE_LEAD_NS 250000
 #define SB_RT_PRECISE_STEP_NS 50000
 #define SB_RT_PRECISE_SPIN_NS 15000
-void sb_rt_sleep_until_precise(int64_t t_ns, const volatile int *stop);
+void sb_rt_sleep_until_precise(int64_t t_ns, const atomic_int *stop);
 struct timespec sb_rt_ts(int64_t ns);
 
 /* The priority of an I/O thread on the control path: io_priority when given (>= 0), else one

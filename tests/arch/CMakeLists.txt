@@ -14,15 +14,16 @@ endforeach()
 
 # arch.symbols: every global symbol of the project's static libraries and programs carries its
 # part's prefix (check_symbols.py, with the toolchain's nm): a library its module's, a program its
-# own and its libraries'. Only for the parts built (SMARTBEAM_PARTS).
+# own and its libraries'; the generator (C++) its namespace beam::. A target not built
+# (SMARTBEAM_PARTS, SMARTBEAM_BUILD_GENERATOR) is left out, and said at configure time.
 set(_lib_prefix
     smartbeam_lcmtypes=smartbeam_ smartbeam_transport=sb_ smartbeam_wire=sb_ smartbeam_io=sb_ smartbeam_rt=sb_
     smartbeam_runtime=sb_ smartbeam_canon=sb_ controller_law=mrof_ controller_gains_load=mrof_ controller_io=ctl_
     controller_seq=ctl_ controller_supervisor=ctl_ controller_notify=ctl_ plant_sim=plant_ plant_io=plant_
-    beamlog_conv=beamlog_ beamlog_tap=beamlog_)
+    beamlog_conv=beamlog_ beamlog_tap=beamlog_ beamgen_core=beam::)
 set(_prog_prefix
     beamctl=ctl_,mrof_,sb_,smartbeam_ beamsim=beamsim_,plant_,sb_,smartbeam_ beamlog=beamlog_,sb_,smartbeam_
-    beamrec=beamlog_,sb_,smartbeam_ beambridge=beamlog_,sb_,smartbeam_)
+    beamrec=beamlog_,sb_,smartbeam_ beambridge=beamlog_,sb_,smartbeam_ beamgen=beam::,sb_ beamgen_bench=beam::,sb_)
 set(_specs "")
 foreach(pair IN LISTS _lib_prefix _prog_prefix)
   string(REPLACE "=" ";" kv "${pair}")
@@ -30,6 +31,8 @@ foreach(pair IN LISTS _lib_prefix _prog_prefix)
   list(GET kv 1 prefixes)
   if(TARGET ${tgt})
     list(APPEND _specs "$<TARGET_FILE:${tgt}>=${prefixes}")
+  else()
+    message(STATUS "arch.symbols: ${tgt} is not built here, not checked")
   endif()
 endforeach()
 add_test(NAME arch.symbols.selftest COMMAND ${SMARTBEAM_PYTHON} -B ${CMAKE_CURRENT_SOURCE_DIR}/check_symbols.py --self-test)

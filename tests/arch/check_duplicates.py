@@ -91,6 +91,9 @@ def run(src):
             print("    " + t)
     print("check_duplicates: %d files scanned, %d repeated blocks of %d or more lines"
           % (len(files), len(blocks), MIN_LINES))
+    if not files:  # a wrong folder would otherwise pass
+        print("%s: no production files: not the project's source tree?" % src)
+        return 1
     return 1 if blocks else 0
 
 

@@ -103,6 +103,9 @@ def check(src):
 
 def run(src):
     errors, nfiles, checked, external = check(src)
+    if nfiles == 0 or checked == 0:  # a wrong folder would otherwise pass
+        errors.append("%s: %d production files, %d project includes: not the project's source tree?"
+                      % (src, nfiles, checked))
     for e in errors:
         print(e)
     print("check_layers: %d files scanned, %d project includes checked (%d external skipped), %d violations"
@@ -113,16 +116,16 @@ def run(src):
 def self_test():
     """Synthetic trees: a clean one passes; each kind of violation is found and named."""
     clean = {
-        "lcmtypes/runtime/rt_util.h": "",
-        "lcmtypes/runtime/rt_util.c": '#include "rt_util.h"\n#include <stdio.h>\n',
-        "lcmtypes/sb_wire.h": '#include "rt_util.h"\n',
+        "lcmtypes/runtime/sb_rt.h": "",
+        "lcmtypes/runtime/sb_rt.c": '#include "sb_rt.h"\n#include <stdio.h>\n',
+        "lcmtypes/sb_wire.h": '#include "sb_rt.h"\n',
         "lcmtypes/smartbeam_cmd_t.lcm": "",
-        "controller/mrof_law.h": '#include "rt_util.h"\n',
+        "controller/mrof_law.h": '#include "sb_rt.h"\n',
         "controller/ctl_io.c": '#include "mrof_law.h"\n#include "sb_wire.h"\n'
                                '#include <smartbeam/lcmtypes/smartbeam_cmd_t.h>\n#include "smartbeam_version.h"\n',
         "plant/plant_io.h": '// #include "ctl_io.h" in a comment is no include\n/* #include "ctl_io.h" */\n',
         "tools/beamgen/paths.hpp.in": "",
-        "tools/beamgen/main.cpp": '#include "paths.hpp"\n#include "rt_util.h"\n',
+        "tools/beamgen/main.cpp": '#include "paths.hpp"\n#include "sb_rt.h"\n',
     }
     cases = [  # (extra files, the one expected error)
         ({}, None),

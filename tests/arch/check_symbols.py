@@ -12,40 +12,54 @@ program, its own prefix and those of the libraries linked into it. The exported 
 are linked into other projects' programs, where an unprefixed global (`latch`, `screen`) would
 collide with theirs; inside a program, the prefix says which part a function belongs to.
 
-Not checked: names that begin with an underscore (the C library's and the toolchain's start-up
-symbols, lcm-gen's __smartbeam_*_get_hash, C++ mangled names), versioned names (`stderr@GLIBC_2.2.5`:
-a shared library's data copied into the program), `main`, and the start-up files' `data_start`.
+Names are demangled (nm -C); a PREFIX ending in "::" is a C++ namespace (beamgen's `beam::`), and
+in such a file the weak symbols (instantiations of Eigen's, the standard library's and CLI11's
+templates and inline functions, which the linker merges) are not checked. Not checked either: the
+C library's and the toolchain's start-up symbols (_start, _init, __bss_start, ..., main),
+versioned names (`stderr@GLIBC_2.2.5`: a shared library's data copied into the program) and, where
+smartbeam_ is allowed, lcm-gen's __smartbeam_*. A file with no global symbol read fails (stripped,
+or nm's output not understood), as does a call with no file.
 """
+import re
 import subprocess
 import sys
 
-EXEMPT = {"main", "data_start"}
-GLOBAL_TYPES = set("TDBRGSVWuiC")  # nm's upper-case (global) classes, weak V/W, unique u, indirect i
+# the C library's and the toolchain's start-up symbols, in every program
+TOOLCHAIN = {"main", "data_start", "_init", "_fini", "_start", "_edata", "_end", "__bss_start", "__data_start",
+             "__dso_handle", "_IO_stdin_used", "__TMC_END__"}
+STRONG = set("TDBRGS")  # defined here only: two of them collide at link time
+WEAK = set("VWui")      # weak, unique or indirect: C++ template and inline instantiations (COMDAT)
+LINE_RE = re.compile(r"^(.*) ([A-Za-z]) ([0-9a-fA-F]+)?( [0-9a-fA-F]+)?$")
 
 
 def globals_of(nm_output):
-    """The global defined symbol names of `nm -g --defined-only -P` output (archive member
-    headers "lib.a[x.o]:" and blank lines are skipped)."""
-    names = []
+    """(name, class) of every global defined symbol in `nm -g --defined-only -P -C` output (the
+    demangled name may hold spaces; archive member headers "lib.a[x.o]:" and blank lines are
+    skipped)."""
+    syms = []
     for line in nm_output.splitlines():
-        parts = line.split()
-        if len(parts) < 2 or parts[0].endswith(":") or parts[0].endswith("]:"):
+        line = line.rstrip()
+        if not line or line.endswith(":"):
             continue
-        name, kind = parts[0], parts[1]
-        if kind in GLOBAL_TYPES:
-            names.append(name)
-    return names
+        m = LINE_RE.match(line)
+        if m and (m.group(2) in STRONG or m.group(2) in WEAK):
+            syms.append((m.group(1), m.group(2)))
+    return syms
 
 
-def offending(names, prefixes):
-    """The names that are checked and start with none of prefixes, sorted, once each."""
-    bad = set()
-    for name in names:
-        if name.startswith("_") or name in EXEMPT or "@" in name:
-            continue
-        if not name.startswith(tuple(prefixes)):
-            bad.add(name)
-    return sorted(bad)
+def allowed(name, kind, prefixes):
+    if name in TOOLCHAIN or "@" in name:  # versioned: a shared library's data copied into the program
+        return True
+    if kind in WEAK and any(p.endswith("::") for p in prefixes):
+        return True  # a C++ file's instantiations of templates and inline functions (Eigen, std, CLI11)
+    if name.startswith("__smartbeam_") and "smartbeam_" in prefixes:
+        return True  # lcm-gen's __smartbeam_X_t_get_hash and friends
+    return name.startswith(tuple(prefixes))
+
+
+def offending(syms, prefixes):
+    """The names that none of prefixes allows, sorted, once each."""
+    return sorted({name for name, kind in syms if not allowed(name, kind, prefixes)})
 
 
 def run(nm, specs):
@@ -57,19 +71,22 @@ def run(nm, specs):
             errors.append("bad argument %r: expected FILE=PREFIX[,PREFIX...]" % spec)
             continue
         try:
-            out = subprocess.run([nm, "-g", "--defined-only", "-P", path], check=True, capture_output=True,
+            out = subprocess.run([nm, "-g", "--defined-only", "-P", "-C", path], check=True, capture_output=True,
                                  text=True).stdout
         except (OSError, subprocess.CalledProcessError) as e:
             errors.append("%s: nm failed: %s" % (path, e))
             continue
-        names = globals_of(out)
-        nsym += len(names)
-        for name in offending(names, prefixes):
+        syms = globals_of(out)
+        if not syms:
+            errors.append("%s: no global symbols read (stripped, or nm's output not understood)" % path)
+        nsym += len(syms)
+        for name in offending(syms, prefixes):
             errors.append("%s: global symbol %s has none of the prefixes %s" % (path, name, ", ".join(prefixes)))
+    if not specs:
+        errors.append("no files to check")
     for e in errors:
         print(e)
-    print("check_symbols: %d files, %d global symbols, %d without their part's prefix" % (len(specs), nsym,
-                                                                                         len(errors)))
+    print("check_symbols: %d files, %d global symbols, %d errors" % (len(specs), nsym, len(errors)))
     return 1 if errors else 0
 
 
@@ -79,21 +96,33 @@ sb_tp_create T 0000000000000010 0000000000000020
 sb_table D 0000000000000000 0000000000000008
 latch T 0000000000000040 0000000000000010
 counter B 0000000000000000 0000000000000004
+_helper T 0000000000000050 0000000000000010
 local_helper t 0000000000000090 0000000000000010
 __smartbeam_x_get_hash T 00000000000000a0 0000000000000010
-_ZN4beam7ElementC1Ev W 00000000000000b0 0000000000000010
 main T 00000000000000c0 0000000000000010
 stderr@GLIBC_2.2.5 B 0000000000000000 0000000000000008
+_start T 00000000000000d0 0000000000000022
 printf U
 """
-    names = globals_of(sample)
+    syms = globals_of(sample)
+    names = [n for n, _ in syms]
     assert "local_helper" not in names, names          # static: not global
     assert "printf" not in names, names                # undefined: not ours
     assert "sb_tp_create" in names and "counter" in names, names
-    bad = offending(names, ["sb_"])
-    assert bad == ["counter", "latch"], bad            # underscored names and main exempt
-    assert offending(names, ["sb_", "latch", "counter"]) == []
-    assert offending(["plant_io_create", "plantx"], ["plant_"]) == ["plantx"]
+    bad = offending(syms, ["sb_"])
+    assert bad == ["__smartbeam_x_get_hash", "_helper", "counter", "latch"], bad  # toolchain names exempt
+    assert offending(syms, ["sb_", "smartbeam_"]) == ["_helper", "counter", "latch"]
+    assert offending(globals_of("plant_io_create T 0 1\nplantx T 1 1\n"), ["plant_"]) == ["plantx"]
+    cxx = """libg.a[fe.cpp.o]:
+beam::laminate(std::vector<beam::Layer, std::allocator<beam::Layer> > const&, double, double) T 0 19b
+Eigen::SparseMatrix<double, 0, int>::~SparseMatrix() W 10 20
+helper(int) T 40 10
+vtable for Foo V 0 18
+"""
+    syms = globals_of(cxx)
+    assert len(syms) == 4, syms
+    assert offending(syms, ["beam::"]) == ["helper(int)"]  # strong and outside the namespace
+    assert offending(syms, ["sb_"]) == sorted(n for n, _ in syms)  # a C file's weak symbols count too
     print("check_symbols self-test: passed")
     return 0
 
@@ -101,7 +130,7 @@ printf U
 def main(argv):
     if argv[1:] == ["--self-test"]:
         return self_test()
-    if len(argv) < 4 or argv[1] != "--nm":
+    if len(argv) < 3 or argv[1] != "--nm":
         print(__doc__)
         return 2
     return run(argv[2], argv[3:])

@@ -3,10 +3,14 @@
  * wait for input (deadline, tokens, a token with nothing behind it, the stop flag without a
  * signal, the direct path over a transport), the thread's start and stop with the stop signals
  * blocked in it, the outbox flush and the transports' health on a removed shm segment.
- * The time bounds are one-sided and wide (a loaded host only makes waits longer).
+ * The time bounds are one-sided and wide (a loaded host only makes waits longer). The helper
+ * threads record what they saw; only the test's own thread asserts.
  */
 #define _GNU_SOURCE
+#include <semaphore.h>
 #include <setjmp.h>
+#include <signal.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -25,7 +29,7 @@
 typedef struct fixture {
   sb_io_t io;
   int64_t in[CAP], out[CAP];
-  volatile int stop;
+  atomic_int stop;
 } fixture_t;
 
 static int setup(void **st) {
@@ -45,11 +49,21 @@ static int teardown(void **st) {
   return 0;
 }
 
-static void put(sb_io_t *io, int64_t v) {
+/* Queues v; false when the inbox is full (callable from any one producer thread). */
+static bool offer(sb_io_t *io, int64_t v) {
   int64_t *slot = sb_io_inbox_claim(io);
-  assert_non_null(slot);
+  if (!slot) return false;
   *slot = v;
   sb_io_inbox_commit(io);
+  return true;
+}
+
+static void put(sb_io_t *io, int64_t v) { assert_true(offer(io, v)); }
+
+static int tokens(sb_io_t *io) {
+  int v = -1;
+  assert_int_equal(sem_getvalue(&io->ready, &v), 0);
+  return v;
 }
 
 static int64_t take(sb_io_t *io) {
@@ -73,11 +87,14 @@ static void test_deadline(void **st) {
 static void test_tokens_follow_inputs(void **st) {
   fixture_t *f = *st;
   for (int64_t v = 1; v <= 3; ++v) put(&f->io, v);
+  assert_int_equal(tokens(&f->io), 3);
   for (int64_t v = 1; v <= 3; ++v) {
     assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), 1);
+    assert_int_equal(tokens(&f->io), 4 - (int)v); /* the wait gave its token back */
     assert_int_equal(take(&f->io), v);
   }
   assert_true(sb_io_inbox_empty(&f->io));
+  assert_int_equal(tokens(&f->io), 0);
   const int64_t t0 = sb_rt_now_ns();
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, NULL, NULL), 0);
   assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
@@ -92,6 +109,7 @@ static void test_stale_token(void **st) {
   const int64_t t0 = sb_rt_now_ns();
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, NULL, NULL), 0);
   assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
+  assert_int_equal(tokens(&f->io), 0); /* taken and dropped */
   put(&f->io, 7); /* and an input after them is still seen */
   assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), 1);
   assert_int_equal(take(&f->io), 7);
@@ -100,8 +118,7 @@ static void test_stale_token(void **st) {
 static void *late_producer(void *arg) {
   fixture_t *f = arg;
   usleep(10000);
-  put(&f->io, 42);
-  return NULL;
+  return offer(&f->io, 42) ? arg : NULL;
 }
 
 /* An input committed by another thread during the wait ends it. */
@@ -113,13 +130,31 @@ static void test_wakes_on_input(void **st) {
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), 1);
   assert_true(sb_rt_now_ns() - t0 < 4000 * MS);
   assert_int_equal(take(&f->io), 42);
-  pthread_join(t, NULL);
+  void *ok = NULL;
+  pthread_join(t, &ok);
+  assert_non_null(ok);
+}
+
+/* Queued input wins over the stop flag and over a deadline already past, even when its token has
+ * not been posted yet (the producer between its commit and its post). */
+static void test_input_first(void **st) {
+  fixture_t *f = *st;
+  put(&f->io, 1);
+  atomic_store(&f->stop, 1);
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), 1);
+  atomic_store(&f->stop, 0);
+  assert_int_equal(take(&f->io), 1);
+  int64_t *slot = sb_ring_claim(&f->io.inq); /* committed, not posted */
+  assert_non_null(slot);
+  *slot = 2;
+  sb_ring_commit(&f->io.inq);
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() - 1, NULL, NULL, NULL), 1);
 }
 
 static void *late_stop(void *arg) {
   fixture_t *f = arg;
   usleep(10000);
-  f->stop = 1; /* no signal, no post: only the flag */
+  atomic_store(&f->stop, 1); /* no signal, no post: only the flag */
   return NULL;
 }
 
@@ -133,7 +168,40 @@ static void test_stop_flag(void **st) {
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), -1);
   assert_true(sb_rt_now_ns() - t0 < 2000 * MS);
   pthread_join(t, NULL);
-  f->stop = 0;
+  atomic_store(&f->stop, 0);
+}
+
+static void on_usr1(int sig) { (void)sig; }
+
+typedef struct kicker {
+  pthread_t target;
+  int sent;
+} kicker_t;
+
+static void *kick(void *arg) {
+  kicker_t *k = arg;
+  usleep(10000);
+  k->sent = pthread_kill(k->target, SIGUSR1) == 0;
+  return NULL;
+}
+
+/* A signal interrupting the sleep (EINTR, the flag untouched) returns -1 at once: the caller looks
+ * at its flags. */
+static void test_eintr(void **st) {
+  fixture_t *f = *st;
+  struct sigaction sa = {.sa_handler = on_usr1}, old; /* no SA_RESTART */
+  sigemptyset(&sa.sa_mask);
+  assert_int_equal(sigaction(SIGUSR1, &sa, &old), 0);
+  kicker_t k = {.target = pthread_self()};
+  pthread_t t;
+  assert_int_equal(pthread_create(&t, NULL, kick, &k), 0);
+  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), -1);
+  assert_true(sb_rt_now_ns() - t0 < 2000 * MS);
+  pthread_join(t, NULL);
+  assert_int_equal(k.sent, 1);
+  assert_int_equal(atomic_load(&f->stop), 0);
+  sigaction(SIGUSR1, &old, NULL);
 }
 
 typedef struct hook_log {
@@ -149,20 +217,48 @@ static int64_t step_5ms(void *user, int64_t now, int64_t left) {
   return 5 * MS;
 }
 
-/* The step hook runs before every sleep and sets its length. */
+static int64_t step_10s(void *user, int64_t now, int64_t left) {
+  (void)now;
+  (void)left;
+  ((hook_log_t *)user)->calls++;
+  return 10000 * MS;
+}
+
+/* The step hook runs before every sleep and sets its length; a step longer than what is left is cut
+ * to the deadline, and with a stop flag to SB_IO_STOP_POLL_NS. */
 static void test_step_hook(void **st) {
   fixture_t *f = *st;
   hook_log_t h = {0};
-  const int64_t t0 = sb_rt_now_ns();
+  int64_t t0 = sb_rt_now_ns();
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 40 * MS, step_5ms, NULL, &h), 0);
   assert_true(sb_rt_now_ns() - t0 >= 40 * MS);
-  assert_true(h.calls >= 4); /* 40 ms in steps of 5: at least 4 even when each sleep overshoots */
-  assert_true(h.max_left <= 40 * MS);
+  assert_true(h.calls >= 2); /* 40 ms in steps of 5 (8 when each sleep is on time) */
+  assert_true(h.max_left > 30 * MS && h.max_left <= 40 * MS);
+  /* a 10 s step with a stop flag: sleeps of at most 20 ms, so 100 ms take at least 3 of them
+     (5 on time), not one */
+  h = (hook_log_t){0};
+  t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 100 * MS, step_10s, NULL, &h), 0);
+  assert_true(sb_rt_now_ns() - t0 < 5000 * MS);
+  assert_true(h.calls >= 3);
+  /* without a stop flag: one sleep, to the deadline */
+  sb_io_t bare;
+  int64_t slots[CAP];
+  char err[128];
+  assert_int_equal(sb_io_init(&bare, "test_io", NULL, slots, CAP, sizeof(int64_t), NULL, 0, 0, err, sizeof err), 0);
+  h = (hook_log_t){0};
+  t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&bare, t0 + 30 * MS, step_10s, NULL, &h), 0);
+  assert_true(sb_rt_now_ns() - t0 >= 30 * MS && sb_rt_now_ns() - t0 < 5000 * MS);
+  assert_true(h.calls >= 1 && h.calls <= 2);
+  sb_io_fini(&bare);
+  sb_io_fini(&bare); /* idempotent */
 }
 
 typedef struct thread_probe {
   sb_io_t *io;
-  volatile int term_blocked, int_blocked, hup_blocked, ran;
+  int term_blocked, int_blocked, hup_blocked, usr1_blocked, bus_blocked, segv_blocked;
+  atomic_int ran;
 } thread_probe_t;
 
 static void *body(void *arg) {
@@ -172,28 +268,42 @@ static void *body(void *arg) {
   p->term_blocked = sigismember(&cur, SIGTERM);
   p->int_blocked = sigismember(&cur, SIGINT);
   p->hup_blocked = sigismember(&cur, SIGHUP);
+  p->usr1_blocked = sigismember(&cur, SIGUSR1);
+  p->bus_blocked = sigismember(&cur, SIGBUS);
+  p->segv_blocked = sigismember(&cur, SIGSEGV);
   while (!sb_io_stopping(p->io)) usleep(1000);
-  p->ran = 1;
+  atomic_store(&p->ran, 1);
   return NULL;
 }
 
-/* The thread starts with the stop signals blocked (they must reach the loop) and leaves the
- * caller's mask as it was; sb_io_stop ends and joins it, once. */
+/* The thread starts with the stop signals blocked (they must reach the loop), the faults not (the
+ * shm transport catches SIGBUS) and what the caller blocked still blocked; the caller's mask is
+ * left as it was; a second start is refused; sb_io_stop ends and joins it, once. */
 static void test_thread(void **st) {
   fixture_t *f = *st;
   thread_probe_t p = {.io = &f->io};
   char err[128];
-  sigset_t before, after;
+  sigset_t usr1, before, after;
+  sigemptyset(&usr1);
+  sigaddset(&usr1, SIGUSR1);
+  pthread_sigmask(SIG_BLOCK, &usr1, &before);
   pthread_sigmask(SIG_BLOCK, NULL, &before);
   assert_int_equal(sb_io_start(&f->io, body, &p, err, sizeof err), 0);
+  assert_int_equal(sb_io_start(&f->io, body, &p, err, sizeof err), -1);
   pthread_sigmask(SIG_BLOCK, NULL, &after);
-  assert_int_equal(sigismember(&after, SIGTERM), sigismember(&before, SIGTERM));
+  const int sigs[] = {SIGINT, SIGTERM, SIGHUP, SIGUSR1, SIGBUS};
+  for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; ++i)
+    assert_int_equal(sigismember(&after, sigs[i]), sigismember(&before, sigs[i]));
   usleep(20000);
   assert_true(sb_io_stop(&f->io));
-  assert_int_equal(p.ran, 1);
+  pthread_sigmask(SIG_UNBLOCK, &usr1, NULL);
+  assert_int_equal(atomic_load(&p.ran), 1);
   assert_int_equal(p.term_blocked, 1);
   assert_int_equal(p.int_blocked, 1);
   assert_int_equal(p.hup_blocked, 1);
+  assert_int_equal(p.usr1_blocked, 1);
+  assert_int_equal(p.bus_blocked, 0);
+  assert_int_equal(p.segv_blocked, 0);
   assert_false(sb_io_stop(&f->io));
 }
 
@@ -242,12 +352,18 @@ static void test_direct(void **st) {
   assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, count_after, &c), 1);
   assert_true(c.after_calls >= 1);
   assert_int_equal(take(&f->io), 99);
-  const int64_t t0 = sb_rt_now_ns();
+  assert_int_equal(tokens(&f->io), 0); /* the direct path posts none */
+  int64_t t0 = sb_rt_now_ns();
   assert_int_equal(sb_io_wait_until(&f->io, t0 + 20 * MS, NULL, count_after, &c), 0);
   assert_true(sb_rt_now_ns() - t0 >= 20 * MS);
-  f->stop = 1;
-  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), -1);
-  f->stop = 0;
+  /* the flag set by another thread during a wait of seconds: seen within a few 20 ms steps */
+  pthread_t t;
+  assert_int_equal(pthread_create(&t, NULL, late_stop, f), 0);
+  t0 = sb_rt_now_ns();
+  assert_int_equal(sb_io_wait_until(&f->io, t0 + 5000 * MS, NULL, NULL, NULL), -1);
+  assert_true(sb_rt_now_ns() - t0 < 2000 * MS);
+  pthread_join(t, NULL);
+  atomic_store(&f->stop, 0);
 }
 
 /* The health: a removed shm segment is found by sb_io_check (when due, or forced), which sets the
@@ -258,24 +374,25 @@ static void test_health(void **st) {
   snprintf(name, sizeof name, "sbio_test_%d", (int)getpid());
   snprintf(url, sizeof url, "shm://%s", name);
   sb_tp_t *tp = sb_tp_create(url, err, sizeof err);
-  if (!tp) {
-    print_message("shm:// unavailable here (%s): health part not run\n", err);
-    skip();
-  }
+  if (!tp) fail_msg("shm:// segment %s: %s", url, err); /* the suite runs over shm everywhere */
   sb_io_set_tp(&f->io, 0, tp);
   assert_false(sb_io_check(&f->io, sb_rt_now_ns(), true));
   assert_false(sb_io_lost(&f->io, why, sizeof why));
-  assert_int_equal(f->stop, 0);
+  assert_int_equal(atomic_load(&f->stop), 0);
+  assert_int_equal(tokens(&f->io), 0);
   char path[96];
   snprintf(path, sizeof path, "/dev/shm/smartbeam.%s", name);
   assert_int_equal(unlink(path), 0);
+  assert_false(sb_io_check(&f->io, sb_rt_now_ns(), false)); /* not due: the forced look was just now */
   assert_true(sb_io_check(&f->io, sb_rt_now_ns(), true));
-  assert_int_equal(f->stop, 1);
+  assert_int_equal(atomic_load(&f->stop), 1);
+  assert_int_equal(tokens(&f->io), 1); /* a waiting loop is woken */
+  assert_int_equal(sb_io_wait_until(&f->io, sb_rt_now_ns() + 1000 * MS, NULL, NULL, NULL), -1);
   assert_false(sb_io_check(&f->io, sb_rt_now_ns(), true)); /* once */
   assert_true(sb_io_lost(&f->io, why, sizeof why));
   assert_true(strlen(why) > 0);
   print_message("lost: %s\n", why);
-  f->stop = 0;
+  atomic_store(&f->stop, 0);
 }
 
 int main(void) {
@@ -284,7 +401,9 @@ int main(void) {
       cmocka_unit_test_setup_teardown(test_tokens_follow_inputs, setup, teardown),
       cmocka_unit_test_setup_teardown(test_stale_token, setup, teardown),
       cmocka_unit_test_setup_teardown(test_wakes_on_input, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_input_first, setup, teardown),
       cmocka_unit_test_setup_teardown(test_stop_flag, setup, teardown),
+      cmocka_unit_test_setup_teardown(test_eintr, setup, teardown),
       cmocka_unit_test_setup_teardown(test_step_hook, setup, teardown),
       cmocka_unit_test_setup_teardown(test_thread, setup, teardown),
       cmocka_unit_test_setup_teardown(test_outbox_flush, setup, teardown),
