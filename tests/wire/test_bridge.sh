@@ -25,7 +25,7 @@ pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
   wait 2>/dev/null
-  rm -f "/dev/shm/smartbeam.$name" "/dev/shm/smartbeam.${name}b"
+  rm -f "/dev/shm/smartbeam.$name" "/dev/shm/smartbeam.${name}b" "/dev/shm/smartbeam.${name}c"
   if [ -n "${KEEP:-}" ]; then echo "kept $work"; else rm -rf "$work"; fi
 }
 trap cleanup EXIT
@@ -167,19 +167,31 @@ if ! cmp -s <(commands "$d/csv/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.
   diff <(commands "$d/csv/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv") | head -5
 fi
 
-# the segment removed under the bridge (here under SCHED_IDLE): exit 3 within a second, naming it
+# the segment removed under the bridge: exit 3 naming it, within a second at normal priority; under
+# SCHED_IDLE (--idle) the bridge runs only when a CPU has nothing else to do, so on a loaded host
+# (the suite runs two tests at once) its look at the segment comes when the load leaves it one:
+# within 10 s there
+# removed NAME BOUND_MS WHAT [BRIDGE OPTIONS...]
+removed() {
+  local b=$1 bound=$2 what=$3
+  shift 3
+  timeout 30 "$BRIDGE" --from "shm://$b" --to "udpm://239.255.76.67:$port_next?ttl=0" "$@" 2> "$work/lost.err" & br=$!
+  pids+=($br)
+  ready "$work/lost.err"
+  if [ "$*" = --idle ]; then
+    check 'grep -q "SCHED_IDLE" "$work/lost.err" && ! grep -q "warning: --idle" "$work/lost.err"' "--idle: $(grep -o 'reading.*' "$work/lost.err")"
+  fi
+  rm -f "/dev/shm/smartbeam.$b"
+  t0=$(date +%s%N)
+  for _ in $(seq $((bound / 20 + 1))); do alive "$br" || break; sleep 0.02; done
+  ms=$((($(date +%s%N) - t0) / 1000000))
+  stop TERM "$br"
+  check '[ "$rc" -eq 3 ] && [ "$ms" -lt "$bound" ] && grep -q "source lost: /dev/shm/smartbeam.$b: removed while in use" "$work/lost.err"' \
+        "segment removed ($what): exit $rc after $ms ms (bound $bound): $(grep -o 'source lost.*use' "$work/lost.err")"
+}
+removed "${name}b" 1000 "normal priority"
+removed "${name}c" 10000 "SCHED_IDLE" --idle
 b=${name}b
-timeout 20 "$BRIDGE" --from "shm://$b" --to "udpm://239.255.76.67:$port_next?ttl=0" --idle 2> "$work/lost.err" & br=$!
-pids+=($br)
-ready "$work/lost.err"
-check 'grep -q "SCHED_IDLE" "$work/lost.err" && ! grep -q "warning: --idle" "$work/lost.err"' "--idle: $(grep -o 'reading.*' "$work/lost.err")"
-rm -f "/dev/shm/smartbeam.$b"
-t0=$(date +%s%N)
-for _ in $(seq 50); do alive "$br" || break; sleep 0.02; done
-ms=$((($(date +%s%N) - t0) / 1000000))
-stop TERM "$br"
-check '[ "$rc" -eq 3 ] && [ "$ms" -lt 1000 ] && grep -q "source lost: /dev/shm/smartbeam.$b: removed while in use" "$work/lost.err"' \
-      "segment removed: exit $rc after $ms ms: $(grep -o 'source lost.*use' "$work/lost.err")"
 # SIGTERM: exit 0 with the counts
 timeout 20 "$BRIDGE" --from "shm://$b" --to "udpm://239.255.76.67:$port_next?ttl=0" 2> "$work/term.err" & br=$!; pids+=($br)
 ready "$work/term.err"
