@@ -571,7 +571,7 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   CHECK(got && !(last_cmd.flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "no control after a clean period");
   /* period indices out of order: an older period is stale (dropped, no command), the last one
    * again gets the same answer bit for bit, a jump ahead is held until the next period confirms
-   * it, then restarts from that period's samples (all within beamctl's 0.2 s lockstep timeout,
+   * it, then restarts from that period's samples (all within beamctl's lockstep timeout, 0.5 s here,
    * so no safe output comes in between) */
   double v2[MROF_MAX_M];
   const int64_t f2 = last_cmd.flags;

@@ -15,6 +15,9 @@ trap 'exit 1' INT TERM
 args=(--gains "$work/g/gains.json" --url "$url" --timeout 0.2)
 case "$SCEN" in sample|sample_forge) args+=(--input sample) ;; realtime|backlog) args+=(--clock realtime) ;; esac
 [ "$SCEN" = echo ] && args+=(--out-gain 0.5)   # the fake plant converts with the same gain
+# garbage: its out-of-order part must come within one lockstep timeout of the last period taken
+# (two 100 ms waits for no answer in a row): 0.5 s leaves a loaded host 0.4 s, where 0.2 left 0.1
+[ "$SCEN" = garbage ] && args+=(--timeout 0.5)
 "$BEAMCTL" "${args[@]}" 2> "$work/ctl.err" &
 ctl=$!
 timeout 60 "$FAKE" "$work/g/gains.json" "$url" "$SCEN" "$ctl"
