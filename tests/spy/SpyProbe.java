@@ -4,6 +4,9 @@
 // opens), then prints what lcm-spy's own channel table holds, for tests/spy/test_spy.py:
 //   channel NAME type CLASS received N errors E
 //   last NAME {"field":value,...}        (the last message lcm-spy decoded on that channel)
+//   before_viewer NAME received N errors E   (VIEW_CHANNEL's counts just before its viewer opened:
+//                                         lcm-spy counts an exception of an open viewer, a Swing
+//                                         component updated from its LCM thread, as undecodable)
 // and writes a screenshot of the screen (PNG) when asked.
 //
 // usage: java -cp lcm.jar:jchart2d.jar:smartbeam_types.jar:CLASSES SpyProbe URL SECONDS VIEW_CHANNEL [SCREENSHOT.png]
@@ -44,6 +47,7 @@ public class SpyProbe {
     // after SECONDS
     long deadline = System.nanoTime() + (long) (seconds * 1e9), opened_at = 0;
     boolean opened = false;
+    long before_received = -1, before_errors = -1;
     while (System.nanoTime() < deadline) {
       Thread.sleep(100);
       synchronized (spy) {
@@ -53,6 +57,8 @@ public class SpyProbe {
         if (opened && ready >= 4 && System.nanoTime() - opened_at > 1500000000L) break;
         final ChannelData cd = channels.get(view);
         if (!opened && cd != null) {
+          before_received = cd.nreceived;
+          before_errors = cd.nerrors;
           final Method m = Spy.class.getDeclaredMethod("createViewer", ChannelData.class);
           m.setAccessible(true);
           SwingUtilities.invokeAndWait(() -> {
@@ -94,6 +100,7 @@ public class SpyProbe {
         }
       }
     }
+    System.out.println("before_viewer " + view + " received " + before_received + " errors " + before_errors);
     System.out.println("viewer " + (opened ? "opened" : "not opened") + " on " + view);
     System.exit(0);
   }
