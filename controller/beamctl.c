@@ -409,33 +409,10 @@ static bool verification_ok(const char *path, const mrof_verification_t *v, bool
   return true;
 }
 
-int main(int argc, char **argv) {
-  int rc = parse_options(argc, argv, &S.opt);
-  if (rc) return rc;
-  const options_t *o = &S.opt;
-  char err[512];
-  /* Every catchable signal that would end the process stops the loop instead, so that the safe
-   * output with SHUTDOWN is the last command (a SIGHUP once killed beamctl with -200 V as its last
-   * command; one during start-up ends the run right after its first word); SIGPIPE is ignored,
-   * from here on: a message to a closed stderr must not kill beamctl either. */
-  sigset_t stop_set;
-  if (sb_rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
-    fprintf(stderr, "beamctl: %s\n", err);
-    return 3;
-  }
-  const sb_tp_channel_opt_t ch[] = {
-      {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--status-channel", o->status_ch, 1}};
-  if (!sb_tp_check_channels(ch, 3, err, sizeof err)) {
-    fprintf(stderr, "beamctl: %s\n", err);
-    return 2;
-  }
-  if (!sb_tp_valid_url(o->url, err, sizeof err)) {
-    fprintf(stderr, "beamctl: --url: %s\n", err);
-    return 2;
-  }
-  if (!o->quiet)
-    sb_tp_warn_udpm("beamctl", "--url", o->url, "commands leave this host and sensor data is accepted from the network");
-  if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, sizeof err) != 0) {
+/* The gain table, checked (the pins, the verification, the limit), and the supervisor on it: 0, or
+ * the exit status of a refusal (said on stderr). */
+static int load_table(const options_t *o, char *err, size_t errlen) {
+  if (mrof_gains_load_file(o->gains, o->expect_hash, &g_gains, err, errlen) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s\n", err);
     return 1;
   }
@@ -459,10 +436,16 @@ int main(int argc, char **argv) {
                              .fault_after = o->fault_after, .out_gain = o->out_gain,
                              .rt_timeout_ns = o->rt_timeout_s > 0 ? (int64_t)llround(o->rt_timeout_s * 1e9) : 0,
                              .clock_ns = sb_rt_now_ns};
-  if (ctl_sup_init(&g_sup, &g_gains, &lo, &so, err, sizeof err) != 0) {
+  if (ctl_sup_init(&g_sup, &g_gains, &lo, &so, err, errlen) != 0) {
     fprintf(stderr, "beamctl: refusing to start: %s: %s\n", o->gains, err);
     return 1;
   }
+  return 0;
+}
+
+/* The process's real-time set-up (PM QoS, thread stacks, locked memory), systemd's notify thread,
+ * then the I/O side (sb_rt_start_io) and the start line: 0, or 3 (said on stderr). */
+static int start_io(const options_t *o, const sigset_t *stop_set, char *err, size_t errlen) {
   char msg[160];
   if (o->dma_latency_us >= 0) {
     if (sb_rt_set_cpu_dma_latency(o->dma_latency_us, msg, sizeof msg) != 0) fprintf(stderr, "beamctl: warning: %s\n", msg);
@@ -494,8 +477,8 @@ int main(int argc, char **argv) {
   /* The I/O thread is on the control path (data in, commands out): under load a normal-priority
    * I/O thread makes the loop miss periods. It (and LCM's receive thread) starts with the I/O
    * priority and the stop signals blocked: they reach this thread, whose waits they cut short. */
-  S.io = sb_rt_start_io("beamctl", "control loop", o->io_priority, o->rt_priority, o->quiet, &stop_set, create_io, &ioc,
-                     err, sizeof err);
+  S.io = sb_rt_start_io("beamctl", "control loop", o->io_priority, o->rt_priority, o->quiet, stop_set, create_io, &ioc,
+                        err, errlen);
   if (!S.io) {
     fprintf(stderr, "beamctl: %s\n", err);
     return 3;
@@ -509,15 +492,12 @@ int main(int argc, char **argv) {
             o->gains, g_gains.structure == MROF_STRUCTURE_SISO ? "SISO" : "MIMO", g_gains.n, g_gains.m, g_gains.p,
             g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v, o->realtime ? "realtime" : "lockstep",
             o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
+  return 0;
+}
 
-  snprintf(nmsg, sizeof nmsg, "waiting for data on %s (%s clock)", o->sensor_ch, o->realtime ? "realtime" : "lockstep");
-  ctl_notify_ready(nmsg);
-  if (o->realtime) run_realtime();
-  else run_lockstep();
-  snprintf(nmsg, sizeof nmsg, "stopping after %lld periods: the safe output last", (long long)g_sup.periods);
-  ctl_notify_stopping(nmsg);
-
-  /* last word: the safe output (a lost transport: where its command ring still reaches the plant) */
+/* The last word: the safe output (a lost transport: where its command ring still reaches the
+ * plant). Returns whether the transport was lost. */
+static bool last_word(const options_t *o) {
   ctl_out_t last;
   ctl_sup_shutdown(&g_sup, &last);
   char lost[320], why[320];
@@ -531,50 +511,98 @@ int main(int argc, char **argv) {
     fprintf(stderr, "beamctl: the safe output could not be published: %s; the plant goes to 0 V on its own (it sees "
                     "the same loss, or its watchdog)\n", why);
   }
+  return tp_lost;
+}
+
+/* --latency-report: the wake-up latency of the periods with data and of the timed-out waits, and
+ * the commands' slack (stdout). */
+static void latency_report(const options_t *o, const ctl_io_counters_t *c) {
+  const lat_hist_t *h = &g_lat_data;
+  if (h->count > 0)
+    printf("wake-up latency over %lld periods [us] (data arrival to compute start): p50 %.1f p90 %.1f p99 %.1f "
+           "p99.9 %.1f max %.1f\n", (long long)h->count, lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9),
+           lat_percentile_us(h, 0.99), lat_percentile_us(h, 0.999), h->max_ns / 1e3);
+  h = &g_lat_timeout;
+  if (h->count > 0)
+    printf("wake-up latency over %lld timed-out waits [us] (wake-up after the deadline, no data): p50 %.1f p90 %.1f "
+           "p99 %.1f p99.9 %.1f max %.1f; wake-ups skipped (a period or more late) %lld\n", (long long)h->count,
+           lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9), lat_percentile_us(h, 0.99),
+           lat_percentile_us(h, 0.999), h->max_ns / 1e3, (long long)g_sup.skipped);
+  if (c->slack_count > 0)
+    printf("slack over %lld commands [us] (%s): median %.1f, 10%% below %.1f, 1%% below %.1f, min %.1f; "
+           "late commands (slack < 0) %lld\n", (long long)c->slack_count,
+           o->source_monotonic && g_sup.clock_implausible < c->slack_count ? "to the source's period boundary"
+                                                                      : "estimated: Delta - (publish - arrival)",
+           ctl_io_slack_percentile_us(S.io, 0.5), ctl_io_slack_percentile_us(S.io, 0.1),
+           ctl_io_slack_percentile_us(S.io, 0.01), c->slack_min_ns / 1e3, (long long)c->late);
+}
+
+/* The end-of-run lines on stderr: timing, then every count of the run. */
+static void summary(const options_t *o, const ctl_io_counters_t *c) {
+  fprintf(stderr, "beamctl: timing: late commands %lld of %lld with a deadline, slack min %.1f us; echo mismatches %lld",
+          (long long)c->late, (long long)c->slack_count, c->slack_count > 0 ? c->slack_min_ns / 1e3 : NAN,
+          (long long)g_sup.echo_mismatch);
+  if (o->source_monotonic && g_sup.clock_implausible > 0)
+    fprintf(stderr, "; %lld periods with a source time over 1 s from the arrival (not this host's CLOCK_MONOTONIC: "
+                    "slack estimated)", (long long)g_sup.clock_implausible);
+  fprintf(stderr, "\n");
+  fprintf(stderr,
+          "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
+          "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
+          "periods with differing echoes %lld; periods with conflicting duplicate samples %lld; start requests ignored "
+          "(a run in progress) %lld; periods dropped as a backlog %lld; overflow in %lld out %lld\n",
+          (long long)g_sup.periods, (unsigned long long)g_sup.law.rejected_count, (long long)g_sup.missed,
+          (unsigned long long)g_sup.law.saturated_count, (long long)g_sup.faults, (long long)ctl_sat_add(g_sup.stale, c->stale_periods), (long long)c->rejected_msgs,
+          (long long)c->lost_messages, (long long)c->dropped_samples, (long long)c->duplicate_samples,
+          (long long)c->stale_samples, (long long)c->echo_rejected, (long long)c->conflict_rejected,
+          (long long)c->start_ignored, (long long)ctl_sat_add(g_sup.backlog, c->backlog_dropped), (long long)c->input_overflow,
+          (long long)c->output_overflow);
+}
+
+int main(int argc, char **argv) {
+  int rc = parse_options(argc, argv, &S.opt);
+  if (rc) return rc;
+  const options_t *o = &S.opt;
+  char err[512];
+  /* Every catchable signal that would end the process stops the loop instead, so that the safe
+   * output with SHUTDOWN is the last command (a SIGHUP once killed beamctl with -200 V as its last
+   * command; one during start-up ends the run right after its first word); SIGPIPE is ignored,
+   * from here on: a message to a closed stderr must not kill beamctl either. */
+  sigset_t stop_set;
+  if (sb_rt_catch_stop_signals(on_signal, &stop_set, err, sizeof err) != 0) {
+    fprintf(stderr, "beamctl: %s\n", err);
+    return 3;
+  }
+  const sb_tp_channel_opt_t ch[] = {
+      {"--sensor-channel", o->sensor_ch, 0}, {"--cmd-channel", o->cmd_ch, 0}, {"--status-channel", o->status_ch, 1}};
+  if (!sb_tp_check_channels(ch, 3, err, sizeof err)) {
+    fprintf(stderr, "beamctl: %s\n", err);
+    return 2;
+  }
+  if (!sb_tp_valid_url(o->url, err, sizeof err)) {
+    fprintf(stderr, "beamctl: --url: %s\n", err);
+    return 2;
+  }
+  if (!o->quiet)
+    sb_tp_warn_udpm("beamctl", "--url", o->url, "commands leave this host and sensor data is accepted from the network");
+  if ((rc = load_table(o, err, sizeof err)) != 0) return rc;
+  if ((rc = start_io(o, &stop_set, err, sizeof err)) != 0) return rc;
+
+  char nmsg[320];
+  snprintf(nmsg, sizeof nmsg, "waiting for data on %s (%s clock)", o->sensor_ch, o->realtime ? "realtime" : "lockstep");
+  ctl_notify_ready(nmsg);
+  if (o->realtime) run_realtime();
+  else run_lockstep();
+  snprintf(nmsg, sizeof nmsg, "stopping after %lld periods: the safe output last", (long long)g_sup.periods);
+  ctl_notify_stopping(nmsg);
+
+  const bool tp_lost = last_word(o);
   ctl_io_stop(S.io); /* everything published: the counters and the slack are final */
   ctl_io_counters_t c;
   ctl_io_get_counters(S.io, &c);
-  if (o->latency_report) {
-    const lat_hist_t *h = &g_lat_data;
-    if (h->count > 0)
-      printf("wake-up latency over %lld periods [us] (data arrival to compute start): p50 %.1f p90 %.1f p99 %.1f "
-             "p99.9 %.1f max %.1f\n", (long long)h->count, lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9),
-             lat_percentile_us(h, 0.99), lat_percentile_us(h, 0.999), h->max_ns / 1e3);
-    h = &g_lat_timeout;
-    if (h->count > 0)
-      printf("wake-up latency over %lld timed-out waits [us] (wake-up after the deadline, no data): p50 %.1f p90 %.1f "
-             "p99 %.1f p99.9 %.1f max %.1f; wake-ups skipped (a period or more late) %lld\n", (long long)h->count,
-             lat_percentile_us(h, 0.5), lat_percentile_us(h, 0.9), lat_percentile_us(h, 0.99),
-             lat_percentile_us(h, 0.999), h->max_ns / 1e3, (long long)g_sup.skipped);
-    if (c.slack_count > 0)
-      printf("slack over %lld commands [us] (%s): median %.1f, 10%% below %.1f, 1%% below %.1f, min %.1f; "
-             "late commands (slack < 0) %lld\n", (long long)c.slack_count,
-             o->source_monotonic && g_sup.clock_implausible < c.slack_count ? "to the source's period boundary"
-                                                                        : "estimated: Delta - (publish - arrival)",
-             ctl_io_slack_percentile_us(S.io, 0.5), ctl_io_slack_percentile_us(S.io, 0.1),
-             ctl_io_slack_percentile_us(S.io, 0.01), c.slack_min_ns / 1e3, (long long)c.late);
-  }
+  if (o->latency_report) latency_report(o, &c);
   ctl_io_destroy(S.io);
-  if (!o->quiet) {
-    fprintf(stderr, "beamctl: timing: late commands %lld of %lld with a deadline, slack min %.1f us; echo mismatches %lld",
-            (long long)c.late, (long long)c.slack_count, c.slack_count > 0 ? c.slack_min_ns / 1e3 : NAN,
-            (long long)g_sup.echo_mismatch);
-    if (o->source_monotonic && g_sup.clock_implausible > 0)
-      fprintf(stderr, "; %lld periods with a source time over 1 s from the arrival (not this host's CLOCK_MONOTONIC: "
-                      "slack estimated)", (long long)g_sup.clock_implausible);
-    fprintf(stderr, "\n");
-    fprintf(stderr,
-            "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
-            "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
-            "periods with differing echoes %lld; periods with conflicting duplicate samples %lld; start requests ignored "
-            "(a run in progress) %lld; periods dropped as a backlog %lld; overflow in %lld out %lld\n",
-            (long long)g_sup.periods, (unsigned long long)g_sup.law.rejected_count, (long long)g_sup.missed,
-            (unsigned long long)g_sup.law.saturated_count, (long long)g_sup.faults, (long long)ctl_sat_add(g_sup.stale, c.stale_periods), (long long)c.rejected_msgs,
-            (long long)c.lost_messages, (long long)c.dropped_samples, (long long)c.duplicate_samples,
-            (long long)c.stale_samples, (long long)c.echo_rejected, (long long)c.conflict_rejected,
-            (long long)c.start_ignored, (long long)ctl_sat_add(g_sup.backlog, c.backlog_dropped), (long long)c.input_overflow,
-            (long long)c.output_overflow);
-  }
+  if (!o->quiet) summary(o, &c);
   if (tp_lost) return 3;
   const int sig = g_signal;
   if (sig && !sb_rt_stop_request(sig)) { /* not a stop request: the status says what ended the run */
