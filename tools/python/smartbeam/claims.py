@@ -105,63 +105,59 @@ def mimo_siso_verdict(rms_ratio, settle_cmp):
     return "partly (%s, %s)" % (rms_txt, st_txt)
 
 
-def claims(summary, open_name):
-    # A failed run (a file missing or empty) is left out of every comparison: a claim must not rest on it.
-    runs = {n: m for n, m in summary["runs"].items() if m["status"] == "ok"}
-    ok = {n: m for n, m in runs.items() if m["tip"]["rms_m"] is not None}
-    out = []
-    mo = ok.get(open_name)
-
-    # 1. the controller damps the vibration
+def claim_damping(ok, mo, open_name):
+    """Claim 1: the controller damps the vibration (each usable closed loop against the open loop)."""
     lines, verdicts = [], []
     closed = [n for n in ok if n != open_name]
     if mo is None or not closed:
-        out.append({"claim": "The controller damps the vibration (closed loop against open loop).",
-                    "verdict": "not measured", "measured": ["No usable open-loop run or no usable closed-loop run."]})
-    else:
-        so = mo["tip"]["settling_time_s"]
-        for n in closed:
-            m = ok[n]
-            rr = m["ratios_to_open_loop"]["rms_tip"]
-            sc = settle_compare(m["tip"]["settling_time_s"], so, max(m["tau_s"] or 1e-3, mo["tau_s"] or 1e-3))
-            v = damping_verdict(rr, sc)
-            verdicts.append(v)
-            lines.append("%s: %s: the controller %s (%s m against %s m open loop); peak tip %s m against %s m; "
-                         "2%% settling time %s against %s open loop." % (
-                             n, v, changed("the RMS tip displacement", rr), fnum(m["tip"]["rms_m"]),
-                             fnum(mo["tip"]["rms_m"]), fnum(m["tip"]["peak_m"]), fnum(mo["tip"]["peak_m"]),
-                             fsec(m["tip"]["settling_time_s"]), fsec(so)))
-        overall = overall_verdict(verdicts)
-        out.append({"claim": "The controller damps the vibration (closed loop against open loop).",
-                    "verdict": overall, "measured": lines,
-                    "criterion": "holds when the RMS tip displacement falls by more than %d%% and the settling "
-                                 "time is not longer; changes within %d%% count as no change."
-                                 % (100 * CHANGE_THRESHOLD, 100 * CHANGE_THRESHOLD)})
+        return [{"claim": "The controller damps the vibration (closed loop against open loop).",
+                 "verdict": "not measured", "measured": ["No usable open-loop run or no usable closed-loop run."]}]
+    so = mo["tip"]["settling_time_s"]
+    for n in closed:
+        m = ok[n]
+        rr = m["ratios_to_open_loop"]["rms_tip"]
+        sc = settle_compare(m["tip"]["settling_time_s"], so, max(m["tau_s"] or 1e-3, mo["tau_s"] or 1e-3))
+        v = damping_verdict(rr, sc)
+        verdicts.append(v)
+        lines.append("%s: %s: the controller %s (%s m against %s m open loop); peak tip %s m against %s m; "
+                     "2%% settling time %s against %s open loop." % (
+                         n, v, changed("the RMS tip displacement", rr), fnum(m["tip"]["rms_m"]),
+                         fnum(mo["tip"]["rms_m"]), fnum(m["tip"]["peak_m"]), fnum(mo["tip"]["peak_m"]),
+                         fsec(m["tip"]["settling_time_s"]), fsec(so)))
+    overall = overall_verdict(verdicts)
+    return [{"claim": "The controller damps the vibration (closed loop against open loop).",
+             "verdict": overall, "measured": lines,
+             "criterion": "holds when the RMS tip displacement falls by more than %d%% and the settling "
+                          "time is not longer; changes within %d%% count as no change."
+                          % (100 * CHANGE_THRESHOLD, 100 * CHANGE_THRESHOLD)}]
 
-    # 2. MIMO beats SISO
+
+def claim_mimo_beats_siso(ok):
+    """Claim 2: MIMO beats SISO (each usable MIMO/SISO pair, limited and unlimited)."""
     pairs = [(a, b) for a, b in (("mimo", "siso"), ("mimo_unlimited", "siso_unlimited")) if a in ok and b in ok]
     if not pairs:
-        out.append({"claim": "MIMO control beats SISO control.", "verdict": "not measured",
-                    "measured": ["No usable MIMO/SISO pair of runs."]})
-    else:
-        lines, verdicts = [], []
-        for a, b in pairs:
-            ma, mb = ok[a], ok[b]
-            rr = ratio(ma["tip"]["rms_m"], mb["tip"]["rms_m"])
-            sc = settle_compare(ma["tip"]["settling_time_s"], mb["tip"]["settling_time_s"],
-                                max(ma["tau_s"] or 1e-3, mb["tau_s"] or 1e-3))
-            v = mimo_siso_verdict(rr, sc)
-            verdicts.append(v)
-            lines.append("%s against %s: %s: RMS tip displacement %s m against %s m (MIMO/SISO = %s); "
-                         "2%% settling time %s against %s." % (
-                             a, b, v, fnum(ma["tip"]["rms_m"]), fnum(mb["tip"]["rms_m"]), fnum(rr),
-                             fsec(ma["tip"]["settling_time_s"]), fsec(mb["tip"]["settling_time_s"])))
-        overall = overall_verdict(verdicts)
-        out.append({"claim": "MIMO control beats SISO control.", "verdict": overall, "measured": lines,
-                    "criterion": "holds when MIMO's RMS tip displacement is more than %d%% below SISO's and it "
-                                 "settles no later." % (100 * CHANGE_THRESHOLD)})
+        return [{"claim": "MIMO control beats SISO control.", "verdict": "not measured",
+                 "measured": ["No usable MIMO/SISO pair of runs."]}]
+    lines, verdicts = [], []
+    for a, b in pairs:
+        ma, mb = ok[a], ok[b]
+        rr = ratio(ma["tip"]["rms_m"], mb["tip"]["rms_m"])
+        sc = settle_compare(ma["tip"]["settling_time_s"], mb["tip"]["settling_time_s"],
+                            max(ma["tau_s"] or 1e-3, mb["tau_s"] or 1e-3))
+        v = mimo_siso_verdict(rr, sc)
+        verdicts.append(v)
+        lines.append("%s against %s: %s: RMS tip displacement %s m against %s m (MIMO/SISO = %s); "
+                     "2%% settling time %s against %s." % (
+                         a, b, v, fnum(ma["tip"]["rms_m"]), fnum(mb["tip"]["rms_m"]), fnum(rr),
+                         fsec(ma["tip"]["settling_time_s"]), fsec(mb["tip"]["settling_time_s"])))
+    overall = overall_verdict(verdicts)
+    return [{"claim": "MIMO control beats SISO control.", "verdict": overall, "measured": lines,
+             "criterion": "holds when MIMO's RMS tip displacement is more than %d%% below SISO's and it "
+                          "settles no later." % (100 * CHANGE_THRESHOLD)}]
 
-    # 3. MIMO control inputs ~10x smaller than SISO
+
+def claim_smaller_inputs(runs):
+    """Claim 3: the MIMO control inputs are about 10 times smaller than the SISO ones."""
     lines, verdicts = [], []
     for a, b in (("mimo_unlimited", "siso_unlimited"), ("mimo", "siso")):
         if a not in runs or b not in runs:
@@ -194,43 +190,73 @@ def claims(summary, open_name):
                   "compares the limit more than the laws." % (fnum(lim_a), fnum(sat_a), fnum(sat_b)))
         lines.append(s)
     if not lines:
-        out.append({"claim": "The MIMO control inputs are about 10 times smaller than the SISO ones.",
-                    "verdict": "not measured", "measured": ["No MIMO/SISO pair with commands."]})
-    else:
-        out.append({"claim": "The MIMO control inputs are about 10 times smaller than the SISO ones.",
-                    "verdict": verdicts[0], "measured": lines,
-                    "criterion": "holds when SISO/MIMO of the RMS voltage (over all channels) is 5 or more; the "
-                                 "first line (unconstrained runs if present) decides."})
+        return [{"claim": "The MIMO control inputs are about 10 times smaller than the SISO ones.",
+                 "verdict": "not measured", "measured": ["No MIMO/SISO pair with commands."]}]
+    return [{"claim": "The MIMO control inputs are about 10 times smaller than the SISO ones.",
+             "verdict": verdicts[0], "measured": lines,
+             "criterion": "holds when SISO/MIMO of the RMS voltage (over all channels) is 5 or more; the "
+                          "first line (unconstrained runs if present) decides."}]
 
-    # 4. sensor at FE 6 about 10 times the one at FE 10 (open loop)
-    if mo is not None and len(mo["sensors"]["rms_after_pulse_v"]) >= 2:
-        names = mo["sensors"]["names"]
-        v1, v2 = mo["sensors"]["rms_after_pulse_v"][names[0]], mo["sensors"]["rms_after_pulse_v"][names[1]]
-        p1, p2 = mo["sensors"]["peak_v"][names[0]], mo["sensors"]["peak_v"][names[1]]
-        q = ratio(v1, v2)
-        v = ("not measured" if q is None else "holds" if q >= 5 else
-             "partly (%s x)" % fnum(q) if q > 1 + CHANGE_THRESHOLD else "does not hold")
-        out.append({"claim": "The sensor output at FE 6 is about 10 times the one at FE 10.", "verdict": v,
-                    "measured": ["open loop: RMS after the pulse y1 (%s) %s V, y2 (%s) %s V, ratio %s; peaks %s V "
-                                 "and %s V (ratio %s)." % (names[0], fnum(v1), names[1], fnum(v2), fnum(q),
-                                                           fnum(p1), fnum(p2), fnum(ratio(p1, p2)))],
-                    "criterion": "holds when the open-loop RMS ratio y1/y2 after the pulse is 5 or more."})
 
-    # 5. actuator authority: demanded voltage and what the limit costs (the paper gives no voltages)
+def claim_sensor_ratio(mo):
+    """Claim 4: the sensor at FE 6 reads about 10 times the one at FE 10 (open loop); nothing
+    without an open loop of two sensors."""
+    if mo is None or len(mo["sensors"]["rms_after_pulse_v"]) < 2:
+        return []
+    names = mo["sensors"]["names"]
+    v1, v2 = mo["sensors"]["rms_after_pulse_v"][names[0]], mo["sensors"]["rms_after_pulse_v"][names[1]]
+    p1, p2 = mo["sensors"]["peak_v"][names[0]], mo["sensors"]["peak_v"][names[1]]
+    q = ratio(v1, v2)
+    v = ("not measured" if q is None else "holds" if q >= 5 else
+         "partly (%s x)" % fnum(q) if q > 1 + CHANGE_THRESHOLD else "does not hold")
+    return [{"claim": "The sensor output at FE 6 is about 10 times the one at FE 10.", "verdict": v,
+             "measured": ["open loop: RMS after the pulse y1 (%s) %s V, y2 (%s) %s V, ratio %s; peaks %s V "
+                          "and %s V (ratio %s)." % (names[0], fnum(v1), names[1], fnum(v2), fnum(q),
+                                                    fnum(p1), fnum(p2), fnum(ratio(p1, p2)))],
+             "criterion": "holds when the open-loop RMS ratio y1/y2 after the pulse is 5 or more."}]
+
+
+def _tip_part(m, mo):
+    """What run m did to the tip against the open loop mo, as a sentence part of claim 5."""
+    ro = m.get("ratios_to_open_loop") or {}
+    if not ro:
+        return "had no open loop to compare with"
+    return "%s (2%% settling time %s against %s open loop)" % (
+        changed("the RMS tip displacement", ro.get("rms_tip")), fsec(m["tip"]["settling_time_s"]),
+        fsec(mo["tip"]["settling_time_s"]) if mo else "n/a")
+
+
+def _demanded(m):
+    """The largest voltage run m's law demanded (its applied peak when the demand was not recorded)."""
+    d = max_of(m["actuators"]["demanded_peak_v"])
+    return d if d is not None else max_of(m["actuators"]["peak_v"])
+
+
+def _authority_pair(lim_name, unl_name, ml, mu, mo):
+    """Claim 5 for a limited run and its unlimited twin: (measured line, verdict part)."""
+    L, du = ml["voltage_limit_v"], _demanded(mu)
+    line = ("The unconstrained %s law (%s) demanded up to %s V and %s; with the +-%s V limit (%s) the "
+            "controller saturated for %s s of the %s s run (its law demanded up to %s V before clamping) "
+            "and %s." % ((mu["structure"] or lim_name).upper(), unl_name, fnum(du), _tip_part(mu, mo), fnum(L),
+                         lim_name, fnum(ml["actuators"]["saturation_time_s"]), fnum(ml.get("duration_s")),
+                         fnum(_demanded(ml)), _tip_part(ml, mo)))
+    rl = (ml.get("ratios_to_open_loop") or {}).get("rms_tip")
+    ru = (mu.get("ratios_to_open_loop") or {}).get("rms_tip")
+    q = ratio(du, L)
+    part = ["%s: the unconstrained law asks for %s x the limit" % (lim_name, fnum(q))]
+    if rl is not None:
+        part.append("the limited run gains %s" % ("little or nothing (RMS change within %d%%)" % (
+            100 * CHANGE_THRESHOLD) if abs(1 - rl) <= CHANGE_THRESHOLD else
+            "%.1f%% in RMS" % (100 * (1 - rl))))
+    if ru is not None:
+        part.append("the unlimited run %.1f%%" % (100 * (1 - ru)))
+    return line, ", ".join(part)
+
+
+def claim_authority(runs, mo, open_name):
+    """Claim 5: actuator authority, the demanded voltage and what the limit costs (the paper gives
+    no voltages); nothing without a closed loop with commands."""
     lines, verdicts, done = [], [], set()
-
-    def tip_part(m):
-        ro = m.get("ratios_to_open_loop") or {}
-        if not ro:
-            return "had no open loop to compare with"
-        return "%s (2%% settling time %s against %s open loop)" % (
-            changed("the RMS tip displacement", ro.get("rms_tip")), fsec(m["tip"]["settling_time_s"]),
-            fsec(mo["tip"]["settling_time_s"]) if mo else "n/a")
-
-    def demanded(m):
-        d = max_of(m["actuators"]["demanded_peak_v"])
-        return d if d is not None else max_of(m["actuators"]["peak_v"])
-
     for lim_name in [n for n in runs if n != open_name]:
         unl_name = lim_name + "_unlimited"
         ml, mu = runs[lim_name], runs.get(unl_name)
@@ -239,40 +265,29 @@ def claims(summary, open_name):
         if not ml["actuators"]["peak_v"] or not mu["actuators"]["peak_v"]:
             continue
         done.update((lim_name, unl_name))
-        L, du = ml["voltage_limit_v"], demanded(mu)
-        lines.append("The unconstrained %s law (%s) demanded up to %s V and %s; with the +-%s V limit (%s) the "
-                     "controller saturated for %s s of the %s s run (its law demanded up to %s V before clamping) "
-                     "and %s." % ((mu["structure"] or lim_name).upper(), unl_name, fnum(du), tip_part(mu), fnum(L),
-                                  lim_name, fnum(ml["actuators"]["saturation_time_s"]), fnum(ml.get("duration_s")),
-                                  fnum(demanded(ml)), tip_part(ml)))
-        rl = (ml.get("ratios_to_open_loop") or {}).get("rms_tip")
-        ru = (mu.get("ratios_to_open_loop") or {}).get("rms_tip")
-        q = ratio(du, L)
-        part = ["%s: the unconstrained law asks for %s x the limit" % (lim_name, fnum(q))]
-        if rl is not None:
-            part.append("the limited run gains %s" % ("little or nothing (RMS change within %d%%)" % (
-                100 * CHANGE_THRESHOLD) if abs(1 - rl) <= CHANGE_THRESHOLD else
-                "%.1f%% in RMS" % (100 * (1 - rl))))
-        if ru is not None:
-            part.append("the unlimited run %.1f%%" % (100 * (1 - ru)))
-        verdicts.append(", ".join(part))
+        line, verdict = _authority_pair(lim_name, unl_name, ml, mu, mo)
+        lines.append(line)
+        verdicts.append(verdict)
     for n, m in runs.items():
         if n == open_name or n in done or not m["actuators"]["peak_v"]:
             continue
         if m["voltage_limit_v"] is None:
             lines.append("%s: the unconstrained %s law demanded up to %s V and %s." % (
-                n, (m["structure"] or "").upper(), fnum(demanded(m)), tip_part(m)))
+                n, (m["structure"] or "").upper(), fnum(_demanded(m)), _tip_part(m, mo)))
         else:
             lines.append("%s: the %s law demanded up to %s V; with the +-%s V limit the controller saturated for "
                          "%s s of the %s s run and %s." % (
-                             n, (m["structure"] or "").upper(), fnum(demanded(m)), fnum(m["voltage_limit_v"]),
-                             fnum(m["actuators"]["saturation_time_s"]), fnum(m.get("duration_s")), tip_part(m)))
-    if lines:
-        out.append({"claim": "Actuator authority (the paper gives no voltages; with its thick steel faces the shear "
-                             "actuators are weak): the demanded voltage and what the limit costs.",
-                    "verdict": "; ".join(verdicts) if verdicts else "measured", "measured": lines})
+                             n, (m["structure"] or "").upper(), fnum(_demanded(m)), fnum(m["voltage_limit_v"]),
+                             fnum(m["actuators"]["saturation_time_s"]), fnum(m.get("duration_s")), _tip_part(m, mo)))
+    if not lines:
+        return []
+    return [{"claim": "Actuator authority (the paper gives no voltages; with its thick steel faces the shear "
+                      "actuators are weak): the demanded voltage and what the limit costs.",
+             "verdict": "; ".join(verdicts) if verdicts else "measured", "measured": lines}]
 
-    # 6. quasi-sliding band after n*
+
+def claim_band(runs):
+    """Claim 6: the quasi-sliding band after n* (every run with a band check); nothing without one."""
     lines = []
     for n, m in runs.items():
         sl = m.get("sliding")
@@ -284,15 +299,26 @@ def claims(summary, open_name):
                          100 * sl["fraction_inside"], sl["checked_periods"],
                          ", ".join(fnum(x) for x in sl["max_abs_S_over_band"]),
                          "" if sl["inside"] else " (first outside at period %d)" % sl["first_exit_period"]))
-    if lines:
-        allin = all(m["sliding"]["inside"] for m in runs.values() if m.get("sliding") and
-                    m["sliding"].get("inside") is not None)
-        out.append({"claim": "The quasi-sliding mode: |S_i| <= delta_zeta_i + delta_o_i after max(n*, 2) periods "
-                             "(Bartoszewicz's reaching law, SPEC section 5).",
-                    "verdict": "holds" if allin else "does not hold in every run", "measured": lines,
-                    "criterion": "the bound assumes the commanded voltage is applied; a saturated run is outside "
-                                 "the theorem and may honestly leave the band."})
-    return out
+    if not lines:
+        return []
+    allin = all(m["sliding"]["inside"] for m in runs.values() if m.get("sliding") and
+                m["sliding"].get("inside") is not None)
+    return [{"claim": "The quasi-sliding mode: |S_i| <= delta_zeta_i + delta_o_i after max(n*, 2) periods "
+                      "(Bartoszewicz's reaching law, SPEC section 5).",
+             "verdict": "holds" if allin else "does not hold in every run", "measured": lines,
+             "criterion": "the bound assumes the commanded voltage is applied; a saturated run is outside "
+                          "the theorem and may honestly leave the band."}]
+
+
+def claims(summary, open_name):
+    """The paper's claims and the actuator authority, in this order: damping, MIMO against SISO,
+    the size of the control inputs, the sensor ratio, the authority, the quasi-sliding band."""
+    # A failed run (a file missing or empty) is left out of every comparison: a claim must not rest on it.
+    runs = {n: m for n, m in summary["runs"].items() if m["status"] == "ok"}
+    ok = {n: m for n, m in runs.items() if m["tip"]["rms_m"] is not None}
+    mo = ok.get(open_name)
+    return (claim_damping(ok, mo, open_name) + claim_mimo_beats_siso(ok) + claim_smaller_inputs(runs)
+            + claim_sensor_ratio(mo) + claim_authority(runs, mo, open_name) + claim_band(runs))
 
 
 def acceptance(summary, open_name):

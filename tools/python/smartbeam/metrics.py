@@ -163,21 +163,19 @@ def ratio(a, b):
     return float(a) / float(b)
 
 
-def compute_metrics(run, pulse_end, settle_tail):
-    m = {"dir": run.dir, "status": "failed" if run.failed else "ok", "problems": list(run.problems),
-         "files": dict(run.files), "structure": run.structure, "gains": run.gains_path,
-         "tau_s": run.tau, "n_star": run.n_star,
-         "voltage_limit_v": None if run.is_open else run.limit}
+def tip_metrics(run, pulse_end, settle_tail):
+    """Peak, RMS and 2 % settling time of the tip displacement (BEAM_TRUTH)."""
     tip = {"peak_m": None, "rms_m": None, "settling_time_s": None, "settled": False, "settling_note": "no truth data"}
     if run.truth is not None:
         t, w = run.truth["t_s"], run.truth["tip_w_m"]
-        m["duration_s"] = float(t[-1])
-        m["periods"] = int(run.truth.n)
         tip["peak_m"], tip["rms_m"] = peak_abs(w), rms(w)
         ts, note = settling_time(t, w, pulse_end, SETTLE_FRACTION, settle_tail)
         tip.update(settling_time_s=ts, settled=ts is not None, settling_note=note)
-    m["tip"] = tip
+    return tip
 
+
+def sensor_metrics(run, pulse_end):
+    """Per sensor: RMS after the pulse and peak of its output."""
     sens = {"names": list(run.sens_names), "rms_after_pulse_v": {}, "peak_v": {}}
     if run.sensors is not None:
         y = run.sensors.indexed("y")
@@ -185,8 +183,12 @@ def compute_metrics(run, pulse_end, settle_tail):
         for i, n in enumerate(run.sens_names):
             sens["rms_after_pulse_v"][n] = rms(y[after, i])
             sens["peak_v"][n] = peak_abs(y[:, i])
-    m["sensors"] = sens
+    return sens
 
+
+def actuator_metrics(run):
+    """Per actuator: peak and RMS of the commanded (else applied) voltage, the law's demanded peak,
+    the saturation time and the periods the plant clamped."""
     act = {"names": list(run.act_names), "source": None, "peak_v": {}, "rms_v": {}, "demanded_peak_v": {},
            "saturation_time_s": None, "saturated_periods": None, "plant_clamped_periods": None}
     if run.cmd is not None:
@@ -212,46 +214,54 @@ def compute_metrics(run, pulse_end, settle_tail):
             act["saturation_time_s"] = saturation_time(run.status["flags"], run.tau)
     if run.truth is not None:
         act["plant_clamped_periods"] = flagged_periods(run.truth["flags"], TRUTH_CLAMPED)
-    m["actuators"] = act
+    return act
 
-    if run.status is not None:
-        st = run.status
-        S, band, sd = st.indexed("S"), st.indexed("band"), st.indexed("Sd")
-        flags = st["flags"].astype(np.int64)
-        use = ((st["state"] == STATE_RUNNING) & ((flags & (FLAG_SAFE | FLAG_SHUTDOWN)) == 0)
-               & np.all(np.isfinite(S), axis=1) & np.all(np.isfinite(band), axis=1))
-        periods = st["period"][use]
-        reaching = ((flags[use] & FLAG_REACHING) != 0) | (np.any(sd[use] != 0, axis=1) if sd.shape[1] else False)
-        n_star = run.n_star if run.n_star is not None else 0
-        start = band_check_start(periods, reaching, n_star)
-        sl = {"n_star": run.n_star, "n_star_note": None if run.n_star is not None else "n* unknown: 0 assumed",
-              "excluded_periods": int((~use).sum()), "band": [float(v) for v in np.median(band, axis=0)]}
-        if start is None:
-            sl.update(inside=None, note="no usable status row")
-        else:
-            sl.update(band_check(periods, S[use], band[use], start))
-        names = run.act_names if len(run.act_names) == S.shape[1] else ["S%d" % (i + 1) for i in range(S.shape[1])]
-        sl["components"] = ["S%d (%s)" % (i + 1, n) for i, n in enumerate(names)]
-        # The true S = P x(k tau) from the plant's truth (row k - 1 ends at k tau), checked the same way.
-        P = np.asarray(run.gains.get("P"), dtype=float) if run.gains and run.gains.get("P") else None
-        X = true_states(run.truth, run.model, P.shape[1]) if P is not None else None
-        if X is not None and start is not None:
-            tp = run.truth["period"].astype(np.int64)
-            row_of = {int(k): i for i, k in enumerate(tp)}
-            rows = [row_of.get(int(k) - 1) for k in periods]
-            keep = np.array([r is not None for r in rows], dtype=bool)
-            St = X[[r for r in rows if r is not None]] @ P.T
-            tr = band_check(periods[keep], St, band[use][keep], start)
-            dif = np.abs(St - S[use][keep])
-            tr["max_abs_true_minus_reconstructed"] = [float(v) for v in dif.max(axis=0)] if dif.size else None
-            sl["true"] = tr
-        else:
-            sl["true"] = None
-        m["sliding"] = sl
+
+def _true_band_check(run, periods, S, band, start):
+    """The band check of the true S = P x(k tau) from the plant's truth (row k - 1 ends at k tau),
+    on the periods and bands of the reconstructed check; None when not possible."""
+    P = np.asarray(run.gains.get("P"), dtype=float) if run.gains and run.gains.get("P") else None
+    X = true_states(run.truth, run.model, P.shape[1]) if P is not None else None
+    if X is None or start is None:
+        return None
+    tp = run.truth["period"].astype(np.int64)
+    row_of = {int(k): i for i, k in enumerate(tp)}
+    rows = [row_of.get(int(k) - 1) for k in periods]
+    keep = np.array([r is not None for r in rows], dtype=bool)
+    St = X[[r for r in rows if r is not None]] @ P.T
+    tr = band_check(periods[keep], St, band[keep], start)
+    dif = np.abs(St - S[keep])
+    tr["max_abs_true_minus_reconstructed"] = [float(v) for v in dif.max(axis=0)] if dif.size else None
+    return tr
+
+
+def sliding_metrics(run):
+    """The band check of the sliding function (BEAM_CTRL_STATUS), reconstructed and true."""
+    st = run.status
+    S, band, sd = st.indexed("S"), st.indexed("band"), st.indexed("Sd")
+    flags = st["flags"].astype(np.int64)
+    use = ((st["state"] == STATE_RUNNING) & ((flags & (FLAG_SAFE | FLAG_SHUTDOWN)) == 0)
+           & np.all(np.isfinite(S), axis=1) & np.all(np.isfinite(band), axis=1))
+    periods = st["period"][use]
+    reaching = ((flags[use] & FLAG_REACHING) != 0) | (np.any(sd[use] != 0, axis=1) if sd.shape[1] else False)
+    n_star = run.n_star if run.n_star is not None else 0
+    start = band_check_start(periods, reaching, n_star)
+    sl = {"n_star": run.n_star, "n_star_note": None if run.n_star is not None else "n* unknown: 0 assumed",
+          "excluded_periods": int((~use).sum()), "band": [float(v) for v in np.median(band, axis=0)]}
+    if start is None:
+        sl.update(inside=None, note="no usable status row")
     else:
-        m["sliding"] = None
+        sl.update(band_check(periods, S[use], band[use], start))
+    names = run.act_names if len(run.act_names) == S.shape[1] else ["S%d" % (i + 1) for i in range(S.shape[1])]
+    sl["components"] = ["S%d (%s)" % (i + 1, n) for i, n in enumerate(names)]
+    sl["true"] = _true_band_check(run, periods, S[use], band[use], start)
+    return sl
 
-    dl = {}
+
+def deadline_metrics(run):
+    """(deadlines, timing): the final counters of the status, the flagged commands and truth periods,
+    the plant's clock; timing spreads (None when there is neither a status nor a latch margin)."""
+    dl, tim = {}, None
     if run.status is not None:
         for k in ("missed", "rejected", "faults", "dropped_samples", "duplicate_samples"):
             dl[k] = int(run.status[k][-1]) if k in run.status else None
@@ -262,7 +272,6 @@ def compute_metrics(run, pulse_end, settle_tail):
         for k in ("compute_ns", "wake_latency_ns", "slack_ns"):
             if k in run.status:
                 tim[k] = spread(run.status[k])
-        m["timing"] = tim
     if run.cmd is not None:
         dl["rejected_commands"] = flagged_periods(run.cmd["flags"], FLAG_REJECTED)
         dl["safe_commands"] = flagged_periods(run.cmd["flags"], FLAG_SAFE)
@@ -281,8 +290,27 @@ def compute_metrics(run, pulse_end, settle_tail):
             own = (run.truth["applied_period"] == run.truth["period"]) & (run.truth["cmd_margin_ns"] > 0)
             v = run.truth["cmd_margin_ns"][own]
             if v.size:
-                m.setdefault("timing", {})["cmd_margin_ns"] = dict(spread(v), latched_own=int(own.sum()),
-                                                                    periods=int(run.truth.n))
+                tim = {} if tim is None else tim
+                tim["cmd_margin_ns"] = dict(spread(v), latched_own=int(own.sum()), periods=int(run.truth.n))
+    return dl, tim
+
+
+def compute_metrics(run, pulse_end, settle_tail):
+    """The metrics of one run (summary.json's runs.NAME), keys in the summary's order."""
+    m = {"dir": run.dir, "status": "failed" if run.failed else "ok", "problems": list(run.problems),
+         "files": dict(run.files), "structure": run.structure, "gains": run.gains_path,
+         "tau_s": run.tau, "n_star": run.n_star,
+         "voltage_limit_v": None if run.is_open else run.limit}
+    if run.truth is not None:
+        m["duration_s"] = float(run.truth["t_s"][-1])
+        m["periods"] = int(run.truth.n)
+    m["tip"] = tip_metrics(run, pulse_end, settle_tail)
+    m["sensors"] = sensor_metrics(run, pulse_end)
+    m["actuators"] = actuator_metrics(run)
+    m["sliding"] = sliding_metrics(run) if run.status is not None else None
+    dl, tim = deadline_metrics(run)
+    if tim is not None:
+        m["timing"] = tim
     m["deadlines"] = dl
     ver = (run.gains or {}).get("verification")
     m["verification"] = None if run.is_open or not isinstance(ver, dict) else {

@@ -84,28 +84,28 @@ def channel_union(runs, attr):
     return names
 
 
-def make_plots(runs, outdir, pulse_end, dpi, summary):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _label(r, extra=""):
+    """A run's legend label: its name, its limit (closed loop), extra, and [failed run] when it failed."""
+    f = " [failed run]" if r.failed else ""
+    if r.is_open:
+        return r.name + extra + f
+    return r.name + (" (±%g V)" % r.limit if r.limit else " (no limit)") + extra + f
 
-    order = [r.name for r in runs]
+
+def _run_sets(runs):
+    """(good, closed, opens, groups): the runs with any data, its closed and open loops, and the
+    closed loops grouped by the actuator limit (one column each in the panel figures)."""
     good = [r for r in runs if r.truth is not None or r.sensors is not None or r.cmd is not None]
     closed = [r for r in good if not r.is_open]
     opens = [r for r in good if r.is_open]
     groups = [("with the actuator limit", [r for r in closed if not is_unlimited(r)]),
               ("without actuator limit", [r for r in closed if is_unlimited(r)])]
     groups = [g for g in groups if g[1]] or [("closed loop", [])]
-    files = []
+    return good, closed, opens, groups
 
-    def lab(r, extra=""):
-        f = " [failed run]" if r.failed else ""
-        if r.is_open:
-            return r.name + extra + f
-        return r.name + (" (±%g V)" % r.limit if r.limit else " (no limit)") + extra + f
 
-    # 1. control inputs
-    acts = channel_union([r for r in closed if r.cmd is not None], "act_names") or ["A1", "A2"]
+def plot_control_inputs(path, closed, groups, acts, order, pulse_end, dpi):
+    """Figure 1: the control inputs, one row per actuator and one column per group of runs."""
     fig, panels = _panels(acts, groups, pulse_end)
     for ax, i, a, gname, rs in panels:
         drawn = False
@@ -114,7 +114,7 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
                 continue
             k = r.act_names.index(a)
             t = r.cmd["period"] * r.tau
-            ax.step(t, r.cmd.indexed("u")[:, k], where="post", lw=0.8, color=color_of(r.name, order), label=lab(r))
+            ax.step(t, r.cmd.indexed("u")[:, k], where="post", lw=0.8, color=color_of(r.name, order), label=_label(r))
             drawn = True
         lims = sorted({r.limit for r in rs if r.limit})
         for L in lims:
@@ -125,10 +125,12 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
         _time_axes(ax, "u%d (actuator %s), %s" % (i + 1, a, gname), "u%d [V]" % (i + 1), drawn)
     fig.suptitle("Control inputs (commanded actuator voltage, held over each period); grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, os.path.join(outdir, "control_inputs.png"), dpi)
+    _finish(fig, path, dpi)
 
-    # 2. sensor outputs
-    sens = channel_union([r for r in good if r.sensors is not None], "sens_names") or ["S1", "S2"]
+
+def plot_sensor_outputs(path, opens, groups, sens, order, pulse_end, dpi):
+    """Figure 2: the sensor outputs, one row per sensor and one column per group of runs, the open
+    loop in every column."""
     fig, panels = _panels(sens, groups, pulse_end)
     for ax, i, s, gname, rs in panels:
         drawn = False
@@ -137,91 +139,124 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
                 continue
             k = r.sens_names.index(s)
             ax.plot(r.sensors["t_s"], r.sensors.indexed("y")[:, k], lw=0.7, color=color_of(r.name, order),
-                    label=lab(r), alpha=0.9 if not r.is_open else 0.7)
+                    label=_label(r), alpha=0.9 if not r.is_open else 0.7)
             drawn = True
         if not drawn:
             _no_data(ax)
         _time_axes(ax, "y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname), "y%d [V]" % (i + 1), drawn)
     fig.suptitle("Sensor outputs (conditioned sensor volts); grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, os.path.join(outdir, "sensor_outputs.png"), dpi)
+    _finish(fig, path, dpi)
 
-    # 3. sliding functions with the band, 4. |S|/band on a log scale
-    with_status = [r for r in closed if r.status is not None]
-    mmax = max([r.status.indexed("S").shape[1] for r in with_status] or [2])
+
+def _surface_components(with_status):
+    """The number of columns of the sliding figures: the most surface components of any run (2 if none)."""
+    return max([r.status.indexed("S").shape[1] for r in with_status] or [2])
+
+
+def _open_loop_surface(r, opens, S):
+    """The open loop seen through run r's surface (S_y of its gains, u = 0): (t, S) or None."""
+    g = r.gains or {}
+    if opens and opens[0].sensors is not None and g.get("S_y") is not None and r.sens_names \
+            and all(n in opens[0].sens_names for n in r.sens_names) and g.get("N"):
+        o = opens[0]
+        cols = [o.sens_names.index(n) for n in r.sens_names]
+        ko, So = sliding_from_samples(o.sensors["sample"], o.sensors.indexed("y")[:, cols], g["S_y"], int(g["N"]))
+        if So.shape[1] == S.shape[1] and ko.size:
+            return (ko * o.tau, So)
+    return None
+
+
+def _sliding_panel(ax, r, c, t, S, band, S_open, k_from, order, pulse_end):
+    """One panel of figure 3: component c of run r's sliding function, its band, the open loop on
+    the same surface and the start of the band check."""
+    _pulse(ax, pulse_end)
+    ax.fill_between(t, -band[:, c], band[:, c], step="post", color="tab:green", alpha=0.25,
+                    label="band ±(δζ+δo) = ±%.3g" % np.median(band[:, c]))
+    if S_open is not None:
+        ax.plot(S_open[0], S_open[1][:, c], lw=0.6, color="black", alpha=0.6,
+                label="open loop, same surface (S_y y, u = 0)")
+    ax.plot(t, S[:, c], lw=0.8, color=color_of(r.name, order), label="S%d, %s" % (c + 1, r.name))
+    if k_from is not None:
+        ax.axvline(k_from * r.tau, color="k", ls=":", lw=0.8, label="check from k0+max(n*,2)")
+    title = "%s: sliding function S%d" % (r.name, c + 1) + (" [failed run]" if r.failed else "")
+    if k_from is not None:
+        # scale to the checked window (and the band), so that a large reaching-phase or
+        # pulse value does not flatten the band; the log plot shows everything.
+        win = r.status["period"] >= k_from
+        top = max(np.nanmax(np.abs(S[win, c])) if win.any() else 0.0, np.nanmax(band[:, c]))
+        if np.nanmax(np.abs(S[:, c])) > 1.3 * top > 0:
+            ax.set_ylim(-1.3 * top, 1.3 * top)
+            title += " (y clipped: see the log plot)"
+    ax.set_title(title)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("S%d [surface units]" % (c + 1))
+    ax.grid(True, alpha=0.4)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def plot_sliding_functions(path, with_status, opens, order, pulse_end, dpi, summary):
+    """Figure 3: the sliding functions with the quasi-sliding band, one row per run with a status
+    record and one column per surface component."""
+    import matplotlib.pyplot as plt
+    mmax = _surface_components(with_status)
     rows = max(len(with_status), 1)
     fig, axes = plt.subplots(rows, mmax, figsize=(6.2 * mmax, 2.9 * rows), squeeze=False)
-    fig2, axes2 = plt.subplots(1, mmax, figsize=(6.2 * mmax, 4.2), squeeze=False)
     for i, r in enumerate(with_status):
         S, band = r.status.indexed("S"), r.status.indexed("band")
         t = r.status["period"] * r.tau
         sl = summary["runs"][r.name].get("sliding") or {}
         k_from = sl.get("check_from_period")
-        # the open loop seen through this run's surface (S_y of its gains, u = 0)
-        S_open = None
-        g = r.gains or {}
-        if opens and opens[0].sensors is not None and g.get("S_y") is not None and r.sens_names \
-                and all(n in opens[0].sens_names for n in r.sens_names) and g.get("N"):
-            o = opens[0]
-            cols = [o.sens_names.index(n) for n in r.sens_names]
-            ko, So = sliding_from_samples(o.sensors["sample"], o.sensors.indexed("y")[:, cols], g["S_y"], int(g["N"]))
-            if So.shape[1] == S.shape[1] and ko.size:
-                S_open = (ko * o.tau, So)
+        S_open = _open_loop_surface(r, opens, S)
         for c in range(mmax):
             ax = axes[i][c]
-            ax2 = axes2[0][c]
             if c >= S.shape[1]:
                 _no_data(ax, "%s has %d surface component(s): no S%d" % (r.name, S.shape[1], c + 1))
                 ax.set_title("%s: S%d" % (r.name, c + 1))
                 ax.set_axis_off()
                 continue
-            _pulse(ax, pulse_end)
-            ax.fill_between(t, -band[:, c], band[:, c], step="post", color="tab:green", alpha=0.25,
-                            label="band ±(δζ+δo) = ±%.3g" % np.median(band[:, c]))
-            if S_open is not None:
-                ax.plot(S_open[0], S_open[1][:, c], lw=0.6, color="black", alpha=0.6,
-                        label="open loop, same surface (S_y y, u = 0)")
-            ax.plot(t, S[:, c], lw=0.8, color=color_of(r.name, order), label="S%d, %s" % (c + 1, r.name))
-            if k_from is not None:
-                ax.axvline(k_from * r.tau, color="k", ls=":", lw=0.8, label="check from k0+max(n*,2)")
-            title = "%s: sliding function S%d" % (r.name, c + 1) + (" [failed run]" if r.failed else "")
-            if k_from is not None:
-                # scale to the checked window (and the band), so that a large reaching-phase or
-                # pulse value does not flatten the band; the log plot shows everything.
-                win = r.status["period"] >= k_from
-                top = max(np.nanmax(np.abs(S[win, c])) if win.any() else 0.0, np.nanmax(band[:, c]))
-                if np.nanmax(np.abs(S[:, c])) > 1.3 * top > 0:
-                    ax.set_ylim(-1.3 * top, 1.3 * top)
-                    title += " (y clipped: see the log plot)"
-            ax.set_title(title)
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("S%d [surface units]" % (c + 1))
-            ax.grid(True, alpha=0.4)
-            ax.legend(fontsize=7, loc="upper right")
-            with np.errstate(divide="ignore", invalid="ignore"):
-                q = np.abs(S[:, c]) / band[:, c]
-            q = np.where(np.isfinite(q) & (q > 0), q, np.nan)
-            ax2.semilogy(t, q, lw=0.7, color=color_of(r.name, order), label=r.name)
-    for c in range(mmax):
-        ax2 = axes2[0][c]
-        ax2.axhline(1.0, color="red", ls="--", lw=0.9, label="band edge")
-        _pulse(ax2, pulse_end)
-        ax2.set_title("|S%d| / band%d (below 1 = inside the quasi-sliding band)" % (c + 1, c + 1))
-        ax2.set_xlabel("time [s]")
-        ax2.set_ylabel("|S%d| / (delta_zeta+delta_o) [-]" % (c + 1))
-        ax2.grid(True, which="both", alpha=0.3)
-        ax2.legend(fontsize=8, loc="upper right")
+            _sliding_panel(ax, r, c, t, S, band, S_open, k_from, order, pulse_end)
     if not with_status:
-        for ax in list(axes[0]) + list(axes2[0]):
+        for ax in list(axes[0]):
             _no_data(ax, "no controller status recorded")
     fig.suptitle("Sliding functions and the quasi-sliding band; grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, os.path.join(outdir, "sliding_functions.png"), dpi)
-    fig2.tight_layout()
-    _finish(fig2, os.path.join(outdir, "sliding_ratio.png"), dpi)
+    _finish(fig, path, dpi)
 
-    # 5. tip displacement, and its envelope on a log scale
-    with_truth = [r for r in good if r.truth is not None]
+
+def plot_sliding_ratio(path, with_status, order, pulse_end, dpi):
+    """Figure 4: |S_i| / band_i on a log scale, one column per surface component, every run in it."""
+    import matplotlib.pyplot as plt
+    mmax = _surface_components(with_status)
+    fig, axes = plt.subplots(1, mmax, figsize=(6.2 * mmax, 4.2), squeeze=False)
+    for r in with_status:
+        S, band = r.status.indexed("S"), r.status.indexed("band")
+        t = r.status["period"] * r.tau
+        for c in range(min(mmax, S.shape[1])):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q = np.abs(S[:, c]) / band[:, c]
+            q = np.where(np.isfinite(q) & (q > 0), q, np.nan)
+            axes[0][c].semilogy(t, q, lw=0.7, color=color_of(r.name, order), label=r.name)
+    for c in range(mmax):
+        ax = axes[0][c]
+        ax.axhline(1.0, color="red", ls="--", lw=0.9, label="band edge")
+        _pulse(ax, pulse_end)
+        ax.set_title("|S%d| / band%d (below 1 = inside the quasi-sliding band)" % (c + 1, c + 1))
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("|S%d| / (delta_zeta+delta_o) [-]" % (c + 1))
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    if not with_status:
+        for ax in list(axes[0]):
+            _no_data(ax, "no controller status recorded")
+    fig.tight_layout()
+    _finish(fig, path, dpi)
+
+
+def plot_tip_displacement(path, with_truth, order, pulse_end, dpi, summary):
+    """Figure 5: the tip displacement, and its envelope on a log scale with each run's 2 % line and
+    settling time."""
+    import matplotlib.pyplot as plt
     fig, (ax, axl) = plt.subplots(2, 1, figsize=(11, 8))
     _pulse(ax, pulse_end)
     _pulse(axl, pulse_end)
@@ -229,9 +264,9 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
     for r in with_truth:
         t, w = r.truth["t_s"], r.truth["tip_w_m"]
         col = color_of(r.name, order)
-        ax.plot(t, w * 1e6, lw=0.7, color=col, label=lab(r))
+        ax.plot(t, w * 1e6, lw=0.7, color=col, label=_label(r))
         e = envelope(w)
-        axl.semilogy(t, np.where(e > 0, e, np.nan), lw=1.0, color=col, label=lab(r, " envelope"))
+        axl.semilogy(t, np.where(e > 0, e, np.nan), lw=1.0, color=col, label=_label(r, " envelope"))
         tip = summary["runs"][r.name]["tip"]
         if tip["peak_m"]:
             axl.axhline(SETTLE_FRACTION * tip["peak_m"], color=col, ls=":", lw=0.7)
@@ -256,10 +291,13 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
         ax.legend(fontsize=8, loc="upper right")
         axl.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    _finish(fig, os.path.join(outdir, "tip_displacement.png"), dpi)
+    _finish(fig, path, dpi)
 
-    # 6. the first 0.2 s
-    zoom = 0.2
+
+def plot_zoom(path, good, closed, with_truth, a0, s0, order, pulse_end, dpi, zoom=0.2):
+    """Figure 6: the first `zoom` seconds: tip displacement, control input u1 (actuator a0) and
+    sensor output y1 (sensor s0)."""
+    import matplotlib.pyplot as plt
     fig, axs = plt.subplots(3, 1, figsize=(11, 9.5), sharex=True)
     for ax in axs:
         _pulse(ax, pulse_end)
@@ -267,28 +305,26 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
     for r in with_truth:
         t, w = r.truth["t_s"], r.truth["tip_w_m"]
         s = t <= zoom
-        axs[0].plot(t[s], w[s] * 1e6, lw=0.9, color=color_of(r.name, order), label=lab(r))
-    a0 = acts[0]
+        axs[0].plot(t[s], w[s] * 1e6, lw=0.9, color=color_of(r.name, order), label=_label(r))
     for r in closed:
         if r.cmd is None or a0 not in r.act_names:
             continue
         t = r.cmd["period"] * r.tau
         s = t <= zoom
         axs[1].step(t[s], r.cmd.indexed("u")[s, r.act_names.index(a0)], where="post", lw=0.9,
-                    color=color_of(r.name, order), label=lab(r))
+                    color=color_of(r.name, order), label=_label(r))
     zl = sorted({r.limit for r in closed if r.limit})
     for L in zl:
         axs[1].axhline(L, color="red", ls="--", lw=0.7)
         axs[1].axhline(-L, color="red", ls="--", lw=0.7, label="limit ±%g V" % L)
     axs[1].set_yscale("symlog", linthresh=max(zl or [200.0]))
-    s0 = sens[0]
     for r in good:
         if r.sensors is None or s0 not in r.sens_names:
             continue
         t = r.sensors["t_s"]
         s = t <= zoom
         axs[2].plot(t[s], r.sensors.indexed("y")[s, r.sens_names.index(s0)], lw=0.7, color=color_of(r.name, order),
-                    label=lab(r))
+                    label=_label(r))
     axs[0].set_title("First %.1f s: tip displacement" % zoom)
     axs[0].set_ylabel("tip w [um]")
     axs[1].set_title("control input u1 (actuator %s; symlog scale: linear within ±%g V)" % (a0, max(zl or [200.0])))
@@ -303,5 +339,28 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
         else:
             _no_data(ax)
     fig.tight_layout()
-    _finish(fig, os.path.join(outdir, "zoom_first_0.2s.png"), dpi)
+    _finish(fig, path, dpi)
+
+
+def make_plots(runs, outdir, pulse_end, dpi, summary):
+    """Writes the figures of PLOTS into outdir, in that order; returns their file names."""
+    import matplotlib
+    matplotlib.use("Agg")
+
+    order = [r.name for r in runs]
+    good, closed, opens, groups = _run_sets(runs)
+    acts = channel_union([r for r in closed if r.cmd is not None], "act_names") or ["A1", "A2"]
+    sens = channel_union([r for r in good if r.sensors is not None], "sens_names") or ["S1", "S2"]
+    with_status = [r for r in closed if r.status is not None]
+    with_truth = [r for r in good if r.truth is not None]
+
+    def out(name):
+        return os.path.join(outdir, name)
+
+    plot_control_inputs(out("control_inputs.png"), closed, groups, acts, order, pulse_end, dpi)
+    plot_sensor_outputs(out("sensor_outputs.png"), opens, groups, sens, order, pulse_end, dpi)
+    plot_sliding_functions(out("sliding_functions.png"), with_status, opens, order, pulse_end, dpi, summary)
+    plot_sliding_ratio(out("sliding_ratio.png"), with_status, order, pulse_end, dpi)
+    plot_tip_displacement(out("tip_displacement.png"), with_truth, order, pulse_end, dpi, summary)
+    plot_zoom(out("zoom_first_0.2s.png"), good, closed, with_truth, acts[0], sens[0], order, pulse_end, dpi)
     return [p for p, _ in PLOTS]
