@@ -16,7 +16,8 @@ Names are demangled (nm -C); a PREFIX ending in "::" is a C++ namespace (beamgen
 in such a file the weak symbols (instantiations of Eigen's, the standard library's and CLI11's
 templates and inline functions, which the linker merges) are not checked. Not checked either: the
 C library's and the toolchain's start-up symbols (_start, _init, __bss_start, ..., main),
-versioned names (`stderr@GLIBC_2.2.5`: a shared library's data copied into the program) and, where
+versioned names (`stderr@GLIBC_2.2.5`: a shared library's data copied into the program), what a
+sanitizer or coverage build adds (`__asan_*`, `__odr_asan.*`, `__ubsan_*`, ...) and, where
 smartbeam_ is allowed, lcm-gen's __smartbeam_*. A file with no global symbol read fails (stripped,
 or nm's output not understood), as does a call with no file.
 """
@@ -27,6 +28,10 @@ import sys
 # the C library's and the toolchain's start-up symbols, in every program
 TOOLCHAIN = {"main", "data_start", "_init", "_fini", "_start", "_edata", "_end", "__bss_start", "__data_start",
              "__dso_handle", "_IO_stdin_used", "__TMC_END__"}
+# what a sanitizer or coverage build adds to every object (SMARTBEAM_SANITIZE, SMARTBEAM_FUZZ):
+# __asan_option_detect_stack_use_after_return, __local_asan_preinit, __odr_asan.NAME, ...
+INSTRUMENTATION = ("__asan", "__odr_asan", "__local_asan", "__ubsan", "__lsan", "__tsan", "__msan", "__sanitizer",
+                   "__sancov", "__llvm")
 STRONG = set("TDBRGS")  # defined here only: two of them collide at link time
 WEAK = set("VWui")      # weak, unique or indirect: C++ template and inline instantiations (COMDAT)
 LINE_RE = re.compile(r"^(.*) ([A-Za-z]) ([0-9a-fA-F]+)?( [0-9a-fA-F]+)?$")
@@ -49,6 +54,8 @@ def globals_of(nm_output):
 
 def allowed(name, kind, prefixes):
     if name in TOOLCHAIN or "@" in name:  # versioned: a shared library's data copied into the program
+        return True
+    if name.startswith(INSTRUMENTATION):
         return True
     if kind in WEAK and any(p.endswith("::") for p in prefixes):
         return True  # a C++ file's instantiations of templates and inline functions (Eigen, std, CLI11)
@@ -102,6 +109,8 @@ __smartbeam_x_get_hash T 00000000000000a0 0000000000000010
 main T 00000000000000c0 0000000000000010
 stderr@GLIBC_2.2.5 B 0000000000000000 0000000000000008
 _start T 00000000000000d0 0000000000000022
+__asan_option_detect_stack_use_after_return D 0000000000000000 0000000000000004
+__odr_asan.latch B 0000000000000000 0000000000000001
 printf U
 """
     syms = globals_of(sample)
