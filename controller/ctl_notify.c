@@ -90,11 +90,9 @@ int ctl_notify_start(char *msg, size_t n) {
   }
   /* every signal blocked in the thread: the stop signals must reach the control thread (they cut
      its wait short) */
-  sigset_t all, old;
+  sigset_t all;
   sigfillset(&all);
-  pthread_sigmask(SIG_BLOCK, &all, &old);
-  const int rc = pthread_create(&N.thread, NULL, notify_thread, NULL);
-  pthread_sigmask(SIG_SETMASK, &old, NULL);
+  const int rc = sb_rt_thread_create(&N.thread, notify_thread, NULL, &all);
   if (rc != 0) {
     sem_destroy(&N.wake);
     snprintf(msg, n, "sd_notify: pthread_create: %s; no READY or watchdog pings will be sent", strerror(rc));

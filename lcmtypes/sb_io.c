@@ -51,27 +51,17 @@ int sb_io_start(sb_io_t *io, void *(*fn)(void *), void *arg, char *err, size_t e
   io->run = fn;
   io->arg = arg;
   /* the stop signals go to the loop, whose waits they interrupt, not to this thread */
-  sigset_t block, old;
+  sigset_t block;
   sigemptyset(&block);
   sigaddset(&block, SIGINT);
   sigaddset(&block, SIGTERM);
   sigaddset(&block, SIGHUP);
-  int rc = pthread_sigmask(SIG_BLOCK, &block, &old);
-  if (rc != 0) {
-    (void)snprintf(err, errlen, "pthread_sigmask: %s", strerror(rc));
-    return -1;
-  }
-  rc = pthread_create(&io->thread, NULL, trampoline, io);
-  const int rc2 = pthread_sigmask(SIG_SETMASK, &old, NULL);
+  const int rc = sb_rt_thread_create(&io->thread, trampoline, io, &block);
   if (rc != 0) {
     (void)snprintf(err, errlen, "pthread_create: %s", strerror(rc));
     return -1;
   }
   io->started = true;
-  if (rc2 != 0) { /* the thread runs, but the caller would miss the signals */
-    (void)snprintf(err, errlen, "pthread_sigmask: %s", strerror(rc2));
-    return -1;
-  }
   return 0;
 }
 

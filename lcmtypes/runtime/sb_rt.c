@@ -108,6 +108,15 @@ int sb_rt_set_loop_policy(int rt_priority, int io_prio, char *msg, size_t len) {
   return 1;
 }
 
+int sb_rt_thread_create(pthread_t *thread, void *(*fn)(void *), void *arg, const sigset_t *block) {
+  sigset_t old;
+  /* cannot fail: a valid `how` and valid sets */
+  (void)pthread_sigmask(SIG_BLOCK, block, &old);
+  const int rc = pthread_create(thread, NULL, fn, arg);
+  (void)pthread_sigmask(SIG_SETMASK, &old, NULL);
+  return rc;
+}
+
 void *sb_rt_start_io(const char *prog, const char *loop, int io_priority, int rt_priority, bool quiet,
                   const sigset_t *stop_set, void *(*create)(void *arg, char *err, size_t errlen), void *arg, char *err,
                   size_t errlen) {

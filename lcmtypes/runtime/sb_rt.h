@@ -5,6 +5,7 @@
 #ifndef SMARTBEAM_SB_RT_H
 #define SMARTBEAM_SB_RT_H
 
+#include <pthread.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -54,6 +55,10 @@ int sb_rt_io_priority(int io_priority, int rt_priority);
  * SCHED_FIFO rt_priority when > 0 (0 / -1 with the result in msg), else back to SCHED_OTHER when
  * it took io_prio for the I/O thread. 1 when nothing was asked (msg untouched). */
 int sb_rt_set_loop_policy(int rt_priority, int io_prio, char *msg, size_t len);
+
+/* pthread_create with the signals of `block` blocked in the new thread; the caller's own mask is
+ * left as it was. 0, or pthread_create's error number. */
+int sb_rt_thread_create(pthread_t *thread, void *(*fn)(void *), void *arg, const sigset_t *block);
 
 /* Starts a process's I/O side the way both programs do: the calling thread takes the I/O priority
  * (sb_rt_io_priority) while create(arg) runs, with the signals of stop_set blocked, so that every
