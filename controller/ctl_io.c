@@ -52,8 +52,8 @@ struct ctl_io {
   uint32_t slack_hist[2 * CTL_SLACK_RANGE_US + 1]; /* 1 us bins from -RANGE: written by the one
                                                       publisher of commands, read after it stopped */
   uint8_t enc[65536];         /* encode buffer for publishing (this thread only) */
-  bool direct;                /* shm:// + batches: the control thread reads and publishes itself */
-  sb_tp_t *rt_tp;             /* the control thread's own transport instance (direct path; base.tp[1]) */
+  sb_tp_t *rt_tp;             /* the direct path (shm:// + batches: the control thread reads and publishes
+                                 itself): its own transport instance (base.tp[1]); NULL otherwise */
   sb_tp_t *pub_tp;            /* a publish-only instance of the control thread (udpm://, or
                                  shm:// with per-sample input): its commands go out directly
                                  (base.tp[2]) */
@@ -334,18 +334,13 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
   }
 }
 
-/* Messages the transports lost before decoding, and words of the segment no transport wrote, over
- * every instance (a detached instance has none). */
+/* Messages the transports lost before decoding, over every instance (a detached instance has
+ * none). */
+static int64_t lost_of(const sb_tp_stats_t *st) { return st->overruns + st->abandoned; }
 static int64_t lost(ctl_io_t *io) {
   sb_tp_stats_t st;
   sb_io_stats(&io->base, &st);
-  return st.overruns + st.abandoned;
-}
-
-static int64_t corrupt_words(ctl_io_t *io) {
-  sb_tp_stats_t st;
-  sb_io_stats(&io->base, &st);
-  return st.corrupt;
+  return lost_of(&st);
 }
 
 /* The slack of a command just published (deadline 0: none, reported as 0). */
@@ -388,6 +383,8 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
     slack = note_slack(io, o->deadline_ns, sb_rt_now_ns());
   }
   if (!io->status_ch[0]) return;
+  sb_tp_stats_t tps; /* lost messages, and words of the segment no transport wrote */
+  sb_io_stats(&io->base, &tps);
   smartbeam_controller_status_t st = {
       .schema = SMARTBEAM_CONTROLLER_STATUS_T_SCHEMA, .utime = utime, .period = o->period,
       .state = o->state, .flags = o->flags, .m = o->m, .sliding = (double *)o->S, .sd = (double *)o->Sd,
@@ -397,10 +394,10 @@ static void publish(ctl_io_t *io, const ctl_out_t *o) {
                   atomic_load(&io->conflict_rejected),
       .missed = o->missed,
       .saturated = o->saturated, .faults = o->faults, .dropped_samples = atomic_load(&io->dropped_samples),
-      .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost(io),
+      .duplicate_samples = atomic_load(&io->duplicate_samples), .lost_messages = lost_of(&tps),
       .wake_latency_ns = o->wake_latency_ns,
       .compute_ns = o->compute_ns, .slack_ns = slack, .late = atomic_load(&io->late),
-      .echo_mismatch = o->echo_mismatch, .shm_corrupt = corrupt_words(io),
+      .echo_mismatch = o->echo_mismatch, .shm_corrupt = tps.corrupt,
       .stale = o->stale + atomic_load(&io->stale_periods) + atomic_load(&io->stale_samples),
       .start_ignored = atomic_load(&io->start_ignored),
       .backlog_dropped = o->backlog_dropped + atomic_load(&io->backlog_dropped) + atomic_load(&io->cmd_expired)};
@@ -432,12 +429,12 @@ static void *io_thread(void *arg) {
     /* returns on messages, sb_tp_wake or timeout: 50 ms, or short steps near the next data; then
        reads whatever else is queued (a backlog) before handing the newest period over */
     const int64_t now = sb_rt_now_ns();
-    int n = sb_tp_handle_ns(io->tp, io_wait(io, now, io->direct ? 50000000 : wait_step(io, now, 50000000)));
+    int n = sb_tp_handle_ns(io->tp, io_wait(io, now, io->rt_tp ? 50000000 : wait_step(io, now, 50000000)));
     /* sb_tp_handle_ns reads at most 64 at a time; a backlog of up to 1024 messages is read at
        once, a flood does not keep the outputs waiting longer than that */
     for (int more = 0; n >= 64 && more < 16; ++more) n = sb_tp_handle_ns(io->tp, 0);
     if (n < 0) break;
-    if (!io->direct) flush(io); /* on the direct path the control thread receives (and flushes) */
+    if (!io->rt_tp) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
     (void)sb_io_check(&io->base, sb_rt_now_ns(), false);
   }
@@ -498,8 +495,8 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
   io->tp = sb_tp_create(io->url, err, errlen);
   if (!io->tp) goto fail;
   sb_io_set_tp(&io->base, 0, io->tp);
-  io->direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
-  if (io->direct) {
+  const bool direct = !strncmp(io->url, "shm://", 6) && !cfg->per_sample;
+  if (direct) {
     io->rt_tp = sb_tp_create(io->url, err, errlen);
     if (!io->rt_tp) goto fail;
     sb_io_set_tp(&io->base, 1, io->rt_tp);
@@ -518,7 +515,7 @@ ctl_io_t *ctl_io_create(const ctl_io_config_t *cfg, char *err, size_t errlen) {
     sb_io_set_tp(&io->base, 2, io->pub_tp);
     io->cmd_tp = io->pub_tp;
   }
-  if (!io->direct && sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
+  if (!direct && sb_tp_subscribe(io->tp, io->sensor_ch, cfg->per_sample ? on_sample : on_batch, io) != 0) {
     snprintf(err, errlen, "subscribe to \"%s\" failed", io->sensor_ch);
     goto fail;
   }
@@ -584,7 +581,7 @@ int ctl_io_wait_input(ctl_io_t *io, int64_t timeout_ns) {
 /* The oldest queued input, copied out (its used bytes only); on the direct path what the transport
  * holds is read first when nothing is queued. */
 bool ctl_io_pop_input(ctl_io_t *io, ctl_in_t *in) {
-  if (io->direct && sb_io_inbox_empty(&io->base)) {
+  if (io->rt_tp && sb_io_inbox_empty(&io->base)) {
     sb_tp_handle(io->rt_tp, 0);
     flush(io);
   }

@@ -85,9 +85,9 @@ static void drain_outputs(plant_io_t *io) {
     if (h->channel >= 0 && h->channel < io->nchannels &&
         sb_tp_publish(io->base.tp[0], io->channels[h->channel], (const unsigned char *)s + sizeof *h, h->len) == 0) {
       atomic_fetch_add(&io->published, 1);
-    }
-    else
+    } else {
       atomic_fetch_add(&io->publish_errors, 1);
+    }
     sb_ring_release(&io->base.outq);
     /* a plant that does not wait (lockstep, the controller gone or shut down) keeps this ring
        full for as long as it runs: take the commands that came meanwhile (never waiting), or a
@@ -108,7 +108,8 @@ static void *io_thread(void *arg) {
     drain_outputs(io);
     /* returns on a message, on sb_tp_wake (something to publish) or after 50 ms; near the next
        command after a short step */
-    const int64_t wait = sb_rt_wait_step(sb_rt_now_ns(), atomic_load_explicit(&io->next_cmd_ns, memory_order_relaxed), io->cfg.period_ns, 50000000);
+    const int64_t next_cmd = atomic_load_explicit(&io->next_cmd_ns, memory_order_relaxed);
+    const int64_t wait = sb_rt_wait_step(sb_rt_now_ns(), next_cmd, io->cfg.period_ns, 50000000);
     if (sb_tp_handle_ns(io->base.tp[0], wait) < 0) {
       const struct timespec nap = {.tv_sec = 0, .tv_nsec = 1000000}; /* provider error: do not spin */
       nanosleep(&nap, NULL);
