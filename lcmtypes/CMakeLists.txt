@@ -27,12 +27,8 @@ target_link_libraries(smartbeam_lcmtypes PUBLIC PkgConfig::LCM)
 install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam/lcmtypes)
 install(FILES ${LCM_DEFS} DESTINATION ${CMAKE_INSTALL_DATADIR}/smartbeam/lcmtypes)
 
-find_package(Threads REQUIRED)
-# The transport interface of the plant and the controller: LCM providers, or shm://NAME.
-add_library(smartbeam_transport STATIC sb_transport.c sb_shm.c sb_route.c)
-target_include_directories(smartbeam_transport PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
-                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-target_link_libraries(smartbeam_transport PUBLIC PkgConfig::LCM PRIVATE rt)
+add_subdirectory(runtime)
+add_subdirectory(transport)
 
 # The messages on the wire without allocation (sb_wire.h): the decoders of both processes' I/O
 # threads and the fuzz harnesses, the command's encoder.
@@ -40,37 +36,6 @@ add_library(smartbeam_wire STATIC sb_wire.c)
 target_include_directories(smartbeam_wire PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
 target_link_libraries(smartbeam_wire PUBLIC smartbeam_lcmtypes PRIVATE smartbeam_rt)
-
-# The skeleton of both processes' I/O threads (sb_io.h): the thread, its two rings, the loop's
-# wait with a deadline, the transports' health. Inside the build only (beamctl's ctl_io, beamsim's
-# plant_io).
-add_library(smartbeam_io STATIC sb_io.c)
-target_include_directories(smartbeam_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(smartbeam_io PUBLIC smartbeam_transport PRIVATE smartbeam_rt Threads::Threads)
-
-# The runtime the controller and the plant share (lcmtypes/runtime/): reading a file whole with its
-# checks (sb_file), the typed JSON readers of model.json and gains.json (sb_json), the canonical
-# text of a table and its SHA-256 (sb_canon), the dense Cholesky of the loaders (sb_linalg).
-# The schema of gains.json shared by beamgen, the law's checks and the loaders (header only).
-add_library(smartbeam_schema INTERFACE)
-target_include_directories(smartbeam_schema INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
-                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-# sb_canon alone (libcrypto, no JSON) is also beamgen's: the generator and both loaders hash the
-# same text by the same code, in the order of sb_schema.h.
-add_library(smartbeam_canon STATIC runtime/sb_canon.c)
-target_include_directories(smartbeam_canon PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
-                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-target_link_libraries(smartbeam_canon PRIVATE OpenSSL::Crypto)
-add_library(smartbeam_runtime STATIC runtime/sb_file.c runtime/sb_json.c runtime/sb_linalg.c runtime/sb_cli.c)
-target_include_directories(smartbeam_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
-                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-target_link_libraries(smartbeam_runtime PUBLIC smartbeam_canon PkgConfig::JANSSON)
-# Clocks, sleeps, signals and the real-time set-up (SCHED_FIFO, mlockall, thread stacks) of both
-# processes (sb_rt): no file format, no JSON.
-add_library(smartbeam_rt STATIC runtime/sb_rt.c)
-target_include_directories(smartbeam_rt PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
-                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/smartbeam>)
-target_link_libraries(smartbeam_rt PRIVATE Threads::Threads)
 
 # Exported (find_package(smartbeam), the top-level CMakeLists): the message types and the transport
 # for a program of one's own on the bus, and what the controller's exported libraries link.
@@ -86,7 +51,7 @@ foreach(t IN ITEMS lcmtypes transport schema canon runtime wire)
 endforeach()
 install(TARGETS smartbeam_lcmtypes smartbeam_transport smartbeam_schema smartbeam_canon smartbeam_runtime smartbeam_wire smartbeam_rt
         EXPORT smartbeamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES sb_transport.h sb_wire.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)
+install(FILES transport/sb_transport.h sb_wire.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/smartbeam)
 
 # Java types for lcm-spy (tools/lcm_spy.sh): lcm-gen --java, compiled against Debian's lcm.jar
 # (liblcm-java) into smartbeam_types.jar, installed to share/java. lcm-spy finds a type on its

@@ -14,13 +14,13 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 tau=$(awk "BEGIN{printf \"%.9g\", $period_us / 1e6}")
 # a timing figure at any period: the table need not pass verification at that tau
-build-release/tools/beamgen/beamgen -q --out "$work" --set "sampling.tau_s=$tau" --allow-unverified
+build-release/bin/beamgen -q --out "$work" --set "sampling.tau_s=$tau" --allow-unverified
 echo "== law step, default table"
-build-release/controller/bench_step "$work/gains.json"
+build-release/bin/bench_step "$work/gains.json"
 n=$((secs * 1000000 / period_us))
 port=$((20000 + ($$ % 20000)))
 echo "== beamctl --clock realtime: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1, cpu_dma_latency 0"
-build-release/controller/beamctl --gains "$work/gains.json" --allow-unverified --clock realtime --periods "$n" --latency-report \
+build-release/bin/beamctl --gains "$work/gains.json" --allow-unverified --clock realtime --periods "$n" --latency-report \
   --rt-priority "$prio" --mlock --cpu 1 --cpu-dma-latency 0 --url "udpm://239.255.76.67:$port?ttl=0" --quiet
 echo "== cyclictest: ${secs} s at ${period_us} us, SCHED_FIFO $prio, mlockall, CPU 1, cpu_dma_latency 0 (its default)"
 cyclictest -q -m -a 1 -t 1 -p "$prio" -i "$period_us" -l "$n" -h 20000 > "$work/cyc.txt" 2>&1 || true

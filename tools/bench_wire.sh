@@ -12,13 +12,13 @@ cmake --build build-release > /dev/null
 work=$(mktemp -d)
 name=bench$$
 trap 'rm -rf "$work" /dev/shm/smartbeam.$name' EXIT
-build-release/tools/beamgen/beamgen -q --out "$work"
+build-release/bin/beamgen -q --out "$work"
 for t in udpm shm; do
   for r in $(seq "$repeats"); do
     if [ "$t" = shm ]; then url="shm://$name"; else url="udpm://239.255.76.67:$((20000 + ($$ + r) % 20000))?ttl=0"; fi
-    build-release/controller/beamctl --gains "$work/gains.json" --url "$url" --quiet &
+    build-release/bin/beamctl --gains "$work/gains.json" --url "$url" --quiet &
     pid=$!
-    build-release/tests/controller/fake_plant "$work/gains.json" "$url" bench "$pid" "$periods" | head -1 >> "$work/$t.txt"
+    build-release/bin/fake_plant "$work/gains.json" "$url" bench "$pid" "$periods" | head -1 >> "$work/$t.txt"
     wait "$pid"
   done
 done

@@ -24,12 +24,20 @@ if(NOT HELP2MAN)
   message(WARNING "help2man not found: no man pages are generated or installed (tools/install_deps.sh)")
 endif()
 
+# smartbeam_bin(TARGET...): the programs a user runs from the build tree, the benchmarks and the
+# test peers they drive among them, all in one folder, build/bin/ (beamgen, beamctl, beamsim, ...,
+# bench_step, bench_plant, fake_plant), whatever source folder they are made in.
+function(smartbeam_bin)
+  set_target_properties(${ARGN} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endfunction()
+
 # smartbeam_program(TARGET "what it is, for the man page's NAME line"): TARGET gets --version's
 # header, is installed to bin/, and its man page TARGET.1 is generated from TARGET --help by
 # help2man into build/man/ and installed. The page carries the version number only (what
 # --version prints before "+g"), not the commit: it changes with the options, not with each commit.
 function(smartbeam_program target description)
   target_link_libraries(${target} PRIVATE smartbeam_version)
+  smartbeam_bin(${target})
   install(TARGETS ${target} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   if(HELP2MAN)
     set(man ${PROJECT_BINARY_DIR}/man/${target}.1)

@@ -78,9 +78,9 @@ cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog co
   fake_plant bench_ipc > /dev/null
 build_s=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
 log "build done in $build_s s"
-GEN=$build/tools/beamgen/beamgen GENB=$build/tools/beamgen/beamgen_bench CTL=$build/controller/beamctl
-SIM=$build/plant/beamsim LOG=$build/tools/beamlog/beamlog STEP=$build/controller/bench_step
-PLANT=$build/plant/bench_plant FAKE=$build/tests/controller/fake_plant IPC=$build/tests/controller/bench_ipc
+GEN=$build/bin/beamgen GENB=$build/bin/beamgen_bench CTL=$build/bin/beamctl
+SIM=$build/bin/beamsim LOG=$build/bin/beamlog STEP=$build/bin/bench_step
+PLANT=$build/bin/bench_plant FAKE=$build/bin/fake_plant IPC=$build/bin/bench_ipc
 command -v cyclictest > /dev/null || { echo "run_bench.sh: cyclictest missing (rt-tests)" >&2; exit 1; }
 [ -x /usr/bin/time ] || { echo "run_bench.sh: /usr/bin/time missing (package time)" >&2; exit 1; }
 

@@ -28,8 +28,8 @@ cmake -S . -B build-release -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build build-release
 mkdir -p "$out"
 step "3/4 model and gains: the verified default and the paper's design"
-build-release/tools/beamgen/beamgen --out "$out/gains-verified" | tee "$out/beamgen-summary.txt"
-build-release/tools/beamgen/beamgen --config tools/config/beam-paper.toml --allow-unverified \
+build-release/bin/beamgen --out "$out/gains-verified" | tee "$out/beamgen-summary.txt"
+build-release/bin/beamgen --config tools/config/beam-paper.toml --allow-unverified \
   --out "$out/gains-paper" > "$out/beamgen-summary-paper.txt" || true
 grep -A12 "verification:" "$out/beamgen-summary-paper.txt" || true
 

@@ -55,7 +55,7 @@ say() { echo "run_load: $*" >&2; }
 rss_kb() { awk '/^VmRSS:/ {print $2}' "/proc/$1/status" 2>/dev/null || echo 0; }
 hwm_kb() { awk '/^VmHWM:/ {print $2}' "/proc/$1/status" 2>/dev/null || echo 0; }
 
-"$B/tools/beamgen/beamgen" -q --out "$out/gen"
+"$B/bin/beamgen" -q --out "$out/gen"
 secs=$(awk "BEGIN {printf \"%d\", $minutes * 60}")
 port=$((20000 + ($$ * 13) % 20000))
 url="udpm://239.255.76.67:$port?ttl=0"
@@ -71,9 +71,9 @@ fi
 say "realtime run: ${minutes} min at 1 kHz over $url"
 chrt -f 60 lcm-logger -q -f --lcm-url="$url&recv_buf_size=4194304" "$out/rt.lcmlog" 2> "$out/rt.logger.err" & logger=$!; pids+=("$logger")
 sleep 0.3
-"$B/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --clock realtime --rt-priority 80 --mlock --cpu 1 \
+"$B/bin/beamctl" --gains "$out/gen/gains.json" --url "$url" --clock realtime --rt-priority 80 --mlock --cpu 1 \
   --cpu-dma-latency 0 --latency-report > "$out/rt.latency.txt" 2> "$out/rt.beamctl.err" & ctl=$!; pids+=("$ctl")
-chrt -f 70 "$B/plant/beamsim" -f "$out/gen/model.json" --url "$url" --clock realtime --duration "$secs" --model reduced \
+chrt -f 70 "$B/bin/beamsim" -f "$out/gen/model.json" --url "$url" --clock realtime --duration "$secs" --model reduced \
   --integrator zoh --disturbance noise --dist-amplitude 0.5 2> "$out/rt.beamsim.err" & sim=$!; pids+=("$sim")
 sleep 5
 rss0_ctl=$(rss_kb "$ctl") rss0_sim=$(rss_kb "$sim") rss0_log=$(rss_kb "$logger")
@@ -91,7 +91,7 @@ wait "$sim" || say "beamsim exit status $?"
 kill -TERM "$ctl"; wait "$ctl" || say "beamctl exit status $?"
 sleep 0.5
 kill -INT "$logger"; wait "$logger" || true
-"$B/tools/beamlog/beamlog" "$out/rt.lcmlog" --out "$out/rt.csv" > /dev/null
+"$B/bin/beamlog" "$out/rt.lcmlog" --out "$out/rt.csv" > /dev/null
 
 # ---- lockstep run under the same load ----
 say "lockstep run: ${lsecs} s simulated"
@@ -99,15 +99,15 @@ lport=$((port + 1))
 lurl="udpm://239.255.76.67:$lport?ttl=0"
 lcm-logger -q -f --lcm-url="$lurl&recv_buf_size=4194304" "$out/ls.lcmlog" 2> "$out/ls.logger.err" & llog=$!; pids+=("$llog")
 sleep 0.3
-"$B/controller/beamctl" --gains "$out/gen/gains.json" --url "$lurl" --timeout 5 2> "$out/ls.beamctl.err" & lctl=$!; pids+=("$lctl")
+"$B/bin/beamctl" --gains "$out/gen/gains.json" --url "$lurl" --timeout 5 2> "$out/ls.beamctl.err" & lctl=$!; pids+=("$lctl")
 t0=$(date +%s.%N)
-"$B/plant/beamsim" -f "$out/gen/model.json" --url "$lurl" --duration "$lsecs" --model reduced --integrator cvode \
+"$B/bin/beamsim" -f "$out/gen/model.json" --url "$lurl" --duration "$lsecs" --model reduced --integrator cvode \
   --disturbance noise --dist-amplitude 0.5 --gone-after 0 2> "$out/ls.beamsim.err" || say "lockstep beamsim exit status $?"
 t1=$(date +%s.%N)
 kill -TERM "$lctl"; wait "$lctl" || say "lockstep beamctl exit status $?"
 sleep 0.5
 kill -INT "$llog"; wait "$llog" || true
-"$B/tools/beamlog/beamlog" "$out/ls.lcmlog" --out "$out/ls.csv" > /dev/null
+"$B/bin/beamlog" "$out/ls.lcmlog" --out "$out/ls.csv" > /dev/null
 # ---- the anchor: cyclictest under the same load, same priority, CPU and period ----
 say "cyclictest: 60 s at 1000 us, SCHED_FIFO 80, CPU 1, mlockall"
 cyclictest -q -m -a 1 -t 1 -p 80 -i 1000 -l 60000 -h 20000 > "$out/cyclictest.txt" 2>&1 || true

@@ -51,9 +51,8 @@ done
 case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
 case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
-for p in beamgen:tools/beamgen/beamgen beamctl:controller/beamctl beamsim:plant/beamsim beamlog:tools/beamlog/beamlog \
-         beambridge:tools/beamlog/beambridge; do
-  [ -x "$build/${p#*:}" ] || { echo "run_one.sh: $build/${p#*:} missing: build first (cmake --build $build)" >&2; exit 2; }
+for p in beamgen beamctl beamsim beamlog beambridge; do
+  [ -x "$build/bin/$p" ] || { echo "run_one.sh: $build/bin/$p missing: build first (cmake --build $build)" >&2; exit 2; }
 done
 mkdir -p "$out"
 pids=()
@@ -71,7 +70,7 @@ sets=(--set "control.structure=$structure")
 [ -n "$limit" ] && sets+=(--set "control.voltage_limit_v=$limit")
 gen=(--out "$out/gen" --quiet "${allow[@]}")
 [ -n "$config" ] && gen+=(--config "$config")
-"$build/tools/beamgen/beamgen" "${gen[@]}" "${sets[@]}"
+"$build/bin/beamgen" "${gen[@]}" "${sets[@]}"
 
 lcm_url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
 url=$lcm_url bridge=""
@@ -85,13 +84,13 @@ if [ "$transport" = shm ]; then
   # of its 185 us deadline slack (README: recording a shm run); lockstep: at normal priority, so
   # that it keeps up with a loop that keeps both CPUs busy
   idle=(); [ "$clock" = realtime ] && idle=(--idle)
-  "$build/tools/beamlog/beambridge" --from "$url" --to "$lcm_url" "${idle[@]}" 2> "$out/bridge.log" & pids+=($!)
+  "$build/bin/beambridge" --from "$url" --to "$lcm_url" "${idle[@]}" 2> "$out/bridge.log" & pids+=($!)
   bridge=$!
   for _ in $(seq 100); do grep -q "reading .* channels" "$out/bridge.log" && break; sleep 0.05; done
 fi
 sleep 0.3
 if [ "$open" -eq 0 ]; then
-  "$build/controller/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
+  "$build/bin/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
     2> "$out/beamctl.log" &
   ctl=$!; pids+=($ctl)
   sleep 0.3  # subscribed before the plant's first message (realtime: its start request before period 0)
@@ -100,7 +99,7 @@ sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" -
      --clock "$clock" "${prio[@]}")
 [ "$open" -eq 1 ] && sim+=(--open-loop)
 [ -n "$limit" ] && sim+=(--limit "$limit")
-if ! "$build/plant/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
+if ! "$build/bin/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
   echo "run_one.sh: beamsim failed:" >&2; tail -5 "$out/beamsim.log" >&2; exit 1
 fi
 if [ "$open" -eq 0 ]; then
@@ -113,7 +112,7 @@ if [ -n "$bridge" ]; then
   sleep 0.3
 fi
 kill -INT "$logger"; wait "$logger" || true
-"$build/tools/beamlog/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
+"$build/bin/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
 if [ -n "$bridge" ]; then  # the log against what the bridge sent: lcm-logger loses what it cannot queue
   fwd=$(sed -nE 's/^beambridge: total: ([0-9]+) forwarded, ([0-9]+) dropped.*/\1 \2/p' "$out/bridge.log")
   logged=$(/usr/bin/python3 -c "import json,sys; print(sum(c['messages'] for n, c in json.load(open(sys.argv[1]))['channels'].items() if n.startswith('BEAM_')))" "$out/csv/summary.json")

@@ -1,62 +1,31 @@
-#!/usr/bin/python3
 """arch.layers: every #include of production code goes down the layers, never up or sideways.
 
     check_layers.py SRC_DIR      check the tree; exit 1 listing each offending include
     check_layers.py --self-test  the checker against small synthetic trees
 
-Each production C/C++ file (prod_files.py) gets a layer from its path (LAYERS, first match wins);
-each #include "..." (and #include <...> that names a project header) is resolved the way the
-compiler does: the including file's folder (quoted only), then INCLUDE_DIRS. Build outputs are
-resolved to what they are made from: smartbeam/lcmtypes/X.h to lcmtypes/X.lcm, smartbeam_version.h
-to the bottom "generated" layer, X to X.in where configure_file makes it. An include is an error
-when the included file's layer is not in MAY_INCLUDE of the including file's layer, when a
-quoted or <smartbeam/...> include names no project file, or when a file matches no layer.
+The table is read from the folders (layers.py): each layer folder's README.md says "Layer: NAME.
+May include: A, B. Prefix: P."; a production C/C++ file (prod_files.py) belongs to the deepest
+folder above it that declares a layer. Each #include "..." (and #include <...> that names a project
+header) is resolved the way the compiler does: the including file's folder (quoted only), then the
+layer folders (the build's -I flags point at them). Build outputs are resolved to what they are made
+from: smartbeam/lcmtypes/X.h to lcmtypes/X.lcm, smartbeam_version.h to the build's own "generated"
+header (every layer may include it), X to X.in where configure_file makes it. An include is an error
+when the included file's layer is not the including file's own or one it may include, when a quoted
+or <smartbeam/...> include names no project file, or when a file is in no layer folder.
 """
-import fnmatch
 import os
 import re
 import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from layers import layer_of, read_layers  # noqa: E402
 from prod_files import C_EXTS, production_files, strip_c_comments  # noqa: E402
-
-# (layer, path pattern); first match wins. fnmatch's * also matches '/'.
-LAYERS = [
-    ("L0-generated", "<generated>/*"),      # smartbeam_version.h (tools/version.cmake)
-    ("L0-runtime",   "lcmtypes/runtime/*"),
-    ("L1-wire",      "lcmtypes/*"),         # transport, shm, ring, route, wire; the *.lcm messages
-    ("L2-law",       "controller/mrof_*"),  # the pure law and its table loader
-    ("L3-controller", "controller/*"),      # ctl_*, beamctl.c, bench_step.c
-    ("L3-plant",     "plant/*"),
-    ("L3-beamlog",   "tools/beamlog/*"),
-    ("beamgen",      "tools/beamgen/*"),    # the C++ generator
-]
-_L0 = {"L0-generated", "L0-runtime"}
-MAY_INCLUDE = {
-    "L0-generated":  {"L0-generated"},
-    "L0-runtime":    _L0,
-    "L1-wire":       _L0 | {"L1-wire"},
-    "L2-law":        _L0 | {"L2-law"},                         # not the bus
-    "L3-controller": _L0 | {"L1-wire", "L2-law", "L3-controller"},
-    "L3-plant":      _L0 | {"L1-wire", "L2-law", "L3-plant"},  # not the controller's headers
-    "L3-beamlog":    _L0 | {"L1-wire", "L3-beamlog"},          # neither controller nor plant
-    "beamgen":       _L0 | {"beamgen"},                        # only the schema/canon of L0
-}
-# where the build's -I flags point (CMakeLists' target_include_directories)
-INCLUDE_DIRS = ["lcmtypes", "lcmtypes/runtime", "controller", "plant", "tools/beamgen", "tools/beamlog"]
 
 INCLUDE_RE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*([<"])([^>"]+)[>"]', re.M)
 
 
-def layer_of(path):
-    for layer, pattern in LAYERS:
-        if fnmatch.fnmatchcase(path, pattern):
-            return layer
-    return None
-
-
-def resolve(src, including, name, quoted):
+def resolve(src, layers, including, name, quoted):
     """The project file an include names (relative path), or None when it names none."""
     if name == "smartbeam_version.h":
         return "<generated>/smartbeam_version.h"
@@ -64,7 +33,7 @@ def resolve(src, including, name, quoted):
     if m:
         lcm = "lcmtypes/%s.lcm" % m.group(1)
         return lcm if os.path.isfile(os.path.join(src, lcm)) else None
-    dirs = ([os.path.dirname(including)] if quoted else []) + INCLUDE_DIRS
+    dirs = ([os.path.dirname(including)] if quoted else []) + sorted(layers)
     for d in dirs:
         for cand in (name, name + ".in"):
             rel = os.path.normpath(os.path.join(d, cand)).replace(os.sep, "/")
@@ -75,19 +44,20 @@ def resolve(src, including, name, quoted):
 
 def check(src):
     """(errors, files scanned, project includes checked, external includes skipped)"""
-    errors, checked, external = [], 0, 0
+    layers, errors = read_layers(src)
+    checked, external = 0, 0
     files = production_files(src, C_EXTS)
     for path in files:
-        mine = layer_of(path)
+        mine = layer_of(layers, path)
         if mine is None:
-            errors.append("%s: matches no layer of check_layers.py's LAYERS" % path)
+            errors.append("%s: in no layer folder (no README.md above it says 'Layer: ...')" % path)
             continue
         with open(os.path.join(src, path), encoding="utf-8", errors="replace") as f:
             text = strip_c_comments(f.read())
         for m in INCLUDE_RE.finditer(text):
             line = text.count("\n", 0, m.start()) + 1
             quoted, name = m.group(1) == '"', m.group(2).strip()
-            target = resolve(src, path, name, quoted)
+            target = resolve(src, layers, path, name, quoted)
             if target is None:
                 if quoted or name.startswith("smartbeam/"):
                     errors.append('%s:%d: includes "%s", which names no project file' % (path, line, name))
@@ -95,9 +65,12 @@ def check(src):
                     external += 1
                 continue
             checked += 1
-            theirs = layer_of(target)
-            if theirs not in MAY_INCLUDE[mine]:
-                errors.append("%s:%d: includes %s (layer %s) from layer %s" % (path, line, target, theirs, mine))
+            if target.startswith("<generated>/"):
+                continue
+            theirs = layer_of(layers, target)
+            tname = theirs.name if theirs else None
+            if tname != mine.name and tname not in mine.may_include:
+                errors.append("%s:%d: includes %s (layer %s) from layer %s" % (path, line, target, tname, mine.name))
     return errors, len(files), checked, external
 
 
@@ -115,34 +88,49 @@ def run(src):
 
 def self_test():
     """Synthetic trees: a clean one passes; each kind of violation is found and named."""
+    def readme(name, inc, prefix):
+        return "# a folder\n\nLayer: %s. May include: %s. Prefix: %s.\n" % (name, inc, prefix)
     clean = {
+        "lcmtypes/runtime/README.md": readme("runtime", "nothing", "sb_"),
         "lcmtypes/runtime/sb_rt.h": "",
         "lcmtypes/runtime/sb_rt.c": '#include "sb_rt.h"\n#include <stdio.h>\n',
+        "lcmtypes/README.md": readme("wire", "runtime", "sb_wire_"),
         "lcmtypes/sb_wire.h": '#include "sb_rt.h"\n',
         "lcmtypes/smartbeam_cmd_t.lcm": "",
-        "controller/mrof_law.h": '#include "sb_rt.h"\n',
-        "controller/ctl_io.c": '#include "mrof_law.h"\n#include "sb_wire.h"\n'
-                               '#include <smartbeam/lcmtypes/smartbeam_cmd_t.h>\n#include "smartbeam_version.h"\n',
-        "plant/plant_io.h": '// #include "ctl_io.h" in a comment is no include\n/* #include "ctl_io.h" */\n',
+        "controller/README.md": "# the controller (no layer of its own)\n",
+        "controller/law/README.md": readme("law", "runtime", "mrof_"),
+        "controller/law/mrof_law.h": '#include "sb_rt.h"\n',
+        "controller/service/README.md": readme("controller", "runtime, wire, law", "ctl_"),
+        "controller/service/ctl_io.c": '#include "mrof_law.h"\n#include "sb_wire.h"\n'
+                                       '#include <smartbeam/lcmtypes/smartbeam_cmd_t.h>\n#include "smartbeam_version.h"\n',
+        "plant/beamsim/README.md": readme("plant", "runtime, wire", "beamsim_"),
+        "plant/beamsim/beamsim_io.h": '// #include "ctl_io.h" in a comment is no include\n/* #include "ctl_io.h" */\n',
+        "tools/beamgen/README.md": readme("beamgen", "runtime", "beam::"),
         "tools/beamgen/paths.hpp.in": "",
         "tools/beamgen/main.cpp": '#include "paths.hpp"\n#include "sb_rt.h"\n',
     }
     cases = [  # (extra files, the one expected error)
         ({}, None),
-        ({"lcmtypes/runtime/rt_bad.c": '#include "ctl_io.h"\n'},  # there is no controller/ctl_io.h
+        ({"lcmtypes/runtime/rt_bad.c": '#include "ctl_io.h"\n'},  # there is no controller/service/ctl_io.h
          'lcmtypes/runtime/rt_bad.c:1: includes "ctl_io.h", which names no project file'),
-        ({"controller/ctl_io.h": "", "lcmtypes/runtime/rt_bad.c": '\n  #  include "ctl_io.h"\n'},
-         "lcmtypes/runtime/rt_bad.c:2: includes controller/ctl_io.h (layer L3-controller) from layer L0-runtime"),
-        ({"controller/mrof_bad.c": '#include <sb_wire.h>\n'},
-         "controller/mrof_bad.c:1: includes lcmtypes/sb_wire.h (layer L1-wire) from layer L2-law"),
-        ({"plant/plant_bad.c": '#include "../controller/mrof_law.h"\n#include "mrof_law.h"\n'
-                               '#include "../controller/ctl_io.c"\n'},
-         "plant/plant_bad.c:3: includes controller/ctl_io.c (layer L3-controller) from layer L3-plant"),
+        ({"controller/service/ctl_io.h": "", "lcmtypes/runtime/rt_bad.c": '\n  #  include "ctl_io.h"\n'},
+         "lcmtypes/runtime/rt_bad.c:2: includes controller/service/ctl_io.h (layer controller) from layer runtime"),
+        ({"controller/law/mrof_bad.c": '#include <sb_wire.h>\n'},
+         "controller/law/mrof_bad.c:1: includes lcmtypes/sb_wire.h (layer wire) from layer law"),
+        ({"plant/beamsim/plant_bad.c": '#include "../../controller/law/mrof_law.h"\n'},
+         "plant/beamsim/plant_bad.c:1: includes controller/law/mrof_law.h (layer law) from layer plant"),
         ({"tools/beamgen/bad.cpp": '#include "smartbeam/lcmtypes/smartbeam_cmd_t.h"\n'},
-         "tools/beamgen/bad.cpp:1: includes lcmtypes/smartbeam_cmd_t.lcm (layer L1-wire) from layer beamgen"),
-        ({"controller/ctl_bad.c": '#include <smartbeam/lcmtypes/smartbeam_nope_t.h>\n'},
-         'controller/ctl_bad.c:1: includes "smartbeam/lcmtypes/smartbeam_nope_t.h", which names no project file'),
-        ({"tools/newtool/x.c": ""}, "tools/newtool/x.c: matches no layer of check_layers.py's LAYERS"),
+         "tools/beamgen/bad.cpp:1: includes lcmtypes/smartbeam_cmd_t.lcm (layer wire) from layer beamgen"),
+        ({"controller/service/ctl_bad.c": '#include <smartbeam/lcmtypes/smartbeam_nope_t.h>\n'},
+         'controller/service/ctl_bad.c:1: includes "smartbeam/lcmtypes/smartbeam_nope_t.h", which names no project file'),
+        ({"tools/newtool/x.c": ""}, "tools/newtool/x.c: in no layer folder (no README.md above it says 'Layer: ...')"),
+        ({"controller/stray.c": ""}, "controller/stray.c: in no layer folder (no README.md above it says 'Layer: ...')"),
+        ({"plant/sim/README.md": readme("plant-sim", "runtime, nosuch", "plant_")},
+         "plant/sim/README.md: may include nosuch, which no folder declares"),
+        ({"plant/sim/README.md": readme("plant-sim", "runtime", "sb_")},
+         "prefix sb_ is declared by lcmtypes/runtime and plant/sim"),
+        ({"plant/sim/README.md": "Layer: plant-sim, may include runtime\n"},
+         "plant/sim/README.md: a Layer line not of the form 'Layer: NAME. May include: A, B. Prefix: P.'"),
     ]
     failures = 0
     for extra, expected in cases:

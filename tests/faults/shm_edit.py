@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Edits a live smartbeam shm segment the way a hostile or broken same-user process could
-(lcmtypes/sb_shm.h has the layout): used by test_shm_hostile.sh.
+(lcmtypes/transport/sb_shm.h has the layout): used by test_shm_hostile.sh.
 
 usage: shm_edit.py PATH header-random            random bytes over the whole header
        shm_edit.py PATH claiming                 every channel-table entry CLAIMING

@@ -7,14 +7,14 @@
 # fuzz_all. tools/run_fuzz.sh builds and runs them.
 #
 # Harness              code under test
-#   ctl_batch          ctl_decode_batch (controller/ctl_io.c)
-#   ctl_sample         ctl_decode_sample and the per-sample period assembly (controller/ctl_io.c)
-#   plant_cmd          plant_io_decode_cmd (plant/plant_io.c)
-#   gains_json         mrof_gains_load_buffer (controller/mrof_gains_load.c)
-#   model_json         plant_model_load_buffer (plant/plant_model.c)
+#   ctl_batch          ctl_decode_batch (controller/service/ctl_io.c)
+#   ctl_sample         ctl_decode_sample and the per-sample period assembly (controller/service/ctl_io.c)
+#   plant_cmd          beamsim_io_decode_cmd (plant/beamsim/beamsim_io.c)
+#   gains_json         mrof_gains_load_buffer (controller/law/mrof_gains_load.c)
+#   model_json         plant_model_load_buffer (plant/sim/plant_model.c)
 #   beamgen_config     beam::load_config_text (tools/beamgen/config.cpp)
 #   beamlog            LCM log reading and beamlog's per-event decoding (tools/beamlog/beamlog.c)
-#   shm                sb_shm attach checks and read path (lcmtypes/sb_shm.c)
+#   shm                sb_shm attach checks and read path (lcmtypes/transport/sb_shm.c)
 
 add_custom_target(fuzz_all)
 
@@ -49,7 +49,7 @@ endfunction()
 # instance fed message by message)
 fuzz_harness(ctl_batch SOURCES fuzz_ctl_batch.c LIBS controller_io)
 fuzz_harness(ctl_sample SOURCES fuzz_ctl_sample.c LIBS controller_io)
-fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS plant_io plant_sim m)
+fuzz_harness(plant_cmd SOURCES fuzz_plant_cmd.c LIBS beamsim_io plant_sim m)
 fuzz_harness(gains_json SOURCES fuzz_gains_json.c LIBS controller_gains_load)
 fuzz_harness(model_json SOURCES fuzz_model_json.c LIBS plant_sim smartbeam_runtime m)
 # config.cpp alone (not beamgen_core: the loader needs none of the numerics)

@@ -1,5 +1,5 @@
 /*
- * Harness: the plant's actuator_cmd_t decoder and its checks (plant_io_decode_cmd, run by
+ * Harness: the plant's actuator_cmd_t decoder and its checks (beamsim_io_decode_cmd, run by
  * beamsim's I/O thread on every command).
  * Input: byte 0 gives m - 1 (mod PLANT_MAX_M: 1..16 actuators), then the message as received.
  */
@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "fuzz_common.h"
-#include "plant_io.h"
+#include "beamsim_io.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (size < 1) return 0;
@@ -17,9 +17,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   uint8_t *msg = malloc(len ? len : 1); /* exactly the message: any over-read is caught */
   if (!msg) abort();
   memcpy(msg, data + 1, len);
-  plant_cmd_t cmd;
+  beamsim_cmd_t cmd;
   memset(&cmd, 0x5a, sizeof cmd);
-  const int rc = plant_io_decode_cmd(msg, len, m, &cmd);
+  const int rc = beamsim_io_decode_cmd(msg, len, m, &cmd);
   free(msg);
   FUZZ_CHECK(rc == 0 || rc == -1);
   fuzz_verdict = rc == 0;

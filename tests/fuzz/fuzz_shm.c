@@ -3,8 +3,8 @@
  * (/dev/shm/smartbeam.fuzz-PID, created once) whose contents the input writes directly, as a
  * corrupted segment or a misbehaving process would: the layout words, the channel table
  * (names, states, heads) and any slot (sequence word, length, data), before and between the
- * reader's polls. The reader is a fresh sb_shm_open (attach: size, owner, mode, layout) with
- * subscriptions to channels S0..S3 and sb_shm_handle(reader, 0) polls (never waiting).
+ * reader's polls. The reader is a fresh sb_tp_shm_open (attach: size, owner, mode, layout) with
+ * subscriptions to channels S0..S3 and sb_tp_shm_handle(reader, 0) polls (never waiting).
  * init_done is always left set: a segment whose creator never finished is waited for 1 s then
  * recreated, which is covered by the transport tests, not here.
  *
@@ -13,9 +13,9 @@
  * number of subscriptions - 1 (mod 4), then operations until the end:
  *   0 CHANNEL idx state head(8) namelen name[namelen <= 64]   write a channel-table entry
  *   1 SLOT chan slot seq(8) len(4) dlen(2) data[dlen]         write a slot
- *   2 PUBLISH ch(0..3) dlen(2) data[dlen]                     sb_shm_publish on S<ch>
- *   3 POLL                                                    sb_shm_handle(reader, 0), then
- *                                                             sb_shm_check(reader) (0, 1 or -1
+ *   2 PUBLISH ch(0..3) dlen(2) data[dlen]                     sb_tp_shm_publish on S<ch>
+ *   3 POLL                                                    sb_tp_shm_handle(reader, 0), then
+ *                                                             sb_tp_shm_check(reader) (0, 1 or -1
  *                                                             with a reason)
  * Operations before the first POLL apply before the reader attaches and subscribes; a final
  * POLL follows the last operation. Verdict: accepted when the reader attached and at least one
@@ -36,12 +36,12 @@
 static char name[64];
 static char path[128];
 static uint8_t *seg;       /* the whole segment, mapped by the harness */
-static sb_shm_t *writer;   /* a well-behaved publisher on the same segment */
+static sb_tp_shm_t *writer;   /* a well-behaved publisher on the same segment */
 static int handled;
 static const char *const channels[4] = {"S0", "S1", "S2", "S3"};
 
 static void cleanup(void) {
-  sb_shm_close(writer);
+  sb_tp_shm_close(writer);
   if (seg) munmap(seg, TOTAL_BYTES);
   char shmname[96];
   snprintf(shmname, sizeof shmname, "/smartbeam.%s", name);
@@ -55,7 +55,7 @@ static void setup(void) {
   char shmname[96];
   snprintf(shmname, sizeof shmname, "/smartbeam.%s", name);
   shm_unlink(shmname); /* left over by a previous process of this pid */
-  writer = sb_shm_open(name, err, sizeof err);
+  writer = sb_tp_shm_open(name, err, sizeof err);
   if (!writer) {
     fprintf(stderr, "fuzz_shm: %s\n", err);
     abort();
@@ -70,7 +70,7 @@ static void setup(void) {
 }
 
 static shm_header_t *header(void) { return (shm_header_t *)seg; }
-static shm_slot_t *slot(int c, int k) { return sb_shm_slot_at(seg, c, (uint64_t)k); }
+static shm_slot_t *slot(int c, int k) { return sb_tp_shm_slot_at(seg, c, (uint64_t)k); }
 
 /* The segment as its creator leaves it: valid layout, empty table, empty rings. Not
  * coverage-instrumented: its loop over the 1,024 slots is the harness's own bookkeeping. */
@@ -79,7 +79,7 @@ __attribute__((no_sanitize("coverage")))
 #endif
 static void reset(void) {
   shm_header_t *h = header();
-  sb_shm_header_layout(h);
+  sb_tp_shm_header_layout(h);
   h->pad = 0;
   atomic_store(&h->init_done, 1);
   memset((void *)h->chan, 0, sizeof h->chan);
@@ -126,29 +126,29 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     h->total_bytes = le(data + pos + 32, 8);
     pos += 40;
   }
-  sb_shm_t *reader = NULL;
+  sb_tp_shm_t *reader = NULL;
   bool attached = false, refused = false;
   for (;;) {
     const bool end = pos >= size;
     const int op = end ? 3 : data[pos++] % 4;
     if (op == 3 && !attached && !refused) {
       char err[512];
-      reader = sb_shm_open(name, err, sizeof err);
+      reader = sb_tp_shm_open(name, err, sizeof err);
       if (!reader) {
         FUZZ_CHECK(err[0] != '\0');
         refused = true;
       } else {
         attached = true;
         for (int i = 0; i < nsubs; ++i)
-          (void)sb_shm_subscribe(reader, channels[i], on_message, NULL, err, sizeof err);
+          (void)sb_tp_shm_subscribe(reader, channels[i], on_message, NULL, err, sizeof err);
       }
     }
     if (op == 3) {
       if (attached) {
-        const int n = sb_shm_handle(reader, 0);
+        const int n = sb_tp_shm_handle(reader, 0);
         FUZZ_CHECK(n >= 0);
         char why[512] = "";
-        const int c = sb_shm_check(reader, why, sizeof why);
+        const int c = sb_tp_shm_check(reader, why, sizeof why);
         FUZZ_CHECK(c >= -1 && c <= 1);
         FUZZ_CHECK(c == 0 || why[0] != '\0');
       }
@@ -180,13 +180,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
       const size_t dl = le(data + pos + 1, 2);
       pos += 3;
       if (size - pos < dl) break;
-      const int rc = sb_shm_publish(writer, ch, data + pos, dl);
+      const int rc = sb_tp_shm_publish(writer, ch, data + pos, dl);
       FUZZ_CHECK(rc == 0 || rc == -1);
       FUZZ_CHECK(dl <= SB_SHM_SLOT_BYTES || rc == -1); /* too large: refused */
       pos += dl;
     }
   }
-  sb_shm_close(reader);
+  sb_tp_shm_close(reader);
   fuzz_verdict = attached && handled > 0;
   return 0;
 }

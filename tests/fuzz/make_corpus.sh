@@ -6,7 +6,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=$(cd "${1:?usage: make_corpus.sh BUILD_DIR}" && pwd)
 corpus=$here/corpus
-beamgen=$build/tools/beamgen/beamgen
+beamgen=$build/bin/beamgen
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 

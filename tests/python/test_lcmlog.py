@@ -40,7 +40,7 @@ def run_chain(out, *args):
 
 
 def beamlog(log, out):
-    p = subprocess.run([os.path.join(BUILD, "tools", "beamlog", "beamlog"), log, "--out", out],
+    p = subprocess.run([os.path.join(BUILD, "bin", "beamlog"), log, "--out", out],
                        capture_output=True, text=True, timeout=120)
     with open(os.path.join(out, "summary.json")) as f:
         return p.returncode, json.load(f)

@@ -6,24 +6,6 @@ add_test(NAME wire.replay
                  $<TARGET_FILE:beamgen> $<TARGET_FILE:beamlog>)
 set_tests_properties(wire.replay PROPERTIES TIMEOUT 180)
 
-add_executable(test_transport test_transport.c)
-target_link_libraries(test_transport PRIVATE smartbeam_transport PkgConfig::CMOCKA)
-add_test(NAME wire.transport COMMAND test_transport)
-set_tests_properties(wire.transport PROPERTIES TIMEOUT 120)
-# the cases that need privileges, alone: skipped (77) with the reason where refused (a container, a
-# chroot, a user without the capability)
-foreach(case IN ITEMS other_owner device_at_path full_tmpfs)
-  add_test(NAME wire.transport.${case} COMMAND test_transport test_${case})
-  set_tests_properties(wire.transport.${case} PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
-endforeach()
-
-# The I/O-thread skeleton both processes share (sb_io.h): the loop's wait (deadline, tokens, a
-# token with nothing behind it, the stop flag, the direct path), the thread, the outbox, the health.
-add_executable(test_io test_io.c)
-target_link_libraries(test_io PRIVATE smartbeam_io smartbeam_rt Threads::Threads PkgConfig::CMOCKA)
-add_test(NAME wire.io COMMAND test_io)
-set_tests_properties(wire.io PROPERTIES TIMEOUT 60)
-
 add_test(NAME wire.netns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh $<TARGET_FILE:beamctl> $<TARGET_FILE:fake_plant>
                  $<TARGET_FILE:beamgen>)
@@ -47,4 +29,4 @@ add_test(NAME wire.bridge
                  $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog> $<TARGET_FILE:beambridge>)
 set_tests_properties(wire.bridge PROPERTIES TIMEOUT 120)
 # the folder's tests as a group: ctest -L wire
-set_property(TEST wire.replay wire.transport wire.netns wire.beamlog wire.route wire.bridge APPEND PROPERTY LABELS wire)
+set_property(TEST wire.replay wire.netns wire.beamlog wire.route wire.bridge APPEND PROPERTY LABELS wire)

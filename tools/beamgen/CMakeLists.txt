@@ -13,3 +13,4 @@ add_executable(beamgen_bench bench.cpp)
 target_link_libraries(beamgen_bench PRIVATE beamgen_core CLI11::CLI11)
 
 smartbeam_program(beamgen "model and MROF-DSMC gain table generator of the smart beam")
+smartbeam_bin(beamgen_bench)

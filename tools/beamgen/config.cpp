@@ -282,7 +282,7 @@ Config load_config_text(std::string_view text, const std::string &path, const st
   c.full_matrices_max_dof = static_cast<int>(r.integer("model.full_matrices_max_dof", 0, 20000));
 
   c.tau = r.positive("sampling.tau_s");
-  // the bounds of the loaders (controller/mrof_gains.h, plant/plant_model.h): a table beamctl and
+  // the bounds of the loaders (controller/law/mrof_gains.h, plant/sim/plant_model.h): a table beamctl and
   // beamsim would refuse is not written
   if (c.tau < 1e-6 || c.tau > 1.0)
     r.fail_node("sampling.tau_s", r.need("sampling.tau_s"), "must be in [1e-6, 1] s");

@@ -110,7 +110,7 @@ static LawArrays law_arrays(const Result &r) {
 }
 
 // gains_sha256: the same canonical text as model_sha256, over what the controller computes with
-// (controller/mrof_gains_load.h, mrof_gains_hash, re-computes it from the file and refuses a
+// (controller/law/mrof_gains_load.h, mrof_gains_hash, re-computes it from the file and refuses a
 // mismatch): the model hash, structure, dims, sampling, the integers and the limit, then every
 // matrix and vector of the law in a fixed order.
 std::string gains_hash(const Result &r) {

@@ -42,7 +42,7 @@ Result generate(const Config &cfg, std::ostream *progress = nullptr);
 void run_verification(Result &r, bool allow_unverified, std::ostream *progress = nullptr);
 
 std::string sha256_hex(const std::string &data);
-// SHA-256 of the gain table as the controller re-computes it (controller/mrof_gains_load.h,
+// SHA-256 of the gain table as the controller re-computes it (controller/law/mrof_gains_load.h,
 // mrof_gains_hash): the model hash, structure, dims, sampling, n*, rearm, the limit and every
 // matrix and vector of the law, printed "%.17g" as for model_sha256.
 std::string gains_hash(const Result &r);

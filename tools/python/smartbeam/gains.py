@@ -1,6 +1,6 @@
 """gains.json (format smartbeam-mrof-gains, version 1), the gain table beamgen writes for beamctl:
 loaded, its shapes and values checked, and its gains_sha256 recomputed (the canonical text of
-controller/mrof_gains_load.h), as beamctl does. Every refusal is a FileFormatError naming the file
+controller/law/mrof_gains_load.h), as beamctl does. Every refusal is a FileFormatError naming the file
 and the key, e.g. "out/gains.json: F_y: expected 2 x 32 matrix, got 3 rows".
 
     from smartbeam.gains import load_gains

@@ -198,6 +198,6 @@ class Fields:
 
 def canonical_matrix(name, X):
     """One matrix of the project's hash texts: "NAME:RxC:" then each entry "%.17g," row by row,
-    then ";" (tools/beamgen/output.cpp hash_matrix; plant/plant_model.h; controller/mrof_gains_load.h)."""
+    then ";" (tools/beamgen/output.cpp hash_matrix; plant/sim/plant_model.h; controller/law/mrof_gains_load.h)."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
     return "%s:%dx%d:" % (name, X.shape[0], X.shape[1]) + "".join("%.17g," % x for x in X.ravel()) + ";"

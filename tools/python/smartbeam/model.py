@@ -1,6 +1,6 @@
 """model.json (format smartbeam-model, version 1), the beam model beamgen writes for beamsim and for
 people: loaded, its shapes and values checked, its model_sha256 recomputed over A, B, C, E (the
-canonical text of plant/plant_model.h), and the gain table under "controller" loaded as a Gains.
+canonical text of plant/sim/plant_model.h), and the gain table under "controller" loaded as a Gains.
 Every refusal is a FileFormatError naming the file and the key, e.g.
 "out/model.json: state_space.B: expected 6 x 2 matrix, got 5 rows".
 
