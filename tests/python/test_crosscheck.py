@@ -19,10 +19,18 @@
          equivalent-control closed loop: the eigenvalues of Phi_tau + Gamma_tau F_x, place's and
          the table's, each the wanted poles and m zeros, within POLE_TOL.
 
-Backends: "control" (python-control: control.c2d, control.dlqr, control.place; Debian 12 has no
-python3-control: the test exits 77, reported by ctest as skipped with the reason, when it is not
-importable) and "scipy" (Debian's python3-scipy: scipy.signal.cont2discrete, solve_discrete_are,
-scipy.signal.place_poles; python-control calls the same routines when slycot is absent).
+  systems  Model.to_control() / to_scipy() (continuous, over Delta, over tau, with and without the
+         disturbance input) hold exactly the matrices of model.json and gains.json they came from,
+         with their sampling time and (python-control) the signal names; the library's own ZOH of
+         the continuous system is the Delta and the tau system within C2D_TOL; Gains.to_*()'s
+         lifted system over tau (Phi_tau, Gamma_tau, C0, D0), simulated by the library, gives
+         the same samples as the model's Delta system simulated sample by sample (SIM_TOL).
+
+Backends: "control" (python-control from PyPI, in the project's .venv made by
+tools/install_deps.sh: control.c2d, control.dlqr, control.place, control.forced_response; the
+test exits 77, reported by ctest as skipped with the reason, when it is not importable) and
+"scipy" (Debian's python3-scipy: scipy.signal.cont2discrete, solve_discrete_are,
+scipy.signal.place_poles, dlsim; python-control calls the same routines when slycot is absent).
 
 usage: test_crosscheck.py control|scipy BUILD/python BEAMGEN SOURCE_DIR [unittest arguments]
 """
@@ -45,6 +53,7 @@ import numpy as np
 C2D_TOL = 1e-12   # scaled ZOH matrices: beamgen's Pade in scaled states against the library's expm
 LAW_TOL = 1e-10   # F_x, relative to its largest entry
 POLE_TOL = 1e-11  # z-plane poles (|z| <= 1)
+SIM_TOL = 1e-9    # 8 periods of the lifted system against 8 N steps over Delta, relative to the largest sample
 SKIP = 77
 
 BACKEND = PYDIR = BEAMGEN = SRC = None
@@ -73,6 +82,19 @@ class ControlBackend:
     def place(self, A, B, poles):
         return np.asarray(self.control.place(A, B, poles))
 
+    def system(self, obj, *args, **kwargs):
+        """(A, B, C, D, dt (None: continuous), (input, output, state names)) of obj.to_control()."""
+        s = obj.to_control(*args, **kwargs)
+        return (np.asarray(s.A), np.asarray(s.B), np.asarray(s.C), np.asarray(s.D), None if s.dt == 0 else s.dt,
+                (s.input_labels, s.output_labels, s.state_labels)), s
+
+    def discretize(self, s, dt):
+        d = s.sample(dt, method="zoh")
+        return np.asarray(d.A), np.asarray(d.B)
+
+    def simulate(self, s, u, x0):
+        return np.asarray(self.control.forced_response(s, U=u.T, X0=x0, squeeze=False).outputs).T
+
 
 class ScipyBackend:
     def __init__(self):
@@ -94,6 +116,18 @@ class ScipyBackend:
 
     def place(self, A, B, poles):
         return self.signal.place_poles(A, B, poles).gain_matrix
+
+    def system(self, obj, *args, **kwargs):
+        """(A, B, C, D, dt (None: continuous), None (no names)) of obj.to_scipy()."""
+        s = obj.to_scipy(*args, **kwargs)
+        return (s.A, s.B, s.C, s.D, s.dt if isinstance(s, self.signal.dlti) else None, None), s
+
+    def discretize(self, s, dt):
+        d = s.to_discrete(dt, method="zoh")
+        return d.A, d.B
+
+    def simulate(self, s, u, x0):
+        return self.signal.dlsim(s, u, x0=x0)[1]
 
 
 def generate(name, config, sets, allow=False):
@@ -263,6 +297,56 @@ class Crosscheck(unittest.TestCase):
                            POLE_TOL)
                     self.assertLessEqual(d, POLE_TOL, "%s: %s" % (case, who))
 
+    def test_systems(self):
+        cfg_path = os.path.join(SRC, "tools", "config", "beam.toml")
+        _, mo, g = generate("systems%d" % next(RUN), cfg_path, {})
+        case = "default (LQR, MIMO)"
+        r = ["r"] if mo.q == 1 else ["r%d" % (i + 1) for i in range(mo.q)]
+        states = ["a%d" % (i + 1) for i in range(mo.n // 2)] + ["da%d" % (i + 1) for i in range(mo.n // 2)]
+        want = {"continuous": (mo.A, mo.B, mo.E, None), "delta": (mo.Phi, mo.Gamma, mo.GammaE, mo.delta_s),
+                "tau": (g.Phi_tau, g.Gamma_tau, g.GammaE_tau, mo.tau_s)}
+        made = {}
+        for sampling, (A, B, E, dt) in want.items():
+            for dist in (False, True):
+                what = "%s%s" % (sampling, " with the disturbance" if dist else "")
+                (sA, sB, sC, sD, sdt, names), made[sampling, dist] = lib.system(mo, sampling, disturbance=dist)
+                np.testing.assert_array_equal(sA, A, err_msg=what)
+                np.testing.assert_array_equal(sB, np.hstack([B, E]) if dist else B, err_msg=what)
+                np.testing.assert_array_equal(sC, mo.C, err_msg=what)
+                np.testing.assert_array_equal(sD, np.zeros((mo.p, mo.m + (mo.q if dist else 0))), err_msg=what)
+                self.assertEqual(sdt, dt, what)
+                if names is not None:
+                    self.assertEqual(list(names[0]), mo.inputs + (r if dist else []), what)
+                    self.assertEqual(list(names[1]), mo.outputs, what)
+                    self.assertEqual(list(names[2]), states, what)
+        with self.assertRaises(ValueError):
+            mo.to_scipy("seconds")
+        # the library's own zero-order hold of the continuous system: the Delta and the tau systems
+        S = scaling(mo)
+        for sampling in ("delta", "tau"):
+            Ad, Bd = lib.discretize(made["continuous", True], want[sampling][3])
+            for what, v in (("A", scaled_diff(S, Ad, want[sampling][0])),
+                            ("B", scaled_diff(S, Bd, np.hstack(want[sampling][1:3]), True))):
+                record(case, "to_*(): the library's ZOH of the continuous system vs %s (%s)" % (sampling, what), v, C2D_TOL)
+                self.assertLessEqual(v, C2D_TOL, "%s %s" % (sampling, what))
+        # the table's lifted system over tau against the model's over Delta, sample by sample
+        (A, B, C, D, dt, names), lifted = lib.system(g)
+        for got, exp, what in ((A, g.Phi_tau, "Phi_tau"), (B, g.Gamma_tau, "Gamma_tau"), (C, g.C0, "C0"), (D, g.D0, "D0")):
+            np.testing.assert_array_equal(got, exp, err_msg=what)
+        self.assertEqual(dt, g.tau_s)
+        if names is not None:
+            self.assertEqual(list(names[0]), g.actuators)
+            self.assertEqual(list(names[1])[:g.p + 1], ["%s[0]" % s for s in g.sensors] + ["%s[1]" % g.sensors[0]])
+        rng = np.random.default_rng(7)
+        K = 8
+        u = rng.standard_normal((K, g.m)) * 50.0
+        x0 = rng.standard_normal(g.n) * 1e-4 / S
+        y_lifted = lib.simulate(lifted, u, x0).reshape(K * g.N, g.p)
+        y_delta = lib.simulate(made["delta", False], np.repeat(u, g.N, axis=0), x0)
+        v = float(np.abs(y_lifted - y_delta).max() / np.abs(y_delta).max())
+        record(case, "Gains.to_*() over tau vs Model.to_*('delta'), %d periods simulated" % K, v, SIM_TOL)
+        self.assertLessEqual(v, SIM_TOL)
+
 
 def setUpModule():
     global WORK
@@ -289,8 +373,9 @@ if __name__ == "__main__":
         lib = ControlBackend() if BACKEND == "control" else ScipyBackend()
     except ImportError as e:
         print("SKIP: %s is not importable by %s (%s). Debian 12 has no python3-control; python-control "
-              "comes from PyPI (pip install control, in a venv made with --system-site-packages), then "
-              "configure with -DSMARTBEAM_PYTHON_CONTROL=VENV/bin/python3." % (
+              "comes from PyPI into the project's .venv: run tools/install_deps.sh (it says why it could not), "
+              "then configure again (cmake -S . -B BUILD: the test takes .venv/bin/python3 where it exists; "
+              "-DSMARTBEAM_PYTHON_CONTROL=PYTHON names another interpreter)." % (
                   "python-control" if BACKEND == "control" else "scipy", sys.executable, e))
         sys.exit(SKIP)
     print("backend: %s (%s)" % (lib.name, sys.executable))

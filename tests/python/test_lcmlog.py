@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """smartbeam.lcmlog (the pure-Python LCM log reader and the generated smartbeam.lcmtypes) against
 beamlog, an independent decoder (C, LCM's own eventlog reader and the lcm-gen C types), on logs of
-the real chain (tools/run_one.sh: beamgen, beamsim, beamctl):
+the real chain (tools/run_one.sh: beamgen, beamsim, beamctl), and lcmlog.to_arrays (a log as numpy
+arrays per channel) against the same CSV files and the report's reading of them:
   - a closed loop over udpm recorded by lcm-logger (sensor batches, commands, statuses, truth);
   - an open loop over shm:// with per-sample sensor messages recorded by beamrec (samples, truth).
 Every CSV row of beamlog is compared with the message the Python reader decoded: integers and the
@@ -23,8 +24,10 @@ import sys
 import tempfile
 import unittest
 
+import numpy as np
+
 PYDIR = BUILD = SRC = None
-lcmlog = lcmtypes = wireflags = None
+lcmlog = lcmtypes = wireflags = gains = runs = None
 T_TOL = 5e-10  # beamlog writes t_s with %.9f
 WORK = None
 
@@ -89,6 +92,13 @@ class Compare:
         self.t.assertNotIn("%s%d" % (prefix, len(values)), col, what)
 
 
+def closed_loop(cls):
+    """The closed loop's folder, log and CSV folder, as class attributes dir, log, csv."""
+    cls.dir = os.path.join(WORK, "closed")
+    cls.log = os.path.join(cls.dir, "run.lcmlog")
+    cls.csv = os.path.join(cls.dir, "csv")
+
+
 def decoded(log, channel):
     out = []
     with lcmlog.LogFile(log) as lf:
@@ -105,9 +115,7 @@ class ClosedLoopLog(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.dir = os.path.join(WORK, "closed")
-        cls.log = os.path.join(cls.dir, "run.lcmlog")
-        cls.csv = os.path.join(cls.dir, "csv")
+        closed_loop(cls)
         with open(os.path.join(cls.csv, "summary.json")) as f:
             cls.summary = json.load(f)
 
@@ -306,6 +314,103 @@ class PerSampleLog(unittest.TestCase):
         check_truth(self, log, csvdir)
 
 
+def csv_columns(path):
+    """beamlog's CSV as {column: float array}."""
+    head, data = rows(path)
+    a = np.array(data, dtype=float).reshape(len(data), len(head))
+    return {h: a[:, i] for i, h in enumerate(head)}
+
+
+def indexed(cols, prefix):
+    k = 0
+    while "%s%d" % (prefix, k) in cols:
+        k += 1
+    return np.column_stack([cols["%s%d" % (prefix, i)] for i in range(k)])
+
+
+class LogArrays(unittest.TestCase):
+    """lcmlog.to_arrays against beamlog's CSV of the same log (every row, with the repeats) and
+    against the report's reading of that CSV (smartbeam.runs: the repeats dropped)."""
+
+    @classmethod
+    def setUpClass(cls):
+        closed_loop(cls)
+        cls.all = lcmlog.to_arrays(cls.log, drop_repeats=False)
+        cls.a = lcmlog.to_arrays(cls.log)
+        cls.g = gains.load_gains(os.path.join(cls.dir, "gen", "gains.json"))
+
+    def test_sensor_batches_one_row_per_sample_without_the_start_request(self):
+        s, c = self.all["BEAM_SENSORS"], csv_columns(os.path.join(self.csv, "BEAM_SENSORS.csv"))
+        self.assertEqual(s.type, "sensor_batch_t")
+        self.assertEqual(s.n, c["sample"].size)
+        for name, col in (("log_utime", "log_utime"), ("period", "period"), ("sample", "sample"),
+                          ("applied_period", "applied_period"), ("applied_flags", "applied_flags")):
+            self.assertEqual(s[name].dtype, np.int64, name)
+            np.testing.assert_array_equal(s[name], c[col].astype(np.int64), err_msg=name)
+        np.testing.assert_array_equal(s.volts, indexed(c, "y"))
+        np.testing.assert_array_equal(s.applied_volts, indexed(c, "applied_u"))
+        self.assertLessEqual(float(np.abs(s.t - c["t_s"]).max()), T_TOL + 1e-15 * float(np.abs(s.t).max()))
+        self.assertEqual(s.volts.shape, (s.n, self.g.p))
+        # the plant's start request (period -1, no samples) is left out, and counted
+        self.assertGreaterEqual(s.dropped["start requests"], 1)
+        self.assertGreaterEqual(int(s.period.min()), 0)
+        self.assertAlmostEqual(s.tau_s, self.g.tau_s, delta=1e-15)
+        print("BEAM_SENSORS arrays: %r" % s)
+
+    def test_commands_statuses_truth_as_beamlog(self):
+        for channel, prefix, field, want_t in (("BEAM_CMD", "u", "volts", "period"),
+                                               ("BEAM_CTRL_STATUS", "S", "sliding", "period"),
+                                               ("BEAM_TRUTH", "u", "applied_volts", "t_s")):
+            with self.subTest(channel):
+                a, c = self.all[channel], csv_columns(os.path.join(self.csv, channel + ".csv"))
+                if channel == "BEAM_TRUTH":  # the plant's closing message is not a period: left out
+                    keep = (c["flags"].astype(np.int64) & lcmtypes.plant_truth_t.FLAG_STOPPED) == 0
+                    self.assertEqual(a.dropped.get("closing messages"), int((~keep).sum()))
+                    c = {k: v[keep] for k, v in c.items()}
+                    np.testing.assert_array_equal(a.state, indexed(c, "x"))
+                    np.testing.assert_array_equal(a.tip_w, c["tip_w_m"])
+                self.assertEqual(a.n, c["period"].size)
+                np.testing.assert_array_equal(a.period, c["period"].astype(np.int64))
+                np.testing.assert_array_equal(a.log_utime, c["log_utime"].astype(np.int64))
+                np.testing.assert_array_equal(a[field], indexed(c, prefix))
+                t = a.period * self.g.tau_s if want_t == "period" else c["t_s"]
+                self.assertLessEqual(float(np.abs(a.t - t).max()), T_TOL + 1e-12, channel)
+
+    def test_repeats_dropped_as_the_report_reads_the_csv(self):
+        r = runs.read_run("mimo", self.csv)
+        for channel, table, key, pairs in (
+                ("BEAM_SENSORS", r.sensors, "sample", (("volts", "y"), ("applied_volts", "applied_u"))),
+                ("BEAM_CMD", r.cmd, "period", (("volts", "u"),)),
+                ("BEAM_TRUTH", r.truth, "period", (("applied_volts", "u"), ("state", "x")))):
+            with self.subTest(channel):
+                a = self.a[channel]
+                np.testing.assert_array_equal(a[key], table[key].astype(np.int64))
+                for field, prefix in pairs:
+                    np.testing.assert_array_equal(a[field], table.indexed(prefix), err_msg=field)
+                self.assertTrue(np.all(np.diff(a[key]) > 0))
+                self.assertEqual(a.n + a.dropped.get("repeats", 0), self.all[channel].n)
+
+    def test_one_channel_and_the_names(self):
+        s = lcmlog.to_arrays(self.log, "BEAM_CMD", tau_s=2e-3)
+        self.assertIsInstance(s, lcmlog.Arrays)
+        np.testing.assert_array_equal(s.t, s.period * 2e-3)
+        self.assertRegex(repr(s), r"^<Arrays BEAM_CMD \(actuator_cmd_t\): \d+ rows: log_utime \d+, .*volts \d+x2")
+        with self.assertRaises(AttributeError):
+            s.no_such_field
+        with self.assertRaises(KeyError):
+            lcmlog.to_arrays(self.log, "NO_SUCH_CHANNEL")
+        self.assertEqual(set(lcmlog.to_arrays(self.log, {"BEAM_CMD", "BEAM_TRUTH"})), {"BEAM_CMD", "BEAM_TRUTH"})
+
+    def test_per_sample_messages(self):
+        d = os.path.join(WORK, "samples")
+        s = lcmlog.to_arrays(os.path.join(d, "run.lcmlog"), "BEAM_SAMPLES", drop_repeats=False)
+        c = csv_columns(os.path.join(d, "csv", "BEAM_SAMPLES.csv"))
+        self.assertEqual(s.type, "sensor_sample_t")
+        np.testing.assert_array_equal(s.sample, c["sample"].astype(np.int64))
+        np.testing.assert_array_equal(s.volts, indexed(c, "y"))
+        self.assertLessEqual(float(np.abs(s.t - c["t_s"]).max()), T_TOL + 1e-12)
+
+
 class Constants(unittest.TestCase):
     """The constants the report reads without the build (smartbeam.flags) are the messages' own."""
 
@@ -348,5 +453,5 @@ if __name__ == "__main__":
     PYDIR, BUILD, SRC = (os.path.abspath(a) for a in sys.argv[1:4])
     sys.dont_write_bytecode = True
     sys.path.insert(0, PYDIR)
-    from smartbeam import flags as wireflags, lcmlog, lcmtypes  # noqa: E402
+    from smartbeam import flags as wireflags, gains, lcmlog, lcmtypes, runs  # noqa: E402
     unittest.main(argv=[sys.argv[0]] + sys.argv[4:], verbosity=2)

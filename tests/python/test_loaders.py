@@ -86,9 +86,38 @@ class BeamgenOutputs(unittest.TestCase):
                       % (name, g.n, g.m, g.p, g.N, g.tau_s, g.voltage_limit_v, v["passed"], v["worst_radius"],
                          g.gains_sha256[:12], mo.model_sha256[:12]))
 
+    def test_repr_says_what_the_table_is(self):
+        # one line: the dimensions, tau, N, the hashes (first 8 hex digits) and the verdict
+        verdicts = {"default": r"verified: passed, deployable \(radius 0\.\d+ <= ",
+                    "paper": r"verification FAILED: not deployable \(radius \d\.\d+ > ",
+                    "siso": r"verification FAILED: not deployable \(radius \S+ > 0\.98\)"}
+        for name, (d, _) in OUT.items():
+            with self.subTest(name):
+                g = gains.load_gains(os.path.join(d, "gains.json"))
+                mo = model.load_model(os.path.join(d, "model.json"))
+                for obj, text in ((g, repr(g)), (mo, repr(mo))):
+                    self.assertNotIn("\n", text)
+                    self.assertNotIn(" object at 0x", text)
+                    self.assertIn(obj.path, text)
+                    self.assertIn("model %s" % obj.model_sha256[:8], text)
+                    self.assertIn("config %s" % obj.config_sha256[:8], text)
+                    self.assertIn("gains %s" % g.gains_sha256[:8], text)
+                    self.assertRegex(text, verdicts[name])
+                    self.assertIn("m=%d p=%d" % (g.m, g.p), text)
+                    self.assertIn("N=%d" % g.N, text)
+                    self.assertIn("tau=1 ms" if abs(g.tau_s - 1e-3) < 1e-15 else "tau=", text)
+                self.assertRegex(repr(g), r"^<Gains .*: %s n=%d m=%d p=%d N=%d, tau=[0-9.]+ m?s, limit %g V, n\*=%d, "
+                                 % (g.structure, g.n, g.m, g.p, g.N, g.voltage_limit_v, g.n_star))
+                self.assertRegex(repr(mo), r"^<Model .*: n=%d m=%d p=%d q=%d, %d modes [0-9.]+-[0-9.]+ Hz, tau=" %
+                                 (mo.n, mo.m, mo.p, mo.q, mo.n // 2))
+                print(repr(mo))
+                print(repr(g))
+
     def test_unlimited_table(self):
         d, _ = generate("unlimited", "--set", "control.voltage_limit_v=inf")
-        self.assertIsNone(gains.load_gains(os.path.join(d, "gains.json")).voltage_limit_v)
+        g = gains.load_gains(os.path.join(d, "gains.json"))
+        self.assertIsNone(g.voltage_limit_v)
+        self.assertIn(", no limit, ", repr(g))
 
     def test_full_model(self):
         mo = model.load_model(os.path.join(OUT["default"][0], "model.json"))

@@ -4,7 +4,9 @@
 # report.script:  `python3 -m smartbeam.report` run on synthetic run folders, one with a missing
 #                 file, one with an empty file; every PNG, summary.json and report.md checked.
 # report.subset:  any subset of runs (an open loop alone) and the bad command line.
-foreach(suite IN ITEMS metrics:MetricTests script:ScriptTests subset:SubsetTests)
+# report.plots:   smartbeam.plots as a library: every figure function returns its Figure and
+#                 leaves matplotlib's backend alone; make_plots writes and closes them.
+foreach(suite IN ITEMS metrics:MetricTests script:ScriptTests subset:SubsetTests plots:PlotTests)
   string(REPLACE ":" ";" _pair ${suite})
   list(GET _pair 0 _name)
   list(GET _pair 1 _class)

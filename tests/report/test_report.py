@@ -466,6 +466,67 @@ class ScriptTests(unittest.TestCase):
         self.assertEqual(mimo_siso["verdict"], "not measured")
 
 
+class PlotTests(unittest.TestCase):
+    """smartbeam.plots as a library (a notebook's use): each figure function returns its Figure,
+    writes a file only when given a path, and never chooses matplotlib's backend; the report's
+    make_plots writes and closes them all. In a fresh interpreter whose backend is not Agg (the
+    template backend: no display needed), so that a call of matplotlib.use would show."""
+
+    CHILD = r"""
+import json, os, sys
+sys.path.insert(0, sys.argv[1])
+import matplotlib
+matplotlib.use("template")
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+from smartbeam import plots, report, runs
+root, out = sys.argv[2], sys.argv[3]
+r = [runs.read_run("open_loop", os.path.join(root, "open_loop")),
+     runs.read_run("mimo", os.path.join(root, "mimo"), gains=os.path.join(root, "gains.json"))]
+res = {"backend_before": matplotlib.get_backend()}
+figs = plots.figures(r)
+res["names"] = list(figs)
+res["figures"] = all(isinstance(f, Figure) for f in figs.values())
+res["open_after_figures"] = len(plt.get_fignums())
+res["files_without_path"] = sorted(os.listdir(out))
+f = plots.plot_tip_displacement(os.path.join(out, "tip.png"), [x for x in r if x.truth is not None],
+                                [x.name for x in r], 0.06, 50, report.summarize(r))
+res["single"] = isinstance(f, Figure) and os.path.isfile(os.path.join(out, "tip.png"))
+plt.close("all")
+written = plots.make_plots(r, out, 0.06, 50, report.summarize(r))
+res["written"] = written
+res["files"] = sorted(os.listdir(out))
+res["open_after_make_plots"] = len(plt.get_fignums())
+res["backend_after"] = matplotlib.get_backend()
+print(json.dumps(res))
+"""
+
+    def test_figures_returned_backend_left_alone(self):
+        with tempfile.TemporaryDirectory() as d:
+            root = os.path.join(d, "runs")
+            make_run(os.path.join(root, "open_loop"), "open_loop", 2, 2, T_OPEN, False)
+            make_run(os.path.join(root, "mimo"), "mimo", 2, 2, T_CLOSED, True)
+            with open(os.path.join(root, "gains.json"), "w") as f:
+                json.dump(gains(2, 200.0), f)
+            out = os.path.join(d, "out")
+            os.makedirs(out)
+            p = subprocess.run([sys.executable, "-c", self.CHILD, PYDIR, root, out], capture_output=True, text=True,
+                               timeout=300, env=dict(os.environ, MPLCONFIGDIR=os.path.join(d, "mpl")))
+            self.assertEqual(p.returncode, 0, p.stderr)
+            res = json.loads(p.stdout.splitlines()[-1])
+        names = [f for f, _ in plots.PLOTS]
+        self.assertEqual(res["names"], names)
+        self.assertTrue(res["figures"])
+        self.assertEqual(res["open_after_figures"], len(names))   # pyplot's: Jupyter shows them inline
+        self.assertEqual(res["files_without_path"], [])           # no path, no file
+        self.assertTrue(res["single"])
+        self.assertEqual(res["written"], names)
+        self.assertEqual(res["files"], sorted(names + ["tip.png"]))
+        self.assertEqual(res["open_after_make_plots"], 0)
+        self.assertEqual(res["backend_before"], "template")
+        self.assertEqual(res["backend_after"], "template")
+
+
 class SubsetTests(unittest.TestCase):
     """Any subset of runs: only an open loop, named by its folder."""
 

@@ -1,10 +1,12 @@
 # The smartbeam Python package (tools/python/smartbeam, pyproject.toml beside it) and its message
-# types. At build time the package's modules are copied to ${CMAKE_BINARY_DIR}/python/smartbeam/
-# and lcm-gen --python writes the types of lcmtypes/*.lcm into .../smartbeam/lcmtypes/ (the
-# generated modules import only struct and io: no lcm Python module is needed). The build folder
-# is then importable as it stands: PYTHONPATH=BUILD/python, or `. BUILD/smartbeam-env.sh`.
-# `cmake --install` puts the same tree into SMARTBEAM_PYTHON_INSTALL_DIR (below the prefix) and
-# the command `smartbeam-report` into bin/.
+# types. The types are kept generated in the tree (tools/python/smartbeam/lcmtypes/: lcm-gen
+# --python of lcmtypes/*.lcm, made by tools/python/gen_lcmtypes.sh; the test python.lcmtypes
+# checks that they are current), so that `pip install tools/python` needs neither CMake nor
+# lcm-gen (docs/python.md). At build time the package is copied to ${CMAKE_BINARY_DIR}/python/
+# with the generated smartbeam/_version.py (the generated modules import only struct and io: no
+# lcm Python module is needed). The build folder is then importable as it stands:
+# PYTHONPATH=BUILD/python, or `. BUILD/smartbeam-env.sh`. `cmake --install` puts the same tree
+# into SMARTBEAM_PYTHON_INSTALL_DIR (below the prefix) and the commands into bin/.
 set(SMARTBEAM_PYTHON /usr/bin/python3 CACHE FILEPATH
     "Python interpreter of the report, the Python tests and the installed commands (Debian's: numpy, matplotlib)")
 execute_process(COMMAND ${SMARTBEAM_PYTHON} -c "import sys; print('%d.%d' % sys.version_info[:2])"
@@ -23,8 +25,9 @@ set(SMARTBEAM_PYTHON_INSTALL_DIR ${_py_dest} CACHE STRING
 
 set(py_out ${CMAKE_BINARY_DIR}/python)
 file(GLOB PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/smartbeam/*.py)
+file(GLOB PY_TYPE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/smartbeam/lcmtypes/*.py)
 set(py_copies "")
-foreach(src IN LISTS PY_SOURCES ITEMS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml)
+foreach(src IN LISTS PY_SOURCES PY_TYPE_SOURCES ITEMS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml)
   file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
   add_custom_command(OUTPUT ${py_out}/${rel}
                      COMMAND ${CMAKE_COMMAND} -E copy ${src} ${py_out}/${rel}
@@ -32,38 +35,18 @@ foreach(src IN LISTS PY_SOURCES ITEMS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml
   list(APPEND py_copies ${py_out}/${rel})
 endforeach()
 
-# The generated types: lcm-gen writes package `smartbeam` (the .lcm files' package) into a
-# scratch folder; its modules and its __init__.py (relative imports) become smartbeam.lcmtypes.
-file(GLOB LCM_DEFS_PY CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm)
-set(py_gen ${CMAKE_CURRENT_BINARY_DIR}/lcmgen)
-set(py_types ${py_out}/smartbeam/lcmtypes)
-set(py_type_files ${py_types}/__init__.py)
-foreach(def IN LISTS LCM_DEFS_PY)
-  get_filename_component(name ${def} NAME_WE)
-  string(REGEX REPLACE "^smartbeam_" "" name ${name})
-  list(APPEND py_type_files ${py_types}/${name}.py)
-endforeach()
-add_custom_command(
-  OUTPUT ${py_type_files}
-  COMMAND ${CMAKE_COMMAND} -E rm -rf ${py_gen} ${py_types}
-  COMMAND ${LCM_GEN} --python --ppath ${py_gen} ${LCM_DEFS_PY}
-  COMMAND ${CMAKE_COMMAND} -E copy_directory ${py_gen}/smartbeam ${py_types}
-  DEPENDS ${LCM_DEFS_PY}
-  COMMENT "lcm-gen: Python types from lcmtypes/*.lcm (smartbeam.lcmtypes)"
-  VERBATIM)
-
 # An environment for the build tree: . BUILD/smartbeam-env.sh
 file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/smartbeam-env.sh CONTENT
 "# Source this file (. ${CMAKE_BINARY_DIR}/smartbeam-env.sh): the smartbeam Python package of this build.
 export PYTHONPATH=\"${py_out}\${PYTHONPATH:+:\$PYTHONPATH}\"
 ")
-add_custom_target(smartbeam_python ALL DEPENDS ${py_copies} ${py_type_files})
+add_custom_target(smartbeam_python ALL DEPENDS ${py_copies})
 add_dependencies(smartbeam_python smartbeam_version_h) # smartbeam/_version.py (tools/version.cmake)
 
 # Installed: the package, its types, and the commands (each finds the package beside its prefix,
 # whether or not that folder is on the interpreter's path).
 install(FILES ${PY_SOURCES} ${py_out}/smartbeam/_version.py DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
-install(FILES ${py_type_files} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
+install(FILES ${PY_TYPE_SOURCES} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
 foreach(cmd IN ITEMS report:report lcmlog:log)
   string(REPLACE ":" ";" _pair ${cmd})
   list(GET _pair 0 _mod)

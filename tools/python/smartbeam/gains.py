@@ -5,6 +5,8 @@ and the key, e.g. "out/gains.json: F_y: expected 2 x 32 matrix, got 3 rows".
 
     from smartbeam.gains import load_gains
     g = load_gains("out/gains.json")        # g.F_y (m x N p), g.tau_s, g.voltage_limit_v (None: none), ...
+    g                                       # <Gains out/gains.json: mimo n=12 m=2 p=2 N=16, tau=1 ms, ...>
+    g.to_scipy()                            # the lifted system over tau (Phi_tau, Gamma_tau, C0, D0)
 """
 
 import hashlib
@@ -12,6 +14,8 @@ import hashlib
 import numpy as np
 
 from .jsonfile import Fields, FileFormatError, canonical_matrix, read_json
+from .numfmt import fduration
+from .systems import Matrices, Systems, modal_state_names, short, verdict
 
 FORMAT = "smartbeam-mrof-gains"
 VERSION = 1
@@ -26,12 +30,31 @@ MATRICES = (("Phi_tau", "n", "n"), ("Gamma_tau", "n", "m"), ("C0", "Np", "n"), (
 VECTORS = ("f0", "f0_first", "zeta0", "o0", "delta_zeta", "delta_o")
 
 
-class Gains:
+class Gains(Systems):
     """A checked gain table. Matrices and vectors are float numpy arrays named as in the file
     (Phi_tau, Gamma_tau, GammaE_tau, C0, D0, Ly, Lu, P, PGamma_inv, F_y, F_u, F_x, S_y, S_u; f0,
     f0_first, zeta0, o0, delta_zeta, delta_o); n, m, p, N, Np the dimensions; tau_s, delta_s [s];
     voltage_limit_v [V] or None (no limit); sliding_poles, equivalent_control_poles (complex
-    arrays, z-plane); verification (the file's object, or None); raw: the whole parsed file."""
+    arrays, z-plane); verification (the file's object, or None); raw: the whole parsed file.
+    to_scipy() / to_control(): the plant as the law sees it (matrices())."""
+
+    def matrices(self):
+        """The plant as the law sees it, as Matrices: over the control period, x(k+1) = Phi_tau
+        x(k) + Gamma_tau u(k), and the N samples of period k stacked, y(k) = C0 x(k) + D0 u(k)
+        (Np = N p outputs, sample-major: "S1[0]", "S2[0]", "S1[1]", ...; u(k) the voltages held
+        over period k), dt = tau_s. (A gain table has no continuous model: Model.matrices has it.)"""
+        outputs = ["%s[%d]" % (s, j) for j in range(self.N) for s in self.sensors]
+        return Matrices(self.Phi_tau.copy(), self.Gamma_tau.copy(), self.C0.copy(), self.D0.copy(), self.tau_s,
+                        list(self.actuators), outputs, modal_state_names(self.n))
+
+    def _system_name(self):
+        return "beam over tau"
+
+    def __repr__(self):
+        limit = "no limit" if self.voltage_limit_v is None else "limit %g V" % self.voltage_limit_v
+        return ("<Gains %s: %s n=%d m=%d p=%d N=%d, tau=%s, %s, n*=%d, model %s config %s gains %s, %s>" % (
+            self.path, self.structure, self.n, self.m, self.p, self.N, fduration(self.tau_s), limit, self.n_star,
+            short(self.model_sha256), short(self.config_sha256), short(self.gains_sha256), verdict(self.verification)))
 
 
 def gains_hash(g):

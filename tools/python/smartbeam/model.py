@@ -7,6 +7,9 @@ Every refusal is a FileFormatError naming the file and the key, e.g.
     from smartbeam.model import load_model
     mo = load_model("out/model.json")   # mo.A, mo.B, mo.C, mo.E (continuous), mo.Phi, mo.Gamma (ZOH over Delta),
                                         # mo.tau_s, mo.N, mo.omega [rad/s], mo.full (dict or None), mo.gains
+    mo                                  # <Model out/model.json: n=12 m=2 p=2 q=1, 6 modes ..., tau=1 ms N=16, ...>
+    mo.to_scipy()                       # scipy.signal.StateSpace(A, B, C, D); "delta", "tau": discrete
+    mo.to_control("tau", disturbance=True)  # python-control, over tau, inputs [u, r]
 """
 
 import hashlib
@@ -15,20 +18,55 @@ import numpy as np
 
 from .gains import MIN_DELTA_S, TAU_RANGE_S, gains_from_json
 from .jsonfile import Fields, FileFormatError, canonical_matrix, read_json
+from .numfmt import fduration
+from .systems import SAMPLINGS, Matrices, Systems, disturbance_names, frequency_range, modal_state_names, short, verdict
 
 FORMAT = "smartbeam-model"
 VERSION = 1
 MAX_BYTES = 512 << 20  # as beamsim's loader (PLANT_MODEL_MAX_BYTES)
 
 
-class Model:
+class Model(Systems):
     """A checked model. n, m, p, q: states, actuators, sensors, disturbance inputs; A, B, C, E, D
     the continuous reduced model (x = [a; da/dt], a the mass-normalised modal coordinates);
     delta_s, Phi, Gamma, GammaE its exact zero-order hold over Delta; tau_s, N; omega [rad/s] and
     damping_ratios of the retained modes (omega from A: A = [0 I; -diag(omega^2) -C_r]);
     natural_frequencies_hz (all computed); mode_shapes (ndof x r) or None; full: {"ndof", "M",
     "K", "g", "b", "f", "alpha", "beta", "tip_dof"} as arrays when written, else None; gains: the
-    table under "controller" (a smartbeam.gains.Gains); raw: the whole parsed file."""
+    table under "controller" (a smartbeam.gains.Gains); raw: the whole parsed file.
+    to_scipy() / to_control(): its state-space systems (matrices() says which)."""
+
+    def matrices(self, sampling="continuous", disturbance=False):
+        """The model as Matrices (A, B, C, D, dt and the names), sampled as asked:
+          "continuous"  x' = A x + B u, y = C x + D u (state_space.A, B, C, D), dt None;
+          "delta"       the zero-order hold over Delta: x(k+1) = Phi x(k) + Gamma u(k), the same
+                        C and D (state_space.zoh), dt = delta_s: y at each sample;
+          "tau"         over the control period: the table's Phi_tau, Gamma_tau (controller.Phi_tau,
+                        .Gamma_tau), the same C and D, dt = tau_s: y at each period's first sample.
+        disturbance True: the disturbance (E, GammaE, GammaE_tau; input "r", the tip force [N])
+        after the actuators' inputs, D padded with zeros. States a1..ar, da1..dar (x = [a; da/dt])."""
+        if sampling not in SAMPLINGS:
+            raise ValueError("sampling %r: expected one of %s" % (sampling, ", ".join(SAMPLINGS)))
+        g = self.gains
+        A, B, E, dt = {"continuous": (self.A, self.B, self.E, None), "delta": (self.Phi, self.Gamma, self.GammaE, self.delta_s),
+                       "tau": (g.Phi_tau, g.Gamma_tau, g.GammaE_tau, self.tau_s)}[sampling]
+        inputs, D = list(self.inputs), self.D
+        if disturbance:
+            B = np.hstack([B, E])
+            D = np.hstack([D, np.zeros((self.p, self.q))])
+            inputs += disturbance_names(self.q)
+        return Matrices(A.copy(), B.copy(), self.C.copy(), D.copy(), dt, inputs, list(self.outputs), modal_state_names(self.n))
+
+    def _system_name(self):
+        return "beam"
+
+    def __repr__(self):
+        g = self.gains
+        return ("<Model %s: n=%d m=%d p=%d q=%d, %d modes %s, tau=%s N=%d, model %s config %s, "
+                "controller %s gains %s %s>" % (
+                    self.path, self.n, self.m, self.p, self.q, self.n // 2, frequency_range(self.omega / (2 * np.pi)),
+                    fduration(self.tau_s), self.N, short(self.model_sha256), short(self.config_sha256),
+                    g.structure, short(g.gains_sha256), verdict(g.verification)))
 
 
 def model_hash(A, B, C, E):

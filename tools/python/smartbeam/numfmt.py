@@ -20,6 +20,14 @@ def fnum(x, digits=3):
     return ("%." + str(digits - 1) + "e") % x
 
 
+def fduration(x):
+    """A duration in seconds as people write it: 1 ms, 62.5 us, 0.2 s."""
+    for unit, f in (("s", 1.0), ("ms", 1e-3), ("us", 1e-6)):
+        if abs(x) >= f:
+            return "%.4g %s" % (x / f, unit)
+    return "%.4g ns" % (x * 1e9)
+
+
 def fsec(x):
     return "not settled" if x is None else "%.3f s" % x
 

@@ -1,5 +1,17 @@
-"""The report's figures (matplotlib, Agg backend): control inputs, sensor outputs, sliding functions with
-the band, |S|/band, tip displacement with its envelope, and a zoom on the first 0.2 s."""
+"""The report's figures (matplotlib): control inputs, sensor outputs, sliding functions with the
+band, |S|/band, tip displacement with its envelope, and a zoom on the first 0.2 s.
+
+Each plot_* function returns its matplotlib Figure (made with pyplot, so that Jupyter shows it
+inline and plt.show() shows it in a window) and writes it to its first argument, path, when that
+is not None. The module never chooses a backend: the report's command does (Agg), a notebook or a
+script uses its own. figures(runs) makes them all for runs read with smartbeam.runs.read_run.
+
+    from smartbeam import plots, runs
+    r = [runs.read_run("open_loop", "out/x/open_loop/csv"), runs.read_run("mimo", "out/x/mimo/csv")]
+    figs = plots.figures(r)                   # {"tip_displacement.png": Figure, ...}
+    figs["tip_displacement.png"]              # shown inline in Jupyter
+    plots.figures(r, outdir="out/x/figs")     # the same, each also written there as PNG
+"""
 
 import os
 
@@ -38,16 +50,17 @@ def is_unlimited(run):
 
 
 def _finish(fig, path, dpi):
-    fig.savefig(path, dpi=dpi)
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    log("wrote plot %s" % path)
+    """The figure, written to path first when there is one."""
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+        log("wrote plot %s" % path)
+    return fig
 
 
 def _panels(names, groups, pulse_end):
     """A figure of one row per channel name and one column per group of runs, the disturbance
     pulse shaded in each panel: (fig, [(ax, row, name, group name, its runs), ...]), column by column."""
-    import matplotlib.pyplot as plt  # imported where it is used (make_plots sets the backend first)
+    import matplotlib.pyplot as plt  # imported where it is used: importing smartbeam needs no matplotlib
     fig, axes = plt.subplots(len(names), len(groups), figsize=(max(6.5 * len(groups), 10), 3.2 * len(names)), squeeze=False)
     panels = []
     for j, (gname, rs) in enumerate(groups):
@@ -125,7 +138,7 @@ def plot_control_inputs(path, closed, groups, acts, order, pulse_end, dpi):
         _time_axes(ax, "u%d (actuator %s), %s" % (i + 1, a, gname), "u%d [V]" % (i + 1), drawn)
     fig.suptitle("Control inputs (commanded actuator voltage, held over each period); grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
 def plot_sensor_outputs(path, opens, groups, sens, order, pulse_end, dpi):
@@ -146,7 +159,7 @@ def plot_sensor_outputs(path, opens, groups, sens, order, pulse_end, dpi):
         _time_axes(ax, "y%d (sensor %s): open loop and closed loop %s" % (i + 1, s, gname), "y%d [V]" % (i + 1), drawn)
     fig.suptitle("Sensor outputs (conditioned sensor volts); grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
 def _surface_components(with_status):
@@ -221,7 +234,7 @@ def plot_sliding_functions(path, with_status, opens, order, pulse_end, dpi, summ
             _no_data(ax, "no controller status recorded")
     fig.suptitle("Sliding functions and the quasi-sliding band; grey: disturbance pulse")
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
 def plot_sliding_ratio(path, with_status, order, pulse_end, dpi):
@@ -250,7 +263,7 @@ def plot_sliding_ratio(path, with_status, order, pulse_end, dpi):
         for ax in list(axes[0]):
             _no_data(ax, "no controller status recorded")
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
 def plot_tip_displacement(path, with_truth, order, pulse_end, dpi, summary):
@@ -291,7 +304,7 @@ def plot_tip_displacement(path, with_truth, order, pulse_end, dpi, summary):
         ax.legend(fontsize=8, loc="upper right")
         axl.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
 def plot_zoom(path, good, closed, with_truth, a0, s0, order, pulse_end, dpi, zoom=0.2):
@@ -339,14 +352,16 @@ def plot_zoom(path, good, closed, with_truth, a0, s0, order, pulse_end, dpi, zoo
         else:
             _no_data(ax)
     fig.tight_layout()
-    _finish(fig, path, dpi)
+    return _finish(fig, path, dpi)
 
 
-def make_plots(runs, outdir, pulse_end, dpi, summary):
-    """Writes the figures of PLOTS into outdir, in that order; returns their file names."""
-    import matplotlib
-    matplotlib.use("Agg")
-
+def figures(runs, pulse_end=0.06, summary=None, outdir=None, dpi=120):
+    """The figures of PLOTS for runs (smartbeam.runs.Run), {file name: Figure} in that order;
+    written into outdir as well when it is given. summary: the report's (its settling times and
+    band checks); None: computed here with the report's defaults (smartbeam.report.summarize)."""
+    if summary is None:
+        from .report import summarize
+        summary = summarize(runs, pulse_end)
     order = [r.name for r in runs]
     good, closed, opens, groups = _run_sets(runs)
     acts = channel_union([r for r in closed if r.cmd is not None], "act_names") or ["A1", "A2"]
@@ -355,12 +370,23 @@ def make_plots(runs, outdir, pulse_end, dpi, summary):
     with_truth = [r for r in good if r.truth is not None]
 
     def out(name):
-        return os.path.join(outdir, name)
+        return None if outdir is None else os.path.join(outdir, name)
 
-    plot_control_inputs(out("control_inputs.png"), closed, groups, acts, order, pulse_end, dpi)
-    plot_sensor_outputs(out("sensor_outputs.png"), opens, groups, sens, order, pulse_end, dpi)
-    plot_sliding_functions(out("sliding_functions.png"), with_status, opens, order, pulse_end, dpi, summary)
-    plot_sliding_ratio(out("sliding_ratio.png"), with_status, order, pulse_end, dpi)
-    plot_tip_displacement(out("tip_displacement.png"), with_truth, order, pulse_end, dpi, summary)
-    plot_zoom(out("zoom_first_0.2s.png"), good, closed, with_truth, acts[0], sens[0], order, pulse_end, dpi)
+    makers = {
+        "control_inputs.png": lambda p: plot_control_inputs(p, closed, groups, acts, order, pulse_end, dpi),
+        "sensor_outputs.png": lambda p: plot_sensor_outputs(p, opens, groups, sens, order, pulse_end, dpi),
+        "sliding_functions.png": lambda p: plot_sliding_functions(p, with_status, opens, order, pulse_end, dpi, summary),
+        "sliding_ratio.png": lambda p: plot_sliding_ratio(p, with_status, order, pulse_end, dpi),
+        "tip_displacement.png": lambda p: plot_tip_displacement(p, with_truth, order, pulse_end, dpi, summary),
+        "zoom_first_0.2s.png": lambda p: plot_zoom(p, good, closed, with_truth, acts[0], sens[0], order, pulse_end, dpi),
+    }
+    return {name: makers[name](out(name)) for name, _ in PLOTS}
+
+
+def make_plots(runs, outdir, pulse_end, dpi, summary):
+    """Writes the figures of PLOTS into outdir, in that order, and closes them (the report's
+    batch: nothing is left open); returns their file names. The backend is the caller's."""
+    import matplotlib.pyplot as plt
+    for fig in figures(runs, pulse_end, summary, outdir, dpi).values():
+        plt.close(fig)
     return [p for p, _ in PLOTS]

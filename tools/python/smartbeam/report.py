@@ -106,6 +106,32 @@ def parse_args(argv):
     return a
 
 
+def summarize(runs, pulse_end=0.06, settle_tail=0.05):
+    """summary.json's content for runs (smartbeam.runs.Run; the open loop is the one whose
+    is_open is set): every run's metrics, the ratios to the open loop, the claims and the
+    acceptance, as JSON-ready values."""
+    open_name = next((r.name for r in runs if r.is_open), None)
+    summary = {"format": "smartbeam-report", "version": 1, "generator": "smartbeam.report",
+               "pulse_end_s": pulse_end, "settle_fraction": SETTLE_FRACTION, "settle_min_tail_s": settle_tail,
+               "open_loop_run": open_name, "definitions": DEFINITIONS, "runs": {}}
+    for r in runs:
+        summary["runs"][r.name] = compute_metrics(r, pulse_end, settle_tail)
+    mo = summary["runs"].get(open_name) if open_name else None
+    for r in runs:
+        m = summary["runs"][r.name]
+        m["ratios_to_open_loop"] = (ratios_to_open(m, mo) if mo is not None and not r.is_open
+                                    and mo["tip"]["rms_m"] is not None and m["tip"]["rms_m"] is not None else None)
+    durations = {n: m.get("duration_s") for n, m in summary["runs"].items() if m.get("duration_s")}
+    if durations and max(durations.values()) - min(durations.values()) > 0.01 * max(durations.values()):
+        summary["warning"] = "runs of different lengths (%s): whole-run RMS values compare unequal windows" % (
+            ", ".join("%s %.3g s" % kv for kv in durations.items()))
+        log("warning: " + summary["warning"])
+    summary["claims"] = claims(summary, open_name)
+    summary["acceptance"] = acceptance(summary, open_name)
+    summary["claims_leave_out"] = [n for n, m in summary["runs"].items() if m["status"] != "ok"]
+    return clean_json(summary)
+
+
 def main(argv=None):
     a = parse_args(sys.argv[1:] if argv is None else argv)
     gg = None
@@ -121,27 +147,11 @@ def main(argv=None):
     names = [n for n, _ in a.runs]
     open_name = a.open_loop if a.open_loop in names else next((n for n in names if is_open_name(n)), None)
     runs = [load_run(n, d, open_name, gg, a.gains, a.n_star) for n, d in a.runs]
-    summary = {"format": "smartbeam-report", "version": 1, "generator": "smartbeam.report",
-               "pulse_end_s": a.pulse_end, "settle_fraction": SETTLE_FRACTION, "settle_min_tail_s": a.settle_tail,
-               "open_loop_run": open_name, "definitions": DEFINITIONS, "runs": {}}
-    for r in runs:
-        summary["runs"][r.name] = compute_metrics(r, a.pulse_end, a.settle_tail)
-    mo = summary["runs"].get(open_name) if open_name else None
-    for r in runs:
-        m = summary["runs"][r.name]
-        m["ratios_to_open_loop"] = (ratios_to_open(m, mo) if mo is not None and not r.is_open
-                                    and mo["tip"]["rms_m"] is not None and m["tip"]["rms_m"] is not None else None)
-    durations = {n: m.get("duration_s") for n, m in summary["runs"].items() if m.get("duration_s")}
-    if durations and max(durations.values()) - min(durations.values()) > 0.01 * max(durations.values()):
-        summary["warning"] = "runs of different lengths (%s): whole-run RMS values compare unequal windows" % (
-            ", ".join("%s %.3g s" % kv for kv in durations.items()))
-        log("warning: " + summary["warning"])
-    summary["claims"] = claims(summary, open_name)
-    summary["acceptance"] = acceptance(summary, open_name)
-    summary["claims_leave_out"] = [n for n, m in summary["runs"].items() if m["status"] != "ok"]
-    summary = clean_json(summary)
+    summary = summarize(runs, a.pulse_end, a.settle_tail)
     plots = []
     if not a.no_plots:
+        import matplotlib
+        matplotlib.use("Agg")  # the command writes files: no window, whatever the environment
         plots = make_plots(runs, a.out, a.pulse_end, a.dpi, summary)
     with open(os.path.join(a.out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2, allow_nan=False)

@@ -145,6 +145,14 @@ def is_open_name(name):
     return "open" in name.lower()
 
 
+def read_run(name, folder, open_loop=None, gains=None, n_star=None):
+    """A run folder read as the report reads it (a Run: truth, sensors, cmd, status as Tables,
+    gains, tau, names, problems). open_loop: whether it is the reference open loop (None: when
+    "open" is in its name); gains: a gains.json for a run that has none beside it."""
+    is_open = is_open_name(name) if open_loop is None else open_loop
+    return load_run(name, folder, name if is_open else None, load_json(gains) if gains else None, gains, n_star)
+
+
 def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_override):
     run = Run(name, folder)
     run.is_open = name == open_name
