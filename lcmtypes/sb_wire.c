@@ -22,6 +22,16 @@
     GET(double, ptr, count);                                  \
   } while (0)
 
+/* The echo and the contract that end both sensor messages (same fields, same order). */
+#define ECHO_TAIL(h)                                   \
+  do {                                                 \
+    GET(int64_t, &(h)->applied_period, 1);             \
+    GET(int32_t, &(h)->applied_flags, 1);              \
+    GET(int16_t, &(h)->nactuators, 1);                 \
+    ARRAY(applied, (h)->nactuators, max_applied);      \
+    GET(int8_t, &(h)->latch_periods, 1);               \
+  } while (0)
+
 static int begin(const void *buf, size_t len, int64_t hash, int *pos_out) {
   if (len > 1 << 24) return -1;
   int pos = 0;
@@ -46,10 +56,7 @@ int sb_wire_decode_batch(const void *buf, size_t len, sb_wire_batch_t *h, double
   GET(int16_t, &h->nchannels, 1);
   GET(int32_t, &h->nvalues, 1);
   ARRAY(volts, h->nvalues, max_volts);
-  GET(int64_t, &h->applied_period, 1);
-  GET(int32_t, &h->applied_flags, 1);
-  GET(int16_t, &h->nactuators, 1);
-  ARRAY(applied, h->nactuators, max_applied);
+  ECHO_TAIL(h);
   return pos == (int)len ? 0 : -1;
 }
 
@@ -63,10 +70,7 @@ int sb_wire_decode_sample(const void *buf, size_t len, sb_wire_sample_t *h, doub
   GET(int64_t, &h->t_ns, 1);
   GET(int16_t, &h->nchannels, 1);
   ARRAY(volts, h->nchannels, max_volts);
-  GET(int64_t, &h->applied_period, 1);
-  GET(int32_t, &h->applied_flags, 1);
-  GET(int16_t, &h->nactuators, 1);
-  ARRAY(applied, h->nactuators, max_applied);
+  ECHO_TAIL(h);
   return pos == (int)len ? 0 : -1;
 }
 

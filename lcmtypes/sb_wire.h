@@ -30,6 +30,7 @@ typedef struct sb_wire_batch {
   int64_t applied_period;
   int32_t applied_flags;
   int16_t nactuators;
+  int8_t latch_periods;
 } sb_wire_batch_t;
 
 /* smartbeam_sensor_sample_t without its two arrays (volts: nchannels; applied_volts: nactuators). */
@@ -40,6 +41,7 @@ typedef struct sb_wire_sample {
   int64_t applied_period;
   int32_t applied_flags;
   int16_t nactuators;
+  int8_t latch_periods;
 } sb_wire_sample_t;
 
 /* smartbeam_actuator_cmd_t without its array (volts: nchannels). */

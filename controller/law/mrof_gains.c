@@ -88,6 +88,18 @@ int mrof_gains_check(const mrof_gains_t *g, char *err, size_t errlen) {
     if (g->delta_o[i] < 0) return mrof_fail(err, errlen, "delta_o[%d] = %g: must be >= 0", i, g->delta_o[i]);
   }
   if (g->n_star < 1) return mrof_fail(err, errlen, "n_star = %d: must be >= 1", g->n_star);
+  if (g->latch_periods < 0 || g->latch_periods > MROF_MAX_LATCH)
+    return mrof_fail(err, errlen, "latch_periods = %d: expected 0 (latched at the period boundary) or 1 (one period "
+                                  "later)", g->latch_periods);
+  if (g->latch_periods == 0)
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j < m; ++j)
+        if (g->F_ahead[i][j] != 0)
+          return mrof_fail(err, errlen, "F_ahead[%d][%d] = %g: must be 0 with latch_periods = 0 (no command is sent "
+                                        "ahead)", i, j, g->F_ahead[i][j]);
+      if (g->f0_second[i] != 0)
+        return mrof_fail(err, errlen, "f0_second[%d] = %g: must be 0 with latch_periods = 0", i, g->f0_second[i]);
+    }
   if (!(g->voltage_limit_v > 0)) /* also refuses NaN; +INFINITY means no limit */
     return mrof_fail(err, errlen, "voltage_limit_v = %g: must be > 0 (or no limit)", g->voltage_limit_v);
 

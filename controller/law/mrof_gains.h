@@ -53,7 +53,10 @@ extern "C" {
 #define MROF_GAINS_MAX_BYTES (16u << 20)
 
 #define MROF_GAINS_FORMAT "smartbeam-mrof-gains"
-#define MROF_GAINS_VERSION 1
+#define MROF_GAINS_VERSION 2 /* 2: latch_periods, F_ahead, f0_second (a version 1 table: regenerate it) */
+
+/* The timing contracts a table can be made for (latch_periods, SPEC.md 8 and 8.1). */
+#define MROF_MAX_LATCH 1
 
 /* Tolerance of the check max |(P Gamma_tau PGamma_inv) - I| <= tol (absolute, entrywise). */
 #define MROF_PGAMMA_TOL 1e-8
@@ -81,10 +84,16 @@ typedef struct mrof_verification {
 } mrof_verification_t;
 
 /*
- * The gain table. Field names follow gains.json. The control law uses
- *   u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1)      for k >= 1,
- *   u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)                  (eq. 19),
- *   S(k) = S_y y_k + S_u u(k-1)                                  (sliding value from outputs),
+ * The gain table. Field names follow gains.json. The table is made for one timing contract,
+ * latch_periods L: the command computed from the samples of period k-1 (y_k) is latched by the
+ * plant or DAQ at (k + L) tau. The control law uses
+ *   L = 0: u(k)   = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1)                 for k >= 1,
+ *   L = 1: u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k) + f0 + PGamma_inv Sd(k+2)   for k >= 1,
+ *          with u(k-1) the echo of what was held over period k-1 and u(k) the command already
+ *          sent for period k (F_ahead = F_x Gamma_tau; zero for L = 0),
+ *   u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)                              (eq. 19),
+ *   L = 1: u(1) = F_x (Phi_tau x0 + Gamma_tau u(0)) + f0_second + PGamma_inv Sd(2),
+ *   S(k) = S_y y_k + S_u u(k-1)                                              (sliding value from outputs),
  * the remaining matrices are kept so that tests and tools can check consistency and simulate.
  */
 typedef struct mrof_gains {
@@ -116,19 +125,22 @@ typedef struct mrof_gains {
   double P[MROF_MAX_M][MROF_MAX_N];          /* m x n  surface, S = P x */
   double PGamma_inv[MROF_MAX_M][MROF_MAX_M]; /* m x m  (P Gamma_tau)^-1 */
   double F_y[MROF_MAX_M][MROF_MAX_NP];       /* m x Np [V/V] */
-  double F_u[MROF_MAX_M][MROF_MAX_M];        /* m x m  [V/V] */
+  double F_u[MROF_MAX_M][MROF_MAX_M];        /* m x m  [V/V], on the echo u(k-1) */
+  double F_ahead[MROF_MAX_M][MROF_MAX_M];    /* m x m  [V/V], on the command sent for period k (L = 1; 0 for L = 0) */
   double F_x[MROF_MAX_M][MROF_MAX_N];        /* m x n  (k = 0 only) */
   double S_y[MROF_MAX_M][MROF_MAX_NP];       /* m x Np */
   double S_u[MROF_MAX_M][MROF_MAX_M];        /* m x m */
 
   double f0[MROF_MAX_M];         /* offset for k >= 1 [V]: -PGamma_inv (zeta0 + o0) */
   double f0_first[MROF_MAX_M];   /* offset for k = 0 [V]: -PGamma_inv zeta0 */
+  double f0_second[MROF_MAX_M];  /* offset for k = 1 of L = 1 [V] (its o term: one period's disturbance); 0 for L = 0 */
   double zeta0[MROF_MAX_M];      /* centre of the disturbance term zeta [units of S] */
   double o0[MROF_MAX_M];         /* centre of the reconstruction-error term o [units of S] */
   double delta_zeta[MROF_MAX_M]; /* half-width of zeta, >= 0 [units of S] */
   double delta_o[MROF_MAX_M];    /* half-width of o, >= 0 [units of S] */
 
   int n_star;             /* reaching-phase length n* [periods], >= 1 (clamped per component) */
+  int latch_periods;      /* the timing contract L, 0..MROF_MAX_LATCH (above) */
   bool rearm;             /* re-arm the reaching phase after a new large disturbance */
   double voltage_limit_v; /* |u_i| limit [V], > 0; INFINITY = no limit (JSON null) */
 
@@ -140,6 +152,7 @@ typedef struct mrof_gains {
  * (Np == N*p, Np >= n, m <= n, SISO implies m == p == 1), every used entry finite,
  * MROF_MIN_TAU_S <= tau_s <= MROF_MAX_TAU_S, delta_s * N == tau_s (relative 1e-9),
  * delta_s >= MROF_MIN_DELTA_S, 1 <= observability_index <= N, n_star >= 1,
+ * 0 <= latch_periods <= MROF_MAX_LATCH (F_ahead and f0_second zero when it is 0),
  * delta_zeta, delta_o >= 0, voltage_limit_v > 0 or +INFINITY, and
  * max |P Gamma_tau PGamma_inv - I| <= MROF_PGAMMA_TOL.
  * It does not look at the hash strings (the loader does).

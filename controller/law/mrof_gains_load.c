@@ -112,6 +112,7 @@ int mrof_gains_hash(const mrof_gains_t *t, char hex[MROF_SHA256_HEX + 1]) {
                t->structure == MROF_STRUCTURE_SISO ? "siso" : "mimo", t->n, t->m, t->p, t->N);
   sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
                t->tau_s, t->delta_s, t->observability_index, t->n_star, t->rearm ? 1 : 0, t->voltage_limit_v);
+  sb_canon_add(&b, "latch_periods:%d;", t->latch_periods);
   const int n = t->n, m = t->m, Np = t->Np;
 #define X_MATRIX(key, rows, cols) ADD_MATRIX(key, rows, cols);
 #define X_VECTOR(key, len) ADD_VECTOR(key, len);
@@ -195,6 +196,7 @@ static int parse(const ctx_t c_in, const json_t *root, const char *expected_mode
 #undef X_VECTOR
 
   if (read_int(&c, root, "n_star", "n_star", &t->n_star)) return -1;
+  if (read_int(&c, root, "latch_periods", "latch_periods", &t->latch_periods)) return -1;
   if (sb_json_bool(&c, root, "rearm", "rearm", &t->rearm)) return -1;
   v = sb_json_field(&c, root, "voltage_limit_v", "voltage_limit_v");
   if (!v) return -1;

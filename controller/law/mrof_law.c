@@ -29,7 +29,15 @@ static void clear_dynamic(mrof_law_t *law) {
   law->started = false;
   law->k = 0;
   memset(law->u_prev, 0, sizeof law->u_prev);
+  memset(law->u_prev2, 0, sizeof law->u_prev2);
   memset(law->phase, 0, sizeof law->phase);
+  law->x_start_ok = false;
+}
+
+/* A new output u becomes the last one (L = 1: the previous last one becomes the one before). */
+static void shift_out(mrof_law_t *law, const double *u) {
+  if (law->latch) memcpy(law->u_prev2, law->u_prev, sizeof law->u_prev2);
+  for (int i = 0; i < law->m; ++i) law->u_prev[i] = u[i];
 }
 
 int mrof_law_init(mrof_law_t *law, const mrof_gains_t *g, const mrof_law_options_t *opt,
@@ -66,6 +74,11 @@ int mrof_law_init(mrof_law_t *law, const mrof_gains_t *g, const mrof_law_options
   PACK(law->PGinv, PGamma_inv, m, m);
   PACK(law->Ly, Ly, n, Np);
   PACK(law->Lu, Lu, n, m);
+  law->latch = g->latch_periods;
+  PACK(law->F_ahead, F_ahead, m, m);
+  PACK(law->Phi_tau, Phi_tau, n, n);
+  PACK(law->Gamma_tau, Gamma_tau, n, m);
+  for (int i = 0; i < m; ++i) law->f0_second[i] = g->f0_second[i];
   for (int i = 0; i < m; ++i) {
     law->f0[i] = g->f0[i];
     law->f0_first[i] = g->f0_first[i];
@@ -134,9 +147,10 @@ static int reject(mrof_law_t *law, mrof_status_t *out, unsigned why, bool advanc
     out->Sd_next[i] = 0.0;
   }
   if (advance) {
-    for (int i = 0; i < law->m; ++i) law->u_prev[i] = law->safe_u[i];
+    shift_out(law, law->safe_u);
     law->k = k + 1;
   }
+  law->x_start_ok = false;
   out->saturated_mask = 0;
   out->reaching_mask = 0;
   out->rearmed_mask = 0;
@@ -192,8 +206,8 @@ static int finish(mrof_law_t *law, mrof_status_t *out, const double *v, const do
     out->u[i] = a;
     out->S[i] = S[i];
     out->Sd_next[i] = sd[i];
-    law->u_prev[i] = a; /* what the plant receives, so what the next reconstruction must use */
   }
+  shift_out(law, out->u); /* what the plant receives, so what the next reconstruction must use */
   unsigned flags = 0;
   if (sat) {
     flags |= MROF_ST_SATURATED;
@@ -239,11 +253,45 @@ int mrof_law_start(mrof_law_t *law, const double *x0, size_t n_x0, mrof_status_t
       armed |= 1u << i;
     }
   }
-  return finish(law, out, v, S, armed, before);
+  const int rc = finish(law, out, v, S, armed, before);
+  if (rc == 0) { /* mrof_law_start_next predicts from it (L = 1) */
+    for (int j = 0; j < n; ++j) law->x_start[j] = x0 ? x0[j] : 0.0;
+    law->x_start_ok = true;
+  }
+  return rc;
 }
 
-/* The step on law->u_prev as u(k-1); the caller checked init and start. */
-static int step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out) {
+int mrof_law_start_next(mrof_law_t *law, mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
+  if (!(law->latch == 1 && law->k == 1 && law->x_start_ok)) return reject(law, out, MROF_ST_NO_LEAD, true);
+  law->x_start_ok = false;
+  const int n = law->n, m = law->m;
+  double x1[MROF_MAX_N], S[MROF_MAX_M], v[MROF_MAX_M];
+  for (int r = 0; r < n; ++r) { /* x^(1) = Phi_tau x0 + Gamma_tau u(0) */
+    const double *ph = law->Phi_tau + (size_t)r * (size_t)n, *ga = law->Gamma_tau + (size_t)r * (size_t)m;
+    double acc = 0;
+    for (int j = 0; j < n; ++j) acc += ph[j] * law->x_start[j];
+    for (int j = 0; j < m; ++j) acc += ga[j] * law->u_prev[j];
+    x1[r] = acc;
+  }
+  for (int i = 0; i < m; ++i) {
+    const double *prow = law->P + (size_t)i * (size_t)n, *frow = law->F_x + (size_t)i * (size_t)n;
+    double s = 0, w = law->f0_second[i];
+    for (int j = 0; j < n; ++j) {
+      s += prow[j] * x1[j];
+      w += frow[j] * x1[j];
+    }
+    S[i] = s;
+    v[i] = w;
+  }
+  return finish(law, out, v, S, 0, NULL);
+}
+
+/* The step on u_echo as u(k-1) and (L = 1) u_ahead as u(k); the caller checked init and start. */
+static int step(mrof_law_t *law, const double *y, size_t n_y, const double *u_echo, const double *u_ahead,
+                mrof_status_t *out) {
   const int m = law->m, Np = law->Np;
   if (y == NULL || n_y != (size_t)Np) return reject(law, out, MROF_ST_REJECT_SIZE, true);
   /* One comparison per sample on the normal path; NaN fails it too. */
@@ -268,21 +316,27 @@ static int step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *out
       s += sy[j] * y[j];
     }
     for (int j = 0; j < m; ++j) {
-      a += fu[j] * law->u_prev[j];
-      s += su[j] * law->u_prev[j];
+      a += fu[j] * u_echo[j];
+      s += su[j] * u_echo[j];
+    }
+    if (law->latch) {
+      const double *fa = law->F_ahead + (size_t)i * (size_t)m;
+      for (int j = 0; j < m; ++j) a += fa[j] * u_ahead[j];
     }
     v[i] = a;
     S[i] = s;
   }
   phase_t before[MROF_MAX_M]; /* written only for re-armed components */
   uint32_t rearmed = 0;
-  /* From k = 2 on, S(k) comes from a full period of samples taken under the law's own u, so a
-   * departure from the plan larger than the band means a disturbance outside the bounds. */
-  if (law->rearm && k >= 2)
+  /* From S(2) on, S comes from a full period of samples taken under the law's own u, so a
+   * departure from the plan larger than the band means a disturbance outside the bounds. The
+   * sliding value measured is S(k - L) (L = 1: the output is u(k+1)). */
+  const uint64_t ks = k - (uint64_t)law->latch;
+  if (law->rearm && k >= 2 + (uint64_t)law->latch)
     for (int i = 0; i < m; ++i)
-      if (fabs(S[i] - sd_at(&law->phase[i], k)) > law->two_delta[i]) {
+      if (fabs(S[i] - sd_at(&law->phase[i], ks)) > law->two_delta[i]) {
         before[i] = law->phase[i];
-        arm(law, &law->phase[i], i, k, S[i]);
+        arm(law, &law->phase[i], i, ks, S[i]);
         rearmed |= 1u << i;
       }
   return finish(law, out, v, S, rearmed, before);
@@ -292,7 +346,36 @@ int mrof_law_step(mrof_law_t *law, const double *y, size_t n_y, mrof_status_t *o
   if (!out) return -1;
   if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
   if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
-  return step(law, y, n_y, out);
+  if (law->latch) { /* its own outputs as u(k-1) and u(k): copies, since the step replaces them */
+    double echo[MROF_MAX_M], ahead[MROF_MAX_M];
+    memcpy(echo, law->u_prev2, sizeof echo);
+    memcpy(ahead, law->u_prev, sizeof ahead);
+    return step(law, y, n_y, echo, ahead, out);
+  }
+  double echo[MROF_MAX_M];
+  memcpy(echo, law->u_prev, sizeof echo);
+  return step(law, y, n_y, echo, NULL, out);
+}
+
+static bool finite_m(const double *u, size_t n_u, int m) {
+  if (u == NULL || n_u != (size_t)m) return false;
+  bool finite = true;
+  for (int i = 0; i < m; ++i) finite &= isfinite(u[i]) != 0;
+  return finite;
+}
+
+int mrof_law_step_ahead(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied,
+                        const double *u_ahead, size_t n_u, mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  if (!law->latch) return mrof_law_step_applied(law, y, n_y, u_applied, n_u, out);
+  if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
+  if (!finite_m(u_applied, n_u, law->m) || !finite_m(u_ahead, n_u, law->m))
+    return reject(law, out, MROF_ST_REJECT_APPLIED, true);
+  double echo[MROF_MAX_M], ahead[MROF_MAX_M]; /* the caller's arrays may be the law's own */
+  memcpy(echo, u_applied, (size_t)law->m * sizeof(double));
+  memcpy(ahead, u_ahead, (size_t)law->m * sizeof(double));
+  return step(law, y, n_y, echo, ahead, out);
 }
 
 int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied, size_t n_u,
@@ -300,18 +383,38 @@ int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const do
   if (!out) return -1;
   if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
   if (!law->started) return reject(law, out, MROF_ST_NOT_STARTED, false);
-  const int m = law->m;
-  if (u_applied == NULL || n_u != (size_t)m) return reject(law, out, MROF_ST_REJECT_APPLIED, true);
-  bool finite = true;
-  for (int i = 0; i < m; ++i) finite &= isfinite(u_applied[i]) != 0;
-  if (!finite) return reject(law, out, MROF_ST_REJECT_APPLIED, true);
+  if (!finite_m(u_applied, n_u, law->m)) return reject(law, out, MROF_ST_REJECT_APPLIED, true);
   /* beyond the limit is still what was held: used as it is */
-  for (int i = 0; i < m; ++i) law->u_prev[i] = u_applied[i];
-  return step(law, y, n_y, out);
+  double echo[MROF_MAX_M], ahead[MROF_MAX_M];
+  memcpy(echo, u_applied, (size_t)law->m * sizeof(double));
+  memcpy(ahead, law->u_prev, sizeof ahead); /* L = 1: the law's own last output is u(k) */
+  return step(law, y, n_y, echo, ahead, out);
 }
+
+/* x0 = Ly y + Lu u_held (each row summed over y first, then over u_held), and with L = 1 and
+ * u_ahead then Phi_tau x0 + Gamma_tau u_ahead; then a start from it. */
+static int restart(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, const double *u_ahead,
+                   size_t n_u, mrof_status_t *out);
 
 int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, size_t n_u,
                           mrof_status_t *out) {
+  return restart(law, y, n_y, u_held, NULL, n_u, out);
+}
+
+int mrof_law_restart_ahead(mrof_law_t *law, const double *y, size_t n_y, const double *u_held,
+                           const double *u_ahead, size_t n_u, mrof_status_t *out) {
+  if (!out) return -1;
+  if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
+  if (law->latch && !finite_m(u_ahead, n_u, law->m)) {
+    clear_dynamic(law); /* a rejected start, as restart's own refusals */
+    law->started = true;
+    return reject(law, out, MROF_ST_REJECT_APPLIED, true);
+  }
+  return restart(law, y, n_y, u_held, law->latch ? u_ahead : NULL, n_u, out);
+}
+
+static int restart(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, const double *u_ahead,
+                   size_t n_u, mrof_status_t *out) {
   if (!out) return -1;
   if (!law || law->magic != MROF_LAW_MAGIC) return not_initialised(out);
   const int n = law->n, m = law->m, Np = law->Np;
@@ -334,5 +437,18 @@ int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const do
     for (int j = 0; j < m; ++j) acc += lu[j] * u_held[j];
     x0[r] = acc;
   }
-  return mrof_law_start(law, x0, (size_t)n, out);
+  if (u_ahead) { /* predicted to the latch of the output: Phi_tau x^(k) + Gamma_tau u(k) */
+    double x1[MROF_MAX_N];
+    for (int r = 0; r < n; ++r) {
+      const double *ph = law->Phi_tau + (size_t)r * (size_t)n, *ga = law->Gamma_tau + (size_t)r * (size_t)m;
+      double acc = 0;
+      for (int j = 0; j < n; ++j) acc += ph[j] * x0[j];
+      for (int j = 0; j < m; ++j) acc += ga[j] * u_ahead[j];
+      x1[r] = acc;
+    }
+    memcpy(x0, x1, (size_t)n * sizeof(double));
+  }
+  const int rc = mrof_law_start(law, x0, (size_t)n, out);
+  law->x_start_ok = false; /* a restart's output is computed from data: no lead after it */
+  return rc;
 }

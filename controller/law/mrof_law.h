@@ -2,13 +2,26 @@
  * mrof_law.h - multirate output feedback discrete sliding-mode control law (MROF-DSMC) as a pure
  * step over fixed-size structs (SPEC.md section 5).
  *
- * Per control period k the law takes the N*p output samples of the previous period and returns
- * the m actuator voltages to hold over period k:
+ * Per control period the law takes the N*p output samples of the previous period and returns the m
+ * actuator voltages of a period to come. Which one is the table's timing contract, latch_periods L
+ * (SPEC.md 8 and 8.1): the command computed from the samples of period k-1 (y_k) is latched at
+ * (k + L) tau. The law's outputs are numbered from its start, u(0), u(1), ...:
  *
  *   u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)                      (mrof_law_start, eq. 19)
- *   u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1),  k >= 1   (mrof_law_step)
+ *   L = 0: u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1),  k >= 1   (mrof_law_step)
+ *   L = 1: u(1) = F_x (Phi_tau x0 + Gamma_tau u(0)) + f0_second + PGamma_inv Sd(2)
+ *                                                                      (mrof_law_start_next)
+ *          u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k) + f0 + PGamma_inv Sd(k+2),  k >= 1
+ *          (mrof_law_step: u(k-1) what was held over period k-1, u(k) the command already sent for
+ *          period k; F_ahead = F_x Gamma_tau, so this is F_x applied to the state predicted to the
+ *          latch, x^(k+1) = Phi_tau (L_y y_k + L_u u(k-1)) + Gamma_tau u(k))
  *   S(k) = S_y y_k + S_u u(k-1)                                        (reported sliding value)
- *   x0 = L_y y_k + L_u u(k-1), u(0) from it                            (mrof_law_restart_from)
+ *   x0 = L_y y_k + L_u u(k-1) (L = 1: then Phi_tau x0 + Gamma_tau u(k)), u(0) from it
+ *                                                                      (mrof_law_restart_from/_ahead)
+ *
+ * The output index (mrof_status_t.k) counts the law's outputs since its start; the period it is
+ * latched at is the caller's business (L = 1: the output computed from the samples of period j is
+ * for period j + 2).
  *
  * Reaching phase (Bartoszewicz), per component i with delta_i = delta_zeta_i + delta_o_i: when
  * |S_i(k0)| > 2 delta_i at the start of a phase k0, Sd_i(k) = ((n*_i - (k - k0)) / n*_i) S_i(k0)
@@ -16,7 +29,8 @@
  * clamped to the largest integer below |S_i(k0)| / (2 delta_i) (at least 1; unclamped when
  * delta_i == 0). A phase starts at k0 = 0 from S(0) = P x0 (x0 = 0, the beam at rest, gives
  * S(0) = 0 and no phase). With re-arming enabled, a phase restarts at k0 = k (k >= 2) from the
- * reconstructed S_i(k) whenever |S_i(k) - Sd_i(k)| > 2 delta_i: outside a phase Sd_i(k) = 0 and
+ * reconstructed S_i(k) (L = 1: the output u(k+1) re-arms from S_i(k), at k0 = k) whenever
+ * |S_i(k) - Sd_i(k)| > 2 delta_i: outside a phase Sd_i(k) = 0 and
  * this is |S_i(k)| > 2 delta_i, a new large disturbance; inside a phase it is a departure from
  * the planned linear decrease (a kick while reaching), so a phase in progress is not restarted
  * merely because its own planned values exceed 2 delta_i. The new plan follows the k = 0 rule:
@@ -88,12 +102,15 @@ enum {
   MROF_ST_SATURATED = 1u << 6,        /* at least one u_i was clamped this period */
   MROF_ST_REACHING = 1u << 7,         /* some Sd_i(k+1) != 0: a reaching phase is in progress */
   MROF_ST_REARMED = 1u << 8,          /* a reaching plan was (re)started this period */
-  MROF_ST_REJECT_APPLIED = 1u << 9    /* mrof_law_step_applied: u_applied NULL, not m values, or
-                                         not finite */
+  MROF_ST_REJECT_APPLIED = 1u << 9,   /* mrof_law_step_applied: u_applied NULL, not m values, or
+                                         not finite (mrof_law_step_ahead: u_ahead too) */
+  MROF_ST_NO_LEAD = 1u << 10          /* mrof_law_start_next outside the lead: latch_periods 0, or not
+                                         right after mrof_law_start, or that start was rejected */
 };
 #define MROF_ST_REJECTED                                                                   \
   (MROF_ST_REJECT_SIZE | MROF_ST_REJECT_NONFINITE | MROF_ST_REJECT_RANGE |                 \
-   MROF_ST_REJECT_OUTPUT | MROF_ST_NOT_STARTED | MROF_ST_NOT_INITIALISED | MROF_ST_REJECT_APPLIED)
+   MROF_ST_REJECT_OUTPUT | MROF_ST_NOT_STARTED | MROF_ST_NOT_INITIALISED | MROF_ST_REJECT_APPLIED |  \
+   MROF_ST_NO_LEAD)
 
 /* What one call returns. Only the first m entries of each array are meaningful. */
 typedef struct mrof_status {
@@ -135,7 +152,8 @@ typedef struct mrof_law {
   /* dynamic state */
   bool started;
   uint64_t k;                  /* index of the next output */
-  double u_prev[MROF_MAX_M];   /* voltage applied over period k-1 */
+  double u_prev[MROF_MAX_M];   /* the last output (L = 0: u(k-1), what the plant received; L = 1: the
+                                  command sent for the period before the next output's) */
   struct mrof_phase {
     uint64_t origin; /* k0 of the current or latest reaching phase */
     int n;           /* its n*, 0 = none since reset */
@@ -146,6 +164,16 @@ typedef struct mrof_law {
      gains above; last, so that the step's fields stay where they were */
   double Ly[MROF_MAX_N * MROF_MAX_NP];
   double Lu[MROF_MAX_N * MROF_MAX_M];
+  /* the timing contract latch_periods and what latching one period later needs: F_ahead, the
+     prediction x^(1) = Phi_tau x0 + Gamma_tau u(0) of mrof_law_start_next and restart_ahead */
+  int latch;
+  double F_ahead[MROF_MAX_M * MROF_MAX_M];
+  double f0_second[MROF_MAX_M];
+  double Phi_tau[MROF_MAX_N * MROF_MAX_N];
+  double Gamma_tau[MROF_MAX_N * MROF_MAX_M];
+  double u_prev2[MROF_MAX_M];  /* L = 1: the output before the last (mrof_law_step's u(k-1)) */
+  double x_start[MROF_MAX_N];  /* the x0 of the last start (mrof_law_start_next) */
+  bool x_start_ok;             /* it was accepted, and the next output is u(1) */
 } mrof_law_t;
 
 /* Fills *opt with the defaults listed in mrof_law_options_t. */
@@ -179,8 +207,11 @@ int mrof_law_start(mrof_law_t *law, const double *x0, size_t n_x0, mrof_status_t
 
 /*
  * Period k >= 1: y holds the n_y = N*p samples of period k-1 [V], oldest first, sample-major
- * (y[j*p + s] = sensor s at (k-1) tau + j delta). Borrowed for the call only.
- * out: receives u(k), S(k), Sd(k+1), n*, masks and counters (required).
+ * (y[j*p + s] = sensor s at (k-1) tau + j delta). Borrowed for the call only. With L = 1 the output
+ * is u(k+1), with the law's own last two outputs as u(k-1) and u(k) (mrof_law_step_ahead takes
+ * them from the caller).
+ * out: receives u(k) (L = 1: u(k+1)), S(k), Sd of the period after the output's, n*, masks and
+ * counters (required).
  * Returns 0 when u(k) came from the law (possibly clamped: see MROF_ST_SATURATED), -1 when the
  * period was rejected (flags say why; out->u holds the safe output, which becomes u(k-1)).
  * Calling it before mrof_law_start is rejected with MROF_ST_NOT_STARTED and does not advance k.
@@ -200,6 +231,27 @@ int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const do
                           mrof_status_t *out);
 
 /*
+ * Latch one period later (L = 1): the step with both past commands given by the caller:
+ * u_applied = u(k-1), what was held over period k-1 (the echo), and u_ahead = u(k), the command
+ * for period k as it was sent (the command it computed one period earlier, or the safe output it
+ * sent instead: SPEC.md 8.1, "a command for a period whose predecessor was not applied as planned
+ * is computed from what was applied"). Returns u(k+1). n_u = m values each; NULL, another count
+ * or a non-finite value rejects the period (MROF_ST_REJECT_APPLIED). With L = 0, u_ahead is not
+ * used (may be NULL) and this is mrof_law_step_applied.
+ */
+int mrof_law_step_ahead(mrof_law_t *law, const double *y, size_t n_y, const double *u_applied,
+                        const double *u_ahead, size_t n_u, mrof_status_t *out);
+
+/*
+ * L = 1, right after mrof_law_start (or a restart): u(1) before any data, from the state predicted
+ * to its latch, x^(1) = Phi_tau x0 + Gamma_tau u(0): u(1) = F_x x^(1) + f0_second + PGamma_inv Sd(2),
+ * S(1) = P x^(1) reported. Afterwards k = 2. Returns 0, or -1 with the safe output when the law
+ * has no lead to give (MROF_ST_NO_LEAD: L = 0, not right after a start, or that start was
+ * rejected) or the output is not finite; the safe output then becomes the last output.
+ */
+int mrof_law_start_next(mrof_law_t *law, mrof_status_t *out);
+
+/*
  * A fresh start (as mrof_law_start) from the state reconstructed from one period of measured
  * outputs and what the actuators held over it: x0 = L_y y + L_u u_held (the table's Ly, Lu; each
  * row summed over y first, then over u_held), then u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)
@@ -217,6 +269,17 @@ int mrof_law_step_applied(mrof_law_t *law, const double *y, size_t n_y, const do
  */
 int mrof_law_restart_from(mrof_law_t *law, const double *y, size_t n_y, const double *u_held, size_t n_u,
                           mrof_status_t *out);
+
+/*
+ * The restart of a law latched one period later (L = 1): x^(k) = L_y y + L_u u_held as in
+ * mrof_law_restart_from, then the state predicted to the latch of the output, x0 = Phi_tau x^(k) +
+ * Gamma_tau u_ahead (u_ahead: what the plant holds over period k, the command sent for it or, when
+ * none was, the held u_held), and u(0) from x0 as mrof_law_start. With L = 0, u_ahead is not used
+ * (may be NULL) and this is mrof_law_restart_from. u_ahead NULL, not m values or not finite with
+ * L = 1 rejects (MROF_ST_REJECT_APPLIED).
+ */
+int mrof_law_restart_ahead(mrof_law_t *law, const double *y, size_t n_y, const double *u_held,
+                           const double *u_ahead, size_t n_u, mrof_status_t *out);
 
 #ifdef __cplusplus
 }

@@ -305,6 +305,7 @@ static ctl_sup_verdict_t handle_input(const ctl_in_t *in, int64_t now) {
   ctl_out_t o;
   const ctl_sup_verdict_t v = ctl_sup_on_input(&g_sup, in, now, &o);
   if (v >= CTL_SUP_START) ctl_io_push_output(S.io, &o);
+  while (ctl_sup_pending(&g_sup, &o)) ctl_io_push_output(S.io, &o); /* u(1) of a start, latched one period later */
   if (v == CTL_SUP_COMMAND) ctl_notify_served(); /* a period answered from data: the systemd watchdog may be fed */
   return v;
 }
@@ -468,7 +469,8 @@ static int start_io(const options_t *o, const sigset_t *stop_set, char *err, siz
                          .status_channel = o->status_ch, .per_sample = o->per_sample, .N = g_gains.N,
                          .p = g_gains.p, .m = g_gains.m, .delta_ns = (int64_t)llround(g_gains.delta_s * 1e9),
                          .in_scale = o->in_scale, .stop_flag = &g_stop, .realtime = o->realtime,
-                         .spin_ns = (int64_t)llround((o->spin_us >= 0 ? o->spin_us : o->realtime ? 0 : 20) * 1e3)};
+                         .spin_ns = (int64_t)llround((o->spin_us >= 0 ? o->spin_us : o->realtime ? 0 : 20) * 1e3),
+                         .latch_periods = g_gains.latch_periods};
   /* a source silent for the time that makes a period missing may come back with any count; one
      silent until FAULT (--fault-after of them) has gone away, and its start request is taken */
   const int64_t tau_ns = (int64_t)g_gains.N * ioc.delta_ns;
@@ -489,10 +491,13 @@ static int start_io(const options_t *o, const sigset_t *stop_set, char *err, siz
     else if (!o->quiet) fprintf(stderr, "beamctl: %s\n", msg);
   }
   if (!o->quiet)
-    fprintf(stderr, "beamctl: %s: %s, n=%d m=%d p=%d N=%d tau=%g s, limit %g V; %s clock, %s input on %s, commands on %s\n",
+    fprintf(stderr, "beamctl: %s: %s, n=%d m=%d p=%d N=%d tau=%g s, limit %g V, latched %s (latch_periods %d); %s "
+                    "clock, %s input on %s, commands on %s\n",
             o->gains, g_gains.structure == MROF_STRUCTURE_SISO ? "SISO" : "MIMO", g_gains.n, g_gains.m, g_gains.p,
-            g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v, o->realtime ? "realtime" : "lockstep",
-            o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->cmd_ch);
+            g_gains.N, g_gains.tau_s, g_gains.voltage_limit_v,
+            g_gains.latch_periods ? "one period after the boundary that follows its samples" : "at the boundary that follows its samples",
+            g_gains.latch_periods, o->realtime ? "realtime" : "lockstep", o->per_sample ? "per-sample" : "batched",
+            o->sensor_ch, o->cmd_ch);
   return 0;
 }
 
@@ -549,12 +554,13 @@ static void summary(const options_t *o, const ctl_io_counters_t *c) {
   fprintf(stderr, "\n");
   fprintf(stderr,
           "beamctl: stopped after %lld periods: %llu rejected by the law, %lld missed, %llu saturated, %lld faults; "
-          "stale periods %lld; messages rejected %lld, lost %lld, samples dropped %lld, duplicate %lld, stale %lld; "
+          "stale periods %lld; messages rejected %lld (of a source with another timing contract %lld), lost %lld, "
+          "samples dropped %lld, duplicate %lld, stale %lld; "
           "periods with differing echoes %lld; periods with conflicting duplicate samples %lld; start requests ignored "
           "(a run in progress) %lld; periods dropped as a backlog %lld; overflow in %lld out %lld\n",
           (long long)g_sup.periods, (unsigned long long)g_sup.law.rejected_count, (long long)g_sup.missed,
           (unsigned long long)g_sup.law.saturated_count, (long long)g_sup.faults, (long long)ctl_sat_add(g_sup.stale, c->stale_periods), (long long)c->rejected_msgs,
-          (long long)c->lost_messages, (long long)c->dropped_samples, (long long)c->duplicate_samples,
+          (long long)c->contract_rejected, (long long)c->lost_messages, (long long)c->dropped_samples, (long long)c->duplicate_samples,
           (long long)c->stale_samples, (long long)c->echo_rejected, (long long)c->conflict_rejected,
           (long long)c->start_ignored, (long long)ctl_sat_add(g_sup.backlog, c->backlog_dropped), (long long)c->input_overflow,
           (long long)c->output_overflow);

@@ -47,7 +47,9 @@ struct ctl_io {
   bool stashed;
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
       output_overflow, echo_rejected, late, slack_count, stale_periods, start_ignored, backlog_dropped,
-      conflict_rejected, cmd_expired;
+      conflict_rejected, cmd_expired, contract_rejected;
+  _Atomic int source_latch;   /* the contract of the last message refused for it (-1: none yet) */
+  bool contract_said;         /* this thread said so on stderr (once) */
   _Atomic int32_t slack_min;
   uint32_t slack_hist[2 * CTL_SLACK_RANGE_US + 1]; /* 1 us bins from -RANGE: written by the one
                                                       publisher of commands, read after it stopped */
@@ -124,7 +126,9 @@ int ctl_decode_batch(const void *buf, int len, int N, int p, int m, double in_sc
                   h.nvalues == N * p))
     return -1;
   if (!echo_ok(h.applied_period, h.nactuators, in->applied, m, start)) return -1;
+  if (h.latch_periods < 0 || h.latch_periods > MROF_MAX_LATCH) return -1;
   for (int i = 0; i < h.nvalues; ++i) in->y[i] *= in_scale;
+  in->latch_periods = h.latch_periods;
   in->period = h.period;
   in->nvalues = h.nvalues;
   in->applied_period = h.applied_period;
@@ -196,6 +200,17 @@ static void offer_batch(ctl_io_t *io, ctl_in_t *in) {
   stash(io, in);
 }
 
+/* A message of a source that latches by another timing contract than the table's (SPEC.md 8.1):
+ * its commands would be applied a period early or late, which the verification never covered.
+ * Refused, counted; the I/O thread says so once. */
+static bool other_contract(ctl_io_t *io, int latch) {
+  if (latch == io->cfg.latch_periods) return false;
+  atomic_fetch_add(&io->rejected_msgs, 1);
+  atomic_fetch_add(&io->contract_rejected, 1);
+  atomic_store_explicit(&io->source_latch, latch, memory_order_relaxed);
+  return true;
+}
+
 static void on_batch(const char *channel, const void *data, size_t len, void *user) {
   (void)channel;
   ctl_io_t *io = user;
@@ -204,6 +219,7 @@ static void on_batch(const char *channel, const void *data, size_t len, void *us
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
+  if (other_contract(io, in.latch_periods)) return;
   in.arrival_ns = sb_rt_now_ns();
   offer_batch(io, &in);
 }
@@ -216,6 +232,7 @@ static void on_batch_direct(const char *channel, const void *data, size_t len, v
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
+  if (other_contract(io, io->rt_in.latch_periods)) return;
   io->rt_in.arrival_ns = sb_rt_now_ns();
   offer_batch(io, &io->rt_in);
 }
@@ -226,7 +243,8 @@ int ctl_decode_sample(const void *buf, int len, int p, int m, ctl_sample_t *msg)
     return -1;
   const sb_wire_sample_t *h = &msg->h;
   if (h->schema != SMARTBEAM_SENSOR_SAMPLE_T_SCHEMA || h->nchannels != p || h->sample < 0 ||
-      h->sample > CTL_MAX_INDEX || !echo_ok(h->applied_period, h->nactuators, msg->applied_volts, m, false))
+      h->sample > CTL_MAX_INDEX || !echo_ok(h->applied_period, h->nactuators, msg->applied_volts, m, false) ||
+      h->latch_periods < 0 || h->latch_periods > MROF_MAX_LATCH)
     return -1;
   return 0;
 }
@@ -266,6 +284,7 @@ static void on_sample(const char *channel, const void *data, size_t len, void *u
     atomic_fetch_add(&io->rejected_msgs, 1);
     return;
   }
+  if (other_contract(io, msg.h.latch_periods)) return;
   const int N = io->cfg.N, p = io->cfg.p;
   const int64_t now = sb_rt_now_ns(), per = msg.h.sample / N;
   const int j = (int)(msg.h.sample % N);
@@ -437,6 +456,16 @@ static void *io_thread(void *arg) {
     if (!io->rt_tp) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
     (void)sb_tp_io_check(&io->base, sb_rt_now_ns(), false);
+    if (!io->contract_said && atomic_load_explicit(&io->contract_rejected, memory_order_relaxed) > 0) {
+      io->contract_said = true;
+      const int theirs = atomic_load_explicit(&io->source_latch, memory_order_relaxed);
+      fprintf(stderr,
+              "beamctl: refusing the sensor data on %s: its source latches each command %d period(s) after the "
+              "boundary that follows the samples it answers (latch_periods = %d), but the gain table was made for "
+              "latch_periods = %d; regenerate the table with control.latch_periods = %d or configure the source for "
+              "%d (safe outputs until then)\n",
+              io->sensor_ch, theirs, theirs, io->cfg.latch_periods, theirs, io->cfg.latch_periods);
+    }
   }
   drain_outputs(io);
   return NULL;
@@ -640,6 +669,7 @@ void ctl_io_get_counters(ctl_io_t *io, ctl_io_counters_t *c) {
   c->start_ignored = atomic_load(&io->start_ignored);
   c->backlog_dropped = atomic_load(&io->backlog_dropped) + atomic_load(&io->cmd_expired);
   c->conflict_rejected = atomic_load(&io->conflict_rejected);
+  c->contract_rejected = atomic_load(&io->contract_rejected);
 }
 
 bool ctl_io_lost(ctl_io_t *io, char *why, size_t n) { return sb_tp_io_lost(&io->base, why, n); }

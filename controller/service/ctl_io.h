@@ -77,6 +77,7 @@ typedef struct ctl_in {
   int16_t nactuators;     /* m (0 allowed only in a start request) */
   double applied[MROF_MAX_M]; /* command-channel units, as received (not scaled) */
   int8_t seq;             /* ctl_seq_verdict_t: NEXT or REPEAT in sequence, RESTART a new count */
+  int8_t latch_periods;   /* the source's timing contract (sensor_batch_t.latch_periods) */
   double y[MROF_MAX_NP];  /* conditioned sensor volts, sample-major, scaled by in_scale; last, so
                              that a copy takes only the nvalues used (ctl_in_copy) */
 } ctl_in_t;
@@ -131,6 +132,8 @@ typedef struct ctl_io_config {
   int64_t start_silence_ns;    /* no data this long: a start request is taken (a restarted source) */
   int64_t spin_ns;             /* the direct path (shm:// batches): the control thread polls this
                                   long for data before it sleeps (sb_tp_set_spin_ns; 0: never) */
+  int latch_periods;           /* the gain table's timing contract: a message whose source latches by
+                                  another is refused (counted in contract_rejected, said once) */
 } ctl_io_config_t;
 
 typedef struct ctl_io_counters {
@@ -149,6 +152,7 @@ typedef struct ctl_io_counters {
   int64_t start_ignored;       /* start requests while a run was in progress */
   int64_t backlog_dropped;     /* periods superseded by newer queued data, or older than 2 tau */
   int64_t conflict_rejected;   /* per-sample: periods dropped because a sample came twice, differing */
+  int64_t contract_rejected;   /* messages of a source with another timing contract (latch_periods) */
 } ctl_io_counters_t;
 
 typedef struct ctl_io ctl_io_t;

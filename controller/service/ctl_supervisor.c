@@ -41,6 +41,7 @@ int ctl_sup_init(ctl_sup_t *sup, const mrof_gains_t *g, const mrof_law_options_t
     sup->safe_u[i] = lo.safe_u_v[i];
     sup->band[i] = g->delta_zeta[i] + g->delta_o[i];
   }
+  sup->latch = g->latch_periods;
   sup->state = WAITING;
   for (int i = 0; i < CTL_SUP_SENT_RING; ++i) sup->sent[i].period = INT64_MIN;
   return 0;
@@ -86,13 +87,32 @@ static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st
   o->arrival_ns = 0;
 }
 
-/* A command produced: the answer to a repeat of its period, and what its echo must say. */
+/* A command produced: what its echo must say, what a step latched one period later predicts with,
+ * and (one answering data) the answer to a repeat of its data's period. */
 static void record(ctl_sup_t *sup, const ctl_out_t *o) {
-  sup->last = *o;
-  sup->have_last = true;
   struct ctl_sup_sent *e = &sup->sent[(uint64_t)o->period & (CTL_SUP_SENT_RING - 1)];
   e->period = o->period;
   memcpy(e->v, o->out_volts, sizeof e->v);
+  memcpy(e->u, o->u, sizeof e->u);
+  if (o->answers < 0) return;
+  sup->last[1] = sup->last[0];
+  sup->last[0] = *o;
+  if (sup->have_last < 2) sup->have_last++;
+}
+
+/* The command produced for data period j, if it is one of the last two answered. */
+static const ctl_out_t *answer_of(const ctl_sup_t *sup, int64_t j) {
+  for (int i = 0; i < sup->have_last; ++i)
+    if (sup->last[i].answers == j) return &sup->last[i];
+  return NULL;
+}
+
+/* L = 1: the voltages over period j + 1, ahead of the command computed from period j's data: the
+ * command sent for it (actuator volts) or, when none was, what the plant held over j (it holds
+ * when nothing comes). */
+static const double *sent_ahead(const ctl_sup_t *sup, int64_t j, const double *u_held) {
+  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)(j + 1) & (CTL_SUP_SENT_RING - 1)];
+  return e->period == j + 1 ? e->u : u_held;
 }
 
 /* A safe output without a deadline: for a period whose data never came (it is due at a period
@@ -117,12 +137,13 @@ static void check_echo(ctl_sup_t *sup, const ctl_in_t *in) {
  * the arrival: a source on a simulated or foreign clock is not), else the estimate arrival +
  * Delta (the slack the contract leaves after the last sample). */
 static int64_t deadline_of(ctl_sup_t *sup, const ctl_in_t *in) {
+  const int64_t lead = sup->latch * sup->tau_ns; /* L = 1: latched one period later */
   if (sup->opt.source_monotonic) {
     const int64_t d = (int64_t)((uint64_t)in->deadline_ns - (uint64_t)in->arrival_ns);
-    if (in->deadline_ns != 0 && d > -1000000000 && d < 1000000000) return in->deadline_ns;
+    if (in->deadline_ns != 0 && d > -1000000000 && d < 1000000000) return in->deadline_ns + lead;
     sup->clock_implausible++;
   }
-  return in->arrival_ns + sup->delta_ns;
+  return in->arrival_ns + sup->delta_ns + lead;
 }
 
 static void note_missing(ctl_sup_t *sup) {
@@ -137,6 +158,7 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   mrof_status_t st;
   const int64_t t0 = clock_read(sup);
   const int32_t latency = clamp32(now_ns - in->arrival_ns);
+  sup->have_pending = false;
   if (in->period == -1) { /* start request (taken by the I/O thread only between runs): u(0), beam at rest */
     mrof_law_start(&sup->law, NULL, 0, &st);
     sup->state = RUNNING;
@@ -144,9 +166,17 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
     sup->timed_out = 0;
     sup->expect = 0;
     sup->periods++;
+    sup->have_last = 0;
     fill_out(sup, o, &st, 0, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
     o->deadline_ns = in->arrival_ns + sup->delta_ns; /* no samples, no source time: the estimate */
     record(sup, o);
+    if (sup->latch) { /* u(1), latched at the source's period 1: predicted from x0 and u(0) */
+      mrof_law_start_next(&sup->law, &st);
+      fill_out(sup, &sup->pending, &st, 1, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
+      sup->pending.deadline_ns = in->arrival_ns + sup->delta_ns + sup->tau_ns;
+      record(sup, &sup->pending);
+      sup->have_pending = true;
+    }
     /* a realtime plant's warm-up request: its beam may be moving at period 0, so the first data
        starts the law afresh from the state it reconstructs (a reaching phase when needed) */
     if (in->warmup) sup->state = WAITING;
@@ -155,9 +185,10 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
     return CTL_SUP_START;
   }
   const bool restart = in->seq == CTL_SEQ_RESTART; /* a new count (ctl_seq.h) */
-  if (sup->have_last && !restart && in->period == sup->expect - 1 && sup->state == RUNNING) {
+  const ctl_out_t *prev = !restart && sup->state == RUNNING && in->period < sup->expect ? answer_of(sup, in->period) : NULL;
+  if (prev) {
     if (sup->opt.realtime) return CTL_SUP_DUPLICATE; /* the source latches on its own clock: nothing new */
-    *o = sup->last; /* the same period asked again: same answer */
+    *o = *prev; /* the same period asked again: same answer */
     o->deadline_ns = deadline_of(sup, in);
     o->arrival_ns = in->arrival_ns;
     return CTL_SUP_REPEAT;
@@ -177,14 +208,17 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   for (int i = 0; i < m; ++i) u_held[i] = in->applied[i] / sup->opt.out_gain;
   int rc;
   const bool fresh = sup->state != RUNNING || in->period != sup->expect || restart;
+  /* L = 1: what period period + 1 holds, ahead of this command (not used with L = 0) */
+  const double *u_ahead = sent_ahead(sup, in->period, u_held);
   if (fresh) {
     /* periods lost in between, less those a timeout already counted (a new count has none) */
     if (sup->state == RUNNING && !restart && in->period - sup->expect > sup->timed_out)
       sup->missed = ctl_sat_add(sup->missed, in->period - sup->expect - sup->timed_out);
-    /* from the state reconstructed from y and what the plant held: x = Ly y + Lu u_held */
-    rc = mrof_law_restart_from(&sup->law, in->y, (size_t)in->nvalues, u_held, (size_t)m, &st);
+    /* from the state reconstructed from y and what the plant held: x = Ly y + Lu u_held (L = 1:
+       predicted over period + 1 with u_ahead) */
+    rc = mrof_law_restart_ahead(&sup->law, in->y, (size_t)in->nvalues, u_held, u_ahead, (size_t)m, &st);
   } else {
-    rc = mrof_law_step_applied(&sup->law, in->y, (size_t)in->nvalues, u_held, (size_t)in->nactuators, &st);
+    rc = mrof_law_step_ahead(&sup->law, in->y, (size_t)in->nvalues, u_held, u_ahead, (size_t)in->nactuators, &st);
   }
   const int32_t compute = (int32_t)(clock_read(sup) - t0);
   sup->periods++;
@@ -196,7 +230,7 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   } else {
     note_missing(sup);
   }
-  fill_out(sup, o, &st, in->period + 1, in->period, 0, latency, compute);
+  fill_out(sup, o, &st, in->period + 1 + sup->latch, in->period, 0, latency, compute);
   o->deadline_ns = deadline_of(sup, in);
   o->arrival_ns = in->arrival_ns;
   record(sup, o);
@@ -212,7 +246,7 @@ bool ctl_sup_on_timeout(ctl_sup_t *sup, int64_t now_ns, ctl_out_t *o) {
     if (sup->state == WAITING) return false;
     note_missing(sup);
     sup->timed_out++;
-    safe_output(sup, o, sup->expect + 1, 0, 0);
+    safe_output(sup, o, sup->expect + 1 + sup->latch, 0, 0);
     return true;
   }
   /* a stall of two periods or more (beamctl stopped, a long preemption): the deadlines already
@@ -228,7 +262,7 @@ bool ctl_sup_on_timeout(ctl_sup_t *sup, int64_t now_ns, ctl_out_t *o) {
     sup->timed_out = ctl_sat_add(sup->timed_out, 1 + skip);
     sup->periods++;
     sup->gap = ctl_sat_add(sup->gap, skip);
-    safe_output(sup, o, sup->expect + ++sup->gap, 0, clamp32(late));
+    safe_output(sup, o, sup->expect + sup->latch + ++sup->gap, 0, clamp32(late));
     produced = true;
   }
   sup->deadline_ns += (1 + skip) * tau;
@@ -240,7 +274,14 @@ void ctl_sup_rt_begin(ctl_sup_t *sup, int64_t now_ns) { sup->deadline_ns = now_n
 
 void ctl_sup_shutdown(ctl_sup_t *sup, ctl_out_t *o) {
   sup->state = SHUTDOWN;
-  safe_output(sup, o, sup->expect + 1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+  safe_output(sup, o, sup->expect + 1 + sup->latch, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN, 0);
+}
+
+bool ctl_sup_pending(ctl_sup_t *sup, ctl_out_t *o) {
+  if (!sup->have_pending) return false;
+  *o = sup->pending;
+  sup->have_pending = false;
+  return true;
 }
 
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {

@@ -10,6 +10,13 @@
  * RUNNING, FAULT after opt.fault_after missing or rejected periods in a row (flag FAULT on every
  * command until good data returns), SHUTDOWN for the last word.
  *
+ * The timing contract (the table's latch_periods L, SPEC.md 8 and 8.1): the command answering the
+ * data of period j is for period j + 1 + L. With L = 1 the command for period j + 1 was computed
+ * one period earlier and is already on its way: the law predicts the state to the latch with it
+ * (the command as sent, or the safe output sent instead; when none was sent for it, the voltages the
+ * plant holds), and a start request is answered with u(0) and u(1) (the second from
+ * ctl_sup_pending).
+ *
  * Inputs (ctl_sup_on_input), in the order the I/O thread hands them over:
  *   - a start request (period -1; the I/O thread hands one over only between runs): u(0) from
  *     the beam at rest, RUNNING, period 0 expected; after a realtime plant's warm-up request
@@ -69,11 +76,12 @@ typedef struct ctl_sup_opts {
 
 /* What ctl_sup_on_input did with an input. */
 typedef enum ctl_sup_verdict {
-  CTL_SUP_STALE,     /* below the period answered last: dropped, counted in stale; nothing in out */
-  CTL_SUP_DUPLICATE, /* realtime: the period answered last again; nothing in out */
-  CTL_SUP_START,     /* a start request: u(0) in out */
+  CTL_SUP_STALE,     /* below the periods answered last: dropped, counted in stale; nothing in out */
+  CTL_SUP_DUPLICATE, /* realtime: a period answered already; nothing in out */
+  CTL_SUP_START,     /* a start request: u(0) in out (L = 1: u(1) from ctl_sup_pending) */
   CTL_SUP_COMMAND,   /* a period's data: its command in out (the law's, or the safe output) */
-  CTL_SUP_REPEAT     /* lockstep: the period answered last again: the same command in out */
+  CTL_SUP_REPEAT     /* lockstep: a period answered already (the last one, or with L = 1 the one
+                        before): the same command in out */
 } ctl_sup_verdict_t;
 
 typedef struct ctl_sup {
@@ -94,9 +102,17 @@ typedef struct ctl_sup {
   int64_t deadline_ns;       /* realtime: the wait for data ends here (CLOCK_MONOTONIC) */
   int64_t gap;               /* realtime: periods timed out since the last data */
   int64_t skipped;           /* realtime: deadlines skipped after a stall */
-  ctl_out_t last;            /* the last command produced (the answer to a repeated period) */
-  bool have_last;
-  struct ctl_sup_sent { int64_t period; double v[MROF_MAX_M]; } sent[CTL_SUP_SENT_RING]; /* command-channel volts */
+  int latch;                 /* the table's latch_periods L */
+  ctl_out_t last[2];         /* the commands answering the last two periods (last[0] the newest):
+                                the answers to a repeated period */
+  int have_last;             /* how many of them hold one */
+  ctl_out_t pending;         /* a second output of the last input (u(1) of a start with L = 1) */
+  bool have_pending;
+  struct ctl_sup_sent {
+    int64_t period;
+    double v[MROF_MAX_M]; /* command-channel volts, as published (the echo check) */
+    double u[MROF_MAX_M]; /* actuator volts (L = 1: the command sent ahead, which the next step predicts with) */
+  } sent[CTL_SUP_SENT_RING];
 } ctl_sup_t;
 
 /*
@@ -122,10 +138,16 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
  */
 bool ctl_sup_on_timeout(ctl_sup_t *sup, int64_t now_ns, ctl_out_t *out);
 
+/* A further output the last call produced (u(1) after a start request, with L = 1): true once, with
+ * it in *out (publish it after the first), then false. */
+bool ctl_sup_pending(ctl_sup_t *sup, ctl_out_t *out);
+
 /* Realtime: the first deadline, one tau after now_ns (before any data). */
 void ctl_sup_rt_begin(ctl_sup_t *sup, int64_t now_ns);
 
-/* The last word: state SHUTDOWN, the safe output flagged SHUTDOWN for period expect + 1. */
+/* The last word: state SHUTDOWN, the safe output flagged SHUTDOWN for period expect + 1 + L, the first
+ * period for which no command was sent (with L = 1 the command already sent for expect + 1 holds
+ * over that period: one more period of the law, no gap). */
 void ctl_sup_shutdown(ctl_sup_t *sup, ctl_out_t *out);
 
 /*

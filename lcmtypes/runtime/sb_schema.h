@@ -16,9 +16,10 @@
 
 #define SB_GAINS_MATRICES(X)                                                                          \
   X(Phi_tau, n, n) X(Gamma_tau, n, m) X(C0, Np, n) X(D0, Np, m) X(Ly, n, Np) X(Lu, n, m) X(P, m, n) \
-  X(PGamma_inv, m, m) X(F_y, m, Np) X(F_u, m, m) X(F_x, m, n) X(S_y, m, Np) X(S_u, m, m)
+  X(PGamma_inv, m, m) X(F_y, m, Np) X(F_u, m, m) X(F_ahead, m, m) X(F_x, m, n) X(S_y, m, Np) X(S_u, m, m)
 
-#define SB_GAINS_VECTORS(X) X(f0, m) X(f0_first, m) X(zeta0, m) X(o0, m) X(delta_zeta, m) X(delta_o, m)
+#define SB_GAINS_VECTORS(X) \
+  X(f0, m) X(f0_first, m) X(f0_second, m) X(zeta0, m) X(o0, m) X(delta_zeta, m) X(delta_o, m)
 
 #define SB_MODEL_MATRICES(X) X(A, n, n) X(B, n, m) X(C, p, n) X(E, n, 1)
 

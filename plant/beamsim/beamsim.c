@@ -42,12 +42,22 @@ void beamsim_note_slack(run_t *R, int64_t slack_ns) {
  * first command refused from a second source (once per source; counted in the final report), and
  * a new source taking over after the first owner shut down or fell silent. Warnings: even with -q. */
 static void report_sources(run_t *R) {
-  const uint64_t f = atomic_load(&R->foreign_source), own = atomic_load(&R->owner);
+  const beamsim_latch_counts_t *n_ = &R->L.n;
+  const uint64_t f = atomic_load(&n_->foreign_source), own = atomic_load(&n_->owner);
   if (f && atomic_exchange(&R->warned_foreign, f) != f)
     fprintf(stderr, "beamsim: warning: %s: commands from a second source %016" PRIx64 " while source %016" PRIx64
                     " owns the channel: refused (one controller per command channel; is another beamctl "
-                    "publishing on it?)\n", R->o->cmd_ch, f, atomic_load(&R->foreign_owner));
-  const int64_t n = atomic_load(&R->owners), seen = atomic_exchange(&R->seen_owners, n);
+                    "publishing on it?)\n", R->o->cmd_ch, f, atomic_load(&n_->foreign_owner));
+  if (atomic_load(&n_->contract) > 0 && !atomic_exchange(&R->warned_contract, 1)) {
+    const int lead = atomic_load(&n_->contract_lead);
+    fprintf(stderr, "beamsim: warning: %s: refusing commands that answer the data of %d period(s) before the period "
+                    "they name, from a controller whose table was made for latch_periods = %d; this plant latches "
+                    "with latch_periods = %d (%s): regenerate the table with control.latch_periods = %d, or run "
+                    "beamsim with --latch-periods %d\n",
+            R->o->cmd_ch, lead, lead - 1, R->latch_periods,
+            R->o->latch_periods >= 0 ? "--latch-periods" : "the model's gain table", R->latch_periods, lead - 1);
+  }
+  const int64_t n = atomic_load(&n_->owners), seen = atomic_exchange(&R->seen_owners, n);
   if (n > seen && seen > 0 && own && !R->o->quiet)
     fprintf(stderr, "beamsim: source %016" PRIx64 " now owns %s (the previous one shut down or fell silent)\n",
             own, R->o->cmd_ch);
@@ -69,15 +79,24 @@ static void progress_tick(void *user) {
           "beamsim: t = %.3f s of %.3f s (%.0f%%), %.2f sim s per wall s; commands %" PRId64 ", no-command %" PRId64
           ", stale %" PRId64 ", clamped %" PRId64 "%s",
           t, (double)R->periods * R->tau, 100.0 * (double)k / (double)R->periods, wall > 0 ? t / wall : 0.0,
-          atomic_load(&R->commands), atomic_load(&R->no_command), atomic_load(&R->stale), atomic_load(&R->clamped),
-          R->o->realtime ? "" : "\n");
+          atomic_load(&R->L.n.commands), atomic_load(&R->L.n.no_command), atomic_load(&R->L.n.stale),
+          atomic_load(&R->L.n.clamped), R->o->realtime ? "" : "\n");
   if (R->o->realtime) /* periods whose simulation ended more than tau/2 late: the plant cannot keep up */
     fprintf(stderr, ", overruns %" PRId64 "\n", atomic_load(&R->overruns));
 }
 
-/* One sub-interval: sample (with DAQ effects) into row jj of the period, then advance. */
+void beamsim_latch_setup(run_t *R, bool early_shutdown) {
+  const beamsim_latch_cfg_t cfg = {.m = R->m, .limit_v = R->limit, .watchdog = R->o->watchdog,
+                                   .latch_periods = R->latch_periods, .owner_silence_ns = OWNER_SILENCE_NS,
+                                   .early_shutdown = early_shutdown};
+  beamsim_latch_init(&R->L, &cfg);
+}
+
+/* One sub-interval: sample (with DAQ effects) into row jj of the period, then advance; the tip at the
+ * sample instant into the period's fine-grid tip. */
 static int sub_step(run_t *R, int64_t jg, int jj, const double *u) {
   double *y = R->y + (size_t)jj * R->p;
+  if (R->tip_w) plant_sim_tip(R->sim, &R->tip_w[jj], &R->tip_v[jj]);
   if (plant_sim_step(R->sim, u, plant_dist_force(&R->dist, jg), y)) return -1;
   const int clip = plant_daq_sample(&R->o->daq, jg, y, R->p);
   if (clip) atomic_fetch_add(&R->adc_clipped, clip);
@@ -195,8 +214,12 @@ static int set_up(run_t *R, const options_t *o, plant_model_t *md, char *err, si
     return SB_EXIT_RUNTIME;
   }
   R->nx = (int)plant_sim_nstates(R->sim);
+  R->latch_periods = o->latch_periods >= 0 ? o->latch_periods : md->latch_periods;
   R->y = calloc((size_t)R->N * R->p, sizeof(double));
-  if (!R->y) {
+  R->y_prev = calloc((size_t)R->N * R->p, sizeof(double));
+  R->tip_w = calloc((size_t)R->N, sizeof(double));
+  R->tip_v = calloc((size_t)R->N, sizeof(double));
+  if (!R->y || !R->y_prev || !R->tip_w || !R->tip_v) {
     fprintf(stderr, "beamsim: out of memory\n");
     return SB_EXIT_RUNTIME;
   }
@@ -211,7 +234,7 @@ static int run_bus(run_t *R, const sigset_t *stop_set, char *err, size_t errlen)
   const plant_model_t *md = R->md;
   /* the largest message: the batch, N samples, or the truth */
   smartbeam_sensor_batch_t b = {.nvalues = R->N * R->p, .volts = R->y, .nactuators = (int16_t)R->m};
-  smartbeam_plant_truth_t t = {.m = (int16_t)R->m, .nstates = (int16_t)R->nx};
+  smartbeam_plant_truth_t t = {.m = (int16_t)R->m, .nstates = (int16_t)R->nx, .ntip = (int16_t)R->N};
   smartbeam_sensor_sample_t s = {.nchannels = (int16_t)R->p, .nactuators = (int16_t)R->m};
   size_t cap = (size_t)smartbeam_sensor_batch_t_encoded_size(&b);
   const size_t ts = (size_t)smartbeam_plant_truth_t_encoded_size(&t), ss = (size_t)smartbeam_sensor_sample_t_encoded_size(&s);
@@ -253,9 +276,12 @@ static int run_bus(run_t *R, const sigset_t *stop_set, char *err, size_t errlen)
   if (!o->quiet)
     fprintf(stderr,
             "beamsim: %s: %s model (%d states), %s; tau %g s, N = %d, %" PRId64 " periods; disturbance %s %g N; "
-            "limit %g V; %s clock, %s%s output on %s, commands on %s, truth on %s\n",
+            "limit %g V; latching each command %s (latch_periods %d); %s clock, %s%s output on %s, commands on %s, "
+            "truth on %s\n",
             md->name, plant_kind_name(o->sim.kind), R->nx, plant_integrator_name(o->sim.integrator), R->tau, R->N,
             R->periods, plant_dist_kind_name(o->dist.kind), o->dist.amplitude_n, R->limit,
+            R->latch_periods ? "one period after the boundary that follows its data" : "at the boundary that follows its data",
+            R->latch_periods,
             o->realtime ? "realtime" : "lockstep", o->open_loop ? "open loop, " : "",
             o->per_sample ? "per-sample" : "batched", o->sensor_ch, o->open_loop ? "(none)" : o->cmd_ch,
             o->truth_ch[0] ? o->truth_ch : "(none)");
@@ -291,11 +317,12 @@ static void report_run(const run_t *R, int rc) {
     fprintf(stderr,
             "\nbeamsim: commands %" PRId64 ", no-command periods %" PRId64 ", stale %" PRId64 ", rejected %" PRId64
             ", clamped periods %" PRId64 ", re-published %" PRId64 ", late %" PRId64 ", outdated %" PRId64
-            ", foreign %" PRId64 ", owners %" PRId64 ", overruns %" PRId64 "; messages published %" PRId64
-            ", dropped %" PRId64,
-            atomic_load(&R->commands), atomic_load(&R->no_command), atomic_load(&R->stale), ic.rejected,
-            atomic_load(&R->clamped), atomic_load(&R->republished), atomic_load(&R->late), atomic_load(&R->outdated),
-            atomic_load(&R->foreign), atomic_load(&R->owners), atomic_load(&R->overruns), ic.published,
+            ", foreign %" PRId64 ", another contract %" PRId64 ", owners %" PRId64 ", overruns %" PRId64
+            "; messages published %" PRId64 ", dropped %" PRId64,
+            atomic_load(&R->L.n.commands), atomic_load(&R->L.n.no_command), atomic_load(&R->L.n.stale), ic.rejected,
+            atomic_load(&R->L.n.clamped), atomic_load(&R->republished), atomic_load(&R->L.n.late),
+            atomic_load(&R->L.n.outdated), atomic_load(&R->L.n.foreign), atomic_load(&R->L.n.contract),
+            atomic_load(&R->L.n.owners), atomic_load(&R->overruns), ic.published,
             ic.out_overflow + ic.publish_errors + ic.in_overflow);
   }
   fputc('\n', stderr);
@@ -314,8 +341,8 @@ static void report_slack(const run_t *R) {
   printf("deadline slack (the period's boundary minus the command's arrival) over %" PRId64 " commands [us]: p50 %.1f "
          "p99 %.1f p99.9 %.1f min %.1f; misses %" PRId64 " of %" PRId64 " periods (no command by the boundary; late %"
          PRId64 ")\n",
-         R->margin_count, v[0], v[1], v[2], R->margin_min_ns / 1e3, atomic_load(&R->no_command), R->margin_expected,
-         atomic_load(&R->late));
+         R->margin_count, v[0], v[1], v[2], R->margin_min_ns / 1e3, atomic_load(&R->L.n.no_command), R->margin_expected,
+         atomic_load(&R->L.n.late));
 }
 
 int main(int argc, char **argv) {
@@ -367,6 +394,9 @@ int main(int argc, char **argv) {
   plant_sim_destroy(R.sim);
   plant_model_free(md);
   free(R.y);
+  free(R.y_prev);
+  free(R.tip_w);
+  free(R.tip_v);
   free(R.enc);
   free(R.margin_hist);
   const int sig = beamsim_signal;

@@ -23,6 +23,7 @@
 #include "plant_daq.h"
 #include "plant_dist.h"
 #include "beamsim_io.h"
+#include "beamsim_latch.h"
 #include "sb_rt.h"
 #include "sb_cli.h"
 #include "sb_exit.h"
@@ -51,6 +52,7 @@ typedef struct options {
   int rt_priority, io_priority; /* SCHED_FIFO of the loop and of the I/O thread (0 normal, -1 default) */
   double cmd_timeout_s, start_timeout_s;
   int retries, gone_after, watchdog;
+  int latch_periods; /* the timing contract (-1: the model's gain table's) */
   double pub_gap_us, cmd_delay_s, spin_us;
   bool slack_report;
   plant_dist_config_t dist;
@@ -73,23 +75,26 @@ typedef struct run {
   int64_t tau_ns, delta_ns, periods;
   int ch_sensor, ch_truth;
   double *y;   /* N x p samples of the period, sample-major */
+  double *tip_w, *tip_v; /* the tip at the period's N sample instants (the truth's fine grid) */
   unsigned char *enc;
   size_t enc_cap;
   int64_t wall_start;
   bool per_sample;
+  int latch_periods; /* the timing contract the plant latches by (--latch-periods, or the model's table) */
+  /* the command channel (beamsim_latch.h): its counters are read by the progress tick */
+  beamsim_latch_t L;
   /* counters (the progress tick reads them from the I/O thread) */
   atomic_bool finished; /* no more progress lines */
-  _Atomic int64_t k_done, commands, no_command, stale, clamped, republished, late, overruns, adc_clipped;
-  /* one controller per command channel: the owner's source id (0: none), the owners in turn (a
-   * source that takes the channel back after a pause is not counted again), commands refused from
-   * other sources (the first of them), and commands refused for their data's age */
-  _Atomic uint64_t owner, foreign_source, foreign_owner;
-  _Atomic int64_t owners, foreign, outdated;
+  _Atomic int64_t k_done, republished, overruns, adc_clipped;
   _Atomic uint64_t warned_foreign; /* the foreign source last reported (0: none) */
   _Atomic int64_t seen_owners;     /* owners already reported */
+  _Atomic int warned_contract;     /* the contract warning was printed */
   int64_t publish_wait_ns;
   int cmd_delay_subs;           /* --cmd-delay in sub-intervals */
-  const struct echo *echo_published; /* the echo of the batch a lockstep wait re-publishes */
+  /* lockstep: the batches a wait re-publishes (the one the awaited command answers, and with
+     latch_periods 1 the one after it): their samples and echoes */
+  double *y_prev;               /* the samples of the period before the current one */
+  struct beamsim_echo echo_prev, echo_cur;
   uint32_t *margin_hist;        /* --slack-report, realtime: each command's slack, its period's boundary
                                    minus its arrival, 1 us bins from -MARGIN_RANGE_US (ends: overflow) */
   int64_t margin_count, margin_min_ns, margin_expected; /* and the periods that expected a command */
@@ -97,39 +102,11 @@ typedef struct run {
 #define MARGIN_RANGE_US 100000 /* +-100 ms */
 #define MARGIN_BINS (2 * MARGIN_RANGE_US + 1)
 
-/* What the actuators held over one period: the sensor messages' echo and the truth's fields. */
-typedef struct echo {
-  int64_t applied_period; /* the command held (-1: none: before the first, or the watchdog's 0 V) */
-  int32_t applied_flags;  /* sensor_batch_t APPLIED_* */
-  int32_t truth_flags;    /* plant_truth_t FLAG_* (LATE is added until the truth is published) */
-  int32_t margin_ns;      /* latch time minus the arrival of the command latched (0: none latched) */
-  double u[PLANT_MAX_M];  /* held, after the plant's clamp */
-} echo_t;
-
-/* The actuator state across periods. */
-typedef struct hold {
-  double u[PLANT_MAX_M];
-  int64_t period;       /* the command held, -1 none */
-  int64_t last_latched; /* the newest command period ever latched (-1 none): older ones are stale */
-  int64_t misses;       /* periods in a row at whose latch no command was there */
-  uint64_t owner;       /* the source whose commands are taken, 0: none yet, or released (its
-                           SHUTDOWN was latched, or nothing came from it for more than --watchdog
-                           periods and OWNER_SILENCE_NS): the next one claims it */
-  uint64_t last_owner;  /* the previous owner (0: none yet) */
-  bool owner_heard;     /* a command from the owner came since the last latch (in time or not) */
-  int64_t owner_quiet;  /* latches in a row without one */
-  int64_t owner_heard_ns; /* the arrival of its last command */
-  int64_t heard;        /* commands that passed beamsim_screen(), SHUTDOWNs left out: a controller is there */
-  bool clamped;
-} hold_t;
+typedef beamsim_echo_t echo_t;
 
 /* The owner fell silent: nothing from it for more than --watchdog latches and at least this long
  * (a loaded host stalls a live controller for milliseconds, a restart takes longer) */
 #define OWNER_SILENCE_NS 250000000LL
-
-/* A command's data are at most CMD_MAX_LEAD periods before the period it names (beamctl: 1, the
- * period just before; 2: a controller that answers a period ahead) */
-#define CMD_MAX_LEAD 2
 
 /* beamsim_options.c: the command line (0 ok, SB_EXIT_USAGE on a malformed one: message printed), and
  * the values against each other and the model (0, or SB_EXIT_REFUSED) */
@@ -140,11 +117,8 @@ void beamsim_publish_start_request(run_t *R, int64_t t0_ns);
 void beamsim_publish_sample(run_t *R, int64_t k, int j, const echo_t *E);
 void beamsim_publish_sensors(run_t *R, int64_t k, const echo_t *E);
 void beamsim_publish_truth(run_t *R, int64_t k, const echo_t *E);
-/* beamsim_latch.c: the command channel's owner and which command is latched */
-void beamsim_claim_owner(run_t *R, hold_t *H, uint64_t source, int64_t arrival_ns);
-bool beamsim_screen(run_t *R, hold_t *H, const beamsim_cmd_t *c, int64_t next, echo_t *E_last);
-void beamsim_latch(run_t *R, hold_t *H, const beamsim_cmd_t *c, bool expect, int64_t latch_ns, echo_t *E);
-void beamsim_past_cmd(run_t *R, const hold_t *H, const beamsim_cmd_t *c, int64_t next, echo_t *E_last);
+/* beamsim.c: the command channel's state machine (beamsim_latch.h) for this run */
+void beamsim_latch_setup(run_t *R, bool early_shutdown);
 /* the two clocks' loops (EXIT_* codes) */
 int beamsim_run_lockstep(run_t *R);
 int beamsim_run_realtime(run_t *R);

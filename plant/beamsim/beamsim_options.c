@@ -54,6 +54,10 @@ static void usage(FILE *f) {
           "                            (default 10)\n"
           "      --watchdog N          hold the previous voltages for up to N periods in a row without a\n"
           "                            command latched, then 0 V (default 2)\n"
+          "      --latch-periods L     the timing contract: the command answering the data of period k is\n"
+          "                            latched at (k + 1 + L) tau, L = 0 or 1; commands made for the other\n"
+          "                            contract are refused (default: the model's gain table's\n"
+          "                            controller.latch_periods)\n"
           "      --cmd-delay S         the command of period k takes effect at k tau + S, not k tau (a DAQ\n"
           "                            that cannot latch); a multiple of Delta below tau (default 0)\n"
           "      --pub-gap US          lockstep: at least US microseconds between two published\n"
@@ -92,7 +96,7 @@ static void usage(FILE *f) {
 /* 0 ok, SB_EXIT_USAGE on a malformed command line (message printed). */
 int beamsim_parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = SB_TP_DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
-                   .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
+                   .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2, .latch_periods = -1,
                    .pub_gap_us = 50, .spin_us = 20, .io_priority = -1,
                    .limit_v = INFINITY, .seed = 1, .csv_every = 1};
   plant_sim_config_default(&o->sim);
@@ -100,7 +104,7 @@ int beamsim_parse_options(int argc, char **argv, options_t *o) {
   o->daq = (plant_daq_config_t){.noise_v = 0, .adc_bits = 0, .adc_range_v = PLANT_ADC_DEFAULT_RANGE_V};
   enum { O_EXPECT = 256, O_MODEL, O_INTEG, O_RTOL, O_ATOL, O_HMAX, O_DUR, O_DIST, O_DAMP, O_DSTART, O_DDUR, O_DFREQ,
          O_DBW, O_SEED, O_NOISE, O_BITS, O_RANGE, O_LIMIT, O_CLOCK, O_OPEN, O_OUTPUT, O_SENS, O_CMD, O_TRUTH, O_CTO,
-         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_PRIO, O_IOPRIO, O_MLOCK, O_SPIN, O_SLACKREP, O_VERSION };
+         O_RETRIES, O_GONE, O_STO, O_WDOG, O_GAP, O_CSV, O_CSVE, O_CDELAY, O_LATCH, O_PRIO, O_IOPRIO, O_MLOCK, O_SPIN, O_SLACKREP, O_VERSION };
   static const struct option lo[] = {
       {"model-file", required_argument, 0, 'f'}, {"expect-model", required_argument, 0, O_EXPECT},
       {"model", required_argument, 0, O_MODEL}, {"integrator", required_argument, 0, O_INTEG},
@@ -118,7 +122,7 @@ int beamsim_parse_options(int argc, char **argv, options_t *o) {
       {"cmd-timeout", required_argument, 0, O_CTO}, {"retries", required_argument, 0, O_RETRIES},
       {"gone-after", required_argument, 0, O_GONE}, {"start-timeout", required_argument, 0, O_STO},
       {"watchdog", required_argument, 0, O_WDOG}, {"pub-gap", required_argument, 0, O_GAP},
-      {"cmd-delay", required_argument, 0, O_CDELAY},
+      {"cmd-delay", required_argument, 0, O_CDELAY}, {"latch-periods", required_argument, 0, O_LATCH},
       {"rt-priority", required_argument, 0, O_PRIO}, {"io-priority", required_argument, 0, O_IOPRIO},
       {"mlock", no_argument, 0, O_MLOCK}, {"spin-us", required_argument, 0, O_SPIN},
       {"slack-report", no_argument, 0, O_SLACKREP},
@@ -204,6 +208,7 @@ int beamsim_parse_options(int argc, char **argv, options_t *o) {
       case O_GONE: INT(o->gone_after); break;
       case O_STO: NUM(o->start_timeout_s); break;
       case O_WDOG: INT(o->watchdog); break;
+      case O_LATCH: INT(o->latch_periods); break;
       case O_GAP: NUM(o->pub_gap_us); break;
       case O_PRIO: INT(o->rt_priority); break;
       case O_IOPRIO: INT(o->io_priority); break;
@@ -257,6 +262,9 @@ int beamsim_check_values(const options_t *o) {
   if (o->retries < 0 || o->retries > 1000) BAD("--retries %d: expected 0..1000", o->retries);
   if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
   if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
+  if (o->latch_periods < -1 || o->latch_periods > 1)
+    BAD("--latch-periods %d: expected 0 (latched at the boundary after the data) or 1 (a period later)",
+        o->latch_periods);
   if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
   if (!(o->spin_us >= 0 && o->spin_us <= 1e6)) BAD("--spin-us %g: expected 0..1e6 us", o->spin_us);
   if (o->rt_priority < 0 || o->rt_priority > 99) BAD("--rt-priority %d: expected 1..99", o->rt_priority);

@@ -12,7 +12,8 @@ void beamsim_publish_start_request(run_t *R, int64_t t0_ns) {
   smartbeam_sensor_batch_t b = {.schema = SMARTBEAM_SENSOR_BATCH_T_SCHEMA, .utime = sb_rt_utime(), .period = -1,
                                 .first_sample = 0, .t0_ns = t0_ns, .dt_ns = (int32_t)R->delta_ns, .nsamples = 0,
                                 .nchannels = 0, .nvalues = 0, .volts = R->y, .applied_period = -1,
-                                .applied_flags = 0, .nactuators = 0, .applied_volts = R->y};
+                                .applied_flags = 0, .nactuators = 0, .applied_volts = R->y,
+                                .latch_periods = (int8_t)R->latch_periods};
   publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
 }
 
@@ -22,7 +23,8 @@ void beamsim_publish_sample(run_t *R, int64_t k, int j, const echo_t *E) {
                                  .sample = k * R->N + j, .t_ns = k * R->tau_ns + j * R->delta_ns,
                                  .nchannels = (int16_t)R->p, .volts = R->y + (size_t)j * R->p,
                                  .applied_period = E->applied_period, .applied_flags = E->applied_flags,
-                                 .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u};
+                                 .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u,
+                                 .latch_periods = (int8_t)R->latch_periods};
   publish(R, R->ch_sensor, smartbeam_sensor_sample_t_encode(R->enc, 0, (int)R->enc_cap, &s));
 }
 
@@ -35,7 +37,8 @@ void beamsim_publish_sensors(run_t *R, int64_t k, const echo_t *E) {
                                   .first_sample = k * N, .t0_ns = k * R->tau_ns, .dt_ns = (int32_t)R->delta_ns,
                                   .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = R->y,
                                   .applied_period = E->applied_period, .applied_flags = E->applied_flags,
-                                  .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u};
+                                  .nactuators = (int16_t)R->m, .applied_volts = (double *)E->u,
+                                 .latch_periods = (int8_t)R->latch_periods};
     publish(R, R->ch_sensor, smartbeam_sensor_batch_t_encode(R->enc, 0, (int)R->enc_cap, &b));
     return;
   }
@@ -52,6 +55,8 @@ void beamsim_publish_truth(run_t *R, int64_t k, const echo_t *E) {
                                .force = plant_dist_mean(&R->dist, k * R->N, R->N), .flags = E->truth_flags,
                                .m = (int16_t)R->m, .applied_volts = (double *)E->u,
                                .applied_period = E->applied_period, .cmd_margin_ns = E->margin_ns,
-                               .nstates = (int16_t)R->nx, .state = (double *)plant_sim_state(R->sim)};
+                               .nstates = (int16_t)R->nx, .state = (double *)plant_sim_state(R->sim),
+                               .tip_dt_ns = (int32_t)R->delta_ns, .ntip = (int16_t)R->N, .tip_w_fine = R->tip_w,
+                               .tip_v_fine = R->tip_v};
   publish(R, R->ch_truth, smartbeam_plant_truth_t_encode(R->enc, 0, (int)R->enc_cap, &t));
 }

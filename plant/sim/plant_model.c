@@ -179,6 +179,7 @@ static int parse(const ctx_t *c, const json_t *root, const char *expected, plant
                  md->N);
     goto fail;
   }
+  if (sb_json_int(c, ctl, "latch_periods", "controller.latch_periods", 0, 1, &md->latch_periods)) goto fail;
   v = sb_json_field(c, ctl, "voltage_limit_v", "controller.voltage_limit_v");
   if (!v) goto fail;
   if (json_is_null(v)) {

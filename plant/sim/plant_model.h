@@ -96,6 +96,7 @@ typedef struct plant_model {
   double *omega2_full;  /* ndof: their squared circular frequencies, diag(modes' K modes) [rad^2/s^2] */
   /* actuator limit of the gain table [V]; INFINITY = none */
   double voltage_limit_v;
+  int latch_periods;         /* the gain table's timing contract (controller.latch_periods, 0 or 1) */
   /* largest relative residual met by each check group (for reports) */
   double resid_structure, resid_zoh, resid_full, resid_full_zoh, resid_full_modes;
 } plant_model_t;

@@ -2,13 +2,16 @@
 
 Production code is what is under controller/, plant/, lcmtypes/ and tools/ of the source tree,
 minus build output (build*/, out/), caches and hidden folders; tests/ is not production code.
-Generated files (lcm-gen's message code, smartbeam_version.h, configured *.in) live in the build
-folder, so none of them is read here.
+Generated files (lcm-gen's C and Java message code, smartbeam_version.h, configured *.in) live in
+the build folder, so none of them is read here; lcm-gen's Python modules are kept in the tree
+(tools/python/smartbeam/lcmtypes/, checked against the .lcm files by python.lcmtypes) and left out
+(GENERATED_DIRS).
 """
 import os
 
 PRODUCTION_DIRS = ("controller", "plant", "lcmtypes", "tools")
 C_EXTS = (".c", ".h", ".cpp", ".hpp")
+GENERATED_DIRS = ("tools/python/smartbeam/lcmtypes",)
 
 
 def production_files(src, exts):
@@ -17,6 +20,9 @@ def production_files(src, exts):
     for top in PRODUCTION_DIRS:
         for root, dirs, files in os.walk(os.path.join(src, top)):
             dirs[:] = [d for d in dirs if not (d.startswith((".", "build")) or d in ("out", "__pycache__"))]
+            if os.path.relpath(root, src).replace(os.sep, "/") in GENERATED_DIRS:
+                dirs[:] = []
+                continue
             for name in files:
                 if name.endswith(exts):
                     found.append(os.path.relpath(os.path.join(root, name), src).replace(os.sep, "/"))

@@ -83,10 +83,11 @@ d = g["dims"]
 t = "model_sha256:%s;structure:%s;dims:%d,%d,%d,%d;" % (g["model_sha256"].lower(), g["structure"], d["n"], d["m"], d["p"], d["N"])
 t += "tau_s:%s;delta_s:%s;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%s;" % (
     num(g["tau_s"]), num(g["delta_s"]), g["observability_index"], g["n_star"], 1 if g["rearm"] else 0, num(g["voltage_limit_v"]))
-for k in "Phi_tau Gamma_tau C0 D0 Ly Lu P PGamma_inv F_y F_u F_x S_y S_u".split():
+t += "latch_periods:%d;" % g["latch_periods"]
+for k in "Phi_tau Gamma_tau C0 D0 Ly Lu P PGamma_inv F_y F_u F_ahead F_x S_y S_u".split():
     a = g[k]
     t += "%s:%dx%d:" % (k, len(a), len(a[0])) + "".join(num(x) + "," for row in a for x in row) + ";"
-for k in "f0 f0_first zeta0 o0 delta_zeta delta_o".split():
+for k in "f0 f0_first f0_second zeta0 o0 delta_zeta delta_o".split():
     t += "%s:%dx1:" % (k, len(g[k])) + "".join(num(x) + "," for x in g[k]) + ";"
 print(g.get("gains_sha256", "none"), m["controller"].get("gains_sha256", "none"), hashlib.sha256(t.encode()).hexdigest(), g["model_sha256"])
 EOF

@@ -59,13 +59,16 @@ static double volts[4096];
 static int echo_m = 2;
 static double echo_v[8] = {1.5, -2.5, 0.25, 0, 0, 0, 0, 0};
 
+static int seed_latch = 0; /* the timing contract the seeds' sources declare (0..1 valid) */
+
 static int batch(int64_t period, int N, int p, int16_t schema) {
   const int start = period == -1 && N == 0;
   smartbeam_sensor_batch_t b = {.schema = schema, .utime = 1700000000000000, .period = period,
                                 .first_sample = period * N, .t0_ns = period * 1000000, .dt_ns = 1000000 / (N ? N : 1),
                                 .nsamples = (int16_t)N, .nchannels = (int16_t)p, .nvalues = N * p, .volts = volts,
                                 .applied_period = start ? -1 : period, .applied_flags = 0,
-                                .nactuators = (int16_t)(start ? 0 : echo_m), .applied_volts = echo_v};
+                                .nactuators = (int16_t)(start ? 0 : echo_m), .applied_volts = echo_v,
+                                .latch_periods = (int8_t)seed_latch};
   return smartbeam_sensor_batch_t_encode(buf, 0, sizeof buf, &b);
 }
 
@@ -132,6 +135,11 @@ static void ctl_batch(void) {
   echo_v[1] = NAN;
   put_msg(h, "bad-echo-nan", p10x2, 2, buf, batch(5, 10, 2, S));
   echo_v[1] = -2.5;
+  seed_latch = 1; /* a source latching one period later: decoded (the I/O thread compares it with the table) */
+  put_msg(h, "ok-batch-latch-1", p10x2, 2, buf, batch(5, 10, 2, S));
+  seed_latch = 2; /* no such contract */
+  put_msg(h, "bad-latch-periods", p10x2, 2, buf, batch(5, 10, 2, S));
+  seed_latch = 0;
   smartbeam_sensor_batch_t b = {.schema = (int16_t)S, .period = 5, .first_sample = 50, .dt_ns = 100000,
                                 .nsamples = 10, .nchannels = 2, .nvalues = 20, .volts = volts,
                                 .applied_period = -2, .nactuators = 2, .applied_volts = echo_v};

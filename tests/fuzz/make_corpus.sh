@@ -53,7 +53,8 @@ def bad_gains(name, edit, base=g1):
     g = copy.deepcopy(base)
     edit(g)
     put('gains_json', 'bad-' + name, dump(g))
-bad_gains('version', lambda g: g.update(version=2))
+bad_gains('version', lambda g: g.update(version=1))
+bad_gains('latch-periods-out-of-range', lambda g: g.update(latch_periods=2))
 bad_gains('missing-S_u', lambda g: g.pop('S_u'))
 bad_gains('dims-over-max', lambda g: g['dims'].update(N=65))
 bad_gains('Np-not-N-times-p', lambda g: g['dims'].update(Np=3))
@@ -72,7 +73,7 @@ def model(path):
     d = json.load(open(path))
     m = {k: d[k] for k in KEEP}
     c = d['controller']
-    m['controller'] = {k: c[k] for k in ('model_sha256', 'tau_s', 'N', 'voltage_limit_v')}
+    m['controller'] = {k: c[k] for k in ('model_sha256', 'tau_s', 'N', 'voltage_limit_v', 'latch_periods')}
     return m
 m1, m2, nf = model(f'{tmp}/m1/model.json'), model(f'{tmp}/m2/model.json'), model(f'{tmp}/nofull/model.json')
 put('model_json', 'ok-small', dump(m1))

@@ -308,6 +308,7 @@ Config load_config_text(std::string_view text, const std::string &path, const st
     r.fail_node("control.voltage_limit_v", r.need("control.voltage_limit_v"), "must be > 0 (inf: no limit)");
   c.n_star = static_cast<int>(r.integer("control.n_star", 1, 1000000));
   c.rearm = r.boolean("control.rearm");
+  c.latch = static_cast<int>(r.integer("control.latch_periods", 0, 1));
 
   c.surface_method = r.choice("surface.method", {"poles", "lqr"});
   c.damping_ratio = r.positive("surface.damping_ratio");

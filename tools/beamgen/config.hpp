@@ -50,6 +50,9 @@ struct Config {
   double voltage_limit = 0;                 // [V]; +inf = no limit
   int n_star = 0;
   bool rearm = false;
+  // the timing contract (SPEC.md 8.1): the command computed from the samples of period k-1 is
+  // latched at (k + latch) tau: 0 = at k tau (Delta of slack), 1 = one period later (tau of slack)
+  int latch = 0;
   // surface
   std::string surface_method;               // poles | lqr
   double damping_ratio = 0, frequency_scale = 0, lqr_q = 0, lqr_r = 0;

@@ -351,21 +351,46 @@ Design design(const Config &c, const StateSpace &ss, const Discrete &d, const Mu
   }
   g.PGamma_inv = g.PGamma.inverse();
 
-  // Disturbance bounds.
-  Eigen::MatrixXd cz = g.P * mr.W, co = g.P * d.Phi_tau * (mr.W - mr.Ly * mr.H);
-  if (!c.rate_sample) {  // r held over the whole period: the N samples share one value
-    cz = cz.rowwise().sum().eval();
-    co = co.rowwise().sum().eval();
+  // Disturbance bounds. zeta: the disturbance of the period the command is held over (P W r);
+  // o: what the state the law computes from misses. Latched at k tau (latch 0) that is the
+  // reconstruction error of period k-1 carried over period k, P Phi_tau (W - Ly H) r(k-1); one
+  // period later (latch 1, SPEC.md 8.1) the predicted state x^(k+1) = Phi_tau x^(k) + Gamma_tau u(k)
+  // misses that error carried over two periods and the disturbance of period k:
+  // P Phi_tau^2 (W - Ly H) r(k-1) + P Phi_tau W r(k), two independent values of r.
+  auto held = [&](const Eigen::MatrixXd &X) -> Eigen::MatrixXd {  // r held over the whole period:
+    return c.rate_sample ? X : Eigen::MatrixXd(X.rowwise().sum()); // its N samples share one value
+  };
+  const Eigen::MatrixXd recon = g.P * d.Phi_tau * (mr.W - mr.Ly * mr.H), ahead = g.P * d.Phi_tau * mr.W;
+  const Eigen::MatrixXd cz = held(g.P * mr.W);
+  Eigen::MatrixXd co;
+  if (c.latch == 0) {
+    co = held(recon);
+  } else {
+    const Eigen::MatrixXd a = held(g.P * d.Phi_tau * d.Phi_tau * (mr.W - mr.Ly * mr.H)), b = held(ahead);
+    co.resize(m, a.cols() + b.cols());
+    co << a, b;
   }
   bounds(cz, c.r_min, c.r_max, g.zeta0, g.delta_zeta);
   bounds(co, c.r_min, c.r_max, g.o0, g.delta_o);
 
   const Eigen::MatrixXd PP = g.P * d.Phi_tau;
-  g.F_y = -g.PGamma_inv * PP * mr.Ly;
-  g.F_u = -g.PGamma_inv * PP * mr.Lu;
   g.F_x = -g.PGamma_inv * PP;
   g.f0 = -g.PGamma_inv * (g.zeta0 + g.o0);
   g.f0_first = -g.PGamma_inv * g.zeta0;
+  if (c.latch == 0) {  // u(k) = F_x x^(k), x^(k) = Ly y_k + Lu u(k-1)
+    g.F_y = g.F_x * mr.Ly;
+    g.F_u = g.F_x * mr.Lu;
+    g.F_ahead = Eigen::MatrixXd::Zero(m, m);
+    g.f0_second = Eigen::VectorXd::Zero(m);
+  } else {  // u(k+1) = F_x x^(k+1), x^(k+1) = Phi_tau (Ly y_k + Lu u(k-1)) + Gamma_tau u(k)
+    g.F_y = g.F_x * d.Phi_tau * mr.Ly;
+    g.F_u = g.F_x * d.Phi_tau * mr.Lu;
+    g.F_ahead = g.F_x * d.Gamma_tau;
+    // u(1) from x^(1) = Phi_tau x0 + Gamma_tau u(0): it misses the disturbance of period 0 only
+    Eigen::VectorXd o_mid, o_half;
+    bounds(held(ahead), c.r_min, c.r_max, o_mid, o_half);
+    g.f0_second = -g.PGamma_inv * (g.zeta0 + o_mid);
+  }
   g.S_y = g.P * mr.Ly;
   g.S_u = g.P * mr.Lu;
 
@@ -379,7 +404,19 @@ Design design(const Config &c, const StateSpace &ss, const Discrete &d, const Mu
   sa.head(n) = scale;
   sa.tail(m) = safe_col_norms(Gs);
   Eigen::MatrixXd Acl(n + m, n + m);
-  Acl << d.Phi_tau, d.Gamma_tau, g.F_y * mr.C0, g.F_y * mr.D0 + g.F_u;
+  if (c.latch == 0) {  // [x(k-1); u(k-1)] -> [x(k); u(k)]
+    Acl << d.Phi_tau, d.Gamma_tau, g.F_y * mr.C0, g.F_y * mr.D0 + g.F_u;
+  } else {  // [x(k-1); u(k-1); u(k)] -> [x(k); u(k); u(k+1)]
+    sa.conservativeResize(n + 2 * m);
+    sa.tail(m) = safe_col_norms(Gs);
+    Acl = Eigen::MatrixXd::Zero(n + 2 * m, n + 2 * m);
+    Acl.topLeftCorner(n, n) = d.Phi_tau;
+    Acl.block(0, n, n, m) = d.Gamma_tau;
+    Acl.block(n, n + m, m, m).setIdentity();
+    Acl.block(n + m, 0, m, n) = g.F_y * mr.C0;
+    Acl.block(n + m, n, m, m) = g.F_y * mr.D0 + g.F_u;
+    Acl.block(n + m, n + m, m, m) = g.F_ahead;
+  }
   g.mrof_poles = eigenvalues(sa.asDiagonal() * Acl * sa.cwiseInverse().asDiagonal());
   return g;
 }

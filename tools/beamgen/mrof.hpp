@@ -43,14 +43,17 @@ struct Design {
   double cond_PGamma = 0;
   std::vector<std::complex<double>> sliding_poles;      // n - m
   std::vector<std::complex<double>> equivalent_poles;   // eig(Phi_tau - Gamma_tau PGinv P Phi_tau)
-  std::vector<std::complex<double>> mrof_poles;         // eig of the [x(k-1); u(k-1)] closed loop
+  std::vector<std::complex<double>> mrof_poles;         // eig of the [x(k-1); u(k-1) (; u(k))] closed loop
   std::vector<std::complex<double>> open_loop_poles;    // eig(Phi_tau)
   std::string method_note;
   // bounds
   Eigen::VectorXd zeta0, o0, delta_zeta, delta_o;
-  // precomputed control law: u = F_y y + F_u u_prev + f0 + PGamma_inv Sd_next
-  Eigen::MatrixXd F_y, F_u, F_x;    // F_x for k = 0: u(0) = F_x x0 + f0_first + PGamma_inv Sd(1)
-  Eigen::VectorXd f0, f0_first;
+  // precomputed control law (latch 0): u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1);
+  // latch 1: u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k) + f0 + PGamma_inv Sd(k+2) (F_ahead = 0 for
+  // latch 0). F_x = -PGamma_inv P Phi_tau: u(0) = F_x x0 + f0_first + PGamma_inv Sd(1); latch 1 also
+  // u(1) = F_x (Phi_tau x0 + Gamma_tau u(0)) + f0_second + PGamma_inv Sd(2) (f0_second = 0 for latch 0)
+  Eigen::MatrixXd F_y, F_u, F_ahead, F_x;
+  Eigen::VectorXd f0, f0_first, f0_second;
   Eigen::MatrixXd S_y, S_u;         // S(k) = S_y y_k + S_u u(k-1)
 };
 

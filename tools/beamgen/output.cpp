@@ -90,11 +90,13 @@ static LawArrays law_arrays(const Result &r) {
   a.PGamma_inv = &g.PGamma_inv;
   a.F_y = &g.F_y;
   a.F_u = &g.F_u;
+  a.F_ahead = &g.F_ahead;
   a.F_x = &g.F_x;
   a.S_y = &g.S_y;
   a.S_u = &g.S_u;
   a.f0 = &g.f0;
   a.f0_first = &g.f0_first;
+  a.f0_second = &g.f0_second;
   a.zeta0 = &g.zeta0;
   a.o0 = &g.o0;
   a.delta_zeta = &g.delta_zeta;
@@ -121,6 +123,7 @@ std::string gains_hash(const Result &r) {
                static_cast<int>(d.Phi.rows()), static_cast<int>(d.Gamma.cols()), static_cast<int>(r.ss.C.rows()), d.N);
   sb_canon_add(&b, "tau_s:%.17g;delta_s:%.17g;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%.17g;",
                d.tau, d.delta, r.nu, c.n_star, c.rearm ? 1 : 0, c.voltage_limit);
+  sb_canon_add(&b, "latch_periods:%d;", c.latch);
   const LawArrays a = law_arrays(r);
 #define X_MATRIX(key, rows, cols) hash_matrix(b, #key, *a.key);
 #define X_VECTOR(key, len) hash_matrix(b, #key, Eigen::MatrixXd(*a.key));
@@ -195,7 +198,7 @@ Result generate(const Config &cfg, std::ostream *progress) {
                          std::to_string(nyq) + " Hz would alias if excited (the plant's full model shows them)");
 
   for (const Eigen::MatrixXd *X : {&r.d.Phi_tau, &r.d.Gamma_tau, &r.mr.Ly, &r.mr.Lu, &r.des.F_y, &r.des.F_u,
-                                   &r.des.P, &r.des.PGamma_inv})
+                                   &r.des.F_ahead, &r.des.P, &r.des.PGamma_inv})
     if (!X->allFinite()) throw std::runtime_error("non-finite value in the computed gains");
   if (!r.des.delta_zeta.allFinite() || !r.des.delta_o.allFinite())
     throw std::runtime_error("non-finite disturbance bound");
@@ -220,7 +223,7 @@ void run_verification(Result &r, bool allow_unverified, std::ostream *progress) 
   if (progress) *progress << "beamgen: verification: building the truth plants" << std::endl;
   const std::vector<TruthPlant> truths = truth_plants(c, r.beam, r.ss, progress);
   if (progress) *progress << "beamgen: verification: " << truths.size() << " closed loops" << std::endl;
-  r.ver = verify(c, truths, r.des.F_y, r.des.F_u, us);
+  r.ver = verify(c, truths, r.des.F_y, r.des.F_u, r.des.F_ahead, us);
   r.verified = true;
   r.allow_unverified = allow_unverified;
   if (r.ver.passed) return;
@@ -249,8 +252,12 @@ static json verification_json(const Result &r) {
   v["max_radius"] = r.ver.max_radius;
   v["worst_radius"] = r.ver.worst_radius();
   v["worst_case"] = r.ver.worst >= 0 ? r.ver.cases[r.ver.worst].name : "";
-  v["check"] = "spectral radius of the sampled linear closed loop, sliding phase (Sd = 0), no saturation, "
-               "z(k) = [x((k-1) tau); u(k-2); u(k-1)] with the truth plant's own (A, B, C) (SPEC.md section 8)";
+  v["check"] = r.cfg.latch == 0
+                   ? "spectral radius of the sampled linear closed loop, sliding phase (Sd = 0), no saturation, "
+                     "z(k) = [x((k-1) tau); u(k-2); u(k-1)] with the truth plant's own (A, B, C) (SPEC.md section 8)"
+                   : "spectral radius of the sampled linear closed loop, sliding phase (Sd = 0), no saturation, "
+                     "latched one period later: z(k) = [x((k-1) tau); u(k-2); u(k-1); u(k)] with the truth plant's own "
+                     "(A, B, C) (SPEC.md sections 8 and 8.1)";
   v["command_delay_s"] = {r.cfg.verify_delay_min, r.cfg.verify_delay_max};
   json cases = json::array();
   for (const auto &k : r.ver.cases)
@@ -288,9 +295,19 @@ json gains_json(const Result &r) {
   j["sensors"] = sens;
   j["units"] = {{"u", "V (actuator volts)"}, {"y", "V (conditioned sensor volts)"}, {"tau", "s"},
                 {"x", "[modal displacement; modal velocity]"}, {"r", "N (tip force)"}};
-  j["law"] = "u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1); "
-             "u(0) = F_x x0 + f0_first + PGamma_inv Sd(1); S(k) = S_y y_k + S_u u(k-1); "
-             "y_k stacks the N samples of period k-1 oldest first, each sample p values";
+  // the timing contract the table is made for (SPEC.md 8, 8.1): the command computed from the samples
+  // of period k-1 (y_k) is latched at (k + latch_periods) tau
+  j["latch_periods"] = c.latch;
+  if (c.latch == 0)
+    j["law"] = "u(k) = F_y y_k + F_u u(k-1) + f0 + PGamma_inv Sd(k+1), latched at k tau; "
+               "u(0) = F_x x0 + f0_first + PGamma_inv Sd(1); S(k) = S_y y_k + S_u u(k-1); "
+               "y_k stacks the N samples of period k-1 oldest first, each sample p values; F_ahead = 0, f0_second = 0";
+  else
+    j["law"] = "u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k) + f0 + PGamma_inv Sd(k+2), latched at (k+1) tau, "
+               "u(k-1) the echo of what was held over period k-1, u(k) the command already sent for period k; "
+               "u(0) = F_x x0 + f0_first + PGamma_inv Sd(1); u(1) = F_x (Phi_tau x0 + Gamma_tau u(0)) + f0_second + "
+               "PGamma_inv Sd(2); S(k) = S_y y_k + S_u u(k-1); "
+               "y_k stacks the N samples of period k-1 oldest first, each sample p values";
   j["tau_s"] = d.tau;
   j["N"] = d.N;
   j["delta_s"] = d.delta;
@@ -449,7 +466,7 @@ void print_summary(const Result &r, std::ostream &os) {
   for (const auto &z : r.des.sliding_poles) os << "\n    " << fmt_c(z);
   os << "\n  equivalent-control closed-loop poles (z):";
   for (const auto &z : r.des.equivalent_poles) os << "\n    " << fmt_c(z);
-  os << "\n  MROF closed-loop poles, state [x(k-1); u(k-1)] (z):";
+  os << "\n  MROF closed-loop poles, state " << (c.latch == 0 ? "[x(k-1); u(k-1)]" : "[x(k-1); u(k-1); u(k)]") << " (z):";
   for (const auto &z : r.des.mrof_poles) os << "\n    " << fmt_c(z);
   os << "\n  open-loop poles of Phi_tau (|z|):";
   for (const auto &z : r.des.open_loop_poles) os << " " << std::abs(z);
@@ -462,6 +479,14 @@ void print_summary(const Result &r, std::ostream &os) {
   for (int i = 0; i < r.des.zeta0.size(); ++i) os << " " << r.des.zeta0(i) << ", " << r.des.o0(i) << ";";
   os << "\n  n* = " << c.n_star << " periods; voltage limit "
      << (std::isinf(c.voltage_limit) ? std::string("none") : std::to_string(c.voltage_limit) + " V") << "\n";
+  {
+    // the timing contract: between the last sample the command uses, (k tau - Delta), and its latch
+    const double slack = c.latch * c.tau + r.d.delta;
+    os << "  timing contract: latch_periods = " << c.latch << ": the command computed from the samples of period k-1 "
+       << "is latched at " << (c.latch == 0 ? "k tau" : "(k+1) tau") << "; " << slack * 1e3
+       << " ms from the last sample it uses to its latch, " << (c.latch == 0 ? r.d.delta : c.tau) * 1e3
+       << " ms from the end of period k-1 (the batch) to the latch\n";
+  }
   os << "  cond(C0) = " << r.mr.cond_C0 << ", cond(P^T Gamma_tau) = " << r.des.cond_PGamma << "\n";
   if (r.verified) {
     os << "  verification: spectral radius of the sampled closed loop (sliding phase, no saturation), limit "

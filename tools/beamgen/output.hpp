@@ -13,7 +13,7 @@
 namespace beam {
 
 inline constexpr int kModelFormatVersion = 1;
-inline constexpr int kGainsFormatVersion = 1;
+inline constexpr int kGainsFormatVersion = 2; // 2: latch_periods, F_ahead, f0_second
 inline constexpr const char *kGeneratorName = "beamgen";
 
 struct Result {

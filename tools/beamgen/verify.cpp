@@ -33,8 +33,9 @@ std::string fmt(double v, int prec = 3) {
 
 }  // namespace
 
-Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, const Eigen::MatrixXd &F_y,
-                                   const Eigen::MatrixXd &F_u, const Eigen::VectorXd &u_scale) {
+Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, int latch, const Eigen::MatrixXd &F_y,
+                                   const Eigen::MatrixXd &F_u, const Eigen::MatrixXd &F_ahead,
+                                   const Eigen::VectorXd &u_scale) {
   const int n = static_cast<int>(t.A.rows()), m = static_cast<int>(t.B.cols()), p = static_cast<int>(t.C.rows());
   if (!(t.delay_s >= 0 && t.delay_s < tau)) throw std::runtime_error("command delay outside [0, tau)");
   const double dl = tau / N;
@@ -64,9 +65,25 @@ Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, const
       Un = P2 * P1 * Un + G2;
     }
   }
+  const Eigen::MatrixXd Su = u_scale.asDiagonal(), Sui = u_scale.cwiseInverse().asDiagonal();
+  if (latch == 1) {
+    // z = [x; u(k-2); u(k-1); u(k)] -> [x(k tau); u(k-1); u(k); u(k+1)] (SPEC.md 8.1, with the
+    // delay: u(k-2) before it in period k-1, u(k-1) after), u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k)
+    Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(n + 3 * m, n + 3 * m);
+    Z.block(0, 0, n, n) = X;
+    Z.block(0, n, n, m) = Uo * Su;
+    Z.block(0, n + m, n, m) = Un * Su;
+    Z.block(n, n + m, m, m).setIdentity();
+    Z.block(n + m, n + 2 * m, m, m).setIdentity();
+    Z.block(n + 2 * m, 0, m, n) = Sui * F_y * Yx;
+    Z.block(n + 2 * m, n, m, m) = Sui * F_y * Yo * Su;
+    Z.block(n + 2 * m, n + m, m, m) = Sui * (F_y * Yn + F_u) * Su;
+    Z.block(n + 2 * m, n + 2 * m, m, m) = Sui * F_ahead * Su;
+    return Z;
+  }
+  if (latch != 0) throw std::runtime_error("closed_loop_matrix: latch must be 0 or 1");
   // z = [x; u(k-2); u(k-1)] -> [x(k tau); u(k-1); u(k)], u(k) = F_y y_k + F_u u(k-1), u in volts;
   // scaled u: u = Su * v.
-  const Eigen::MatrixXd Su = u_scale.asDiagonal(), Sui = u_scale.cwiseInverse().asDiagonal();
   Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(n + 2 * m, n + 2 * m);
   Z.block(0, 0, n, n) = X;
   Z.block(0, n, n, m) = Uo * Su;
@@ -224,7 +241,7 @@ std::vector<TruthPlant> truth_plants(const Config &c, const BeamModel &design_be
 }
 
 Verification verify(const Config &c, const std::vector<TruthPlant> &truths, const Eigen::MatrixXd &F_y,
-                    const Eigen::MatrixXd &F_u, const Eigen::VectorXd &u_scale) {
+                    const Eigen::MatrixXd &F_u, const Eigen::MatrixXd &F_ahead, const Eigen::VectorXd &u_scale) {
   Verification v;
   v.max_radius = c.verify_max_radius;
   for (const auto &t : truths) {
@@ -232,7 +249,7 @@ Verification verify(const Config &c, const std::vector<TruthPlant> &truths, cons
     k.name = t.name;
     k.what = t.what;
     k.delay_s = t.delay_s;
-    const Eigen::MatrixXd Z = closed_loop_matrix(t, c.tau, c.N, F_y, F_u, u_scale);
+    const Eigen::MatrixXd Z = closed_loop_matrix(t, c.tau, c.N, c.latch, F_y, F_u, F_ahead, u_scale);
     k.states = static_cast<int>(Z.rows());
     k.radius = spectral_radius(Z);
     k.decay_per_s = k.radius > 0 ? -std::log(k.radius) / c.tau : INFINITY;

@@ -40,12 +40,15 @@ struct Verification {
   double worst_radius() const { return worst >= 0 ? cases[worst].radius : 0; }
 };
 
-// Closed-loop matrix of a truth plant under u(k) = F_y y_k + F_u u(k-1) sampled with period tau
-// and N samples per period: z(k) = [x((k-1) tau); u(k-2); u(k-1)] (SPEC.md section 8), exact
-// zero-order hold over the sub-intervals split at the command delay. 0 <= delay < tau.
-// Returned in scaled coordinates (x by `scale`, u by `u_scale`), which leave the eigenvalues alone.
-Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, const Eigen::MatrixXd &F_y,
-                                   const Eigen::MatrixXd &F_u, const Eigen::VectorXd &u_scale);
+// Closed-loop matrix of a truth plant sampled with period tau and N samples per period, exact
+// zero-order hold over the sub-intervals split at the command delay (0 <= delay < tau), under
+// latch 0: u(k) = F_y y_k + F_u u(k-1), z(k) = [x((k-1) tau); u(k-2); u(k-1)] (SPEC.md section 8);
+// latch 1: u(k+1) = F_y y_k + F_u u(k-1) + F_ahead u(k), z(k) = [x((k-1) tau); u(k-2); u(k-1); u(k)]
+// (SPEC.md 8.1; the delay counts from the latch). Returned in scaled coordinates (x by `scale`, u by
+// `u_scale`), which leave the eigenvalues alone.
+Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, int latch, const Eigen::MatrixXd &F_y,
+                                   const Eigen::MatrixXd &F_u, const Eigen::MatrixXd &F_ahead,
+                                   const Eigen::VectorXd &u_scale);
 double spectral_radius(const Eigen::MatrixXd &Z);
 
 // The truth plants of the configuration's [verify] section, the design model first.
@@ -53,7 +56,7 @@ std::vector<TruthPlant> truth_plants(const Config &c, const BeamModel &design_be
                                      std::ostream *progress = nullptr);
 
 Verification verify(const Config &c, const std::vector<TruthPlant> &truths, const Eigen::MatrixXd &F_y,
-                    const Eigen::MatrixXd &F_u, const Eigen::VectorXd &u_scale);
+                    const Eigen::MatrixXd &F_u, const Eigen::MatrixXd &F_ahead, const Eigen::VectorXd &u_scale);
 
 // Modal truth plant of a beam model whose modes are all solved (omega2, T over all DOF).
 TruthPlant modal_truth(const BeamModel &b, const Config &c, double alpha, double beta, int max_modes);

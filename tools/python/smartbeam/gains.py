@@ -1,4 +1,4 @@
-"""gains.json (format smartbeam-mrof-gains, version 1), the gain table beamgen writes for beamctl:
+"""gains.json (format smartbeam-mrof-gains, version 2), the gain table beamgen writes for beamctl:
 loaded, its shapes and values checked, and its gains_sha256 recomputed (the canonical text of
 controller/law/mrof_gains_load.h), as beamctl does. Every refusal is a FileFormatError naming the file
 and the key, e.g. "out/gains.json: F_y: expected 2 x 32 matrix, got 3 rows".
@@ -18,7 +18,7 @@ from .numfmt import fduration
 from .systems import Matrices, Systems, modal_state_names, short, verdict
 
 FORMAT = "smartbeam-mrof-gains"
-VERSION = 1
+VERSION = 2  # 2: latch_periods, F_ahead, f0_second
 MAX_BYTES = 16 << 20  # as beamctl's loader (MROF_GAINS_MAX_BYTES)
 TAU_RANGE_S = (1e-6, 1.0)  # the loaders' bounds (README, "Outputs")
 MIN_DELTA_S = 1e-7
@@ -26,14 +26,16 @@ MIN_DELTA_S = 1e-7
 # (name, rows, cols) of the law's matrices, in the order of the hash text; n, m, p, Np, q below.
 MATRICES = (("Phi_tau", "n", "n"), ("Gamma_tau", "n", "m"), ("C0", "Np", "n"), ("D0", "Np", "m"),
             ("Ly", "n", "Np"), ("Lu", "n", "m"), ("P", "m", "n"), ("PGamma_inv", "m", "m"), ("F_y", "m", "Np"),
-            ("F_u", "m", "m"), ("F_x", "m", "n"), ("S_y", "m", "Np"), ("S_u", "m", "m"))
-VECTORS = ("f0", "f0_first", "zeta0", "o0", "delta_zeta", "delta_o")
+            ("F_u", "m", "m"), ("F_ahead", "m", "m"), ("F_x", "m", "n"), ("S_y", "m", "Np"), ("S_u", "m", "m"))
+VECTORS = ("f0", "f0_first", "f0_second", "zeta0", "o0", "delta_zeta", "delta_o")
 
 
 class Gains(Systems):
     """A checked gain table. Matrices and vectors are float numpy arrays named as in the file
-    (Phi_tau, Gamma_tau, GammaE_tau, C0, D0, Ly, Lu, P, PGamma_inv, F_y, F_u, F_x, S_y, S_u; f0,
-    f0_first, zeta0, o0, delta_zeta, delta_o); n, m, p, N, Np the dimensions; tau_s, delta_s [s];
+    (Phi_tau, Gamma_tau, GammaE_tau, C0, D0, Ly, Lu, P, PGamma_inv, F_y, F_u, F_ahead, F_x, S_y, S_u;
+    f0, f0_first, f0_second, zeta0, o0, delta_zeta, delta_o); n, m, p, N, Np the dimensions; tau_s,
+    delta_s [s]; latch_periods the timing contract (the command computed from the samples of
+    period k-1 is latched at (k + latch_periods) tau);
     voltage_limit_v [V] or None (no limit); sliding_poles, equivalent_control_poles (complex
     arrays, z-plane); verification (the file's object, or None); raw: the whole parsed file.
     to_scipy() / to_control(): the plant as the law sees it (matrices())."""
@@ -52,8 +54,9 @@ class Gains(Systems):
 
     def __repr__(self):
         limit = "no limit" if self.voltage_limit_v is None else "limit %g V" % self.voltage_limit_v
-        return ("<Gains %s: %s n=%d m=%d p=%d N=%d, tau=%s, %s, n*=%d, model %s config %s gains %s, %s>" % (
-            self.path, self.structure, self.n, self.m, self.p, self.N, fduration(self.tau_s), limit, self.n_star,
+        return ("<Gains %s: %s n=%d m=%d p=%d N=%d, tau=%s, latch_periods=%d, %s, n*=%d, model %s config %s gains %s, %s>" % (
+            self.path, self.structure, self.n, self.m, self.p, self.N, fduration(self.tau_s), self.latch_periods, limit,
+            self.n_star,
             short(self.model_sha256), short(self.config_sha256), short(self.gains_sha256), verdict(self.verification)))
 
 
@@ -64,6 +67,7 @@ def gains_hash(g):
     t = "model_sha256:%s;structure:%s;dims:%d,%d,%d,%d;" % (g.model_sha256, g.structure, g.n, g.m, g.p, g.N)
     t += "tau_s:%s;delta_s:%s;observability_index:%d;n_star:%d;rearm:%d;voltage_limit_v:%s;" % (
         num(g.tau_s), num(g.delta_s), g.observability_index, g.n_star, 1 if g.rearm else 0, num(g.voltage_limit_v))
+    t += "latch_periods:%d;" % g.latch_periods
     for name, _, _ in MATRICES:
         t += canonical_matrix(name, getattr(g, name))
     for name in VECTORS:
@@ -108,6 +112,9 @@ def gains_from_json(path, obj, prefix="", check_hash=True):
         if (v < 0).any():
             f.fail(name, "%s: a negative bound" % v.tolist())
     g.n_star = f.integer("n_star", 1)
+    g.latch_periods = f.integer("latch_periods", 0, 1)
+    if g.latch_periods == 0 and (g.F_ahead.any() or g.f0_second.any()):
+        f.fail("F_ahead", "not zero with latch_periods = 0 (no command is sent ahead)")
     g.rearm = f.boolean("rearm")
     g.voltage_limit_v = f.number("voltage_limit_v", 0.0, null=True)
     if g.voltage_limit_v == 0.0:

@@ -10,9 +10,9 @@ except ImportError:
 import struct
 
 class plant_truth_t(object):
-    __slots__ = ["schema", "utime", "period", "t", "tip_w", "tip_v", "force", "flags", "m", "applied_volts", "applied_period", "cmd_margin_ns", "nstates", "state"]
+    __slots__ = ["schema", "utime", "period", "t", "tip_w", "tip_v", "force", "flags", "m", "applied_volts", "applied_period", "cmd_margin_ns", "nstates", "state", "tip_dt_ns", "ntip", "tip_w_fine", "tip_v_fine"]
 
-    SCHEMA = 2
+    SCHEMA = 3
     FLAG_NO_COMMAND = 1
     FLAG_CLAMPED = 2
     FLAG_STOPPED = 4
@@ -35,6 +35,10 @@ class plant_truth_t(object):
         self.cmd_margin_ns = 0
         self.nstates = 0
         self.state = []
+        self.tip_dt_ns = 0
+        self.ntip = 0
+        self.tip_w_fine = []
+        self.tip_v_fine = []
 
     def encode(self):
         buf = BytesIO()
@@ -47,6 +51,9 @@ class plant_truth_t(object):
         buf.write(struct.pack('>%dd' % self.m, *self.applied_volts[:self.m]))
         buf.write(struct.pack(">qih", self.applied_period, self.cmd_margin_ns, self.nstates))
         buf.write(struct.pack('>%dd' % self.nstates, *self.state[:self.nstates]))
+        buf.write(struct.pack(">ih", self.tip_dt_ns, self.ntip))
+        buf.write(struct.pack('>%dd' % self.ntip, *self.tip_w_fine[:self.ntip]))
+        buf.write(struct.pack('>%dd' % self.ntip, *self.tip_v_fine[:self.ntip]))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -64,13 +71,16 @@ class plant_truth_t(object):
         self.applied_volts = struct.unpack('>%dd' % self.m, buf.read(self.m * 8))
         self.applied_period, self.cmd_margin_ns, self.nstates = struct.unpack(">qih", buf.read(14))
         self.state = struct.unpack('>%dd' % self.nstates, buf.read(self.nstates * 8))
+        self.tip_dt_ns, self.ntip = struct.unpack(">ih", buf.read(6))
+        self.tip_w_fine = struct.unpack('>%dd' % self.ntip, buf.read(self.ntip * 8))
+        self.tip_v_fine = struct.unpack('>%dd' % self.ntip, buf.read(self.ntip * 8))
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if plant_truth_t in parents: return 0
-        tmphash = (0xc304c1f028d1570c) & 0xffffffffffffffff
+        tmphash = (0x32abb3bd8ece7e7e) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)

@@ -10,9 +10,9 @@ except ImportError:
 import struct
 
 class sensor_batch_t(object):
-    __slots__ = ["schema", "utime", "period", "first_sample", "t0_ns", "dt_ns", "nsamples", "nchannels", "nvalues", "volts", "applied_period", "applied_flags", "nactuators", "applied_volts"]
+    __slots__ = ["schema", "utime", "period", "first_sample", "t0_ns", "dt_ns", "nsamples", "nchannels", "nvalues", "volts", "applied_period", "applied_flags", "nactuators", "applied_volts", "latch_periods"]
 
-    SCHEMA = 2
+    SCHEMA = 3
     APPLIED_HELD = 1
     APPLIED_WATCHDOG = 2
     APPLIED_CLAMPED = 4
@@ -32,6 +32,7 @@ class sensor_batch_t(object):
         self.applied_flags = 0
         self.nactuators = 0
         self.applied_volts = []
+        self.latch_periods = 0
 
     def encode(self):
         buf = BytesIO()
@@ -44,6 +45,7 @@ class sensor_batch_t(object):
         buf.write(struct.pack('>%dd' % self.nvalues, *self.volts[:self.nvalues]))
         buf.write(struct.pack(">qih", self.applied_period, self.applied_flags, self.nactuators))
         buf.write(struct.pack('>%dd' % self.nactuators, *self.applied_volts[:self.nactuators]))
+        buf.write(struct.pack(">b", self.latch_periods))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -61,13 +63,14 @@ class sensor_batch_t(object):
         self.volts = struct.unpack('>%dd' % self.nvalues, buf.read(self.nvalues * 8))
         self.applied_period, self.applied_flags, self.nactuators = struct.unpack(">qih", buf.read(14))
         self.applied_volts = struct.unpack('>%dd' % self.nactuators, buf.read(self.nactuators * 8))
+        self.latch_periods = struct.unpack(">b", buf.read(1))[0]
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if sensor_batch_t in parents: return 0
-        tmphash = (0xb63755597c18e1ed) & 0xffffffffffffffff
+        tmphash = (0xb4933fa296253db7) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)

@@ -10,9 +10,9 @@ except ImportError:
 import struct
 
 class sensor_sample_t(object):
-    __slots__ = ["schema", "utime", "sample", "t_ns", "nchannels", "volts", "applied_period", "applied_flags", "nactuators", "applied_volts"]
+    __slots__ = ["schema", "utime", "sample", "t_ns", "nchannels", "volts", "applied_period", "applied_flags", "nactuators", "applied_volts", "latch_periods"]
 
-    SCHEMA = 2
+    SCHEMA = 3
 
     def __init__(self):
         self.schema = 0
@@ -25,6 +25,7 @@ class sensor_sample_t(object):
         self.applied_flags = 0
         self.nactuators = 0
         self.applied_volts = []
+        self.latch_periods = 0
 
     def encode(self):
         buf = BytesIO()
@@ -37,6 +38,7 @@ class sensor_sample_t(object):
         buf.write(struct.pack('>%dd' % self.nchannels, *self.volts[:self.nchannels]))
         buf.write(struct.pack(">qih", self.applied_period, self.applied_flags, self.nactuators))
         buf.write(struct.pack('>%dd' % self.nactuators, *self.applied_volts[:self.nactuators]))
+        buf.write(struct.pack(">b", self.latch_periods))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -54,13 +56,14 @@ class sensor_sample_t(object):
         self.volts = struct.unpack('>%dd' % self.nchannels, buf.read(self.nchannels * 8))
         self.applied_period, self.applied_flags, self.nactuators = struct.unpack(">qih", buf.read(14))
         self.applied_volts = struct.unpack('>%dd' % self.nactuators, buf.read(self.nactuators * 8))
+        self.latch_periods = struct.unpack(">b", buf.read(1))[0]
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if sensor_sample_t in parents: return 0
-        tmphash = (0xe7403c0fb82e12ff) & 0xffffffffffffffff
+        tmphash = (0xe43c7e05bce9f15) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)
