@@ -130,7 +130,11 @@ static void fill_common(const mrof_law_t *law, mrof_status_t *out, uint64_t k, u
   out->k = k;
   out->m = law->m;
   out->flags = flags;
-  for (int i = 0; i < law->m; ++i) out->n_star[i] = law->phase[i].n;
+  for (int i = 0; i < law->m; ++i) {
+    out->n_star[i] = law->phase[i].n;
+    out->plan_origin[i] = law->phase[i].origin;
+    out->plan_S0[i] = law->phase[i].S0;
+  }
   out->rejected_count = law->rejected_count;
   out->saturated_count = law->saturated_count;
 }
@@ -289,6 +293,43 @@ int mrof_law_start_next(mrof_law_t *law, mrof_status_t *out) {
   return finish(law, out, v, S, 0, NULL);
 }
 
+/* x^ = Ly y + Lu u_held (each row summed over y first, then over u_held); with u_ahead then
+ * predicted over one period, Phi_tau x^ + Gamma_tau u_ahead. */
+static void reconstruct(const mrof_law_t *law, const double *y, const double *u_held, const double *u_ahead,
+                        double *x) {
+  const int n = law->n, m = law->m, Np = law->Np;
+  for (int r = 0; r < n; ++r) {
+    const double *ly = law->Ly + (size_t)r * (size_t)Np, *lu = law->Lu + (size_t)r * (size_t)m;
+    double acc = 0;
+    for (int j = 0; j < Np; ++j) acc += ly[j] * y[j];
+    for (int j = 0; j < m; ++j) acc += lu[j] * u_held[j];
+    x[r] = acc;
+  }
+  if (!u_ahead) return;
+  double x1[MROF_MAX_N];
+  for (int r = 0; r < n; ++r) {
+    const double *ph = law->Phi_tau + (size_t)r * (size_t)n, *ga = law->Gamma_tau + (size_t)r * (size_t)m;
+    double acc = 0;
+    for (int j = 0; j < n; ++j) acc += ph[j] * x[j];
+    for (int j = 0; j < m; ++j) acc += ga[j] * u_ahead[j];
+    x1[r] = acc;
+  }
+  memcpy(x, x1, (size_t)n * sizeof(double));
+}
+
+/* L = 1: the sliding value predicted to the output's latch, P (Phi_tau x^ + Gamma_tau u_ahead). */
+static void predict_S(const mrof_law_t *law, const double *y, const double *u_echo, const double *u_ahead,
+                      double *S) {
+  double x[MROF_MAX_N];
+  reconstruct(law, y, u_echo, u_ahead, x);
+  for (int i = 0; i < law->m; ++i) {
+    const double *prow = law->P + (size_t)i * (size_t)law->n;
+    double s = 0;
+    for (int j = 0; j < law->n; ++j) s += prow[j] * x[j];
+    S[i] = s;
+  }
+}
+
 /* The step on u_echo as u(k-1) and (L = 1) u_ahead as u(k); the caller checked init and start. */
 static int step(mrof_law_t *law, const double *y, size_t n_y, const double *u_echo, const double *u_ahead,
                 mrof_status_t *out) {
@@ -330,13 +371,20 @@ static int step(mrof_law_t *law, const double *y, size_t n_y, const double *u_ec
   uint32_t rearmed = 0;
   /* From S(2) on, S comes from a full period of samples taken under the law's own u, so a
    * departure from the plan larger than the band means a disturbance outside the bounds. The
-   * sliding value measured is S(k - L) (L = 1: the output is u(k+1)). */
+   * sliding value measured is S(k - L) (L = 1: the output is u(k+1)); with L = 1 the new plan
+   * starts at the output's latch, from the sliding value predicted there. */
   const uint64_t ks = k - (uint64_t)law->latch;
+  double S_pred[MROF_MAX_M];
+  bool predicted = false;
   if (law->rearm && k >= 2 + (uint64_t)law->latch)
     for (int i = 0; i < m; ++i)
       if (fabs(S[i] - sd_at(&law->phase[i], ks)) > law->two_delta[i]) {
+        if (law->latch && !predicted) {
+          predict_S(law, y, u_echo, u_ahead, S_pred);
+          predicted = true;
+        }
         before[i] = law->phase[i];
-        arm(law, &law->phase[i], i, ks, S[i]);
+        arm(law, &law->phase[i], i, law->latch ? k : ks, law->latch ? S_pred[i] : S[i]);
         rearmed |= 1u << i;
       }
   return finish(law, out, v, S, rearmed, before);
@@ -429,25 +477,8 @@ static int restart(mrof_law_t *law, const double *y, size_t n_y, const double *u
     law->started = true;
     return reject(law, out, why, true);
   }
-  double x0[MROF_MAX_N];
-  for (int r = 0; r < n; ++r) {
-    const double *ly = law->Ly + (size_t)r * (size_t)Np, *lu = law->Lu + (size_t)r * (size_t)m;
-    double acc = 0;
-    for (int j = 0; j < Np; ++j) acc += ly[j] * y[j];
-    for (int j = 0; j < m; ++j) acc += lu[j] * u_held[j];
-    x0[r] = acc;
-  }
-  if (u_ahead) { /* predicted to the latch of the output: Phi_tau x^(k) + Gamma_tau u(k) */
-    double x1[MROF_MAX_N];
-    for (int r = 0; r < n; ++r) {
-      const double *ph = law->Phi_tau + (size_t)r * (size_t)n, *ga = law->Gamma_tau + (size_t)r * (size_t)m;
-      double acc = 0;
-      for (int j = 0; j < n; ++j) acc += ph[j] * x0[j];
-      for (int j = 0; j < m; ++j) acc += ga[j] * u_ahead[j];
-      x1[r] = acc;
-    }
-    memcpy(x0, x1, (size_t)n * sizeof(double));
-  }
+  double x0[MROF_MAX_N]; /* with u_ahead: predicted to the latch of the output */
+  reconstruct(law, y, u_held, u_ahead, x0);
   const int rc = mrof_law_start(law, x0, (size_t)n, out);
   law->x_start_ok = false; /* a restart's output is computed from data: no lead after it */
   return rc;

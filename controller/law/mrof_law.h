@@ -29,8 +29,10 @@
  * clamped to the largest integer below |S_i(k0)| / (2 delta_i) (at least 1; unclamped when
  * delta_i == 0). A phase starts at k0 = 0 from S(0) = P x0 (x0 = 0, the beam at rest, gives
  * S(0) = 0 and no phase). With re-arming enabled, a phase restarts at k0 = k (k >= 2) from the
- * reconstructed S_i(k) (L = 1: the output u(k+1) re-arms from S_i(k), at k0 = k) whenever
- * |S_i(k) - Sd_i(k)| > 2 delta_i: outside a phase Sd_i(k) = 0 and
+ * reconstructed S_i(k) whenever |S_i(k) - Sd_i(k)| > 2 delta_i (L = 1: the output u(k+1) re-arms at
+ * k0 = k + 1 from the sliding value predicted to its latch, S^_i(k+1) = P x^(k+1): the command
+ * u(k), already sent, followed the old plan, so a plan from the measured S_i(k) would be missed by
+ * S(k+1) and re-arm again): outside a phase Sd_i(k) = 0 and
  * this is |S_i(k)| > 2 delta_i, a new large disturbance; inside a phase it is a departure from
  * the planned linear decrease (a kick while reaching), so a phase in progress is not restarted
  * merely because its own planned values exceed 2 delta_i. The new plan follows the k = 0 rule:
@@ -126,6 +128,8 @@ typedef struct mrof_status {
   uint32_t reaching_mask;       /* bit i: Sd_i(k+1) != 0 */
   uint32_t rearmed_mask;        /* bit i: component i's plan was (re)started from S_i(k) this
                                    period (n_star[i] = 0 if that left no reaching phase) */
+  uint64_t plan_origin[MROF_MAX_M]; /* k0 of the current or latest plan (output index) */
+  double plan_S0[MROF_MAX_M];   /* the sliding value it started from, S_i(k0) */
   uint64_t rejected_count;      /* rejected calls since init / reset */
   uint64_t saturated_count;     /* periods with any clamping since init / reset */
 } mrof_status_t;

@@ -5,7 +5,8 @@
 The simulation is a second method, written from the model's matrices alone: the truth plant's modes
 from model.json's full-order M, K (Cholesky and a symmetric eigensolver, numpy), each mode sampled
 exactly over Delta on its own (2x2 blocks, Rayleigh damping), stepped sample by sample with the
-table's linear sliding-phase law u(k) = F_y y_k + F_u u(k-1) (f0 = 0 for symmetric bounds, no limit)
+table's linear sliding-phase law u(k) = F_y y_k + F_u u(k-1) (latched one period later: u(k+1) =
+F_y y_k + F_u u(k-1) + F_ahead u(k); f0 = 0 for symmetric bounds, no limit)
 and, for a declared command delay d, the previous command held over [0, d) of each period (the
 sample interval that holds d split there, each piece sampled exactly). The growth factor per period of the state norm over a window after the transient is
 compared with the radius: |measured / radius - 1| <= --rtol (default 0.01).
@@ -124,11 +125,15 @@ class Dense:
         return E @ x + G @ u
 
 
-def growth(plant, Fy, Fu, N, delay, dt, periods, rng):
-    """Per-period growth factor of the closed loop's state norm, from the transient's end on."""
+def growth(plant, Fy, Fu, N, delay, dt, periods, rng, Fa=None):
+    """Per-period growth factor of the closed loop's state norm, from the transient's end on.
+    Fa None: latched at the boundary after the samples, u(k+1) = Fy y + Fu u(k); else latched one
+    period later, u(k+2) = Fy y + Fu u(k) + Fa u(k+1) (u(k) held over the samples' period k, u(k+1)
+    already sent)."""
     x = plant.init(rng)
     u_prev = np.zeros(plant.m)  # u(k-1)
     u_prev2 = np.zeros(plant.m)  # u(k-2)
+    u_next = np.zeros(plant.m)  # latched one period later: the command already sent for the next period
     logs = []  # log of the state norm's growth over each period
     for k in range(periods):
         y = np.empty(N * plant.p)
@@ -141,14 +146,19 @@ def growth(plant, Fy, Fu, N, delay, dt, periods, rng):
                 x = plant.step(x, u_prev)
             else:  # the command changes inside: u(k-2) until the delay, then u(k-1)
                 x = plant.step_dt(plant.step_dt(x, u_prev2, delay - t0), u_prev, t1 - delay)
-        # y holds the samples of this period; the command for the next period
-        u_new = Fy @ y + Fu @ u_prev
-        u_prev2, u_prev = u_prev, u_new
+        # y holds the samples of this period; the command for the next period (or the one after)
+        if Fa is None:
+            u_new = Fy @ y + Fu @ u_prev
+            u_prev2, u_prev = u_prev, u_new
+        else:
+            u_new = Fy @ y + Fu @ u_prev + Fa @ u_next
+            u_prev2, u_prev, u_next = u_prev, u_next, u_new
         nrm = np.linalg.norm(x)
         scale = nrm if nrm > 0 else 1.0  # renormalise: only the ratios matter
         x = x / scale
         u_prev = u_prev / scale
         u_prev2 = u_prev2 / scale
+        u_next = u_next / scale
         logs.append(np.log(scale))
     logs = np.cumsum(logs)  # log of the norm after each period
     a, b = periods // 3, periods
@@ -176,6 +186,7 @@ def main():
         return 1
     N, dt = g['N'], g['tau_s'] / g['N']
     Fy, Fu = np.array(g['F_y']), np.array(g['F_u'])
+    Fa = np.array(g['F_ahead']) if g.get('latch_periods', 0) else None  # latched one period later
     if any(abs(v) > 0 for v in g['f0']):
         print(f'check_radius: {a.gains}: f0 = {g["f0"]} is not 0 (use symmetric disturbance bounds)', file=sys.stderr)
         return 1
@@ -211,7 +222,7 @@ def main():
             ks = float(name.split('_x')[1]) if name.startswith('stiffness_x') else 1.0
             bs = float(name.split('_x')[1]) if name.startswith('beta_x') else 1.0
             plant = Modal(M, K, gg, bb, alpha, beta, dt, kscale=ks, beta_scale=bs)
-        sim = growth(plant, Fy, Fu, N, d, dt, a.periods, rng)
+        sim = growth(plant, Fy, Fu, N, d, dt, a.periods, rng, Fa)
         ok = abs(sim / rho - 1) <= a.rtol
         bad += not ok
         print(f'{name:26s} {rho:10.4f} {sim:10.4f} {sim / rho:7.4f} {"ok" if ok else "MISMATCH"}')

@@ -4,9 +4,10 @@
 # - the paper's design (tools/config/beam-paper.toml) is refused: exit 1, nothing written, the
 #   message names the case, its radius and the knobs; with --allow-unverified it is written and
 #   marked not deployable;
-# - analysis against simulation: every radius of both tables (with a declared command delay range
-#   of 0..2 Delta on the default, the peaks just before the sample instants included) matches the
-#   growth factor of a closed loop simulated by an independent method (check_radius.py) within 1 %.
+# - analysis against simulation: every radius of the tables (the default latched one period later
+#   and latched at the boundary, with a declared command delay range of 0..2 Delta, the peaks just
+#   before the sample instants included; the paper's) matches the growth factor of a closed loop
+#   simulated by an independent method (check_radius.py) within 1 %.
 # usage: test_verify.sh BEAMGEN CONFIG_DIR
 set -u
 BEAMGEN=$1
@@ -55,6 +56,8 @@ fi
 d=$(field "$work/def/gains.json" "2 * g['tau_s'] / g['N']")
 "$BEAMGEN" -q --out "$work/dl" --allow-unverified --set "verify.command_delay_s=[0.0, $d]" > /dev/null 2>&1 \
   || bad "default with a delay range: beamgen failed"
+"$BEAMGEN" -q --out "$work/dl0" --allow-unverified --set "verify.command_delay_s=[0.0, $d]" \
+  --set control.latch_periods=0 > /dev/null 2>&1 || bad "default latched at the boundary with a delay range: beamgen failed"
 "$BEAMGEN" -q --out "$work/fine" --allow-unverified --set beam.elements=40 > /dev/null 2>&1 || bad "40-element model: beamgen failed"
 "$BEAMGEN" -q --config "$CONF/beam-paper.toml" --out "$work/pfine" --allow-unverified --set beam.elements=40 > /dev/null 2>&1 \
   || bad "paper 40-element model: beamgen failed"
@@ -62,6 +65,11 @@ req=(design full stiffness_x0.9 stiffness_x1.1 mesh_x4 beta_x0.5)
 echo "-- default design, declared command delay 0..$d s"
 /usr/bin/python3 "$here/check_radius.py" --gains "$work/dl/gains.json" --model "$work/dl/model.json" \
   --model-fine "$work/fine/model.json" --require "${req[@]}" || bad "default design: analysis and simulation differ"
+echo "-- default design latched at the boundary (latch_periods 0), declared command delay 0..$d s"
+/usr/bin/python3 "$here/check_radius.py" --gains "$work/dl0/gains.json" --model "$work/dl0/model.json" \
+  --model-fine "$work/fine/model.json" --require "${req[@]}" || bad "default design, latch 0: analysis and simulation differ"
+[ "$(field "$work/dl/gains.json" "g['latch_periods']")" = 1 ] || bad "default: latch_periods is not 1"
+[ "$(field "$work/dl0/gains.json" "g['latch_periods']")" = 0 ] || bad "default with latch_periods=0: not 0"
 echo "-- the paper's design, command delay 0..100 us"
 /usr/bin/python3 "$here/check_radius.py" --gains "$work/paper/gains.json" --model "$work/paper/model.json" \
   --model-fine "$work/pfine/model.json" --require "${req[@]}" || bad "paper design: analysis and simulation differ"

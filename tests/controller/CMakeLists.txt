@@ -4,10 +4,12 @@
 # (tools/config/beam-paper.toml, written with --allow-unverified: these tables test the law and the
 # loader, not a deployment; no SISO design of the shipped beam passes verification, and with its 6
 # modes one sensor does not even observe the state). paper has the fixed shape (n 6, N 10, p 2)
-# whose dimensions the loader test's messages name.
+# whose dimensions the loader test's messages name. default and nolimit are latched one period
+# later (the shipped latch_periods 1); default_latch0 and nolimit_latch0 are the same design made for
+# the period boundary (latch_periods 0), as are the paper's tables.
 
 set(CTL_TABLES ${CMAKE_CURRENT_BINARY_DIR}/tables)
-foreach(variant IN ITEMS default siso nolimit siso_nolimit paper)
+foreach(variant IN ITEMS default siso nolimit siso_nolimit paper default_latch0 nolimit_latch0)
   set(_args)
   if(variant MATCHES "siso|paper")
     list(APPEND _args --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --allow-unverified)
@@ -17,6 +19,9 @@ foreach(variant IN ITEMS default siso nolimit siso_nolimit paper)
   endif()
   if(variant MATCHES "nolimit")
     list(APPEND _args --set control.voltage_limit_v=inf)
+  endif()
+  if(variant MATCHES "latch0") # the shipped design latched at the period boundary (latch_periods 0)
+    list(APPEND _args --set control.latch_periods=0)
   endif()
   add_test(NAME controller.tables.${variant}
            COMMAND $<TARGET_FILE:beamgen> --quiet --out ${CTL_TABLES}/${variant} ${_args})

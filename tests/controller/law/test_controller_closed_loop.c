@@ -1,6 +1,10 @@
 /*
  * The law in closed loop with the sampled beam, on the tables beamgen writes (fixture
- * controller_tables; argv[1] is the directory holding default/, siso/, nolimit/, siso_nolimit/).
+ * controller_tables; argv[1] is the directory holding default/, siso/, nolimit/, siso_nolimit/,
+ * default_latch0/, nolimit_latch0/). default and nolimit are latched one period later (the shipped
+ * contract, latch_periods 1: the command computed from period k-1's samples holds over period k+1,
+ * so the plant here applies each output one period after the law computed it); the *_latch0 and
+ * the paper's SISO tables at the period boundary that follows the samples.
  *
  * The plant is simulated at the output rate Delta from the continuous reduced model in
  * model.json (A, B, C, E), discretised here by an independent matrix exponential (Taylor series
@@ -35,7 +39,8 @@ typedef struct variant {
 
 static const char *g_dir;
 static variant_t v_default = {.name = "default"}, v_siso = {.name = "siso"}, v_nolimit = {.name = "nolimit"},
-                 v_siso_nolimit = {.name = "siso_nolimit"};
+                 v_siso_nolimit = {.name = "siso_nolimit"}, v_default0 = {.name = "default_latch0"},
+                 v_nolimit0 = {.name = "nolimit_latch0"};
 static mrof_law_t law, law2;
 
 /* ---- small dense helpers ---------------------------------------------------------------- */
@@ -171,7 +176,43 @@ static int setup(void **state) {
   load_variant(&v_siso);
   load_variant(&v_nolimit);
   load_variant(&v_siso_nolimit);
+  load_variant(&v_default0);
+  load_variant(&v_nolimit0);
+  assert_int_equal(v_default.g.latch_periods, 1);
+  assert_int_equal(v_nolimit.g.latch_periods, 1);
+  assert_int_equal(v_default0.g.latch_periods, 0);
+  assert_int_equal(v_nolimit0.g.latch_periods, 0);
+  assert_int_equal(v_siso_nolimit.g.latch_periods, 0);
   return 0;
+}
+
+/* The commands in flight: `now` is held over the period being simulated. Latched one period later
+ * (L = 1) the law's output from a period's samples is for the period after the next, so the one
+ * for the next period (`next`) was computed one step earlier. */
+typedef struct flight {
+  int L;
+  double now[MROF_MAX_M], next[MROF_MAX_M];
+} flight_t;
+
+/* After mrof_law_start (u(0) in st): with L = 1, u(1) from mrof_law_start_next. */
+static void flight_start(flight_t *f, mrof_law_t *l, const mrof_gains_t *g, mrof_status_t *st) {
+  f->L = g->latch_periods;
+  memcpy(f->now, st->u, sizeof f->now);
+  if (f->L) {
+    assert_int_equal(mrof_law_start_next(l, st), 0);
+    assert_int_equal(st->k, 1);
+    memcpy(f->next, st->u, sizeof f->next);
+  }
+}
+
+/* A step's output: held over the next period (L = 0) or the one after (L = 1). */
+static void flight_push(flight_t *f, const mrof_status_t *st) {
+  if (f->L) {
+    memcpy(f->now, f->next, sizeof f->now);
+    memcpy(f->next, st->u, sizeof f->next);
+  } else {
+    memcpy(f->now, st->u, sizeof f->now);
+  }
 }
 
 /* ---- simulation --------------------------------------------------------------------------- */
@@ -314,13 +355,16 @@ static void bound_run(const variant_t *v, uint64_t seed, bool bang_bang, mrof_re
   double x[MROF_MAX_N] = {0}, y[MROF_MAX_NP], S[MROF_MAX_M];
   mrof_status_t st;
   assert_int_equal(mrof_law_start(&law, NULL, 0, &st), 0);
+  flight_t f;
+  flight_start(&f, &law, g, &st);
   uint64_t rng = seed;
   const int periods = 3000, kmin = g->n_star > 2 ? g->n_star : 2;
   for (int k = 0; k < periods; ++k) {
     const double w = test_urand(&rng);
     const double r = bang_bang ? (w < 0.5 ? pl->r_min : pl->r_max) : pl->r_min + (pl->r_max - pl->r_min) * w;
-    sim_period(pl, x, st.u, r, y);
+    sim_period(pl, x, f.now, r, y);
     assert_int_equal(mrof_law_step(&law, y, (size_t)g->Np, &st), 0);
+    flight_push(&f, &st);
     assert_int_equal(st.flags & (MROF_ST_REJECTED | MROF_ST_SATURATED | MROF_ST_REARMED), 0);
     surface(g, x, S); /* S(k+1) */
     for (int i = 0; i < g->m; ++i) {
@@ -335,8 +379,8 @@ static void bound_run(const variant_t *v, uint64_t seed, bool bang_bang, mrof_re
 
 static void test_bound_under_random_disturbance(void **state) {
   (void)state;
-  const variant_t *vs[2] = {&v_nolimit, &v_siso_nolimit};
-  for (int c = 0; c < 2; ++c) {
+  const variant_t *vs[3] = {&v_nolimit, &v_nolimit0, &v_siso_nolimit};
+  for (int c = 0; c < 3; ++c) {
     double uni[MROF_MAX_M] = {0}, bang[MROF_MAX_M] = {0};
     for (uint64_t seed = 1; seed <= 3; ++seed) bound_run(vs[c], seed, false, MROF_REARM_TABLE, uni);
     bound_run(vs[c], 99, true, MROF_REARM_TABLE, bang);
@@ -369,12 +413,16 @@ static void reaching_run(const variant_t *v, double ratio, int expect_n_star, bo
     ASSERT_NEAR(st.S[i], S0[i], 1e-9 * fabs(S0[i]));
     S0[i] = st.S[i]; /* the plan starts from the law's own P x0 (x0 carries rounding) */
   }
+  flight_t f;
+  flight_start(&f, &law, g, &st);
+  const int L = g->latch_periods;
   uint64_t rng = 17;
   for (int k = 1; k <= 3 * expect_n_star + 20; ++k) {
     const double r = disturbed ? pl->r_min + (pl->r_max - pl->r_min) * test_urand(&rng) : 0.0;
-    sim_period(pl, x, st.u, r, y);
+    sim_period(pl, x, f.now, r, y);
     surface(g, x, S); /* S(k) */
     assert_int_equal(mrof_law_step(&law, y, (size_t)g->Np, &st), 0);
+    flight_push(&f, &st);
     for (int i = 0; i < m; ++i) {
       const double sd = k <= expect_n_star ? (double)(expect_n_star - k) / expect_n_star * S0[i] : 0.0;
       const double tol = disturbed ? delta_of(g, i) * (1 + 1e-9) : 1e-8 * fabs(S0[i]);
@@ -382,7 +430,9 @@ static void reaching_run(const variant_t *v, double ratio, int expect_n_star, bo
         fail_msg("%s: S_%d(%d) = %.9g, planned Sd = %.9g (tolerance %.3g)", v->name, i, k, S[i], sd, tol);
       if (!disturbed) /* without disturbance the outputs reconstruct S exactly */
         ASSERT_NEAR(st.S[i], S[i], 1e-8 * fabs(S0[i]));
-      const double sd_next = k + 1 <= expect_n_star ? (double)(expect_n_star - k - 1) / expect_n_star * S0[i] : 0.0;
+      /* the output u(k + L) targets S(k + L + 1) */
+      const int kt = k + 1 + L;
+      const double sd_next = kt <= expect_n_star ? (double)(expect_n_star - kt) / expect_n_star * S0[i] : 0.0;
       ASSERT_NEAR(st.Sd_next[i], sd_next, 1e-12 * fabs(S0[i]));
     }
   }
@@ -395,13 +445,14 @@ static void test_reaching_phase_linear(void **state) {
   reaching_run(&v_nolimit, 30.0, ns, true);        /* same, disturbed: within delta of the plan */
   reaching_run(&v_nolimit, 3.4, 3, false);         /* n* clamped to 3 < 3.4 */
   reaching_run(&v_siso_nolimit, 30.0, ns, true);
+  reaching_run(&v_nolimit0, 30.0, ns, false);      /* latched at the period boundary */
+  reaching_run(&v_nolimit0, 30.0, ns, true);
+  reaching_run(&v_nolimit0, 3.4, 3, false);
 }
 
 /* With the 200 V limit the law must feed back what the plant received: then the outputs still
  * reconstruct S exactly while the actuators saturate, and the loop recovers. */
-static void test_saturation_feeds_back_applied_voltage(void **state) {
-  (void)state;
-  const variant_t *v = &v_default;
+static void saturation_run(const variant_t *v) {
   const mrof_gains_t *g = &v->g;
   const int m = g->m;
   assert_true(isfinite(g->voltage_limit_v));
@@ -414,22 +465,32 @@ static void test_saturation_feeds_back_applied_voltage(void **state) {
   double smax = 0;
   for (int i = 0; i < m; ++i) smax = fmax(smax, fabs(S0[i]));
   int saturated = (st.flags & MROF_ST_SATURATED) ? 1 : 0, last_sat = 0;
+  flight_t f;
+  flight_start(&f, &law, g, &st);
+  if (st.flags & MROF_ST_SATURATED) saturated += f.L; /* u(1) of the start */
   for (int k = 1; k <= 2000; ++k) {
     for (int i = 0; i < m; ++i) assert_true(fabs(st.u[i]) <= g->voltage_limit_v);
-    sim_period(&v->pl, x, st.u, 0.0, y);
+    sim_period(&v->pl, x, f.now, 0.0, y);
     surface(g, x, S);
     assert_int_equal(mrof_law_step(&law, y, (size_t)g->Np, &st), 0);
+    flight_push(&f, &st);
     if (st.flags & MROF_ST_SATURATED) {
       ++saturated;
       last_sat = k;
     }
     for (int i = 0; i < m; ++i) ASSERT_NEAR(st.S[i], S[i], 1e-8 * smax);
   }
-  print_message("  default table: %d saturated periods, the last at k = %d\n", saturated, last_sat);
+  print_message("  %s table: %d saturated periods, the last at k = %d\n", v->name, saturated, last_sat);
   assert_true(saturated > 0);
   assert_true(last_sat < 1900);
   assert_int_equal(st.saturated_count, (uint64_t)saturated);
   for (int i = 0; i < m; ++i) assert_true(fabs(S[i]) <= delta_of(g, i)); /* recovered */
+}
+
+static void test_saturation_feeds_back_applied_voltage(void **state) {
+  (void)state;
+  saturation_run(&v_default);
+  saturation_run(&v_default0);
 }
 
 /* A kick far outside the bounds: without re-arming it is absorbed at once (S back in the band two
@@ -443,6 +504,9 @@ static double kick_run(const variant_t *v, mrof_rearm_t rearm, int K, double kic
   double x[MROF_MAX_N] = {0}, y[MROF_MAX_NP], S[MROF_MAX_M];
   mrof_status_t st;
   assert_int_equal(mrof_law_start(&law2, NULL, 0, &st), 0);
+  flight_t f;
+  flight_start(&f, &law2, g, &st);
+  const int L = f.L;
   uint64_t rng = 23;
   double umax = 0;
   uint64_t k0[MROF_MAX_M] = {0};
@@ -451,26 +515,32 @@ static double kick_run(const variant_t *v, mrof_rearm_t rearm, int K, double kic
   int rearms = 0;
   for (int k = 0; k < K + 200; ++k) {
     const double r = k == K ? kick : pl->r_min + (pl->r_max - pl->r_min) * test_urand(&rng);
-    sim_period(pl, x, st.u, r, y);
+    sim_period(pl, x, f.now, r, y);
     surface(g, x, S); /* S(k+1) */
     assert_int_equal(mrof_law_step(&law2, y, (size_t)g->Np, &st), 0);
+    flight_push(&f, &st);
     if (k + 1 > K) umax = fmax(umax, fmax(fabs(st.u[0]), m > 1 ? fabs(st.u[1]) : 0.0));
     for (int i = 0; i < m; ++i)
       if (st.rearmed_mask >> i & 1u) {
         assert_true(rearm == MROF_REARM_ON);
-        /* only right after the kick, when S has left the band */
-        assert_in_range(k + 1, K + 1, K + 2);
-        k0[i] = (uint64_t)(k + 1);
+        /* only right after the kick, when S has left the band (L = 1: its prediction error reaches
+           one period further) */
+        assert_in_range(k + 1, K + 1, K + 2 + L);
+        k0[i] = st.plan_origin[i]; /* k + 1 (L = 0: the measured S(k+1)); L = 1: k + 2, from S^(k+2) */
         ns[i] = st.n_star[i];
-        s0[i] = st.S[i];
+        s0[i] = st.plan_S0[i];
+        assert_int_equal(k0[i], (uint64_t)(k + 1 + L));
+        if (!L) assert_true(s0[i] == st.S[i]);
         ++rearms;
       }
     if (k + 1 <= K) continue;
     for (int i = 0; i < m; ++i) {
       const double d = delta_of(g, i);
+      /* clean again once the command computed from the period after the kick's samples holds */
+      const int clean = K + 3 + L;
       if (rearm == MROF_REARM_OFF) {
-        if (k + 1 >= K + 3) assert_true(fabs(S[i]) <= d * (1 + 1e-9));
-      } else if (k + 1 >= K + 3) {
+        if (k + 1 >= clean) assert_true(fabs(S[i]) <= d * (1 + 1e-9));
+      } else if (k + 1 >= clean) {
         /* S(k+1) = Sd(k+1) + (terms within delta) once the re-arm used clean samples */
         const uint64_t t = (uint64_t)(k + 1) - k0[i];
         const double sd = ns[i] > 0 && t < (uint64_t)ns[i] ? (double)(ns[i] - (int)t) / ns[i] * s0[i] : 0.0;
@@ -485,12 +555,21 @@ static double kick_run(const variant_t *v, mrof_rearm_t rearm, int K, double kic
 
 static void test_rearm_absorbs_kick(void **state) {
   (void)state;
-  const variant_t *v = &v_nolimit;
-  const double kick = 30.0 * v->pl.r_max;
-  const double u_off = kick_run(v, MROF_REARM_OFF, 100, kick);
-  const double u_on = kick_run(v, MROF_REARM_ON, 100, kick);
-  print_message("  kick of %g N: peak |u| %.4g V without re-arming, %.4g V with\n", kick, u_off, u_on);
-  assert_true(u_on < u_off);
+  const variant_t *vs[2] = {&v_nolimit, &v_nolimit0};
+  for (int c = 0; c < 2; ++c) {
+    const variant_t *v = vs[c];
+    const double kick = 30.0 * v->pl.r_max;
+    const double u_off = kick_run(v, MROF_REARM_OFF, 100, kick);
+    const double u_on = kick_run(v, MROF_REARM_ON, 100, kick);
+    print_message("  %s: kick of %g N: peak |u| %.4g V without re-arming, %.4g V with\n", v->name, kick, u_off, u_on);
+    /* Latched one period later the plan starts at the first command's latch from the sliding value
+       predicted there, and that prediction misses the part of the kick its period's samples did not
+       see: here it lands inside the band, so re-arming leaves the peak where it was (a plan from the
+       measured S would be followed by the command already in flight under the old plan, and re-arm
+       again every period: measured, a higher peak). */
+    if (v->g.latch_periods) assert_true(u_on <= u_off * (1 + 1e-12));
+    else assert_true(u_on < u_off);
+  }
 }
 
 /* mrof_law_restart_from on the generated tables: one period of this file's plant from a state
@@ -530,12 +609,55 @@ static void restart_run(const variant_t *v, uint64_t seed, double *worst) {
   }
 }
 
+/* mrof_law_restart_ahead (latch one period later): from one period's samples, the held voltage
+ * and the one held over the next period, the u(0) of mrof_law_start from the true state at the
+ * end of that next period (the prediction Phi_tau x + Gamma_tau u_ahead is exact on this plant
+ * without disturbance), to the same tolerance as restart_run; with L = 0 the u_ahead is unused. */
+static void restart_ahead_run(const variant_t *v, uint64_t seed, double *worst) {
+  const mrof_gains_t *g = &v->g;
+  const plant_t *pl = &v->pl;
+  const int n = g->n, m = g->m;
+  uint64_t rng = seed;
+  double x[MROF_MAX_N], y[MROF_MAX_NP], yn[MROF_MAX_NP], u[MROF_MAX_M] = {0}, ua[MROF_MAX_M] = {0};
+  for (int l = 0; l < n; ++l) x[l] = 1e-3 * (test_urand(&rng) - 0.5) / pl->scale[l];
+  for (int i = 0; i < m; ++i) {
+    u[i] = 100.0 * (test_urand(&rng) - 0.5);
+    ua[i] = 100.0 * (test_urand(&rng) - 0.5);
+  }
+  sim_period(pl, x, u, 0.0, y); /* the period the restart sees */
+  if (g->latch_periods) sim_period(pl, x, ua, 0.0, yn); /* and the one its output does not reach */
+  double xs = 0;
+  for (int l = 0; l < n; ++l) xs = fmax(xs, fabs(x[l] * pl->scale[l]));
+  init_law(&law, g, MROF_REARM_TABLE);
+  init_law(&law2, g, MROF_REARM_TABLE);
+  mrof_status_t a, b;
+  assert_int_equal(mrof_law_restart_ahead(&law, y, (size_t)g->Np, u, ua, (size_t)m, &a), 0);
+  assert_int_equal(mrof_law_start(&law2, x, (size_t)n, &b), 0);
+  for (int i = 0; i < m; ++i) {
+    double su = fabs(g->f0_first[i]), ss = 0;
+    for (int l = 0; l < n; ++l) {
+      su += fabs(g->F_x[i][l]) * xs / pl->scale[l];
+      ss += fabs(g->P[i][l]) * xs / pl->scale[l];
+    }
+    for (int j = 0; j < m; ++j) su += fabs(g->PGamma_inv[i][j] * b.Sd_next[j]);
+    ASSERT_NEAR(a.S[i], b.S[i], 1e-9 * ss);
+    ASSERT_NEAR(a.u[i], b.u[i], 1e-9 * su);
+    worst[0] = fmax(worst[0], fabs(a.S[i] - b.S[i]) / ss);
+    worst[1] = fmax(worst[1], fabs(a.u[i] - b.u[i]) / su);
+  }
+  /* no lead after a restart: its output is from data */
+  assert_int_equal(mrof_law_start_next(&law, &a), -1);
+  assert_true(a.flags & MROF_ST_NO_LEAD);
+}
+
 static void test_restart_reconstructs_state(void **state) {
   (void)state;
   double worst[2] = {0, 0};
   for (uint64_t seed = 1; seed <= 20; ++seed) {
     restart_run(&v_nolimit, seed, worst);
     restart_run(&v_siso_nolimit, seed, worst);
+    restart_ahead_run(&v_nolimit, seed, worst);
+    restart_ahead_run(&v_nolimit0, seed, worst);
   }
   print_message("  restart from outputs against the true state: S within %.3g, u within %.3g of the terms\n",
                 worst[0], worst[1]);

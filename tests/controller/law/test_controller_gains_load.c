@@ -204,9 +204,23 @@ static void test_rejects_format_and_version(void **state) {
   expect_reject(edited("format", json_string("smartbeam-model")),
                 "format: expected \"smartbeam-mrof-gains\", got \"smartbeam-model\"");
   expect_reject(edited("format", json_integer(1)), "format: expected \"smartbeam-mrof-gains\", got an integer");
-  expect_reject(edited("version", json_integer(2)), "version: expected 1, got 2");
-  expect_reject(edited("version", json_integer(0)), "version: expected 1, got 0");
-  expect_reject(edited("version", json_string("1")), "version: expected 1, got a string");
+  expect_reject(edited("version", json_integer(1)), "version: expected 2, got 1"); /* made before latch_periods */
+  expect_reject(edited("version", json_integer(0)), "version: expected 2, got 0");
+  expect_reject(edited("version", json_string("2")), "version: expected 2, got a string");
+}
+
+/* The timing contract: 0 or 1, and a latch-0 table sends nothing ahead (base is the paper's, latch 0). */
+static void test_rejects_bad_latch(void **state) {
+  (void)state;
+  expect_reject(edited("latch_periods", json_integer(2)), "latch_periods = 2: expected 0");
+  expect_reject(edited("latch_periods", json_integer(-1)), "latch_periods = -1: expected 0");
+  expect_reject(edited("latch_periods", json_real(1.0)), "latch_periods");
+  json_t *j = json_deep_copy(base);
+  assert_int_equal(json_array_set_new(json_array_get(json_object_get(j, "F_ahead"), 1), 0, json_real(0.5)), 0);
+  expect_reject(j, "F_ahead[1][0] = 0.5: must be 0 with latch_periods = 0");
+  j = json_deep_copy(base);
+  assert_int_equal(json_array_set_new(json_object_get(j, "f0_second"), 0, json_real(-1.0)), 0);
+  expect_reject(j, "f0_second[0] = -1: must be 0 with latch_periods = 0");
 }
 
 static void test_rejects_missing_fields(void **state) {
@@ -215,8 +229,8 @@ static void test_rejects_missing_fields(void **state) {
       "format", "version", "model_sha256", "config_sha256", "structure", "dims", "dims.n", "dims.m",
       "dims.p", "dims.N", "dims.Np", "N", "actuators", "sensors", "tau_s", "delta_s",
       "observability_index", "Phi_tau", "Gamma_tau", "C0", "D0", "Ly", "Lu", "P", "PGamma_inv",
-      "F_y", "F_u", "F_x", "S_y", "S_u", "f0", "f0_first", "zeta0", "o0", "delta_zeta", "delta_o",
-      "n_star", "rearm", "voltage_limit_v", "gains_sha256"};
+      "F_y", "F_u", "F_ahead", "F_x", "S_y", "S_u", "f0", "f0_first", "f0_second", "zeta0", "o0", "delta_zeta",
+      "delta_o", "n_star", "latch_periods", "rearm", "voltage_limit_v", "gains_sha256"};
   for (size_t i = 0; i < sizeof required / sizeof required[0]; ++i) {
     char needle[128];
     snprintf(needle, sizeof needle, "missing field \"%s\"", required[i]);
@@ -640,6 +654,7 @@ int main(int argc, char **argv) {
       cmocka_unit_test(test_loads_generated_tables),
       cmocka_unit_test(test_rejects_bad_files),
       cmocka_unit_test(test_rejects_format_and_version),
+      cmocka_unit_test(test_rejects_bad_latch),
       cmocka_unit_test(test_rejects_missing_fields),
       cmocka_unit_test(test_rejects_wrong_dimensions),
       cmocka_unit_test(test_rejects_dims_above_maxima),

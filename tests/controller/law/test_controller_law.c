@@ -3,7 +3,10 @@
  * the behaviours that need no plant: the k = 0 rule, the n* clamp, the linear Sd, re-arming,
  * saturation and its feedback, the safe output on bad input, SISO == MIMO with decoupled channels,
  * u(k-1) from the plant's echo (mrof_law_step_applied) and its refusals, the restart from measured
- * outputs (mrof_law_restart_from) and its refusals.
+ * outputs (mrof_law_restart_from) and its refusals; latched one period later (latch_periods 1):
+ * u(1) before any data (mrof_law_start_next), the step on the echo and the command sent ahead
+ * (mrof_law_step_ahead), the restart predicted to the latch (mrof_law_restart_ahead), and their
+ * refusals.
  */
 #include "ctl_test_util.h"
 #include "mrof_law.h"
@@ -791,6 +794,106 @@ static void test_restart_from_refusals(void **state) {
   assert_memory_equal(&st.u[0], &ref.u[0], sizeof(double));
 }
 
+/* The tiny table latched one period later: F_ahead = 0.25, f0_second = 0.3 (round numbers, not
+ * F_x Gamma_tau: the law applies the table as given). Every number is the arithmetic beside it. */
+static void test_latch_one_period_later(void **state) {
+  (void)state;
+  tiny_table(&g);
+  g.latch_periods = 1;
+  g.F_ahead[0][0] = 0.25;
+  g.f0_second[0] = 0.3;
+  init_or_fail(&law, &g, NULL);
+  mrof_status_t st;
+  /* u(0) as latched at the boundary: 1.7 (test_hand_computed_sequence), S(0) = 2, n* = 4 */
+  const double x0[2] = {2.0, 1.0};
+  assert_int_equal(mrof_law_start(&law, x0, 2, &st), 0);
+  ASSERT_NEAR(st.u[0], 1.7, TOL);
+  /* u(1): x^(1) = Phi_tau x0 + Gamma_tau u(0) = [2 + 0.1 + 0.85, 1 + 1.7] = [2.95, 2.7];
+   * S(1) = 2.95; Sd(2) = 2/4 * 2 = 1; u(1) = -2.95 + 1.35 + 0.3 + 2 * 1 = 0.7 */
+  assert_int_equal(mrof_law_start_next(&law, &st), 0);
+  assert_int_equal(st.k, 1);
+  ASSERT_NEAR(st.S[0], 2.95, TOL);
+  ASSERT_NEAR(st.Sd_next[0], 1.0, TOL);
+  ASSERT_NEAR(st.u[0], 0.7, TOL);
+  /* no second lead */
+  assert_int_equal(mrof_law_start_next(&law2, &st), -1); /* law2 never initialised */
+  /* u(2) from period 0's samples y = [1, 0.5], the echo u(0) = 1.7 and u(1) = 0.7 sent ahead:
+   * 1 - 1 + 0.5 * 1.7 + 0.25 * 0.7 + 0.1 + 2 * Sd(3) (= 1/4 * 2 = 0.5) = 2.125; S(1) = 0.25 + 0.25 + 1.7 */
+  step2(&law, 1.0, 0.5, &st, 0);
+  assert_int_equal(st.k, 2);
+  ASSERT_NEAR(st.S[0], 2.2, TOL);
+  ASSERT_NEAR(st.Sd_next[0], 0.5, TOL);
+  ASSERT_NEAR(st.u[0], 2.125, TOL);
+  /* u(3) from y = [-1, 2] with what the plant says it held over period 1 (0.5, not 0.7) and the
+   * command sent for period 2 (2.125): -1 - 4 + 0.25 + 0.53125 + 0.1 + 2 * Sd(4) (= 0) = -4.11875;
+   * S = -0.25 + 1 + 0.5 = 1.25 */
+  const double y3[2] = {-1.0, 2.0}, held = 0.5, ahead = 2.125;
+  assert_int_equal(mrof_law_step_ahead(&law, y3, 2, &held, &ahead, 1, &st), 0);
+  assert_int_equal(st.k, 3);
+  ASSERT_NEAR(st.S[0], 1.25, TOL);
+  ASSERT_NEAR(st.u[0], -4.11875, TOL);
+  assert_false(st.flags & MROF_ST_REACHING);
+  /* u(4) on the law's own outputs: the echo u(2) = 2.125, ahead u(3) = -4.11875, y = 0:
+   * 1.0625 - 1.0296875 + 0.1 = 0.1328125; S = u(2) = 2.125 */
+  step2(&law, 0.0, 0.0, &st, 0);
+  ASSERT_NEAR(st.S[0], 2.125, TOL);
+  ASSERT_NEAR(st.u[0], 0.1328125, TOL);
+  /* the restart predicted to the latch: x^ = Ly y + Lu u_held = [1, 0.5 + 0.5] for y = [1, 0.5],
+   * u_held = 1; x0 = Phi_tau x^ + Gamma_tau u_ahead = [1 + 0.1 + 1, 1 + 2] = [2.1, 3] for u_ahead = 2;
+   * S(0) = 2.1, ratio 8.4: n* = 4, Sd(1) = 1.575; u(0) = -2.1 + 1.5 + 0.2 + 3.15 = 2.75 */
+  const double yr[2] = {1.0, 0.5}, uh = 1.0, ua = 2.0;
+  assert_int_equal(mrof_law_restart_ahead(&law, yr, 2, &uh, &ua, 1, &st), 0);
+  assert_int_equal(st.k, 0);
+  assert_int_equal(st.n_star[0], 4);
+  ASSERT_NEAR(st.S[0], 2.1, TOL);
+  ASSERT_NEAR(st.u[0], 2.75, TOL);
+  /* a restart's output is from data: no lead after it (the safe output, 0 V) */
+  assert_int_equal(mrof_law_start_next(&law, &st), -1);
+  assert_true(st.flags & MROF_ST_NO_LEAD);
+  ASSERT_NEAR(st.u[0], 0.0, 0.0);
+}
+
+static void test_latch_refusals(void **state) {
+  (void)state;
+  tiny_table(&g);
+  init_or_fail(&law, &g, NULL); /* latched at the boundary: no lead, u_ahead unused */
+  mrof_status_t st;
+  assert_int_equal(mrof_law_start(&law, NULL, 0, &st), 0);
+  assert_int_equal(mrof_law_start_next(&law, &st), -1);
+  assert_true(st.flags & MROF_ST_NO_LEAD);
+  assert_true(st.flags & MROF_ST_REJECTED);
+  const double y[2] = {1.0, 0.5}, held = 1.0;
+  /* latch 0: step_ahead is step_applied, u_ahead may be NULL; bit-identical to it */
+  init_or_fail(&law, &g, NULL);
+  init_or_fail(&law2, &g, NULL);
+  mrof_status_t a, b;
+  assert_int_equal(mrof_law_start(&law, NULL, 0, &a), 0);
+  assert_int_equal(mrof_law_start(&law2, NULL, 0, &b), 0);
+  assert_int_equal(mrof_law_step_ahead(&law, y, 2, &held, NULL, 1, &a), 0);
+  assert_int_equal(mrof_law_step_applied(&law2, y, 2, &held, 1, &b), 0);
+  assert_memory_equal(&a.u[0], &b.u[0], sizeof(double));
+  /* latch 1: u_ahead NULL or not finite is refused (the safe output), so is a start_next twice */
+  g.latch_periods = 1;
+  g.F_ahead[0][0] = 0.25;
+  init_or_fail(&law, &g, NULL);
+  assert_int_equal(mrof_law_start(&law, NULL, 0, &st), 0);
+  assert_int_equal(mrof_law_start_next(&law, &st), 0);
+  assert_int_equal(mrof_law_start_next(&law, &st), -1);
+  assert_true(st.flags & MROF_ST_NO_LEAD);
+  assert_int_equal(mrof_law_step_ahead(&law, y, 2, &held, NULL, 1, &st), -1);
+  assert_true(st.flags & MROF_ST_REJECT_APPLIED);
+  const double nan_ahead = NAN;
+  assert_int_equal(mrof_law_step_ahead(&law, y, 2, &held, &nan_ahead, 1, &st), -1);
+  assert_true(st.flags & MROF_ST_REJECT_APPLIED);
+  assert_int_equal(mrof_law_restart_ahead(&law, y, 2, &held, NULL, 1, &st), -1);
+  assert_true(st.flags & MROF_ST_REJECT_APPLIED);
+  /* a rejected start has no lead either */
+  const double bad_x0[2] = {NAN, 0.0};
+  assert_int_equal(mrof_law_start(&law, bad_x0, 2, &st), -1);
+  assert_int_equal(mrof_law_start_next(&law, &st), -1);
+  assert_true(st.flags & MROF_ST_NO_LEAD);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_hand_computed_sequence),
@@ -807,6 +910,8 @@ int main(void) {
       cmocka_unit_test(test_applied_refusals),
       cmocka_unit_test(test_restart_from_outputs),
       cmocka_unit_test(test_restart_from_refusals),
+      cmocka_unit_test(test_latch_one_period_later),
+      cmocka_unit_test(test_latch_refusals),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
