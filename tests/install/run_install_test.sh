@@ -20,6 +20,9 @@ cmake -S "$src/tests/install/consumer" -B "$work/consumer" -G Ninja -DCMAKE_PREF
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="$flags" > "$work/configure.log" 2>&1 || { cat "$work/configure.log"; echo "FAIL: find_package(smartbeam)"; exit 1; }
 cmake --build "$work/consumer" > "$work/build.log" 2>&1 || { cat "$work/build.log"; echo "FAIL: consumer build"; exit 1; }
 "$work/consumer/law_consumer" "$gains" 200
+# the same table made for the other timing contract, beside it (default/ -> default_latch0/)
+other=$(dirname "$(dirname "$gains")")/default_latch0/gains.json
+[ -e "$other" ] && "$work/consumer/law_consumer" "$other" 200
 # the same program through pkg-config, no CMake
 export PKG_CONFIG_PATH="$work/prefix/lib/pkgconfig"
 # shellcheck disable=SC2046,SC2086

@@ -106,7 +106,7 @@ class BeamgenOutputs(unittest.TestCase):
                     self.assertIn("m=%d p=%d" % (g.m, g.p), text)
                     self.assertIn("N=%d" % g.N, text)
                     self.assertIn("tau=1 ms" if abs(g.tau_s - 1e-3) < 1e-15 else "tau=", text)
-                self.assertRegex(repr(g), r"^<Gains .*: %s n=%d m=%d p=%d N=%d, tau=[0-9.]+ m?s, limit %g V, n\*=%d, "
+                self.assertRegex(repr(g), r"^<Gains .*: %s n=%d m=%d p=%d N=%d, tau=[0-9.]+ m?s, latch_periods=[01], limit %g V, n\*=%d, "
                                  % (g.structure, g.n, g.m, g.p, g.N, g.voltage_limit_v, g.n_star))
                 self.assertRegex(repr(mo), r"^<Model .*: n=%d m=%d p=%d q=%d, %d modes [0-9.]+-[0-9.]+ Hz, tau=" %
                                  (mo.n, mo.m, mo.p, mo.q, mo.n // 2))
