@@ -21,6 +21,9 @@
 #     processes (bench_ipc); the transport's shm ping-pong alone; the futex one spinning]
 #   deadline slack of the realtime pair at 1 kHz, shm and udpm: p50, p99, p99.9, misses
 #     [Delta, the slack the timing contract leaves; the periods]
+#   the DAQ case, the shipped table (latched one period later), realtime pair on the full beam, over
+#     udpm, shm and udpm beside stress-ng --cpu 2: periods latched on time, slack, the acceptance
+#     [the goals 99.5 / 99.9 / 99 %; tau]
 #   closed-loop lockstep throughput, shm                 [the plant alone, open loop, bench_plant]
 #   generator wall time, 10 / 1,000 / 10,000 / 100,000 elements, whole pipeline
 #                                                        [model stage / dense eigensolver / 1,000 / 10,000]
@@ -232,6 +235,53 @@ for t in shm udpm; do
   done
   row "slack.$t.misses" "deadline slack at 1 kHz over $t: misses of the period boundary" "$(v slack.$t.misses)" \
     "periods that expected a command" "$(v slack.$t.periods)" "periods" "$slack_secs s per run"
+done
+
+# 2d. The DAQ case with the shipped table (latched one period later: tau of slack): the realtime pair
+# (beamctl and beamsim --clock realtime, SCHED_FIFO, the full-order beam with the exact ZOH, the
+# paper's 10 N pulse at +-200 V), recorded and reported as tools/run_one.sh does, over udpm, over
+# shm and over udpm beside `stress-ng --cpu 2`. Latched: periods whose command was there at their
+# boundary, of those that expected one (beamsim --slack-report: misses); the acceptance at the limit
+# (smartbeam.report, against a lockstep open loop of the same length): runs that pass.
+rt_dur=5; [ "$quick" -eq 1 ] && rt_dur=1
+log "the DAQ case: $R x (udpm, shm, udpm + stress-ng --cpu 2) realtime pairs with the shipped table, $rt_dur s each"
+tools/run_one.sh --out "$work/rt-open" --build "$build" --duration "$rt_dur" --model full --integrator zoh --open-loop \
+  > "$work/rt-open.log" 2>&1 || warn "the DAQ case: the open loop failed ($(tail -1 "$work/rt-open.log"))"
+for r in $(seq "$R"); do
+  for t in udpm shm udpm-load; do
+    tp=${t%-load} spid=""
+    if [ "$t" = udpm-load ]; then stress-ng --cpu 2 --quiet > /dev/null 2>&1 & spid=$!; pids+=("$spid"); sleep 0.5; fi
+    d=$work/rt-$t-$r
+    tools/run_one.sh --out "$d" --build "$build" --duration "$rt_dur" --model full --integrator zoh --clock realtime \
+      --transport "$tp" --rt-priority "$prio" -- --slack-report > "$d.log" 2>&1 || warn "the DAQ case over $t: run $r failed"
+    [ -n "$spid" ] && { kill -TERM "$spid" 2>/dev/null || true; wait "$spid" 2>/dev/null || true; }
+    line=$(grep -h -m1 '^deadline slack' "$d.log" "$d/beamsim.log" 2>/dev/null | head -1) || true
+    if [ -n "$line" ]; then
+      miss=$(sed -E 's/.*misses ([0-9]+) of.*/\1/' <<< "$line") of=$(sed -E 's/.*misses [0-9]+ of ([0-9]+) periods.*/\1/' <<< "$line")
+      awk -v m="$miss" -v n="$of" 'BEGIN {printf "%.3f\n", n > 0 ? 100 * (n - m) / n : 0}' >> "$(v rt.$t.latched)"
+      sed -E "s/.* p50 ([-0-9.]+).*/\1/" <<< "$line" >> "$(v rt.$t.p50)"
+      sed -E "s/.* p99 ([-0-9.]+).*/\1/" <<< "$line" >> "$(v rt.$t.p99)"
+    else
+      warn "the DAQ case over $t: no slack report ($(tail -1 "$d.log"))"
+    fi
+    PYTHONPATH="$build/python" /usr/bin/python3 -m smartbeam.report --run "open_loop=$work/rt-open/csv" \
+      --run "mimo_realtime=$d/csv" --out "$d/report" > /dev/null 2>&1 || true
+    /usr/bin/python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['acceptance']; print(1 if a and all(x['passed'] for x in a) else 0)" \
+      "$d/report/summary.json" >> "$(v rt.$t.accept)" 2>/dev/null || echo 0 >> "$(v rt.$t.accept)"
+    echo 1 >> "$(v rt.one)"
+    python3 -c "import json,sys; print(1e6 * json.load(open(sys.argv[1]))['tau_s'])" "$work/g-default/gains.json" >> "$(v rt.tau)"
+    case $t in udpm) echo 99.5 ;; shm) echo 99.9 ;; *) echo 99 ;; esac >> "$(v rt.$t.goal)"
+  done
+done
+for t in udpm shm udpm-load; do
+  what=$t; [ "$t" = udpm-load ] && what="udpm beside stress-ng --cpu 2"
+  row "rt.$t.latched" "the DAQ case (shipped table, realtime pair, full beam, exact ZOH) over $what: periods latched on time" \
+    "$(v rt.$t.latched)" "the goal" "$(v rt.$t.goal)" "%" "$rt_dur s per run (beamsim --slack-report misses)"
+  row "rt.$t.p50" "the DAQ case over $what: slack p50 (the boundary minus the command's arrival)" "$(v rt.$t.p50)" \
+    "the period's boundary after the batch: tau" "$(v rt.tau)" "us"
+  row "rt.$t.p99" "the DAQ case over $what: slack p99" "$(v rt.$t.p99)" "the same" "$(v rt.tau)" "us"
+  row "rt.$t.accept" "the DAQ case over $what: the acceptance at +-200 V passed (1) or not (0)" "$(v rt.$t.accept)" \
+    "every run" "$(v rt.one)" "runs" "smartbeam.report against a lockstep open loop of $rt_dur s"
 done
 
 # 3. Closed-loop lockstep throughput: beamctl + beamsim over shm (--pub-gap 0: lockstep paces the

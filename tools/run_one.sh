@@ -20,12 +20,16 @@
 #   --allow-unverified    generate and run a table whose verification fails (e.g. the paper's design,
 #                         tools/config/beam-paper.toml): for comparison, not for deployment
 #   --build DIR           build folder with the programs (default build-release)
+#   --plant-set KEY=VALUE a beamgen override for the plant's model only (repeatable): the table's
+#                         design drives a perturbed beam, e.g. materials.face.rho_kg_m3=8431.5
+#                         (the plant's model in DIR/gen-plant/, written with --allow-unverified)
 # Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each;
 # bridge.log: what beambridge forwarded and dropped per channel).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 args=("$@")
 out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=() prio=()
+plant_sets=()
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -42,6 +46,7 @@ while [ $# -gt 0 ]; do
     --clock) clock=$2; shift 2 ;;
     --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); shift 2 ;;
     --allow-unverified) allow=(--allow-unverified); shift ;;
+    --plant-set) plant_sets+=(--set "$2"); shift 2 ;;
     --) shift; extra=("$@"); break ;;
     -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
@@ -71,6 +76,13 @@ sets=(--set "control.structure=$structure")
 gen=(--out "$out/gen" --quiet "${allow[@]}")
 [ -n "$config" ] && gen+=(--config "$config")
 "$build/bin/beamgen" "${gen[@]}" "${sets[@]}"
+plant_model=$out/gen/model.json
+if [ "${#plant_sets[@]}" -gt 0 ]; then  # the same design, a perturbed beam for the plant
+  pgen=(--out "$out/gen-plant" --quiet --allow-unverified)
+  [ -n "$config" ] && pgen+=(--config "$config")
+  "$build/bin/beamgen" "${pgen[@]}" "${sets[@]}" "${plant_sets[@]}"
+  plant_model=$out/gen-plant/model.json
+fi
 
 lcm_url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
 url=$lcm_url bridge=""
@@ -95,7 +107,7 @@ if [ "$open" -eq 0 ]; then
   ctl=$!; pids+=($ctl)
   sleep 0.3  # subscribed before the plant's first message (realtime: its start request before period 0)
 fi
-sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" --duration "$duration" --url "$url"
+sim=(--model-file "$plant_model" --model "$model" --integrator "$integ" --duration "$duration" --url "$url"
      --clock "$clock" "${prio[@]}")
 [ "$open" -eq 1 ] && sim+=(--open-loop)
 [ -n "$limit" ] && sim+=(--limit "$limit")
@@ -134,5 +146,6 @@ if [ -n "$published" ] && [ "$plant_logged" != "$published" ]; then
     RUN_ONE_ATTEMPT=$((attempt + 1)) exec "$0" "${args[@]}"
   fi
 fi
-cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
+cp "$out/gen/gains.json" "$out/csv/"  # the report reads them beside the CSVs: the controller's table
+cp "$plant_model" "$out/csv/model.json"  # and the beam the plant was
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
