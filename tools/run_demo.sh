@@ -7,10 +7,10 @@
 #  2. the paper's design on the full 20-DOF beam: unstable there (its spectral radius is in the report);
 #  3. the verified design (tools/config/beam.toml) on the full beam: open loop, MIMO at +-200 V and
 #     without the limit in lockstep, and MIMO at +-200 V with both processes on their own realtime
-#     clocks (the DAQ case: the plant latches each command at its period boundary), over shm://
-#     (mirrored to lcm-logger by beambridge) with the exact-ZOH integrator: udpm's round trip
-#     exceeds the Delta slack on one host, and CVODE on the full 40-state model runs slower than
-#     real time.
+#     clocks (the DAQ case: the plant latches each command one period after the boundary that
+#     follows its samples, the shipped timing contract, so the whole period is slack), over LCM
+#     udpm (a DAQ's bus) and over shm:// (mirrored to lcm-logger by beambridge), with the exact-ZOH
+#     integrator (CVODE on the full 40-state model runs slower than real time).
 # The two paper tables fail verification: they are generated and run with --allow-unverified.
 #   tools/run_demo.sh [OUTDIR] [DURATION_S]     defaults out/demo-YYYYmmdd-HHMMSS, 1.0
 # Any single run again, with other options: tools/run_one.sh --help
@@ -47,7 +47,8 @@ runs=(
   "verified:open_loop:--model full --open-loop"
   "verified:mimo:--model full --structure mimo"
   "verified:mimo_unlimited:--model full --structure mimo --limit inf"
-  "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport shm --integrator zoh"
+  "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport udpm --integrator zoh"
+  "verified:mimo_realtime_shm:--model full --structure mimo --clock realtime --transport shm --integrator zoh"
 )
 i=0
 for spec in "${runs[@]}"; do
@@ -71,14 +72,15 @@ report() {  # report STORY RUN...
 }
 report paper open_loop siso mimo siso_unlimited mimo_unlimited
 report paper-full open_loop mimo mimo_unlimited
-report verified open_loop mimo mimo_unlimited mimo_realtime
+report verified open_loop mimo mimo_unlimited mimo_realtime mimo_realtime_shm
 
 /usr/bin/python3 - "$out" "$dur" > "$out/README.md" <<'PY'
 import json, os, sys, time
 out, dur = sys.argv[1], sys.argv[2]
 stories = [("paper", "the paper's design on the paper's 3-mode model (as the paper simulated it)"),
            ("paper-full", "the paper's design on the full 20-DOF beam"),
-           ("verified", "the verified design on the full 20-DOF beam (lockstep, and realtime: the DAQ case)")]
+           ("verified", "the verified design on the full 20-DOF beam (lockstep, and realtime: the DAQ case, "
+                        "over udpm and over shm, each command latched one period after its samples' period)")]
 def f(x, d=3):
     return "n/a" if x is None else ("%.*g" % (d, x))
 print("# MROF-DSMC demo run (%s, %s s per run)\n" % (time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), dur))
