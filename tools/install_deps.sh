@@ -21,7 +21,7 @@ PACKAGES=(
   libjansson-dev                          # controller/plant: loading model and gain files
   libsystemd-dev                          # controller: sd_notify (the service's READY and watchdog)
   help2man                                # man pages of every program, from its --help
-  libcmocka-dev iproute2                  # tests (iproute2: the network-namespace test)
+  libcmocka-dev iproute2                  # tests (iproute2: the network-namespace tests, tc netem)
   systemd                                 # tests: systemd-analyze verify of the example unit
   valgrind stress-ng                      # tests: memcheck of each process, the lockstep loop under load
   python3 python3-numpy python3-matplotlib # plots and report

@@ -20,13 +20,24 @@
 #   --allow-unverified    generate and run a table whose verification fails (e.g. the paper's design,
 #                         tools/config/beam-paper.toml): for comparison, not for deployment
 #   --build DIR           build folder with the programs (default build-release)
+#   --link-delay-us D     two hosts (root: network namespaces): beamsim and lcm-logger in one network
+#                         namespace, beamctl in another, LCM udpm (ttl=1) between them over veth, each
+#                         datagram delayed D us each way (tc netem where the kernel has it, else
+#                         tests/wire/delay_relay in a third namespace between two veth pairs)
+#   --link-jitter-us J    with --link-delay-us: each delay drawn uniformly in [D - J, D + J] (default 0)
+#   --link auto|netem|relay  how the link is delayed (default auto: netem, else the relay)
+#   --link-seed N         the relay's seed for its draws (default 1)
 # Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each;
-# bridge.log: what beambridge forwarded and dropped per channel).
+# bridge.log: what beambridge forwarded and dropped per channel). With a link: DIR/link.json and
+# link.txt (the link, the latched periods, the commands' slack, the round trip from the batch to its
+# command at the plant, the relay's measured added latency per direction), slack.txt (beamsim
+# --slack-report, realtime), relay.txt (the relay's figures). Exit status 77: the link cannot be
+# made here (no CAP_NET_ADMIN, no network namespaces, no veth): the reason on stderr.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 args=("$@")
 out="" config="" structure=mimo limit="" duration=1.0 transport=udpm open=0 model=full integ=cvode build=build-release clock=lockstep allow=() prio=()
-extra=()
+extra=() link_d="" link_j=0 link_mode=auto link_seed=1 relay_prio=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=$2; shift 2 ;;
@@ -40,10 +51,14 @@ while [ $# -gt 0 ]; do
     --integrator) integ=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --clock) clock=$2; shift 2 ;;
-    --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); shift 2 ;;
+    --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); relay_prio=(--rt-priority "$2"); shift 2 ;;
     --allow-unverified) allow=(--allow-unverified); shift ;;
+    --link-delay-us) link_d=$2; shift 2 ;;
+    --link-jitter-us) link_j=$2; shift 2 ;;
+    --link) link_mode=$2; shift 2 ;;
+    --link-seed) link_seed=$2; shift 2 ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,35p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -51,7 +66,15 @@ done
 case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
 case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
-for p in beamgen beamctl beamsim beamlog beambridge; do
+need=(beamgen beamctl beamsim beamlog beambridge)
+if [ -n "$link_d" ]; then
+  [[ "$link_d" =~ ^[0-9]+$ && "$link_j" =~ ^[0-9]+$ && "$link_seed" =~ ^[0-9]+$ ]] && [ "$link_j" -le "$link_d" ] ||
+    { echo "run_one.sh: --link-delay-us D --link-jitter-us J --link-seed N: whole numbers, J <= D" >&2; exit 2; }
+  case "$link_mode" in auto|netem|relay) ;; *) echo "run_one.sh: --link $link_mode: expected auto, netem or relay" >&2; exit 2 ;; esac
+  [ "$transport" = udpm ] || { echo "run_one.sh: --link-delay-us needs --transport udpm (two hosts)" >&2; exit 2; }
+  [ "$link_mode" = netem ] || need+=(delay_relay)
+fi
+for p in "${need[@]}"; do
   [ -x "$build/bin/$p" ] || { echo "run_one.sh: $build/bin/$p missing: build first (cmake --build $build)" >&2; exit 2; }
 done
 mkdir -p "$out"
@@ -62,6 +85,7 @@ cleanup() {
   sleep 0.2
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
   rm -f "/dev/shm/smartbeam.$name"
+  [ -z "$link_d" ] || netns_link_down
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
@@ -73,10 +97,35 @@ gen=(--out "$out/gen" --quiet "${allow[@]}")
 "$build/bin/beamgen" "${gen[@]}" "${sets[@]}"
 
 lcm_url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
-url=$lcm_url bridge=""
+url=$lcm_url bridge="" in_plant=() in_ctl=() relay=""
 [ "$transport" = shm ] && url="shm://$name"
+if [ -n "$link_d" ]; then  # two hosts: the plant's side and the controller's, a delayed link between
+  . tools/netns_link.sh
+  lrc=0; netns_link_up $(( $$ % 100000 )) "$link_mode" "$link_d" "$link_j" || lrc=$?
+  if [ "$lrc" -ne 0 ]; then
+    echo "run_one.sh: two hosts: ${LINK_WHY:-the link could not be made}" >&2
+    [ "$lrc" -eq 77 ] && exit 77
+    exit 1
+  fi
+  lcm_url=${lcm_url%ttl=0}ttl=1
+  url=$lcm_url
+  if [ "$LINK_MODE" = netem ] && command -v ping > /dev/null; then  # the path's round trip, ICMP (20 echoes)
+    ip netns exec "$LINK_PLANT_NS" ping -c 20 -i 0.01 -q 198.51.100.2 > "$out/ping.txt" 2>&1 || true
+  fi
+  in_plant=(ip netns exec "$LINK_PLANT_NS") in_ctl=(ip netns exec "$LINK_CTL_NS")
+  if [ "$LINK_MODE" = relay ]; then
+    # bounded: stopped below, and by itself at the latest well after the run
+    ip netns exec "$LINK_RELAY_NS" "$build/bin/delay_relay" --a "$LINK_RELAY_A" --b "$LINK_RELAY_B" --url "$url" \
+      --delay-us "$link_d" --jitter-us "$link_j" --seed "$link_seed" "${relay_prio[@]}" \
+      --duration "$(/usr/bin/python3 -c "import sys; print(2 * float(sys.argv[1]) + 120)" "$duration")" \
+      > "$out/relay.txt" 2> "$out/relay.log" & pids+=($!)
+    relay=$!
+    for _ in $(seq 100); do grep -qs "forwarding" "$out/relay.log" && break; kill -0 "$relay" 2>/dev/null || break; sleep 0.05; done
+    grep -q "forwarding" "$out/relay.log" || { echo "run_one.sh: delay_relay did not start:" >&2; cat "$out/relay.log" >&2; exit 1; }
+  fi
+fi
 # a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
-lcm-logger -q -f --lcm-url="$lcm_url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
+"${in_plant[@]}" lcm-logger -q -f --lcm-url="$lcm_url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
 logger=$!
 if [ "$transport" = shm ]; then
   # the segment's channels to the logger's port (it creates the segment; the loop attaches it).
@@ -90,7 +139,7 @@ if [ "$transport" = shm ]; then
 fi
 sleep 0.3
 if [ "$open" -eq 0 ]; then
-  "$build/bin/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
+  "${in_ctl[@]}" "$build/bin/beamctl" --gains "$out/gen/gains.json" --url "$url" --timeout 2 --clock "$clock" "${allow[@]}" "${prio[@]}" \
     2> "$out/beamctl.log" &
   ctl=$!; pids+=($ctl)
   sleep 0.3  # subscribed before the plant's first message (realtime: its start request before period 0)
@@ -99,7 +148,9 @@ sim=(--model-file "$out/gen/model.json" --model "$model" --integrator "$integ" -
      --clock "$clock" "${prio[@]}")
 [ "$open" -eq 1 ] && sim+=(--open-loop)
 [ -n "$limit" ] && sim+=(--limit "$limit")
-if ! "$build/bin/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log"; then
+sim_out=/dev/stdout
+if [ -n "$link_d" ] && [ "$clock" = realtime ] && [ "$open" -eq 0 ]; then sim+=(--slack-report); sim_out=$out/slack.txt; fi
+if ! "${in_plant[@]}" "$build/bin/beamsim" "${sim[@]}" "${extra[@]}" 2> "$out/beamsim.log" > "$sim_out"; then
   echo "run_one.sh: beamsim failed:" >&2; tail -5 "$out/beamsim.log" >&2; exit 1
 fi
 if [ "$open" -eq 0 ]; then
@@ -110,6 +161,9 @@ sleep 0.3
 if [ -n "$bridge" ]; then
   kill -INT "$bridge"; wait "$bridge" || { echo "run_one.sh: beambridge exit status $?" >&2; tail -3 "$out/bridge.log" >&2; }
   sleep 0.3
+fi
+if [ -n "$relay" ]; then
+  kill -INT "$relay"; wait "$relay" || { echo "run_one.sh: delay_relay exit status $?" >&2; tail -3 "$out/relay.log" >&2; }
 fi
 kill -INT "$logger"; wait "$logger" || true
 "$build/bin/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
@@ -136,3 +190,6 @@ if [ -n "$published" ] && [ "$plant_logged" != "$published" ]; then
 fi
 cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
+if [ -n "$link_d" ]; then  # the link's figures: link.json, link.txt
+  /usr/bin/python3 tools/link_summary.py "$out" "$LINK_MODE" "$link_d" "$link_j" | tee "$out/link.txt" | sed 's/^/  /'
+fi

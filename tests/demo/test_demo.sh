@@ -46,12 +46,7 @@ check "/usr/bin/python3 -c 'import sys; a, b = float(\"$so\"), float(\"$sm\"); s
       "MIMO without the limit settles sooner than open loop"
 check 'grep -q "Verification of the gain table" "$work/report/report.md" && grep -q "verified, deployable" "$work/report/report.md"' \
       "report: the verification table, deployable"
-/usr/bin/python3 - "$work/report/summary.json" > "$work/acc.txt" <<'PY'
-import json, sys
-s = json.load(open(sys.argv[1]))
-for a in s["acceptance"]:
-    print(a["run"], "PASS" if a["passed"] else "FAIL", "; ".join("%s: %s" % (c["check"], c["measured"]) for c in a["checks"]))
-PY
+/usr/bin/python3 "$src/tests/demo/acceptance.py" "$work/report/summary.json" > "$work/acc.txt"
 sed 's/^/     /' "$work/acc.txt"
 check 'grep -q "^mimo PASS" "$work/acc.txt"' "acceptance at the +-200 V limit on the full plant"
 check 'grep -q "^mimo_unlimited PASS" "$work/acc.txt"' "acceptance without the limit on the full plant"

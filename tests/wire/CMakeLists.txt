@@ -28,5 +28,17 @@ add_test(NAME wire.bridge
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_bridge.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>
                  $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog> $<TARGET_FILE:beambridge>)
 set_tests_properties(wire.bridge PROPERTIES TIMEOUT 120)
+# The delaying link between two hosts' udpm buses (a fixture for kernels without tc netem; also
+# tools/run_one.sh --link-delay-us), in build/bin/ beside the programs it carries.
+add_executable(delay_relay delay_relay.c)
+target_link_libraries(delay_relay PRIVATE m)
+smartbeam_bin(delay_relay)
+# Two hosts: beamsim (realtime, full plant, ZOH) and beamctl (realtime) in two
+# network namespaces, udpm across a link delayed 500 +- 200 us each way (tc netem, else delay_relay):
+# >= 99 % latched, the slack and the link's latency printed, the acceptance at +-200 V. Skipped (77)
+# with the reason where namespaces or veth cannot be made.
+add_test(NAME wire.two_hosts
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_two_hosts.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(wire.two_hosts PROPERTIES TIMEOUT 150 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 # the folder's tests as a group: ctest -L wire
-set_property(TEST wire.replay wire.netns wire.beamlog wire.route wire.bridge APPEND PROPERTY LABELS wire)
+set_property(TEST wire.replay wire.netns wire.beamlog wire.route wire.bridge wire.two_hosts APPEND PROPERTY LABELS wire)
