@@ -10,7 +10,8 @@
 #     clocks (the DAQ case: the plant latches each command one period after the boundary that
 #     follows its samples, the shipped timing contract, so the whole period is slack), over LCM
 #     udpm (a DAQ's bus) and over shm:// (mirrored to lcm-logger by beambridge), with the exact-ZOH
-#     integrator (CVODE on the full 40-state model runs slower than real time).
+#     integrator (CVODE on the full 40-state model runs slower than real time), and across two hosts
+#     (mimo_two_hosts: network namespaces, every datagram delayed 500 +- 200 us each way; root).
 # The two paper tables fail verification: they are generated and run with --allow-unverified.
 #   tools/run_demo.sh [OUTDIR] [DURATION_S]     defaults out/demo-YYYYmmdd-HHMMSS, 1.0
 # Any single run again, with other options: tools/run_one.sh --help
@@ -49,6 +50,7 @@ runs=(
   "verified:mimo_unlimited:--model full --structure mimo --limit inf"
   "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport udpm --integrator zoh"
   "verified:mimo_realtime_shm:--model full --structure mimo --clock realtime --transport shm --integrator zoh"
+  "verified:mimo_two_hosts:--model full --structure mimo --clock realtime --integrator zoh --link-delay-us 500 --link-jitter-us 200 --rt-priority 80"
 )
 i=0
 for spec in "${runs[@]}"; do
@@ -72,7 +74,7 @@ report() {  # report STORY RUN...
 }
 report paper open_loop siso mimo siso_unlimited mimo_unlimited
 report paper-full open_loop mimo mimo_unlimited
-report verified open_loop mimo mimo_unlimited mimo_realtime mimo_realtime_shm
+report verified open_loop mimo mimo_unlimited mimo_realtime mimo_realtime_shm mimo_two_hosts
 
 /usr/bin/python3 - "$out" "$dur" > "$out/README.md" <<'PY'
 import json, os, sys, time
