@@ -5,6 +5,9 @@
 #
 # usage: tools/run_bench.sh [options]
 #   --out FILE            JSON output (default out/bench/bench-<date>-<time>.json; out/ is ignored by git)
+#   --markdown FILE       also the table as Markdown, with the date, commit and machine: between the
+#                         lines "<!-- run_bench.sh: begin -->" and "<!-- run_bench.sh: end -->" of
+#                         FILE when it has them (docs/benchmarks.md does), else FILE is the table alone
 #   --build DIR           Release build folder (default build-bench)
 #   --repeats R           runs per figure (default 3; the cheap figures use max(R, 5))
 #   --latency-seconds S   length of each wake-up latency run, beamctl and cyclictest alike
@@ -35,10 +38,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-out="" build=build-bench repeats=3 lat_secs=auto budget=600 prio=80 cpu=1 quick=0
+out="" md="" build=build-bench repeats=3 lat_secs=auto budget=600 prio=80 cpu=1 quick=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=$2; shift 2 ;;
+    --markdown) md=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --repeats) repeats=$2; shift 2 ;;
     --latency-seconds) lat_secs=$2; shift 2 ;;
@@ -57,6 +61,7 @@ isint "$repeats" && [ "$repeats" -ge 1 ] || { echo "run_bench.sh: --repeats $rep
 isint "$budget" || { echo "run_bench.sh: --budget $budget: expected seconds" >&2; exit 2; }
 isint "$prio" && [ "$prio" -ge 1 ] && [ "$prio" -le 99 ] || { echo "run_bench.sh: --priority $prio: expected 1..99" >&2; exit 2; }
 isint "$cpu" || { echo "run_bench.sh: --cpu $cpu: expected a CPU number" >&2; exit 2; }
+[ -z "$md" ] || [ -d "$(dirname "$md")" ] || { echo "run_bench.sh: --markdown $md: no folder $(dirname "$md")" >&2; exit 2; }
 
 t_begin=$(date +%s.%N)
 stamp=$(date +%Y%m%d-%H%M%S)
@@ -319,9 +324,9 @@ done
 # and serialises except the verification (FE, eigensolve, reduction, multirate matrices, surface,
 # bounds, hashes, the text of model.json with gains.json in it; not the file write), R repetitions
 # each, and its peak resident memory in a fresh process. The verification against the truth plants
-# (SPEC.md section 8) has its own row at the shipped 10-element design: its truths (up to
+# (docs/design/verification.md) has its own row at the shipped 10-element design: its truths (up to
 # verify.max_modes modes of meshes up to verify.mesh_factor times finer) cost what they cost
-# whatever the design mesh, see README "Benchmarks".
+# whatever the design mesh, see docs/benchmarks.md.
 if [ "$quick" -eq 1 ]; then counts="10 300 600 6000"; else counts="10 1000 10000 100000"; fi
 log "generator: beamgen_bench -e $counts, $R repetitions (mostly the dense anchor)"
 "$GENB" --machine -r "$R" -e $counts > "$work/gen.txt" || warn "beamgen_bench failed"
@@ -434,16 +439,16 @@ total_s=$(awk -v a="$t_begin" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a
 mkdir -p "$(dirname "$out")"
 machine_cpu=$(awk -F': ' '/^model name/ {print $2; exit}' /proc/cpuinfo)
 python3 - "$rows" "$out" "$total_s" "$build_s" "$R" "$RS" "$lat_secs" "$quick" "$stamp" "$machine_cpu" \
-  "$(git rev-parse HEAD 2>/dev/null || echo unknown)" "$(git status --porcelain 2>/dev/null | grep -c . || true)" <<'EOF'
+  "$(git rev-parse HEAD 2>/dev/null || echo unknown)" "$(git status --porcelain 2>/dev/null | grep -c . || true)" "$md" <<'EOF'
 import json, math, os, platform, sys
-rows_tsv, out, total, build, R, RS, lat, quick, stamp, cpu, commit, dirty = sys.argv[1:13]
+rows_tsv, out, total, build, R, RS, lat, quick, stamp, cpu, commit, dirty, md = sys.argv[1:14]
 def num(s):
     try:
         x = float(s)
         return None if math.isnan(x) else x
     except ValueError:
         return None
-order = ["step.", "latency.", "rtt.", "ipc.", "slack.", "throughput.", "gen.", "rss."]  # the order of the issue
+order = ["step.", "latency.", "rtt.", "ipc.", "slack.", "rt.", "throughput.", "gen.", "rss."]  # the order of the issue
 rows = []
 for line in open(rows_tsv):
     f = line.rstrip("\n").split("\t")
@@ -479,7 +484,32 @@ doc = {"format": "smartbeam-bench", "version": 1, "date": stamp, "quick": quick 
 with open(out, "w") as fh:
     json.dump(doc, fh, indent=1)
     fh.write("\n")
+if md:  # the same rows as Markdown, said where and when they were measured
+    BEGIN, END = "<!-- run_bench.sh: begin -->", "<!-- run_bench.sh: end -->"
+    cell = lambda c: c.replace("|", "\\|")
+    when = "%s-%s-%s %s:%s" % (stamp[:4], stamp[4:6], stamp[6:8], stamp[9:11], stamp[11:13])
+    lines = ["Measured by `tools/run_bench.sh%s` on %s at commit %s%s, on %s (%d CPUs, kernel %s), load "
+             "average %s at the end; %d runs per figure (%d for the cheap ones), latency runs of %s s; build "
+             "%.0f s, total %.0f s.%s" % (
+                 " --quick" if quick == "1" else "", when, commit[:12],
+                 " with %s files uncommitted" % dirty if int(dirty or 0) else "", cpu, os.cpu_count(), u.release,
+                 " ".join(doc["machine"]["loadavg_at_end"]), int(R), int(RS), lat, float(build), float(total),
+                 " A --quick run: the figures are not representative." if quick == "1" else ""),
+             "", "| " + " | ".join(hdr) + " |",
+             "| " + " | ".join("---:" if i in right else "---" for i in range(len(hdr))) + " |"]
+    lines += ["| " + " | ".join(cell(c) for c in t) + " |" for t in tab]
+    table = "\n".join(lines) + "\n"
+    try:
+        with open(md) as fh:
+            old = fh.read()
+    except FileNotFoundError:
+        old = ""
+    b, e = old.find(BEGIN), old.find(END)
+    text = old[:b + len(BEGIN)] + "\n" + table + old[e:] if 0 <= b < e else table
+    with open(md + ".tmp", "w") as fh:
+        fh.write(text)
+    os.replace(md + ".tmp", md)
 EOF
 echo "runs: per row (value/anchor when they differ); every figure is the median over its runs"
-echo "ratio = value / anchor value. Build $build_s s; total $total_s s (budget $budget s). JSON: $out"
+echo "ratio = value / anchor value. Build $build_s s; total $total_s s (budget $budget s). JSON: $out${md:+; Markdown: $md}"
 log "done"
