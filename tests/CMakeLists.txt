@@ -2,6 +2,7 @@
 # cross-cutting labels (faults, report).
 add_subdirectory(beamgen)
 add_subdirectory(arch)
+add_subdirectory(docs)
 foreach(part IN ITEMS controller plant lcmtypes wire report python spy demo robust faults fuzz install)
   if((part IN_LIST SMARTBEAM_PARTS OR part MATCHES "lcmtypes|wire|report|python|spy|demo|robust|faults|fuzz|install") AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
