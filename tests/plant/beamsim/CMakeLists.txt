@@ -40,3 +40,10 @@ if(TARGET beamctl)
     set_tests_properties(plant.closed_loop_beamctl_${tp} PROPERTIES FIXTURES_REQUIRED plant_model TIMEOUT 120)
   endforeach()
 endif()
+
+# The command channel's state machine in process (plant/beamsim/beamsim_latch.h), table-driven: a
+# row per rule of the plant in README.md's failure table and of the timing contract, for
+# latch_periods 0 and 1.
+add_executable(test_plant_latch ${CMAKE_CURRENT_SOURCE_DIR}/test_plant_latch.c)
+target_link_libraries(test_plant_latch PRIVATE beamsim_latch PkgConfig::CMOCKA m)
+add_test(NAME plant.latch COMMAND test_plant_latch)
