@@ -5,50 +5,75 @@
  * run in process (plant_sim with the exact ZOH, the same model and disturbance, the voltages the
  * truth says were applied) to check the published samples and states to 1e-12. In every scenario
  * the echo of each sensor message (applied_period, applied_flags, applied_volts) must equal the
- * truth of its period bit for bit, and the volts held must be those of the command it names.
+ * truth of its period bit for bit, the volts held must be those of the command it names, and every
+ * sensor message must carry the plant's timing contract (latch_periods).
  *
  * usage: fake_ctl MODEL.json URL SCENARIO READY_FILE   (URL: any LCM URL or shm://NAME)
  *        fake_ctl MODEL.json - SCENARIO --args        beamsim's options for the scenario, one per
  *                                                     line (durations in periods of this model)
+ *        fake_ctl MODEL.json - SCENARIO --report      what beamsim's stderr must show: "R ERE" lines
+ *                                                     its final report must match, "W ERE" lines
+ *                                                     exactly one line of it must match
  * Periods, not seconds: every scenario works on any tau and N.
+ *
+ * The timing contract is the model's gain table's, L = controller.latch_periods (the plant takes
+ * the same from its model): batch k is answered with the command for period k + 1 + L (`lead`
+ * 1 + L), answering k; a start request with u(0), and with L = 1 u(1) too (answers -1). With L = 1
+ * the lockstep plant waits after batch k for the command of k + 1, which answers batch k - 1, and
+ * re-publishes batches k - 1 and k when it does not come: "the batch never answered" and "the
+ * command withheld" below are the answers to batches one period earlier than the command's period
+ * minus one, and two batches are re-published where one is with L = 0.
  *   lockstep  beamsim --integrator zoh, 100 periods, --cmd-timeout 0.1 --retries 2 --gone-after 0
  *             start request answered; batch 20's first copy unanswered (the plant must re-publish);
- *             batch 40 never answered (3 copies, then period 41 holds period 40's volts, flagged
- *             NO_COMMAND, echo APPLIED_HELD); 500 V for period 30 (clamped to the 200 V limit,
- *             FLAG_CLAMPED); the command for period 46 sent late on purpose, after batch 46 (period
- *             46 holds 45's volts, NO_COMMAND | LATE, and command 46 is never applied); stale and
- *             misnumbered commands before period 51's; SHUTDOWN with 3 / -3 V for period 70 (the
- *             plant applies 0 V from period 70, whatever the SHUTDOWN carries, and stops waiting;
- *             the watchdog stays armed: 71, 72 NO_COMMAND at 0 V, 73.. WATCHDOG)
+ *             batch 40 never answered (3 copies, with L = 1 batch 41's too, then period 41 + L
+ *             holds period 40 + L's volts, flagged NO_COMMAND, echo APPLIED_HELD); 500 V for period
+ *             30 (clamped to the 200 V limit, FLAG_CLAMPED); the command for period 46 withheld
+ *             (batch 45 re-published, with L = 1 batch 44 too) and sent late on purpose, after
+ *             batch 46 (period 46 holds 45's volts, NO_COMMAND | LATE, and command 46 is never
+ *             applied; with L = 1 the command for 47 goes out after it, so that the plant, which
+ *             waits for 47 after batch 46, has seen the late one); stale and misnumbered commands
+ *             before period 51's; SHUTDOWN with 3 / -3 V for period 70 (the plant applies 0 V from
+ *             period 70, whatever the SHUTDOWN carries, and stops waiting; the watchdog stays
+ *             armed: 71, 72 NO_COMMAND at 0 V, 73.. WATCHDOG)
  *   delay     as lockstep, with beamsim --cmd-delay 3 Delta: the replay holds the previous period's
  *             volts over the first 3 sub-intervals of each period (exact), and a replay that
  *             switches at k tau does not match the truth
  *   sample    beamsim --output sample --integrator zoh, 30 periods: per-sample messages
- *             assembled into periods; period 0 at 0 V, then every command applied, but the one
- *             for period 20, sent late on purpose after period 20's samples (period 20 holds 19's
- *             volts, NO_COMMAND | LATE, every sample's echo APPLIED_HELD)
+ *             assembled into periods; periods 0 .. L at 0 V (no start request: the first command a
+ *             controller can send answers period 0's samples), then every command applied, but the
+ *             one for period 20, sent late on purpose after period 20's samples (period 20 holds
+ *             19's volts, NO_COMMAND | LATE, every sample's echo APPLIED_HELD); with L = 1 the
+ *             answers to periods 27 and 28 go out in reverse order after period 28 (the one for
+ *             period 30, never run, first: kept, and dropped uncounted when the run ends)
  *   openloop  beamsim --open-loop --integrator zoh, 100 periods: listen only; 0 V, no flags
  *   realtime  beamsim --clock realtime --integrator zoh, 300 periods: each batch answered at
  *             once; batch k published at (k+1) tau - Delta (its utime against batch 0's, and Delta
  *             before the truth of period k, which goes out at the latch of k + 1); period 0 holds
- *             u(0), the answer to the start requests the plant sends 20 and 10 ms before it; the
- *             prompt answer latched at the next
- *             boundary (applied_period == k, margin in (0, tau]) when it made the Delta slack (how
- *             often is the latency's business, reported, not required; a miss is held and counted
+ *             u(0) (and period 1 u(1) with L = 1), the answer to the start requests the plant sends
+ *             20 and 10 ms before it; the prompt answer latched at the boundary it names
+ *             (applied_period == k, margin in (0, lead tau]) when it made its slack (Delta with
+ *             L = 0, tau + Delta with L = 1; how often is the latency's business, reported, not
+ *             required, but at least half the periods with L = 1; a miss is held and counted
  *             late), and never one sent after the latch (its send time against the batch's and the
- *             truth's publish times); the command for period 150 sent late on purpose (a slow step: tau/2 - Delta
- *             after batch 149, so it arrives inside period 150): never applied, period 150 holds
- *             149's volts with NO_COMMAND | LATE; no answer after batch 259: periods 261, 262 hold
- *             260's volts (HELD), 263.. the watchdog's 0 V (WATCHDOG); the replay is exact
+ *             truth's publish times); the command for period 150 sent late on purpose (a slow step:
+ *             tau/2 - Delta after batch 149, so it arrives inside period 150): never applied,
+ *             period 150 holds 149's volts with NO_COMMAND | LATE; no answer after batch 259:
+ *             periods 261 + L, 262 + L hold 260 + L's volts (HELD), then the watchdog's 0 V
+ *             (WATCHDOG); the replay is exact
  *   realtime_sample  the same with --output sample: sample j of period k published at k tau + j
  *             Delta (its utime against sample 0's)
- *   realtime_early  as realtime, but batch k answered with the command for period k + 2 (about a
- *             period ahead of its latch): it must wait for its own boundary (the replay is exact),
+ *   realtime_early  realtime, the command a period ahead of its latch: the L = 1 contract (refused
+ *             with an L = 0 model): each command waits for its own boundary (the replay is exact),
  *             and at least half the periods latch their own command whatever the transport's latency
  *   gone      beamsim --integrator zoh, 50 periods, --cmd-timeout 0.05 --retries 1 --gone-after 3:
- *             answers periods 1..10 only; then periods 11, 12 hold period 10's volts (NO_COMMAND,
- *             echo HELD), 13.. 0 V (the default --watchdog 2: NO_COMMAND | WATCHDOG), and after 3
- *             misses the plant stops waiting
+ *             answers batches 0..9 only (the last command for period 10 + L); then periods
+ *             11 + L, 12 + L hold its volts (NO_COMMAND, echo HELD), then 0 V (the default
+ *             --watchdog 2: NO_COMMAND | WATCHDOG), and after 3 misses the plant stops waiting
+ *   contract  beamsim --latch-periods 1 - L (the other contract), 30 periods, lockstep, --cmd-timeout
+ *             0.05 --retries 1 --gone-after 3: every command answering data is refused and
+ *             counted ("another contract"), said once on stderr; the answers to the start request
+ *             (answers -1) pass: periods 0 .. L hold them, then held, then the watchdog's 0 V; the
+ *             sensor messages carry the plant's contract
  *   observe   beamsim --duration 0.3 closed loop with the real beamctl: only listens; every period
  *             commanded, and the vibration after 0.1 s below the open-loop one (replayed)
  * Writes READY_FILE once subscribed. Prints "N passed, M failed"; exits non-zero on any failure.
@@ -154,17 +179,21 @@ static int64_t now_utime(void) { /* the plant's utime clock */
   return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
+/* the timing contracts: the table's (this controller's) and the plant's */
+static int LP, PL;
+
 static bool is(const char *name) { return !strcmp(scenario, name); }
 static bool lockstep_like(void) { return is("lockstep") || is("delay"); }
 static bool realtime_like(void) { return is("realtime") || is("realtime_sample") || is("realtime_early"); }
 static bool per_sample(void) { return is("sample") || is("realtime_sample"); }
 /* the period whose command is sent late on purpose (after its latch), -1 none */
 static int64_t late_period(void) { return lockstep_like() ? 46 : realtime_like() ? 150 : is("sample") ? 20 : -1; }
-/* realtime: the last batch answered (the controller falls silent after it) */
-enum { RT_LAST_ANSWERED = 259, WATCHDOG = 2 };
-/* batch k is answered with the command for period k + lead (realtime_early: 2, a controller that
- * sends each command a period ahead; its latch must still wait for the period's boundary) */
+/* realtime: the last batch answered (the controller falls silent after it); lockstep: the batch
+ * never answered, the SHUTDOWN's period; gone: the last batch answered */
+enum { RT_LAST_ANSWERED = 259, WATCHDOG = 2, NEVER_ANSWERED = 40, SHUTDOWN_PERIOD = 70, GONE_LAST = 9 };
+/* batch k is answered with the command for period k + lead, lead = 1 + L (main) */
 static int lead = 1;
+static int periods_of(void);
 
 /* the voltages the script sends for period k */
 static void volts_for(int64_t k, double *u) {
@@ -197,45 +226,68 @@ static void answer(int64_t k, int copy) {
       const struct timespec slow = {.tv_sec = 0, .tv_nsec = (long)(tau_ns / 2 - dt_ns)};
       nanosleep(&slow, NULL);
       volts_for(L, u);
-      send_cmd(L, L - 1, 0, u);
+      send_cmd(L, L - lead, 0, u);
     }
     if (k + lead == L) return; /* the command for L in time: never sent */
-  } else {
+  } else if (L >= 0) {
     if (k + lead == L) return; /* withheld: sent after batch L, once the plant has given up on it */
+    /* L = 1: the answer to batch L - 1 (for L + 1) goes out after the late one, so that the plant,
+       which waits for it after batch L, takes the late one first */
+    if (k + lead == L + 1 && k < L) return;
     if (k == L && copy == 1) {
       volts_for(L, u);
-      send_cmd(L, L - 1, 0, u);
+      send_cmd(L, L - lead, 0, u);
+      if (lead > 1) {
+        volts_for(L + 1, u);
+        send_cmd(L + 1, L + 1 - lead, 0, u);
+      }
     }
   }
   if (lockstep_like()) {
-    if (k == 20 && copy == 1) return;   /* lost: the plant must ask again */
-    if (k == 40) return;                /* never answered */
-    if (k >= 70) return;                /* the controller has shut down */
-    if (k == 50) {                      /* noise first: a stale and a misnumbered command */
+    if (k == 20 && copy == 1) return;            /* lost: the plant must ask again */
+    if (k == NEVER_ANSWERED) return;             /* never answered */
+    if (k + lead > SHUTDOWN_PERIOD) return;      /* the controller has shut down */
+    if (k == 50) {                               /* noise first: a stale and a misnumbered command */
       const double junk[PLANT_MAX_M] = {99, 99, 99, 99};
-      send_cmd(10, 9, 0, junk);
-      send_cmd(60, 59, 0, junk);
+      send_cmd(10, 10 - lead, 0, junk);
+      send_cmd(60, 60 - lead, 0, junk);
     }
-    if (k == 69) {
+    if (k + lead == SHUTDOWN_PERIOD) {
       const double safe[PLANT_MAX_M] = {3, -3};
-      send_cmd(70, 69, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN | SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE, safe);
+      send_cmd(SHUTDOWN_PERIOD, k, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN | SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE, safe);
       return;
     }
   }
-  if (is("gone") && k >= 10) return;
+  if (is("sample") && lead > 1) { /* the answers to the last two periods but one in reverse order */
+    const int K = periods_of();
+    if (k == K - 3) return;
+    if (k == K - 2) {
+      volts_for(k + lead, u);
+      send_cmd(k + lead, k, 0, u);
+      volts_for(k - 1 + lead, u);
+      send_cmd(k - 1 + lead, k - 1, 0, u);
+      return;
+    }
+  }
+  if (is("gone") && k > GONE_LAST) return;
   if (realtime_like() && k > RT_LAST_ANSWERED) return;
   volts_for(k + lead, u);
   send_cmd(k + lead, k, 0, u);
 }
 
 static void batch(const smartbeam_sensor_batch_t *b) {
+  if (b->latch_periods != PL && header_errors++ < 3)
+    printf("  sensor batch of period %lld says latch_periods %d, the plant's is %d\n", (long long)b->period,
+           b->latch_periods, PL);
   if (b->period == -1) {
     if (b->nsamples != 0 || b->nchannels != 0 || b->nvalues != 0 || b->nactuators != 0) header_errors++;
     start_requests++;
     if (!strcmp(scenario, "observe")) return;
     double u[PLANT_MAX_M];
-    volts_for(0, u);
-    send_cmd(0, -1, 0, u);
+    for (int j = 0; j <= LP; ++j) { /* u(0), and u(1) when latched one period later */
+      volts_for(j, u);
+      send_cmd(j, -1, 0, u);
+    }
     return;
   }
   const int64_t k = b->period;
@@ -266,7 +318,8 @@ static void batch(const smartbeam_sensor_batch_t *b) {
 static void sample(const smartbeam_sensor_sample_t *s) {
   const int64_t k = s->sample / N;
   const int j = (int)(s->sample % N);
-  if (s->sample < 0 || k >= KMAX || s->nchannels != p || s->t_ns != k * tau_ns + j * dt_ns) {
+  if (s->sample < 0 || k >= KMAX || s->nchannels != p || s->t_ns != k * tau_ns + j * dt_ns ||
+      s->latch_periods != PL) {
     header_errors++;
     return;
   }
@@ -367,11 +420,11 @@ static double replay(int K, bool match, int delay_subs) {
 
 /* What the plant must hold after latching the command for period P: the script's volts, clamped
  * to the plant's limit (the model's, 200 V: period 30 of lockstep), or 0 V for the SHUTDOWN of
- * period 70 (it carries 3 / -3 V). */
+ * period SHUTDOWN_PERIOD (it carries 3 / -3 V). */
 static void held_for(int64_t P, double *u) {
   volts_for(P, u);
   for (int i = 0; i < m; ++i) u[i] = fmax(-md->voltage_limit_v, fmin(md->voltage_limit_v, u[i]));
-  if (lockstep_like() && P == 70)
+  if (lockstep_like() && P == SHUTDOWN_PERIOD)
     for (int i = 0; i < m; ++i) u[i] = 0;
 }
 
@@ -413,8 +466,8 @@ static void echo_checks(int K) {
     /* latched in time: arrived before the latch (realtime: within the period before it; lockstep:
      * the wait between arrival and use); 0 when none was latched */
     if (!no_cmd && t->applied_period == k) {
-      /* period 0's command answers a start request sent 20 and 10 ms before it */
-      const int64_t most = k == 0 ? 25000000 : lead * tau_ns;
+      /* the commands of periods 0 .. L answer a start request sent 20 and 10 ms before period 0 */
+      const int64_t most = k <= LP ? 25000000 + k * tau_ns : lead * tau_ns;
       if (realtime_like() ? t->margin_ns <= 0 || t->margin_ns > most : t->margin_ns < 0 || t->margin_ns > 1000000000)
         if (bad_margin++ < 3) printf("  period %d: latched with margin %d ns\n", k, t->margin_ns);
     } else if (t->margin_ns != 0) {
@@ -546,32 +599,41 @@ static int expect_period(int k, int32_t flags, int64_t held, const char *what) {
 
 static void lockstep_checks(int K) {
   const int32_t NC = SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND;
+  const int held_na = NEVER_ANSWERED + lead; /* the period of the command never sent */
+  const int64_t L = late_period();
   CHECK(start_requests >= 1, "no start request");
   int bad = 0;
-  for (int k = 0; k < 70; ++k) {
+  for (int k = 0; k < SHUTDOWN_PERIOD; ++k) {
     if (k == 30) bad += expect_period(k, 500 > md->voltage_limit_v ? SMARTBEAM_PLANT_TRUTH_T_FLAG_CLAMPED : 0, 30, "500 V");
-    else if (k == 41) bad += expect_period(k, NC, 40, "batch 40 unanswered: 40 held");
-    else if (k == 46) bad += expect_period(k, NC | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, 45, "late: 45 held");
+    else if (k == held_na) bad += expect_period(k, NC, k - 1, "batch 40 unanswered: the previous held");
+    else if (k == L) bad += expect_period(k, NC | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, L - 1, "late: the previous held");
     else bad += expect_period(k, 0, k, "its own command");
   }
-  CHECK(bad == 0, "%d periods of 0..69 with wrong flags, held command or echo", bad);
+  CHECK(bad == 0, "%d periods of 0..%d with wrong flags, held command or echo", bad, SHUTDOWN_PERIOD - 1);
   CHECK(B[20].copies >= 2, "batch 20 was not re-published after its answer was lost (%d copies)", B[20].copies);
-  CHECK(B[40].copies == 3, "batch 40 arrived %d times, expected 3 (1 + --retries 2)", B[40].copies);
-  CHECK(B[45].copies == 3, "batch 45 arrived %d times, expected 3 (1 + --retries 2)", B[45].copies);
+  /* the waits that timed out: for the command never sent and for the one withheld; each
+     re-published the batch before it (with L = 1 the one before that too) 1 + --retries 2 times */
+  for (int i = 0; i < 2; ++i) {
+    const int want = i == 0 ? held_na : (int)L;
+    for (int b = want - lead; b < want; ++b)
+      CHECK(B[b].copies == 3, "batch %d arrived %d times, expected 3 (1 + --retries 2: the wait for period %d's "
+            "command)", b, B[b].copies, want);
+  }
   int after_err = 0, repeats = 0;
-  for (int k = 70; k < K; ++k) { /* SHUTDOWN: 0 V, the watchdog armed: held twice, then its 0 V */
+  for (int k = SHUTDOWN_PERIOD; k < K; ++k) { /* SHUTDOWN: 0 V, the watchdog armed: held twice, then its 0 V */
     const int32_t WD = SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG;
-    after_err += (k == 70                ? expect_period(k, 0, 70, "SHUTDOWN: 0 V")
-                  : k <= 70 + WATCHDOG ? expect_period(k, NC, 70, "after SHUTDOWN: held")
-                                       : expect_period(k, NC | WD, -1, "after SHUTDOWN: watchdog")) != 0;
+    after_err += (k == SHUTDOWN_PERIOD              ? expect_period(k, 0, k, "SHUTDOWN: 0 V")
+                  : k <= SHUTDOWN_PERIOD + WATCHDOG ? expect_period(k, NC, SHUTDOWN_PERIOD, "after SHUTDOWN: held")
+                                                    : expect_period(k, NC | WD, -1, "after SHUTDOWN: watchdog")) != 0;
     repeats += B[k].copies > 1;
   }
   CHECK(after_err == 0, "%d periods after SHUTDOWN did not apply 0 V (then the watchdog's)", after_err);
   CHECK(repeats == 0, "%d periods after SHUTDOWN were re-published (the plant kept waiting)", repeats);
-  const double after_s = (T[K - 1].arrival_ns - T[70].arrival_ns) * 1e-9;
-  printf("  lockstep: start requests %d, batch 20 copies %d, batch 40 copies %d, periods 70..%d took %.3f s\n",
-         start_requests, B[20].copies, B[40].copies, K - 1, after_s);
-  CHECK(after_s < 1.0, "after SHUTDOWN the plant took %.2f s for %d periods: it waited", after_s, K - 71);
+  const double after_s = (T[K - 1].arrival_ns - T[SHUTDOWN_PERIOD].arrival_ns) * 1e-9;
+  printf("  lockstep: start requests %d, batch 20 copies %d, batch 40 copies %d, periods %d..%d took %.3f s\n",
+         start_requests, B[20].copies, B[NEVER_ANSWERED].copies, SHUTDOWN_PERIOD, K - 1, after_s);
+  CHECK(after_s < 1.0, "after SHUTDOWN the plant took %.2f s for %d periods: it waited", after_s,
+        K - SHUTDOWN_PERIOD - 1);
 }
 
 static void realtime_checks(int K) {
@@ -616,10 +678,10 @@ static void realtime_checks(int K) {
   const int64_t dev_med = median64(dev, n), lag_med = median64(lag, n), lat_med = median64(lat, n),
                 lat_p90 = n ? lat[n * 9 / 10] : 0; /* sorted by median64 */
   printf("  realtime: mean batch interval %.4f ms (tau %.4f ms); publish time against k tau: median deviation %lld us; "
-         "truth of k after the period's last sample: median %lld us (Delta %lld us); periods 1..%d: %d of %d latched "
-         "on their own command, %d NO_COMMAND (each answered with the command for k + %d)\n", span * 1e3,
-         md->tau_s * 1e3, (long long)dev_med, (long long)lag_med, (long long)(dt_ns / 1000), last_cmd - 1, on_time,
-         periods, flagged, lead);
+         "truth of k after the period's last sample: median %lld us (Delta %lld us); periods %d..%d: %d of %d "
+         "latched on their own command, %d NO_COMMAND (each answered with the command for k + %d)\n", span * 1e3,
+         md->tau_s * 1e3, (long long)dev_med, (long long)lag_med, (long long)(dt_ns / 1000), lead, last_cmd - 1,
+         on_time, periods, flagged, lead);
   printf("  one way, plant -> controller (the batch's utime to its reception): median %lld us, p90 %lld us\n",
          (long long)lat_med, (long long)lat_p90);
   CHECK(fabs(span - md->tau_s) < 0.1 * md->tau_s, "batches are not paced at tau: %.4f ms", span * 1e3);
@@ -643,13 +705,16 @@ static void realtime_checks(int K) {
           periods);
   CHECK(after_latch == 0, "%d periods applied a command sent after their latch", after_latch);
   CHECK(clamped == 0, "%d periods clamped", clamped);
-  if (per_sample()) { /* no start request with per-sample output: period 0 at 0 V, unflagged */
+  if (per_sample()) { /* no start request with per-sample output: periods 0 .. L at 0 V, unflagged */
     CHECK(start_requests == 0, "%d start requests with per-sample output", start_requests);
-    CHECK(expect_period(0, 0, -1, "period 0: no command can exist") == 0, "period 0 is not an unflagged 0 V");
-  } else { /* the plant's start requests before period 0 are answered with u(0), latched at t0 */
+    for (int k = 0; k <= LP; ++k)
+      CHECK(expect_period(k, 0, -1, "no command can exist") == 0, "period %d is not an unflagged 0 V", k);
+  } else { /* the plant's start requests before period 0 are answered with u(0) (and u(1)), latched at
+              t0 (and t0 + tau) */
     CHECK(start_requests >= 1, "no start request before period 0");
-    CHECK(expect_period(0, 0, 0, "period 0: u(0), the answer to the start request") == 0,
-          "period 0 does not hold u(0), unflagged");
+    for (int k = 0; k <= LP; ++k)
+      CHECK(expect_period(k, 0, k, "the answer to the start request") == 0, "period %d does not hold u(%d), unflagged",
+            k, k);
   }
   /* the controller falls silent after batch RT_LAST_ANSWERED: held, then the watchdog's 0 V */
   int wd_bad = 0;
@@ -670,7 +735,11 @@ static void realtime_checks(int K) {
 
 /* The scenario's periods; observe: beamsim's 0.3 s. */
 static int periods_of(void) {
-  return is("sample") ? 30 : realtime_like() ? 300 : is("gone") ? 50 : is("observe") ? (int)ceil(0.3 / md->tau_s - 1e-9) : 100;
+  return is("sample") || is("contract") ? 30
+         : realtime_like()               ? 300
+         : is("gone")                    ? 50
+         : is("observe")                 ? (int)ceil(0.3 / md->tau_s - 1e-9)
+                                         : 100;
 }
 
 /* The beamsim options of the scenario (fake_ctl MODEL.json - SCENARIO --args), one per line: the
@@ -684,20 +753,44 @@ static void print_args(void) {
   if (is("sample")) printf("--cmd-timeout\n0.2\n");
   if (is("openloop")) printf("--open-loop\n");
   if (realtime_like()) printf("--clock\nrealtime\n");
-  if (is("gone")) printf("--cmd-timeout\n0.05\n--retries\n1\n--gone-after\n3\n");
+  if (is("gone") || is("contract")) printf("--cmd-timeout\n0.05\n--retries\n1\n--gone-after\n3\n");
+  if (is("contract")) printf("--latch-periods\n%d\n", PL);
+}
+
+/* What beamsim's stderr must show (fake_ctl MODEL.json - SCENARIO --report): "R ERE", an extended
+ * regular expression its final report ("beamsim: commands ...") must match; "W ERE", one that
+ * exactly one of its lines must match. The counts of what the script does on purpose. */
+static void print_report(void) {
+  const int K = periods_of();
+  int no_command = -1, late = 0;
+  if (lockstep_like()) no_command = 2 + (K - 1 - SHUTDOWN_PERIOD); /* 41 + L, 46, and 71..K-1 after the SHUTDOWN */
+  if (is("sample")) no_command = 1, late = 1;
+  if (lockstep_like()) late = 1;
+  if (is("openloop")) no_command = 0;
+  if (is("gone")) no_command = K - 1 - (GONE_LAST + lead);
+  if (is("contract")) no_command = K - 1 - LP;
+  if (realtime_like()) printf("R no-command periods [1-9][0-9]*,\nR late [1-9][0-9]*,\n");
+  else printf("R no-command periods %d,\nR late %d,\n", no_command, late);
+  if (is("contract")) {
+    printf("R another contract [1-9][0-9]*,\n");
+    printf("W beamsim: warning: BEAM_CMD: refusing commands that answer the data of %d period\\(s\\) before the "
+           "period they name, from a controller whose table was made for latch_periods = %d; this plant latches with "
+           "latch_periods = %d \\(--latch-periods\\)\n", lead, LP, PL);
+  } else {
+    printf("R another contract 0,\n");
+  }
 }
 
 int main(int argc, char **argv) {
   if (argc != 5) {
     fprintf(stderr, "usage: fake_ctl MODEL.json URL lockstep|delay|sample|openloop|realtime|realtime_sample|realtime_early|"
-                    "gone|observe "
-                    "READY_FILE\n");
+                    "gone|contract|observe READY_FILE|--args|--report\n");
     return 2;
   }
   scenario = argv[3];
   if (getrandom(&source, sizeof source, 0) != (ssize_t)sizeof source || source == 0) source = 1;
-  if (is("realtime_early")) lead = 2;
-  if (!(lockstep_like() || realtime_like() || is("sample") || is("openloop") || is("gone") || is("observe"))) {
+  if (!(lockstep_like() || realtime_like() || is("sample") || is("openloop") || is("gone") || is("contract") ||
+        is("observe"))) {
     fprintf(stderr, "fake_ctl: unknown scenario %s\n", scenario);
     return 2;
   }
@@ -709,11 +802,20 @@ int main(int argc, char **argv) {
   N = md->N;
   p = md->p;
   m = md->m;
+  LP = md->latch_periods;             /* this controller's table: the model's */
+  PL = is("contract") ? 1 - LP : LP;  /* the plant's: the model's, or the other (--latch-periods) */
+  lead = 1 + LP;
+  if (is("realtime_early") && LP != 1) {
+    fprintf(stderr, "fake_ctl: realtime_early: a command sent a period ahead of its latch is the latch_periods 1 "
+                    "contract; %s was made with latch_periods %d\n", argv[1], LP);
+    return 2;
+  }
   tau_ns = llround(md->tau_s * 1e9);
   dt_ns = llround(md->delta_s * 1e9);
   const int K = periods_of();
-  if (!strcmp(argv[4], "--args")) {
-    print_args();
+  if (!strcmp(argv[4], "--args") || !strcmp(argv[4], "--report")) {
+    if (!strcmp(argv[4], "--args")) print_args();
+    else print_report();
     plant_model_free(md);
     return 0;
   }
@@ -754,7 +856,7 @@ int main(int argc, char **argv) {
   } else if (is("sample")) {
     int bad = 0;
     for (int k = 0; k < K; ++k) {
-      if (k == 0) bad += expect_period(k, 0, -1, "period 0: no start request, 0 V");
+      if (k <= LP) bad += expect_period(k, 0, -1, "no start request, no command yet: 0 V");
       else if (k == late_period())
         bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_LATE, k - 1,
                              "late: previous held");
@@ -775,21 +877,42 @@ int main(int argc, char **argv) {
     realtime_checks(K);
     replay(K, true, 0); /* exact: every command took effect at its period's boundary */
   } else if (is("gone")) {
-    int bad = 0, rep_late = 0;
+    const int last = GONE_LAST + lead; /* the last command sent */
+    int bad = 0, rep_late = 0, copies_bad = 0;
     for (int k = 0; k < K; ++k) {
-      if (k <= 10) bad += expect_period(k, 0, k, "its own command");
-      else if (k <= 10 + WATCHDOG) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, 10, "held");
+      if (k <= last) bad += expect_period(k, 0, k, "its own command");
+      else if (k <= last + WATCHDOG) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, last, "held");
       else bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG, -1,
                                 "watchdog");
-      if (k >= 13) rep_late += B[k].copies != 1;
+      /* the 3 waits that timed out (--gone-after 3), for the commands of last + 1 .. last + 3, each
+         re-published the batch before its period (with L = 1 the one before that too) once */
+      int want = 1;
+      for (int c = last + 1; c <= last + 3; ++c) want += k >= c - lead && k < c;
+      if (B[k].copies != want && copies_bad++ < 3)
+        printf("  batch %d arrived %d times, expected %d (1 + --retries 1 per wait that re-published it)\n", k,
+               B[k].copies, want);
+      if (k >= last + 3) rep_late += B[k].copies != 1;
     }
     CHECK(bad == 0, "%d periods with wrong voltages, flags or echo", bad);
-    CHECK(B[10].copies == 2 && B[11].copies == 2 && B[12].copies == 2, "batches 10..12 arrived %d, %d, %d times, "
-          "expected 2 each (1 + --retries 1)", B[10].copies, B[11].copies, B[12].copies);
+    CHECK(copies_bad == 0, "%d batches re-published a wrong number of times", copies_bad);
     CHECK(rep_late == 0, "%d periods after the controller was declared gone were re-published", rep_late);
-    const double tail = (T[K - 1].arrival_ns - T[13].arrival_ns) * 1e-9;
-    printf("  gone: periods 13..%d without waiting in %.3f s\n", K - 1, tail);
+    const double tail = (T[K - 1].arrival_ns - T[last + 3].arrival_ns) * 1e-9;
+    printf("  gone: periods %d..%d without waiting in %.3f s\n", last + 3, K - 1, tail);
     CHECK(tail < 0.5, "the plant kept waiting after the controller was gone (%.2f s)", tail);
+    replay(K, true, 0);
+  } else if (is("contract")) {
+    /* every command on data refused: the start's answers held (periods 0 .. L), then the watchdog */
+    int bad = 0, on_data = 0;
+    for (int k = 0; k < K; ++k) {
+      if (k <= LP) bad += expect_period(k, 0, k, "the answer to the start request");
+      else if (k <= LP + WATCHDOG) bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND, LP, "held");
+      else bad += expect_period(k, SMARTBEAM_PLANT_TRUTH_T_FLAG_NO_COMMAND | SMARTBEAM_PLANT_TRUTH_T_FLAG_WATCHDOG, -1,
+                                "watchdog");
+      on_data += T[k].applied_period > LP;
+    }
+    CHECK(start_requests >= 1, "no start request");
+    CHECK(bad == 0, "%d periods with wrong voltages, flags or echo", bad);
+    CHECK(on_data == 0, "%d periods hold a command made for the other contract", on_data);
     replay(K, true, 0);
   } else {
     /* observe: open loop, in process, for comparison: the default pulse, 0 V */

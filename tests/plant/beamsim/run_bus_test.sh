@@ -2,8 +2,9 @@
 # Runs beamsim against the scripted controller fake_ctl for one scenario, on a private LCM port
 # (20000 + PID % 20000, ttl=0) or, with TRANSPORT shm, a private shared-memory segment; both
 # processes must exit 0, and beamsim's final report must count what the script did on purpose
-# (late commands, periods without a command). Every process started here is killed on exit,
-# whatever happens, and the segment removed; each process has its own timeout.
+# (late commands, periods without a command, commands of another timing contract), as fake_ctl
+# says for the model's contract. Every process started here is killed on exit, whatever happens,
+# and the segment removed; each process has its own timeout.
 # usage: run_bus_test.sh BEAMSIM FAKE_CTL MODEL.json SCENARIO [udpm|shm]
 set -u
 SIM=$1 FAKE=$2 MODEL=$3 SCEN=$4 TRANSPORT=${5:-udpm}
@@ -23,16 +24,11 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
-# the scenario's beamsim options come from fake_ctl (durations in periods of this model);
-# report: extended regular expressions the final report of beamsim must match
-case $SCEN in
-  lockstep|delay) report=("no-command periods 31," "late 1,") ;;  # 41, 46, and 71..99 after the SHUTDOWN
-  sample)   report=("no-command periods 1," "late 1,") ;;
-  openloop) report=("no-command periods 0," "late 0,") ;;
-  realtime|realtime_early|realtime_sample) report=("no-command periods [1-9][0-9]*," "late [1-9][0-9]*,") ;;
-  gone)     report=("no-command periods 39," "late 0,") ;;
-  *) echo "unknown scenario $SCEN"; exit 2 ;;
-esac
+# the scenario's beamsim options and what its final report must count come from fake_ctl
+# (durations in periods of this model, the counts of what the script does on purpose under the
+# model's timing contract): "R ERE" lines for the final report, "W ERE" for a line said once
+mapfile -t report < <("$FAKE" "$MODEL" - "$SCEN" --report) || true
+[ "${#report[@]}" -gt 0 ] || { echo "FAIL: fake_ctl $SCEN --report gave nothing"; exit 1; }
 mapfile -t args < <("$FAKE" "$MODEL" - "$SCEN" --args) || true
 [ "${#args[@]}" -gt 0 ] || { echo "FAIL: fake_ctl $SCEN --args gave no options"; exit 1; }
 # the receiver asks for a 4 MiB socket buffer (udpm): descheduled on a busy machine, it loses nothing
@@ -50,7 +46,13 @@ echo "--- beamsim stderr:"; cat "$work/sim.err"
 rc=0
 [ "$src" -eq 0 ] || { echo "FAIL: beamsim exit status $src"; rc=1; }
 [ "$frc" -eq 0 ] || { echo "FAIL: fake_ctl exit status $frc"; rc=1; }
-for re in "${report[@]}"; do
-  grep -Eq "beamsim: commands .*$re" "$work/sim.err" || { echo "FAIL: beamsim's final report does not match \"$re\""; rc=1; }
+for line in "${report[@]}"; do
+  re=${line#? }
+  case $line in
+    R*) grep -Eq "beamsim: commands .*$re" "$work/sim.err" ||
+          { echo "FAIL: beamsim's final report does not match \"$re\""; rc=1; } ;;
+    W*) n=$(grep -Ec "$re" "$work/sim.err")
+        [ "$n" = 1 ] || { echo "FAIL: beamsim said \"$re\" $n times (expected once)"; rc=1; } ;;
+  esac
 done
 exit $rc
