@@ -101,7 +101,10 @@ int beamsim_run_lockstep(run_t *R) {
     atomic_store(&R->k_done, k + 1);
     if (k + 1 == R->periods || o->open_loop) {
       if (!o->open_loop) drain_cmds(R, k + 1, &Ek->truth_flags);
-      beamsim_latch_at(&R->L, k + 1, 0, false, En); /* the same hold, unflagged */
+      /* open loop: the same hold, unflagged. No latch for the period after the run: a command kept
+         for it (with latch_periods 1 the answer to the batch before the last may come while the
+         plant waits for the last period's) is dropped uncounted, as drain_cmds drops the others */
+      if (k + 1 < R->periods) beamsim_latch_at(&R->L, k + 1, 0, false, En);
       beamsim_publish_truth(R, k, Ek);
       cur ^= 1;
       continue;
