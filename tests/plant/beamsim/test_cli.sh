@@ -78,6 +78,13 @@ expect 1 "--dist-bandwidth 60000: expected 0 < bandwidth <= $NYQ Hz" -f "$M" --d
 expect 1 "--dist-frequency 0" -f "$M" --disturbance sine --dist-frequency 0 --csv -
 expect 1 "shorter than half a sub-interval" -f "$M" --dist-duration 0.00001 --csv -
 expect 1 "--watchdog 0: expected >= 1 periods" -f "$M" --watchdog 0
+expect 2 "--latch-periods one: not an integer" -f "$M" --latch-periods one
+expect 1 "--latch-periods 2: expected 0 (latched at the boundary after the data) or 1 (a period later)" -f "$M" --latch-periods 2
+expect 1 "--latch-periods -1: expected 0 (latched at the boundary after the data) or 1 (a period later)" -f "$M" --latch-periods -1
+# the timing contract: the model's table's (the shipped one latches a period later), or --latch-periods
+expect 0 "latching each command one period after the boundary that follows its data (latch_periods 1)" -f "$M" --open-loop --duration 0.01
+expect 0 "latching each command at the boundary that follows its data (latch_periods 0)" -f "$M" --open-loop --duration 0.01 --latch-periods 0
+expect 0 "(latch_periods 0)" -f "$DIR/model_latch0/model.json" --open-loop --duration 0.01
 expect 2 "--cmd-delay 1ms: not a number" -f "$M" --cmd-delay 1ms
 expect 1 "--cmd-delay -0.0001: expected 0 <= S < tau" -f "$M" --cmd-delay -0.0001
 # --cmd-delay against the model's tau and Delta (known once the model is loaded)

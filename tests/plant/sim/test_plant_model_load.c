@@ -233,6 +233,8 @@ CASE(ctl_hash, put(root, "controller.model_sha256", json_string("000000000000000
 CASE(ctl_N, put(root, "controller.N", json_integer(5)))
 CASE(neg_limit, put(root, "controller.voltage_limit_v", json_real(-5)))
 CASE(str_limit, put(root, "controller.voltage_limit_v", json_string("big")))
+CASE(ctl_latch, put(root, "controller.latch_periods", json_integer(2)))
+CASE(no_latch, del(root, "controller.latch_periods"))
 CASE(tip_dof, put(root, "full.tip_dof", json_integer(99)))
 CASE(neg_alpha, put(root, "full.rayleigh_alpha", json_real(-1)))
 CASE(asym_M, scale(root, "full.M.0.1", 1.1))
@@ -380,6 +382,8 @@ static void test_sampling_and_controller(void **st) {
   expect_refusal(mut_ctl_N, "controller: tau_s = 0.001, N = 5 differ from sampling");
   expect_refusal(mut_neg_limit, "controller.voltage_limit_v = -5: expected > 0");
   expect_refusal(mut_str_limit, "controller.voltage_limit_v: expected a number of volts or null (no limit), got a string");
+  expect_refusal(mut_ctl_latch, "controller.latch_periods = 2: expected 0..1");
+  expect_refusal(mut_no_latch, "missing field \"controller.latch_periods\"");
 }
 
 static void test_full_consistency(void **st) {
@@ -418,6 +422,7 @@ static void test_good_files(void **st) {
   assert_int_equal(md->tip_dof, 18);
   assert_true(md->full_written && md->full_zoh && md->full_modes);
   assert_true(md->voltage_limit_v == 200.0);
+  assert_int_equal(md->latch_periods, 0); /* the paper's table: latched at the boundary after its data */
   assert_string_equal(md->inputs[0], "A1");
   assert_string_equal(md->outputs[1], "S2");
   printf("  default model: largest residuals of the checks: structure %.1e, reduced ZOH %.1e, full vs reduced %.1e, "
