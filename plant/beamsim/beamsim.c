@@ -55,7 +55,7 @@ static void report_sources(run_t *R) {
                     "with latch_periods = %d (%s): regenerate the table with control.latch_periods = %d, or run "
                     "beamsim with --latch-periods %d\n",
             R->o->cmd_ch, lead, lead - 1, R->latch_periods,
-            R->o->latch_periods >= 0 ? "--latch-periods" : "the model's gain table", R->latch_periods, lead - 1);
+            R->o->latch_given ? "--latch-periods" : "the model's gain table", R->latch_periods, lead - 1);
   }
   const int64_t n = atomic_load(&n_->owners), seen = atomic_exchange(&R->seen_owners, n);
   if (n > seen && seen > 0 && own && !R->o->quiet)
@@ -214,7 +214,7 @@ static int set_up(run_t *R, const options_t *o, plant_model_t *md, char *err, si
     return SB_EXIT_RUNTIME;
   }
   R->nx = (int)plant_sim_nstates(R->sim);
-  R->latch_periods = o->latch_periods >= 0 ? o->latch_periods : md->latch_periods;
+  R->latch_periods = o->latch_given ? o->latch_periods : md->latch_periods;
   R->y = calloc((size_t)R->N * R->p, sizeof(double));
   R->y_prev = calloc((size_t)R->N * R->p, sizeof(double));
   R->tip_w = calloc((size_t)R->N, sizeof(double));

@@ -52,7 +52,8 @@ typedef struct options {
   int rt_priority, io_priority; /* SCHED_FIFO of the loop and of the I/O thread (0 normal, -1 default) */
   double cmd_timeout_s, start_timeout_s;
   int retries, gone_after, watchdog;
-  int latch_periods; /* the timing contract (-1: the model's gain table's) */
+  int latch_periods;  /* the timing contract, 0 or 1, when latch_given (else the model's gain table's) */
+  bool latch_given;
   double pub_gap_us, cmd_delay_s, spin_us;
   bool slack_report;
   plant_dist_config_t dist;

@@ -96,7 +96,7 @@ static void usage(FILE *f) {
 /* 0 ok, SB_EXIT_USAGE on a malformed command line (message printed). */
 int beamsim_parse_options(int argc, char **argv, options_t *o) {
   *o = (options_t){.url = SB_TP_DEFAULT_URL, .cmd_ch = "BEAM_CMD", .truth_ch = "BEAM_TRUTH", .duration_s = 1.0,
-                   .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2, .latch_periods = -1,
+                   .cmd_timeout_s = 0.25, .start_timeout_s = 10, .retries = 3, .gone_after = 5, .watchdog = 2,
                    .pub_gap_us = 50, .spin_us = 20, .io_priority = -1,
                    .limit_v = INFINITY, .seed = 1, .csv_every = 1};
   plant_sim_config_default(&o->sim);
@@ -208,7 +208,7 @@ int beamsim_parse_options(int argc, char **argv, options_t *o) {
       case O_GONE: INT(o->gone_after); break;
       case O_STO: NUM(o->start_timeout_s); break;
       case O_WDOG: INT(o->watchdog); break;
-      case O_LATCH: INT(o->latch_periods); break;
+      case O_LATCH: INT(o->latch_periods); o->latch_given = true; break;
       case O_GAP: NUM(o->pub_gap_us); break;
       case O_PRIO: INT(o->rt_priority); break;
       case O_IOPRIO: INT(o->io_priority); break;
@@ -262,7 +262,7 @@ int beamsim_check_values(const options_t *o) {
   if (o->retries < 0 || o->retries > 1000) BAD("--retries %d: expected 0..1000", o->retries);
   if (o->gone_after < 0) BAD("--gone-after %d: expected >= 0 (0 = always wait)", o->gone_after);
   if (o->watchdog < 1) BAD("--watchdog %d: expected >= 1 periods", o->watchdog);
-  if (o->latch_periods < -1 || o->latch_periods > 1)
+  if (o->latch_given && (o->latch_periods < 0 || o->latch_periods > 1))
     BAD("--latch-periods %d: expected 0 (latched at the boundary after the data) or 1 (a period later)",
         o->latch_periods);
   if (!(o->pub_gap_us >= 0 && o->pub_gap_us <= 1e6)) BAD("--pub-gap %g: expected 0..1e6 us", o->pub_gap_us);
