@@ -40,9 +40,11 @@ plant_bus_test(bus_realtime_early_shm realtime_early model shm)
 set_tests_properties(plant.bus_realtime_early plant.bus_realtime_shm plant.bus_realtime_sample_shm
                      plant.bus_realtime_sample_l1_shm plant.bus_realtime_early_shm PROPERTIES RUN_SERIAL TRUE)
 
-# Process behaviour: no controller (exit 3 after --start-timeout), SIGTERM / SIGINT (exit 0).
+# Process behaviour: no controller (exit 3 after --start-timeout; the start handshake under both
+# timing contracts), SIGTERM / SIGINT (exit 0).
 add_test(NAME plant.process
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_process.sh $<TARGET_FILE:beamsim> ${PLANT_MODELS}/model/model.json)
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_process.sh $<TARGET_FILE:beamsim> ${PLANT_MODELS}/model/model.json
+                 ${PLANT_MODELS}/model_latch0/model.json)
 set_tests_properties(plant.process PROPERTIES FIXTURES_REQUIRED plant_model TIMEOUT 120)
 
 # Closed loop with the real controller, when it is part of the build: the table and model latched at
