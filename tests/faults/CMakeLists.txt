@@ -2,12 +2,22 @@
 # process it needs, on a private udpm port or shm segment, and cleans up whatever happens.
 set(_progs $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl> $<TARGET_FILE:beamsim> $<TARGET_FILE:beamlog>)
 
+# The scenarios that run the loop do so on a table and model latched at the boundary that follows
+# their data (latch_periods 0, the protocol they were written for: faults.NAME) and on ones latched a
+# period later (latch_periods 1, the shipped default: faults.NAME_l1), the last argument.
+
 # kill -9 of the plant, of the controller, of both over shm; SIGTERM of both (realtime, 1 kHz);
 # kill -9 of the realtime plant under a lockstep controller (plant_lockstep)
 foreach(scenario IN ITEMS plant ctl shm plant_lockstep)
-  add_test(NAME faults.kill.${scenario} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_kill.sh ${_progs} ${scenario})
-  # realtime runs with log-time checks: alone, not beside the rest of the suite on 2 cores
-  set_tests_properties(faults.kill.${scenario} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  foreach(latch IN ITEMS 0 1)
+    set(_name faults.kill.${scenario})
+    if(latch EQUAL 1)
+      set(_name ${_name}_l1)
+    endif()
+    add_test(NAME ${_name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_kill.sh ${_progs} ${scenario} ${latch})
+    # realtime runs with log-time checks: alone, not beside the rest of the suite on 2 cores
+    set_tests_properties(${_name} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  endforeach()
 endforeach()
 
 # valgrind memcheck of beamgen, beamctl (udpm and shm), beamsim and beamlog on short closed loops.
@@ -31,23 +41,30 @@ set_tests_properties(faults.signals PROPERTIES TIMEOUT 180)
 
 # the lockstep loop loses no period while stress-ng loads both cores (the 10-minute realtime
 # version: tools/run_load.sh)
-add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs})
+add_test(NAME faults.load_lockstep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs} 0)
+add_test(NAME faults.load_lockstep_l1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_load_lockstep.sh ${_progs} 1)
 # alone: its stress-ng would disturb every other test
-set_tests_properties(faults.load_lockstep PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+set_tests_properties(faults.load_lockstep faults.load_lockstep_l1 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
 # hostile shared memory (issue 13): the segment truncated, removed, its header, table or ring words
 # overwritten while the pair runs; a FIFO, symlink, device or empty file at its path; creation
 # with too little room. The mid-run scenarios run the realtime pair: alone.
 # device and full_tmpfs need privileges (CAP_MKNOD; a private mount): skipped (77) with the reason
 # where they are missing (a container, a chroot).
-foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink device empty full full_tmpfs)
-  add_test(NAME faults.shm_hostile.${scenario}
+function(faults_shm_hostile name scenario latch)
+  add_test(NAME faults.shm_hostile.${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_shm_hostile.sh $<TARGET_FILE:beamgen> $<TARGET_FILE:beamctl>
-                   $<TARGET_FILE:beamsim> ${scenario})
-  set_tests_properties(faults.shm_hostile.${scenario} PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77)
+                   $<TARGET_FILE:beamsim> ${scenario} ${latch})
+  set_tests_properties(faults.shm_hostile.${name} PROPERTIES TIMEOUT 90 SKIP_RETURN_CODE 77)
+endfunction()
+foreach(scenario IN ITEMS truncate unlink header claiming rings fifo symlink device empty full full_tmpfs)
+  faults_shm_hostile(${scenario} ${scenario} 0)
 endforeach()
-set_tests_properties(faults.shm_hostile.truncate faults.shm_hostile.unlink faults.shm_hostile.header
-                     faults.shm_hostile.claiming faults.shm_hostile.rings PROPERTIES RUN_SERIAL TRUE)
+# the faults under a running pair, latched a period later
+foreach(scenario IN ITEMS truncate unlink header claiming rings)
+  faults_shm_hostile(${scenario}_l1 ${scenario} 1)
+  set_tests_properties(faults.shm_hostile.${scenario} faults.shm_hostile.${scenario}_l1 PROPERTIES RUN_SERIAL TRUE)
+endforeach()
 
 # What the plant takes from its command channel (issue 13): one controller per channel (two
 # beamctl, the second refused; it takes over after the first's SHUTDOWN), forged and spoofed
@@ -57,14 +74,21 @@ set_tests_properties(faults.shm_hostile.truncate faults.shm_hostile.unlink fault
 add_executable(faults_forge_cmd forge_cmd.c)
 target_link_libraries(faults_forge_cmd PRIVATE smartbeam_lcmtypes smartbeam_transport)
 foreach(scenario IN ITEMS two_ctl shutdown spoof safe_volts safe_volts_rt stop_ctl stale)
-  add_test(NAME faults.cmd_source.${scenario}
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cmd_source.sh ${_progs} $<TARGET_FILE:faults_forge_cmd>
-                   ${scenario})
-  set_tests_properties(faults.cmd_source.${scenario} PROPERTIES TIMEOUT 120)
+  foreach(latch IN ITEMS 0 1)
+    set(_name faults.cmd_source.${scenario})
+    if(latch EQUAL 1)
+      set(_name ${_name}_l1)
+    endif()
+    add_test(NAME ${_name}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_cmd_source.sh ${_progs} $<TARGET_FILE:faults_forge_cmd>
+                     ${scenario} ${latch})
+    set_tests_properties(${_name} PROPERTIES TIMEOUT 120)
+    # realtime runs checked period by period: alone, not beside the rest of the suite on 2 cores
+    if(scenario MATCHES "^(two_ctl|safe_volts_rt|stop_ctl)$")
+      set_tests_properties(${_name} PROPERTIES RUN_SERIAL TRUE)
+    endif()
+  endforeach()
 endforeach()
-# realtime runs checked period by period: alone, not beside the rest of the suite on 2 cores
-set_tests_properties(faults.cmd_source.two_ctl faults.cmd_source.safe_volts_rt faults.cmd_source.stop_ctl
-                     PROPERTIES RUN_SERIAL TRUE)
 
 # every test of this folder is in the fault group (ctest -L faults), with the hostile-input tests
 # of other folders that carry the label (controller.process.forge_*, beamgen.outputs, wire.route)

@@ -35,9 +35,10 @@ from check_faults import check, failures, load, volts  # noqa: E402
 
 def report(err_text):
     m = re.search(r"beamsim: commands (\d+), no-command periods (\d+), stale (\d+), rejected (\d+), clamped periods "
-                  r"(\d+), re-published (\d+), late (\d+), outdated (\d+), foreign (\d+), owners (\d+)", err_text)
+                  r"(\d+), re-published (\d+), late (\d+), outdated (\d+), foreign (\d+), another contract (\d+), "
+                  r"owners (\d+)", err_text)
     keys = ("commands", "no_command", "stale", "rejected", "clamped", "republished", "late", "outdated", "foreign",
-            "owners")
+            "contract", "owners")
     return dict(zip(keys, map(int, m.groups()))) if m else None
 
 
@@ -49,8 +50,11 @@ def main():
     err = open(err_path).read()
     rep = report(err)
     print("log: %d commands, %d truth periods; tau %.0f us; beamsim's report: %s" % (len(cmd), len(truth), tau_us, rep))
-    check(rep is not None, "beamsim's report counts outdated and foreign commands and the channel's owners")
+    check(rep is not None, "beamsim's report counts outdated and foreign commands, those of another timing contract "
+          "and the channel's owners")
     rep = rep or {}
+    # every program and forgery here is made for the plant's contract (the model's table)
+    check(rep.get("contract") == 0, "no command refused for another timing contract (%s)" % rep.get("contract"))
     own = [t for t in truth if t["applied_period"] == t["period"] and not int(t["flags"]) & NO_COMMAND]
     by_period = {}
     for c in cmd:

@@ -4,14 +4,17 @@
  * of a genuine controller.
  *
  * usage: forge_cmd URL MODE [AT [VOLTS]]
- *   shutdown  after the sensor batch of period AT (default 200), two commands with FLAG_SHUTDOWN |
- *             FLAG_SAFE and VOLTS (default 150) on every channel, for the next two periods (k + 1
- *             and k + 2, answering k), under a source id of its own; then it exits
+ * Every forgery is made for the plant's timing contract, L = the latch_periods its sensor messages
+ * carry (0 before SCHEMA 3): a command computed from batch k is for period k + 1 + L.
+ *   shutdown  after the sensor batch of period k = AT (default 200), two commands with
+ *             FLAG_SHUTDOWN | FLAG_SAFE and VOLTS (default 150) on every channel, for the next two
+ *             periods a command can be for (k + 1 + L answering k, and k + 2 + L answering none,
+ *             as beamctl's own SHUTDOWN), under a source id of its own; then it exits
  *   spoof     the same under the source id of the last command seen on BEAM_CMD (the owner's: the
  *             id is not a secret, anyone on the bus reads it)
- *   stale     the only controller: answers the start request with u(0) = 0 V, batches before AT
- *             (default 50) with a safe 0 V (answers -1), then batch k with a command for period
- *             k + 1 computed, it says, from period k - AT
+ *   stale     the only controller: answers the start request with u(0) = 0 V (and u(1) with L = 1),
+ *             batches before AT (default 50) with a safe 0 V (answers -1), then batch k with a
+ *             command for period k + 1 + L computed, it says, from period k - AT
  *             (a controller that answers from a backlog AT periods old but numbers its commands by
  *             the newest), VOLTS (default 77) on every channel, until SIGINT / SIGTERM
  * Channels BEAM_SENSORS and BEAM_CMD. Prints what it sent ("forged: ...") on stdout. Exit status
@@ -74,11 +77,17 @@ static void on_batch(const char *ch, const void *data, size_t len, void *user) {
   if (smartbeam_sensor_batch_t_decode(data, 0, (int)len, &b) < 0) return;
   const int64_t k = b.period;
   if (b.nactuators > 0 && b.nactuators <= MAX_M) m = b.nactuators;
+#if SMARTBEAM_SENSOR_BATCH_T_SCHEMA >= 3
+  const int64_t L = b.latch_periods == 1; /* the plant's contract */
+#else
+  const int64_t L = 0;
+#endif
   smartbeam_sensor_batch_t_decode_cleanup(&b);
   if (!strcmp(mode, "stale")) {
-    if (k == -1) send_cmd(own_source, 0, -1, 0, 0.0);
-    else if (k < at) send_cmd(own_source, k + 1, -1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE, 0.0); /* no backlog yet */
-    else send_cmd(own_source, k + 1, k - at, 0, volts);
+    if (k == -1)
+      for (int64_t j = 0; j <= L; ++j) send_cmd(own_source, j, -1, 0, 0.0);
+    else if (k < at) send_cmd(own_source, k + 1 + L, -1, SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE, 0.0); /* no backlog yet */
+    else send_cmd(own_source, k + 1 + L, k - at, 0, volts);
     return;
   }
   if (sent || k < at) return;
@@ -86,8 +95,8 @@ static void on_batch(const char *ch, const void *data, size_t len, void *user) {
   if (spoof && !seen_source) return; /* no owner's command seen yet: wait for the next batch */
   const int32_t f = SMARTBEAM_ACTUATOR_CMD_T_FLAG_SHUTDOWN | SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE;
   const uint64_t src = spoof ? seen_source : own_source;
-  send_cmd(src, k + 1, k, f, volts);
-  send_cmd(src, k + 2, k, f, volts);
+  send_cmd(src, k + 1 + L, k, f, volts);
+  send_cmd(src, k + 2 + L, -1, f, volts);
   sent = 2;
 }
 

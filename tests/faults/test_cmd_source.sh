@@ -16,10 +16,12 @@
 #                  accounts for those it refused (outdated)
 #   stale          a controller answering from a backlog 50 periods old with the newest period
 #                  numbers (forged, lockstep, udpm): never applied (outdated)
-# usage: test_cmd_source.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG FORGE_CMD SCENARIO
+# LATCH (0 or 1): the timing contract of the tables and model (default: the shipped configuration's);
+# the forgeries follow the plant's.
+# usage: test_cmd_source.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG FORGE_CMD SCENARIO [LATCH]
 # Everything started is stopped (and the shm segment removed) whatever happens.
 set -u
-GEN=$1 CTL=$2 SIM=$3 LOG=$4 FORGE=$5 SCEN=$6
+GEN=$1 CTL=$2 SIM=$3 LOG=$4 FORGE=$5 SCEN=$6 LATCH=${7:-}
 here=$(cd "$(dirname "$0")" && pwd)
 . "$here/lib.sh" 13
 REC=$(dirname "$LOG")/beamrec
@@ -32,7 +34,8 @@ stop() {
   if alive "$2"; then rc=255; else wait "$2"; rc=$?; fi
 }
 
-"$GEN" --out "$work/g" -q || fail "beamgen"
+latch_set "$LATCH"
+"$GEN" --out "$work/g" -q "${gen_latch[@]}" || fail "beamgen"
 case "$SCEN" in two_ctl|safe_volts_rt) shm_name=src$$; url="shm://$shm_name" ;; esac
 "$REC" --url "$url" --out "$work/run.lcmlog" 2> "$work/logger.err" & logger=$!; pids+=("$logger")
 sleep 0.3
@@ -47,7 +50,7 @@ wait_sim() {  # waits up to $1 s for beamsim to finish on its own; rc_sim
 
 case "$SCEN" in
   two_ctl)
-    "$GEN" --out "$work/g2" -q --set surface.lqr_q=40 || fail "beamgen (second table)"
+    "$GEN" --out "$work/g2" -q "${gen_latch[@]}" --set surface.lqr_q=40 || fail "beamgen (second table)"
     start_ctl 1 --gains "$work/g/gains.json" --clock realtime; ctl1=$ctl
     sleep 0.3
     start_sim --clock realtime --duration 4 --disturbance noise --dist-amplitude 2

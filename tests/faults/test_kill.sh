@@ -10,17 +10,19 @@
 #            that every period must have its command
 #   plant_lockstep  as plant, with beamctl on the lockstep clock (--timeout 1.5 tau) against
 #            the realtime plant: the data-triggered configuration for a DAQ on its own clock
-# usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO
+# LATCH (0 or 1): the timing contract of the table and model (default: the shipped configuration's).
+# usage: test_kill.sh BEAMGEN BEAMCTL BEAMSIM BEAMLOG SCENARIO [LATCH]
 # Everything started is stopped (and the shm segment removed) whatever happens.
 set -u
-GEN=$1 CTL=$2 SIM=$3 LOG=$4 SCEN=$5
+GEN=$1 CTL=$2 SIM=$3 LOG=$4 SCEN=$5 LATCH=${6:-}
 here=$(cd "$(dirname "$0")" && pwd)
 . "$here/lib.sh" 7
 name=kill$$
 shm_name=$name
 fail() { echo "FAIL: $*"; for f in "$work"/*.err; do [ -f "$f" ] && { echo "--- $f"; tail -5 "$f"; }; done; exit 1; }
 
-"$GEN" --out "$work/g" -q || fail "beamgen"
+latch_set "$LATCH"
+"$GEN" --out "$work/g" -q "${gen_latch[@]}" || fail "beamgen"
 url="shm://$name"
 REC=$(dirname "$LOG")/beamrec
 tau=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['tau_s'])" "$work/g/gains.json")

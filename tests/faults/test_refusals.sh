@@ -6,7 +6,8 @@
 #    published: a logger on the private port records no message from any of those attempts;
 #    among them (issue 13, items 11 and 12) a tau outside 1 us .. 1 s in either file, and what is
 #    not a regular file (a FIFO, which hung beamctl, a directory, /dev/zero) or is above the stated
-#    size limit, named by kind or size; a symbolic link to a table is followed;
+#    size limit, named by kind or size; a symbolic link to a table is followed; a model whose table
+#    latches by no timing contract (controller.latch_periods 2), or beamsim --latch-periods 2;
 #  - out of file descriptors, beamctl and beamsim say so (with the limit and the URL as given)
 #    instead of "bad URL, or no multicast route" (item 16);
 #  - damaged LCM logs (crafted lengths that crash LCM's own reader, a cut-off event) are
@@ -79,6 +80,7 @@ open(w + "/binary.json", "wb").write(bytes(range(256)) * 64)
 mm = json.load(open(sys.argv[2])); mm["state_space"]["n"] = 10 ** 9; put("model_huge.json", mm)
 mm = json.load(open(sys.argv[2])); mm["full"]["ndof"] = 10 ** 7; put("model_huge_full.json", mm)
 mm = json.load(open(sys.argv[2])); mm["state_space"]["A"][0][0] = 1e999 if False else "inf"; put("model_bad.json", mm)
+mm = json.load(open(sys.argv[2])); mm["controller"]["latch_periods"] = 2; put("model_latch.json", mm)
 EOF
 expect "$CTL" 1 "refusing to start: $work/trunc.json" --gains "$work/trunc.json"
 expect "$CTL" 1 "refusing to start: $work/huge_n.json" --gains "$work/huge_n.json"
@@ -100,6 +102,8 @@ expect "$SIM" 1 "refusing to start: $work/model_bad.json" -f "$work/model_bad.js
 expect "$SIM" 1 "refusing to start: $work/model_huge.json" -f "$work/model_huge.json" --start-timeout 1
 expect "$SIM" 1 "refusing to start: $work/model_huge_full.json" -f "$work/model_huge_full.json" --model full --start-timeout 1
 expect "$SIM" 1 "this is a gain table" -f "$G" --start-timeout 1
+expect "$SIM" 1 "$work/model_latch.json: controller.latch_periods = 2: expected 0..1" -f "$work/model_latch.json" --start-timeout 1
+expect "$SIM" 1 "--latch-periods 2: expected 0" -f "$M" --latch-periods 2 --start-timeout 1
 
 echo "times out of range, files that are not regular files or too big (exit 1, nothing published):"
 /usr/bin/python3 - "$G" "$M" "$work" <<'EOF'

@@ -19,10 +19,11 @@
 #   full_tmpfs  the same on a 4 MiB tmpfs over /dev/shm, in a private mount namespace (not
 #             killed by SIGBUS either); skipped (77) with the reason where no private mount is
 #             permitted (a container, a chroot, no CAP_SYS_ADMIN)
-# usage: test_shm_hostile.sh BEAMGEN BEAMCTL BEAMSIM SCENARIO
+# LATCH (0 or 1): the timing contract of the table and model (default: the shipped configuration's).
+# usage: test_shm_hostile.sh BEAMGEN BEAMCTL BEAMSIM SCENARIO [LATCH]
 # Everything started is stopped (and the segment removed) whatever happens.
 set -u
-GEN=$1 CTL=$2 SIM=$3 SCEN=$4
+GEN=$1 CTL=$2 SIM=$3 SCEN=$4 LATCH=${5:-}
 here=$(cd "$(dirname "$0")" && pwd)
 . "$here/lib.sh" 11
 name=hostile$$
@@ -45,7 +46,8 @@ expect_rc() {
 }
 expect_msg() { grep -q -- "$2" "$work/$1.err" || fail "$1: no message matching \"$2\""; }
 
-"$GEN" --out "$work/g" -q || fail "beamgen"
+latch_set "$LATCH"
+"$GEN" --out "$work/g" -q "${gen_latch[@]}" || fail "beamgen"
 ctl_args=(--gains "$work/g/gains.json" --url "$url" --clock realtime --fault-after 3)
 sim_args=(-f "$work/g/model.json" --url "$url" --clock realtime --duration 60 --model reduced --integrator zoh
           --disturbance noise --dist-amplitude 2 --watchdog 2)
