@@ -100,9 +100,12 @@ static void record(ctl_sup_t *sup, const ctl_out_t *o) {
   if (sup->have_last < 2) sup->have_last++;
 }
 
-/* The command produced for data period j, if it is one of the last two answered. */
+/* The command produced for data period j, when j is one of the periods a repeat may ask for again:
+ * the one answered last (expect - 1) and, latched one period later, the one before it (expect - 2),
+ * each only if it was answered (not an answer from before a gap or a restart). */
 static const ctl_out_t *answer_of(const ctl_sup_t *sup, int64_t j) {
-  for (int i = 0; i < sup->have_last; ++i)
+  if (j < sup->expect - 1 - sup->latch) return NULL;
+  for (int i = 0; i < sup->have_last && i <= sup->latch; ++i)
     if (sup->last[i].answers == j) return &sup->last[i];
   return NULL;
 }

@@ -21,29 +21,33 @@
  *   - a start request (period -1; the I/O thread hands one over only between runs): u(0) from
  *     the beam at rest, RUNNING, period 0 expected; after a realtime plant's warm-up request
  *     (in->warmup) WAITING again, so that its first data starts the law afresh;
- *   - the period expected, RUNNING: the law's step with u(k-1) = the echo / out_gain;
- *   - the period answered last again, RUNNING, not a new count: lockstep, the same command again
- *     (UDP may drop one); realtime, nothing (the source latches on its own clock);
- *   - a period below that, not a new count: stale, dropped (counted);
+ *   - the period expected, RUNNING: the law's step with u(k-1) = the echo / out_gain
+ *     (mrof_law_step_ahead: with L = 1 the command sent for the period after it ahead);
+ *   - the period answered last again, and with L = 1 the one before it (its command, for the
+ *     period after the last one's data, may be the one lost), RUNNING, not a new count and
+ *     answered since the last gap or restart: lockstep, the same command again (UDP may drop
+ *     one); realtime, nothing (the source latches on its own clock);
+ *   - a period below those, not a new count: stale, dropped (counted);
  *   - anything else (a period after a gap, data after WAITING or FAULT, a new count: in->seq ==
  *     CTL_SEQ_RESTART): a fresh start from the state the period's samples reconstruct with the
- *     echoed voltages (mrof_law_restart_from), a fresh reaching phase; the periods of the gap are
- *     counted missed, less those a timeout counted already (a new count adds none).
+ *     echoed voltages (mrof_law_restart_ahead: with L = 1 predicted over the period after it), a
+ *     fresh reaching phase; the periods of the gap are counted missed, less those a timeout
+ *     counted already (a new count adds none).
  *   A period the law rejects is answered with the safe output (flags REJECTED and SAFE) and counts
  *   toward FAULT. Before computing, the echo is compared with the command sent for that period
  *   (command-channel volts and period) and a difference counted in echo_mismatch.
  * Timeouts (ctl_sup_on_timeout): lockstep, the caller's wait for data timed out (beamctl
- * --timeout): the safe output for the period awaited (expect + 1), one missed period. Realtime,
+ * --timeout): the safe output for the period awaited (expect + 1 + L), one missed period. Realtime,
  * the deadline (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe
- * output, one per tau, numbered expect + 1, expect + 2, ...; a timeout two periods or more late skips the
+ * output, one per tau, numbered expect + 1 + L, expect + 2 + L, ...; a timeout two periods or more late skips the
  * deadlines already past (counted missed and in skipped) and numbers its safe output for the
  * period now due; the next deadline is one tau on. The realtime deadline follows the data: one
  * tau after ctl_sup_rt_begin, the start request's arrival + CTL_SUP_START_LEAD_NS, each answered
  * period's arrival + the realtime timeout.
  * Each command carries its deadline (deadline_ns, for the slack): the source's period boundary
  * (in->deadline_ns) with opt.source_monotonic when it is within 1 s of the arrival, else the
- * arrival + Delta (counted in clock_implausible with source_monotonic); none (0) for a safe output
- * for missing data and for the last word.
+ * arrival + Delta (counted in clock_implausible with source_monotonic), L tau later; none (0) for a
+ * safe output for missing data and for the last word.
  *
  * Ownership and threads: ctl_sup_t is a plain struct owned by the caller, with no pointers but
  * the optional clock; it can be static (about 155 kB, the law inside). One thread at a time.
