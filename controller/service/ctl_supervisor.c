@@ -170,12 +170,14 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
     sup->expect = 0;
     sup->periods++;
     sup->have_last = 0;
-    fill_out(sup, o, &st, 0, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
+    const int64_t t1 = clock_read(sup);
+    fill_out(sup, o, &st, 0, -1, 0, latency, (int32_t)(t1 - t0));
     o->deadline_ns = in->arrival_ns + sup->delta_ns; /* no samples, no source time: the estimate */
     record(sup, o);
-    if (sup->latch) { /* u(1), latched at the source's period 1: predicted from x0 and u(0) */
+    if (sup->latch) { /* u(1), latched at the source's period 1: predicted from x0 and u(0); its own
+                         computation's time */
       mrof_law_start_next(&sup->law, &st);
-      fill_out(sup, &sup->pending, &st, 1, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
+      fill_out(sup, &sup->pending, &st, 1, -1, 0, latency, (int32_t)(clock_read(sup) - t1));
       sup->pending.deadline_ns = in->arrival_ns + sup->delta_ns + sup->tau_ns;
       record(sup, &sup->pending);
       sup->have_pending = true;

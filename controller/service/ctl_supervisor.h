@@ -47,7 +47,8 @@
  * Each command carries its deadline (deadline_ns, for the slack): the source's period boundary
  * (in->deadline_ns) with opt.source_monotonic when it is within 1 s of the arrival, else the
  * arrival + Delta (counted in clock_implausible with source_monotonic), L tau later; none (0) for a
- * safe output for missing data and for the last word.
+ * safe output for missing data and for the last word. Each output's compute_ns is its own law
+ * call's (u(0) and u(1) of a start request each theirs).
  *
  * Ownership and threads: ctl_sup_t is a plain struct owned by the caller, with no pointers but
  * the optional clock; it can be static (about 155 kB, the law inside). One thread at a time.
