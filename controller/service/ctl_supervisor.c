@@ -92,6 +92,7 @@ static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st
 static void record(ctl_sup_t *sup, const ctl_out_t *o) {
   struct ctl_sup_sent *e = &sup->sent[(uint64_t)o->period & (CTL_SUP_SENT_RING - 1)];
   e->period = o->period;
+  e->count = sup->count;
   memcpy(e->v, o->out_volts, sizeof e->v);
   memcpy(e->u, o->u, sizeof e->u);
   if (o->answers < 0) return;
@@ -110,12 +111,19 @@ static const ctl_out_t *answer_of(const ctl_sup_t *sup, int64_t j) {
   return NULL;
 }
 
+/* What was sent for period j of the count the data are numbered by, NULL when nothing was (a ring
+ * slot holds another period, or the same number of a count before). */
+static const struct ctl_sup_sent *sent_for(const ctl_sup_t *sup, int64_t j) {
+  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)j & (CTL_SUP_SENT_RING - 1)];
+  return e->period == j && e->count == sup->count ? e : NULL;
+}
+
 /* L = 1: the voltages over period j + 1, ahead of the command computed from period j's data: the
  * command sent for it (actuator volts) or, when none was, what the plant held over j (it holds
  * when nothing comes). */
 static const double *sent_ahead(const ctl_sup_t *sup, int64_t j, const double *u_held) {
-  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)(j + 1) & (CTL_SUP_SENT_RING - 1)];
-  return e->period == j + 1 ? e->u : u_held;
+  const struct ctl_sup_sent *e = sent_for(sup, j + 1);
+  return e ? e->u : u_held;
 }
 
 /* A safe output without a deadline: for a period whose data never came (it is due at a period
@@ -128,8 +136,8 @@ static void safe_output(ctl_sup_t *sup, ctl_out_t *o, int64_t period, int32_t ex
 /* The echo of period j (held over it) against the command sent for period j, if any. Compared
  * in command-channel units, as sent and as echoed. */
 static void check_echo(ctl_sup_t *sup, const ctl_in_t *in) {
-  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)in->period & (CTL_SUP_SENT_RING - 1)];
-  if (e->period != in->period) return; /* nothing sent for it (start, restart, a long gap) */
+  const struct ctl_sup_sent *e = sent_for(sup, in->period);
+  if (!e) return; /* nothing sent for it (start, restart, a long gap, a lower count) */
   bool same = in->applied_period == in->period;
   for (int i = 0; i < sup->m; ++i) same = same && in->applied[i] == e->v[i];
   if (!same) sup->echo_mismatch++;
@@ -164,6 +172,7 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   sup->have_pending = false;
   if (in->period == -1) { /* start request (taken by the I/O thread only between runs): u(0), beam at rest */
     mrof_law_start(&sup->law, NULL, 0, &st);
+    sup->count++; /* a new run: what was sent before is for none of its periods */
     sup->state = RUNNING;
     sup->misses_in_row = 0;
     sup->timed_out = 0;
@@ -205,6 +214,9 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
     sup->stale++;
     return CTL_SUP_STALE;
   }
+  /* a lower new count (a restarted source) numbers its periods as the old count did: nothing sent
+     for the old count's periods is for the new count's */
+  if (restart && in->period < sup->expect) sup->count++;
   check_echo(sup, in);
   /* u(k-1) is what the plant says it held over the samples' period (the echo; checked for count
    * and finiteness by the decoder), in actuator volts */

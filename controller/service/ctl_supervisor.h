@@ -36,6 +36,9 @@
  *   A period the law rejects is answered with the safe output (flags REJECTED and SAFE) and counts
  *   toward FAULT. Before computing, the echo is compared with the command sent for that period
  *   (command-channel volts and period) and a difference counted in echo_mismatch.
+ *   What was sent for a period is what the echo check and the step ahead take; a start request
+ *   and a lower new count (a restarted source, whose periods reuse the numbers of the count
+ *   before) begin a new count (ctl_sup_t.count): nothing sent before is for its periods.
  * Timeouts (ctl_sup_on_timeout): lockstep, the caller's wait for data timed out (beamctl
  * --timeout): the safe output for the period awaited (expect + 1 + L), one missed period. Realtime,
  * the deadline (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe
@@ -113,8 +116,11 @@ typedef struct ctl_sup {
   int have_last;             /* how many of them hold one */
   ctl_out_t pending;         /* a second output of the last input (u(1) of a start with L = 1) */
   bool have_pending;
+  uint32_t count;            /* the count the data are numbered by: a new one at each start request and
+                                each lower new count, whose periods reuse the numbers of the one before */
   struct ctl_sup_sent {
     int64_t period;
+    uint32_t count;       /* the count it was sent in (ctl_sup_t.count) */
     double v[MROF_MAX_M]; /* command-channel volts, as published (the echo check) */
     double u[MROF_MAX_M]; /* actuator volts (L = 1: the command sent ahead, which the next step predicts with) */
   } sent[CTL_SUP_SENT_RING];
