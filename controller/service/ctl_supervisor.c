@@ -47,6 +47,18 @@ int ctl_sup_init(ctl_sup_t *sup, const mrof_gains_t *g, const mrof_law_options_t
   return 0;
 }
 
+/* The counters every output reports, as they are now. */
+static void fill_counts(const ctl_sup_t *sup, ctl_out_t *o) {
+  o->periods = sup->periods;
+  o->rejected = (int64_t)sup->law.rejected_count;
+  o->missed = sup->missed;
+  o->saturated = (int64_t)sup->law.saturated_count;
+  o->faults = sup->faults;
+  o->echo_mismatch = sup->echo_mismatch;
+  o->stale = sup->stale;
+  o->backlog_dropped = sup->backlog;
+}
+
 static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st, int64_t period, int64_t answers,
                      int32_t extra_flags, int32_t latency, int32_t compute) {
   const int m = sup->m;
@@ -72,14 +84,7 @@ static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st
     o->n_star[i] = st ? st->n_star[i] : 0;
     o->out_volts[i] = sup->opt.out_gain * o->u[i];
   }
-  o->periods = sup->periods;
-  o->rejected = (int64_t)sup->law.rejected_count;
-  o->missed = sup->missed;
-  o->saturated = (int64_t)sup->law.saturated_count;
-  o->faults = sup->faults;
-  o->echo_mismatch = sup->echo_mismatch;
-  o->stale = sup->stale;
-  o->backlog_dropped = sup->backlog;
+  fill_counts(sup, o);
   o->wake_latency_ns = latency;
   o->compute_ns = compute;
   o->deadline_ns = 0;
@@ -202,7 +207,9 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   const ctl_out_t *prev = !restart && sup->state == RUNNING && in->period < sup->expect ? answer_of(sup, in->period) : NULL;
   if (prev) {
     if (sup->opt.realtime) return CTL_SUP_DUPLICATE; /* the source latches on its own clock: nothing new */
-    *o = *prev; /* the same period asked again: same answer */
+    *o = *prev; /* the same period asked again: same answer, with the counters of now (its status
+                   follows the ones published since) */
+    fill_counts(sup, o);
     o->deadline_ns = deadline_of(sup, in);
     o->arrival_ns = in->arrival_ns;
     return CTL_SUP_REPEAT;

@@ -26,7 +26,7 @@
  *   - the period answered last again, and with L = 1 the one before it (its command, for the
  *     period after the last one's data, may be the one lost), RUNNING, not a new count and
  *     answered since the last gap or restart: lockstep, the same command again (UDP may drop
- *     one); realtime, nothing (the source latches on its own clock);
+ *     one), with the counters of now; realtime, nothing (the source latches on its own clock);
  *   - a period below those, not a new count: stale, dropped (counted);
  *   - anything else (a period after a gap, data after WAITING or FAULT, a new count: in->seq ==
  *     CTL_SEQ_RESTART): a fresh start from the state the period's samples reconstruct with the
