@@ -16,30 +16,45 @@ set_tests_properties(controller.noalloc PROPERTIES FIXTURES_REQUIRED controller_
 # forged periods (2^62, INT64_MAX, a lone jump, a lone old count) and a restarted count, forged
 # start requests mid-run, forged and duplicated samples (identical, conflicting) and missed counted
 # once, and beamctl stopped for 1 s over udpm (no command for a period the plant left behind).
+# Issue 20: a source of the other timing contract refused (said once, counted, safe outputs, no
+# command from the law), batched and per-sample.
+# Each scenario under the shipped table's timing contract (latch_periods 1: u(0) and u(1) for a
+# start request, each command for the period after next, predicted with the command sent ahead)
+# and, as .latch0, under the same design latched at the boundary (beamgen --set
+# control.latch_periods=0); over shm:// the scenarios whose path differs from udpm's (the direct
+# path) under both.
 add_executable(fake_plant fake_plant.c)
 target_link_libraries(fake_plant PRIVATE controller_law controller_gains_load smartbeam_lcmtypes smartbeam_transport m)
 smartbeam_bin(fake_plant) # run_bench.sh drives it too
-foreach(scenario IN ITEMS basic fault sample echo realtime garbage forge_period forge_start sample_forge backlog)
-  add_test(NAME controller.process.${scenario}
+# process_test(NAME SCENARIO TRANSPORT [LATCH])
+function(process_test name scenario transport)
+  add_test(NAME ${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
-                   $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario})
-  set_tests_properties(controller.process.${scenario} PROPERTIES TIMEOUT 120)
+                   $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} ${transport} ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 120)
+  # the timed scenarios (slack against Delta, late commands on purpose, the realtime clock): alone
+  # on the machine, not beside the rest of the suite on 2 cores (their figures were off under that
+  # load)
+  if(scenario MATCHES "^(echo|realtime|sample|backlog)$")
+    set_tests_properties(${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+  # the hostile-input scenarios of issue 13 belong to the fault group too: ctest -L faults
+  if(scenario MATCHES "^(forge_period|forge_start|sample_forge|backlog)$")
+    set_tests_properties(${name} PROPERTIES LABELS faults)
+  endif()
+endfunction()
+set(CTL_SCENARIOS basic fault sample echo realtime garbage forge_period forge_start sample_forge backlog contract
+    sample_contract)
+foreach(scenario IN LISTS CTL_SCENARIOS)
+  process_test(controller.process.${scenario} ${scenario} udpm)
+  process_test(controller.process.${scenario}.latch0 ${scenario} udpm 0)
+  # the same over the shared-memory transport (realtime: over udpm only)
+  if(NOT scenario STREQUAL "realtime")
+    process_test(controller.process.${scenario}.shm ${scenario} shm)
+  endif()
 endforeach()
-# the same over the shared-memory transport
-foreach(scenario IN ITEMS basic fault sample echo garbage forge_period forge_start sample_forge backlog)
-  add_test(NAME controller.process.${scenario}.shm
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_process_test.sh $<TARGET_FILE:beamctl>
-                   $<TARGET_FILE:fake_plant> $<TARGET_FILE:beamgen> ${scenario} shm)
-  set_tests_properties(controller.process.${scenario}.shm PROPERTIES TIMEOUT 120)
-endforeach()
-# the timed scenarios (slack against Delta, late commands on purpose, the realtime clock): alone on
-# the machine, not beside the rest of the suite on 2 cores (their figures were off under that load)
-set_tests_properties(controller.process.echo controller.process.echo.shm controller.process.realtime
-                     controller.process.sample controller.process.sample.shm controller.process.backlog
-                     controller.process.backlog.shm PROPERTIES RUN_SERIAL TRUE)
-# the hostile-input scenarios of issue 13 belong to the fault group too: ctest -L faults
-foreach(scenario IN ITEMS forge_period forge_start sample_forge backlog)
-  set_tests_properties(controller.process.${scenario} controller.process.${scenario}.shm PROPERTIES LABELS faults)
+foreach(scenario IN ITEMS basic garbage contract)
+  process_test(controller.process.${scenario}.shm.latch0 ${scenario} shm 0)
 endforeach()
 # The deployment policy: a table that failed its verification (the paper's design) or has none (an
 # older beamgen) is refused, naming the file, the worst case and its radius; --allow-unverified
