@@ -188,8 +188,17 @@ static void offer_batch(ctl_io_t *io, ctl_in_t *in) {
   }
   const int64_t was_next = io->seq.next;
   const ctl_seq_verdict_t v = ctl_seq_check(&io->seq, in->period, now);
-  if (v == CTL_SEQ_HELD || v == CTL_SEQ_BEHIND) {
+  if (v == CTL_SEQ_HELD) {
     count(&io->stale_periods, 1);
+    return;
+  }
+  if (v == CTL_SEQ_BEHIND) {
+    /* latched one period later, the period before the newest again: a plant that lacks the command
+       for the period after the newest's data asks for it (beamsim re-publishes both). It asks for
+       an answer already computed and supersedes nothing: handed over at once, beside the stash (the
+       supervisor answers it from what it sent, or counts it stale) */
+    in->seq = (int8_t)v;
+    deliver(io, in);
     return;
   }
   /* a lower count has another time base; a jump ahead keeps it (the periods between were lost:
@@ -473,9 +482,10 @@ static void *io_thread(void *arg) {
 
 /* The input state of a fresh run: nothing taken, nothing assembled. */
 static void init_input(ctl_io_t *io) {
-  /* batches: only the next period is in sequence, the last again is a repeat; samples: the next
-     one, and the two periods before it are the run's own (late or duplicated copies) */
-  const int64_t behind = io->cfg.per_sample ? 2 * (int64_t)io->cfg.N : 0;
+  /* batches: only the next period is in sequence, the last again is a repeat, and latched one
+     period later (latch_periods 1) so is the one before it; samples: the next one, and the two
+     periods before it are the run's own (late or duplicated copies) */
+  const int64_t behind = io->cfg.per_sample ? 2 * (int64_t)io->cfg.N : io->cfg.latch_periods;
   ctl_seq_init(&io->seq, 0, behind, io->cfg.silence_ns > 0 ? io->cfg.silence_ns : INT64_MAX);
   ctl_age_init(&io->age, io->tau_ns, 2 * io->tau_ns);
   io->stashed = false;

@@ -16,7 +16,10 @@
  * Which periods (ctl_seq.h): a batch's period, a sample's index must continue the sequence; an
  * index off it (a jump ahead, a lower count) is held, unused, until the next message confirms it
  * (then a new count, handed over with seq = CTL_SEQ_RESTART), or taken at once after silence_ns
- * without data. Held and stale indices are counted (stale_periods, stale_samples).
+ * without data. Held and stale indices are counted (stale_periods, stale_samples). The newest
+ * batch again is a repeat (CTL_SEQ_REPEAT), and with latch_periods 1 so is the one before it (a
+ * plant asking again for the command for the period after the newest's data): handed over at
+ * once with seq = CTL_SEQ_BEHIND, beside the backlog rule below (it supersedes nothing).
  *
  * Backlog: everything the transport has queued is read before anything is handed over, and only
  * the newest complete period of it goes to the loop (the older ones are counted in

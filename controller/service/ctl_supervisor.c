@@ -311,9 +311,14 @@ bool ctl_sup_pending(ctl_sup_t *sup, ctl_out_t *o) {
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {
   if (in->period == -1) {
     if (q->have) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    if (q->again) sup->backlog = ctl_sat_add(sup->backlog, 1);
     ctl_in_copy(&q->req, in);
     q->start = true;
-    q->have = false;
+    q->have = q->again = false;
+  } else if (in->seq == CTL_SEQ_BEHIND) { /* a repeat: beside the data, the newest of them */
+    if (q->again && q->rep.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    ctl_in_copy(&q->rep, in);
+    q->again = true;
   } else {
     if (q->have && q->data.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
     ctl_in_copy(&q->data, in);

@@ -714,7 +714,9 @@ static void test_start_mid_run(void **state) {
 
 /* The backlog: of what was queued, the last start request and the newest period after it; an
  * older period, or one before a start request, is dropped and counted (a period queued twice
- * once). */
+ * once). A repeat of a period answered already (the I/O thread's CTL_SEQ_BEHIND: latched one
+ * period later, the period before the newest again) supersedes nothing and is kept apart, the
+ * newest of them, to be answered before the data; a start request drops it too. */
 static void test_backlog(void **state) {
   (void)state;
   L = 0;
@@ -724,28 +726,37 @@ static void test_backlog(void **state) {
   for (int k = 3; k <= 5; ++k) ctl_sup_queue_add(&sup, &q, batch(k, 100 * k, k, 0, CTL_SEQ_NEXT));
   assert_true(q.have);
   assert_false(q.start);
+  assert_false(q.again);
   assert_int_equal(q.data.period, 5);
   assert_int_equal(q.data.arrival_ns, 500);
   ASSERT_SAME(q.data.y[1], batch(5, 0, 0, 0, 0)->y[1]);
   assert_int_equal(sup.backlog, 2);
   ctl_sup_queue_add(&sup, &q, batch(5, 600, 5, 0, CTL_SEQ_REPEAT));
   assert_int_equal(sup.backlog, 2);
+  ctl_sup_queue_add(&sup, &q, batch(3, 610, 3, 0, CTL_SEQ_BEHIND));
+  ctl_sup_queue_add(&sup, &q, batch(4, 620, 4, 0, CTL_SEQ_BEHIND));
+  ctl_sup_queue_add(&sup, &q, batch(4, 630, 4, 0, CTL_SEQ_BEHIND));
+  assert_true(q.again && q.have);
+  assert_int_equal(q.rep.period, 4);
+  assert_int_equal(q.rep.arrival_ns, 630);
+  assert_int_equal(q.data.period, 5);
+  assert_int_equal(sup.backlog, 3);
   ctl_sup_queue_add(&sup, &q, start_request(700, false));
   assert_true(q.start);
-  assert_false(q.have);
-  assert_int_equal(sup.backlog, 3);
+  assert_false(q.have || q.again);
+  assert_int_equal(sup.backlog, 5);
   ctl_sup_queue_add(&sup, &q, start_request(800, true));
   ctl_sup_queue_add(&sup, &q, batch(0, 900, -1, 0, CTL_SEQ_NEXT));
   assert_true(q.start && q.have);
   assert_int_equal(q.req.arrival_ns, 800);
   assert_true(q.req.warmup);
   assert_int_equal(q.data.period, 0);
-  assert_int_equal(sup.backlog, 3);
+  assert_int_equal(sup.backlog, 5);
   /* the count goes out with the next command */
   assert_int_equal(feed(&q.req, 1000), CTL_SUP_START);
-  assert_int_equal(out.backlog_dropped, 3);
+  assert_int_equal(out.backlog_dropped, 5);
   ctl_sup_queue_clear(&q);
-  assert_false(q.start || q.have);
+  assert_false(q.start || q.have || q.again);
 }
 
 /* Realtime: the deadline follows the data (start lead, then each period's arrival + the realtime
