@@ -48,7 +48,7 @@ struct ctl_io {
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
       output_overflow, echo_rejected, late, slack_count, stale_periods, start_ignored, backlog_dropped,
       conflict_rejected, cmd_expired, contract_rejected;
-  _Atomic int source_latch;   /* the contract of the last message refused for it (-1: none yet) */
+  _Atomic int source_latch;   /* the contract of the last message refused for it (once contract_rejected > 0) */
   bool contract_said;         /* this thread said so on stderr (once) */
   _Atomic int32_t slack_min;
   uint32_t slack_hist[2 * CTL_SLACK_RANGE_US + 1]; /* 1 us bins from -RANGE: written by the one
@@ -214,9 +214,11 @@ static void offer_batch(ctl_io_t *io, ctl_in_t *in) {
  * Refused, counted; the I/O thread says so once. */
 static bool other_contract(ctl_io_t *io, int latch) {
   if (latch == io->cfg.latch_periods) return false;
-  atomic_fetch_add(&io->rejected_msgs, 1);
-  atomic_fetch_add(&io->contract_rejected, 1);
+  /* the contract first: the count releases it to the I/O thread, which reads it once it sees the
+     count (on the direct path this runs in the control thread) */
   atomic_store_explicit(&io->source_latch, latch, memory_order_relaxed);
+  atomic_fetch_add(&io->rejected_msgs, 1);
+  atomic_fetch_add_explicit(&io->contract_rejected, 1, memory_order_release);
   return true;
 }
 
@@ -465,7 +467,7 @@ static void *io_thread(void *arg) {
     if (!io->rt_tp) flush(io); /* on the direct path the control thread receives (and flushes) */
     drain_outputs(io);
     (void)sb_tp_io_check(&io->base, sb_rt_now_ns(), false);
-    if (!io->contract_said && atomic_load_explicit(&io->contract_rejected, memory_order_relaxed) > 0) {
+    if (!io->contract_said && atomic_load_explicit(&io->contract_rejected, memory_order_acquire) > 0) {
       io->contract_said = true;
       const int theirs = atomic_load_explicit(&io->source_latch, memory_order_relaxed);
       fprintf(stderr,
