@@ -1,13 +1,15 @@
 # Controller tests (cmocka). Gain tables made by beamgen at test time (fixture controller_tables)
 # so that the tests always see what the current generator writes: default and nolimit from the
-# shipped (verified) configuration; siso, siso_nolimit and paper from the paper's design
+# shipped (verified) configuration (latched one period later, latch_periods 1), default_latch0 the
+# same design latched at the boundary (latch_periods 0); siso, siso_nolimit and paper from the
+# paper's design (latch_periods 0)
 # (tools/config/beam-paper.toml, written with --allow-unverified: these tables test the law and the
 # loader, not a deployment; no SISO design of the shipped beam passes verification, and with its 6
 # modes one sensor does not even observe the state). paper has the fixed shape (n 6, N 10, p 2)
 # whose dimensions the loader test's messages name.
 
 set(CTL_TABLES ${CMAKE_CURRENT_BINARY_DIR}/tables)
-foreach(variant IN ITEMS default siso nolimit siso_nolimit paper)
+foreach(variant IN ITEMS default default_latch0 siso nolimit siso_nolimit paper)
   set(_args)
   if(variant MATCHES "siso|paper")
     list(APPEND _args --config ${PROJECT_SOURCE_DIR}/tools/config/beam-paper.toml --allow-unverified)
@@ -17,6 +19,9 @@ foreach(variant IN ITEMS default siso nolimit siso_nolimit paper)
   endif()
   if(variant MATCHES "nolimit")
     list(APPEND _args --set control.voltage_limit_v=inf)
+  endif()
+  if(variant MATCHES "latch0")
+    list(APPEND _args --set control.latch_periods=0)
   endif()
   add_test(NAME controller.tables.${variant}
            COMMAND $<TARGET_FILE:beamgen> --quiet --out ${CTL_TABLES}/${variant} ${_args})

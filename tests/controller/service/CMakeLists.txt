@@ -1,8 +1,9 @@
 # The service (controller/service/): the supervisor, sequencing, notification, and beamctl as a
 # process against a test peer.
-# The step and the supervisor's period functions allocate nothing: the allocator is wrapped at
+# The step and the supervisor's period functions allocate nothing, under both timing contracts
+# (the default table, latched one period later, and default_latch0): the allocator is wrapped at
 # link time and counted.
-controller_test(noalloc ${CTL_TABLES}/default/gains.json)
+controller_test(noalloc ${CTL_TABLES}/default/gains.json ${CTL_TABLES}/default_latch0/gains.json)
 target_link_options(test_controller_noalloc PRIVATE
                     -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
 target_link_libraries(test_controller_noalloc PRIVATE controller_supervisor)

@@ -4,7 +4,8 @@
  * from code linked statically into it (the controller libraries and this file) goes through the
  * counters below; they count only while `counting` is set. The instrument is checked first, so a
  * broken wrap cannot make the test pass vacuously.
- * argv[1]: the generated default gains.json (fixture controller_tables).
+ * argv[1]: the generated default gains.json (fixture controller_tables: latched one period later,
+ * the step ahead, u(1) and the restart ahead), argv[2]: default_latch0 (latched at the boundary).
  */
 #include "ctl_seq.h"
 #include "ctl_supervisor.h"
@@ -41,8 +42,8 @@ void __wrap_free(void *ptr) {
   __real_free(ptr);
 }
 
-static const char *g_path;
-static mrof_gains_t g;
+static const char *g_path, *g0_path;
+static mrof_gains_t g, g0;
 static mrof_law_t law;
 
 static unsigned long total(void) { return n_malloc + n_calloc + n_realloc + n_free; }
@@ -102,10 +103,18 @@ static void run_paths(const mrof_gains_t *t, const mrof_law_options_t *o, unsign
   }
 }
 
+/* Both generated tables: latched one period later (default) and at the boundary (default_latch0). */
+static void load_tables(void) {
+  char err[512];
+  if (mrof_gains_load_file(g_path, NULL, &g, err, sizeof err) != 0) fail_msg("%s", err);
+  if (mrof_gains_load_file(g0_path, NULL, &g0, err, sizeof err) != 0) fail_msg("%s", err);
+  assert_int_equal(g.latch_periods, 1);
+  assert_int_equal(g0.latch_periods, 0);
+}
+
 static void test_step_allocates_nothing(void **state) {
   (void)state;
-  char err[512];
-  assert_int_equal(mrof_gains_load_file(g_path, NULL, &g, err, sizeof err), 0);
+  load_tables();
   static mrof_gains_t tiny;
   tiny_table(&tiny);
   tiny.voltage_limit_v = 3.0;
@@ -116,9 +125,10 @@ static void test_step_allocates_nothing(void **state) {
   begin();
   run_paths(&g, NULL, &steps);  /* the generated MIMO table, 200 V limit */
   run_paths(&g, &o, &steps);    /* with re-arming */
+  run_paths(&g0, &o, &steps);   /* latched at the boundary */
   run_paths(&tiny, &o, &steps); /* SISO, re-arming, a low limit */
   end();
-  assert_int_equal(steps, 30000);
+  assert_int_equal(steps, 40000);
   if (total() != 0)
     fail_msg("the law allocated during %lu steps: malloc %lu, calloc %lu, realloc %lu, free %lu", steps,
              n_malloc, n_calloc, n_realloc, n_free);
@@ -173,24 +183,27 @@ static void run_supervisor(const mrof_gains_t *t, bool realtime, unsigned long *
 
 static void test_supervisor_allocates_nothing(void **state) {
   (void)state;
-  char err[512];
-  assert_int_equal(mrof_gains_load_file(g_path, NULL, &g, err, sizeof err), 0);
-  unsigned long calls = 0;
-  run_supervisor(&g, false, &calls);
-  const unsigned long lockstep = total();
-  run_supervisor(&g, true, &calls);
-  assert_int_equal(calls, 20000);
-  if (lockstep + total() != 0)
+  load_tables();
+  unsigned long calls = 0, allocs = 0;
+  const mrof_gains_t *tables[] = {&g, &g0};
+  for (int t = 0; t < 2; ++t)
+    for (int realtime = 0; realtime <= 1; ++realtime) {
+      run_supervisor(tables[t], realtime, &calls);
+      allocs += total();
+    }
+  assert_int_equal(calls, 40000);
+  if (allocs != 0)
     fail_msg("the supervisor allocated during %lu periods: malloc %lu, calloc %lu, realloc %lu, free %lu", calls,
              n_malloc, n_calloc, n_realloc, n_free);
 }
 
 int main(int argc, char **argv) {
-  if (argc != 2) {
-    fprintf(stderr, "usage: %s GAINS.JSON\n", argv[0]);
+  if (argc != 3) {
+    fprintf(stderr, "usage: %s GAINS.JSON GAINS_LATCH0.JSON\n", argv[0]);
     return 2;
   }
   g_path = argv[1];
+  g0_path = argv[2];
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_counter_sees_allocations),
       cmocka_unit_test(test_step_allocates_nothing),
