@@ -5,7 +5,8 @@
 #  2. the log decodes (beamlog) and holds what the bridge forwarded, and its counts are the loop's
 #     own, the bridge's drops added (0 in lockstep): sensor batches + truth = beamsim's messages
 #     published, truth = its periods + the last one, commands = beamctl's periods + the
-#     SHUTDOWN (answers to re-sent batches apart), one status per command;
+#     SHUTDOWN (answers to re-sent batches apart; latched one period later, as the shipped table
+#     is, + u(1) of each start request), one status per command;
 #  3. the sensor channel of that log replayed with lcm-logplayer into a fresh controller
 #     reproduces the recorded commands bit for bit (as wire.replay does for a udpm run), and the
 #     controller answers every period the recorded one did;
@@ -52,15 +53,21 @@ logger_ready() {
 fwd() { sed -nE "s/^beambridge: $2: ([0-9]+) forwarded, ([0-9]+) dropped.*/\\$3/p" "$1"; }
 logged() { /usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['channels'].get(sys.argv[2], {}).get('messages', 0))" "$@"; }
 # The closed-loop stream (as wire.replay): period, answers, flags, volts of the commands that
-# answer a sensor period, and u(0); repeats (answers to re-sent batches) collapsed.
-commands() { cut -d, -f3-5,7- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'; }
-# answers to re-sent batches (beamctl sends its last command again, not counted in its periods; a
-# re-sent start request is answered with a new u(0), counted)
-repeats() { cut -d, -f3-5,7- "$1" | awk -F, 'NR > 2 && $0 == prev && $2 != -1 { n++ } { prev = $0 } END { print n + 0 }'; }
+# answer a sensor period, and u(0) (and with latch_periods 1 u(1), for period 1); repeats (answers
+# to re-sent batches: the same row again, not always next to the first, as beamsim re-publishes the
+# period before the newest too) collapsed.
+commands() { cut -d, -f3-5,7- "$1" | awk -F, -v L="$L" 'NR > 1 && !seen[$0]++ && ($2 != -1 || $1 <= L)'; }
+# answers to re-sent batches (beamctl sends the command it sent for the period again, not counted in
+# its periods; a re-sent start request is answered with a new u(0), counted)
+repeats() { cut -d, -f3-5,7- "$1" | awk -F, 'NR > 1 && $2 != -1 && seen[$0]++ { n++ } END { print n + 0 }'; }
+# u(0) commands: one per start request answered (each one of beamctl's periods, with u(1) beside it
+# when latched one period later)
+starts() { cut -d, -f3-5 "$1" | awk -F, 'NR > 1 && $1 == 0 && $2 == -1 { n++ } END { print n + 0 }'; }
 
 t_start=$(date +%s%N) t_run=0
 "$GEN" --out "$work/g" -q || exit 1
 G=$work/g/gains.json
+L=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["latch_periods"])' "$G")
 
 # record_run DIR: the shm run, mirrored and logged, in DIR; 0 when the log is complete
 record_run() {
@@ -148,16 +155,17 @@ done
 P=$(sed -nE 's/.*messages published ([0-9]+),.*/\1/p' "$d/sim.err")
 K=$(sed -nE 's/^beamsim: done after ([0-9]+) of.*/\1/p' "$d/sim.err")
 O=$(sed -nE 's/.*overflow in [0-9]+ out ([0-9]+).*/\1/p' "$d/ctl.err")
-R=$(repeats "$d/csv/BEAM_CMD.csv")
-echo "  loop: beamsim $K periods, $P messages published; beamctl $N periods, $O outputs lost to its overflow; $R repeated commands"
+R=$(repeats "$d/csv/BEAM_CMD.csv") U0=$(starts "$d/csv/BEAM_CMD.csv")
+echo "  loop: beamsim $K periods, $P messages published; beamctl $N periods, $O outputs lost to its overflow; $R repeated commands; $U0 start requests answered (latch_periods $L)"
 check '[ "$L_BEAM_SENSORS" = "$F_BEAM_SENSORS" ] && [ "$L_BEAM_CMD" = "$F_BEAM_CMD" ] && [ "$L_BEAM_CTRL_STATUS" = "$F_BEAM_CTRL_STATUS" ] && [ "$L_BEAM_TRUTH" = "$F_BEAM_TRUTH" ]' \
       "the log holds every message the bridge forwarded ($L_BEAM_SENSORS sensor batches, $L_BEAM_CMD commands, $L_BEAM_CTRL_STATUS statuses, $L_BEAM_TRUTH truth)"
 check '[ $((D_BEAM_SENSORS + D_BEAM_CMD + D_BEAM_CTRL_STATUS + D_BEAM_TRUTH)) -eq 0 ]' "the bridge dropped nothing in lockstep"
 check '[ $((L_BEAM_SENSORS + D_BEAM_SENSORS + L_BEAM_TRUTH + D_BEAM_TRUTH)) -eq "${P:--1}" ]' \
       "sensor batches + truth in the log + dropped = beamsim's messages published (${P:-?})"
 check '[ $((L_BEAM_TRUTH + D_BEAM_TRUTH)) -eq $((${K:--9} + 1)) ]' "truth messages = beamsim's periods + its last ($K + 1)"
-check '[ "${O:-x}" = 0 ] && [ $((L_BEAM_CMD + D_BEAM_CMD - R)) -eq $((${N:--9} + 1)) ]' \
-      "commands in the log + dropped - repeats = beamctl's periods + the SHUTDOWN ($N + 1)"
+# (latched one period later a start request, one period, is answered with two commands: u(0), u(1))
+check '[ "${O:-x}" = 0 ] && [ $((L_BEAM_CMD + D_BEAM_CMD - R)) -eq $((${N:--9} + 1 + L * U0)) ]' \
+      "commands in the log + dropped - repeats = beamctl's periods + the SHUTDOWN + u(1) of each start ($N + 1 + $L x $U0)"
 check '[ $((L_BEAM_CTRL_STATUS + D_BEAM_CTRL_STATUS)) -eq $((L_BEAM_CMD + D_BEAM_CMD)) ]' "one status per command"
 check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"
 check '[ "${nctl:-0}" -eq "$N" ]' "the replay controller answered every recorded period (${nctl:-?} of $N)"

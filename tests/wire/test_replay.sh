@@ -5,7 +5,8 @@
 #  3. the recorded sensor channel replayed with lcm-logplayer into a controller started alone
 #     (no plant) with the same gains reproduces the recorded commands exactly.
 # Commands are compared as the CSV text beamlog writes (17 significant digits: exact), with
-# consecutive repeats (answers to re-sent batches) collapsed and the final SHUTDOWN row dropped.
+# repeats (answers to re-sent batches) collapsed and the final SHUTDOWN row dropped. The table is
+# the shipped one, latched one period later: a start request is answered with u(0) and u(1).
 # usage: test_replay.sh BEAMCTL FAKE_PLANT BEAMGEN BEAMLOG
 set -u
 BEAMCTL=$1 FAKE=$2 BEAMGEN=$3 BEAMLOG=$4
@@ -20,6 +21,7 @@ check() { if eval "$1"; then pass=$((pass + 1)); echo "ok   $2"; else fail=$((fa
 
 "$BEAMGEN" --out "$work/g" -q || exit 1
 G=$work/g/gains.json
+L=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["latch_periods"])' "$G")
 
 stop_logger() { kill -INT "$1" 2>/dev/null; for _ in $(seq 50); do kill -0 "$1" 2>/dev/null || return 0; sleep 0.1; done; kill -9 "$1"; }
 
@@ -37,19 +39,20 @@ record_run() {  # record_run NAME PORT
   "$BEAMLOG" "$work/$1.lcmlog" --out "$work/$1" > /dev/null
 }
 
-# The closed-loop stream: commands that answer a sensor period, and u(0). Left out: repeats
-# (answers to re-sent batches), and what the controller says after the run, whose timing is not
-# part of the loop (a lockstep timeout's safe output before SIGTERM arrives, the SHUTDOWN row).
+# The closed-loop stream: commands that answer a sensor period, and u(0) (and with latch_periods
+# 1 u(1), for period 1). Left out: repeats (answers to re-sent batches, the same row again), and
+# what the controller says after the run, whose timing is not part of the loop (a lockstep
+# timeout's safe output before SIGTERM arrives, for a period after 1, the SHUTDOWN row).
 commands() {  # commands CSV: period,answers,flags,u... (not the source id: one per beamctl process)
-  cut -d, -f3-5,7- "$1" | awk -F, 'NR > 1 && $0 != prev && ($2 != -1 || $1 == 0) { print } { prev = $0 }'
+  cut -d, -f3-5,7- "$1" | awk -F, -v L="$L" 'NR > 1 && !seen[$0]++ && ($2 != -1 || $1 <= L)'
 }
 
-# The fake plant's basic scenario: u(0) and the answers to its 300 periods. lcm-logger is a
+# The fake plant's basic scenario: u(0) (and u(1)) and the answers to its 300 periods. lcm-logger is a
 # plain UDP receiver and can still lose a datagram when the machine is starved (seen under a
 # parallel valgrind test, 4 of 301, despite its 4 MiB socket buffer); the loop itself never
 # does (the test plant re-sends). A log missing commands is recorded again, at most 3 times,
 # on a fresh port: what is compared is the loop's determinism, not the logger's luck.
-FULL=301
+FULL=$((301 + L))
 port_next=$((base + 3))
 record_complete() {  # record_complete NAME PORT
   local port=$2 n
@@ -76,7 +79,7 @@ for k in 1 2; do
   wait "$ctl"
   rm -f "/dev/shm/smartbeam.replay$$"
 done
-loop() { uniq "$1" | awk '$2 != -1 || $1 == 0'; }
+loop() { awk -v L="$L" '!seen[$0]++ && ($2 != -1 || $1 <= L)' "$1"; }
 nshm=$(loop "$work/shm1.txt" | wc -l)
 check 'cmp -s <(loop "$work/shm1.txt") <(loop "$work/shm2.txt") && [ "$nshm" -ge 300 ]' \
       "two lockstep runs over shm give bit-identical command streams ($nshm commands)"
@@ -113,8 +116,9 @@ check '[ "$crc" -eq 0 ]' "replay controller exits 0 on SIGTERM"
 # its way in would also make every later command differ: a fresh start); the logger, a third UDP
 # receiver, may still have missed some of its answers on a starved machine after three attempts:
 # then every command it did log must be the recorded one of its period, and at least 90 % logged.
+# (u(1) is the start request's second command, not a period of its own: the count is na - L.)
 nctl=$(sed -nE 's/.*stopped after ([0-9]+) periods.*/\1/p' "$work/replay_ctl.err")
-check '[ "${nctl:-0}" -ge "$na" ]' "the replay controller answered every recorded period (${nctl:-?} of $na)"
+check '[ "${nctl:-0}" -ge $((na - L)) ]' "the replay controller answered every recorded period (${nctl:-?} of $((na - L)))"
 if [ "$nr" -ge "$na" ]; then
   check 'cmp -s <(commands "$work/a/BEAM_CMD.csv") <(commands "$work/replay/BEAM_CMD.csv")' \
         "replayed sensors reproduce the recorded commands exactly ($nr of $na)"
