@@ -33,7 +33,9 @@
  *   realtime  beamctl on its realtime clock, batches at irregular times stamped on
  *           CLOCK_MONOTONIC: each command follows its batch within a bound (no wake grid), the
  *           slack is reported and sane; then a 40-period silence (safe output, FAULT, recovery)
- *   garbage   random, truncated and wrong-sized messages, bad echoes, then a non-finite batch
+ *   garbage   random, truncated and wrong-sized messages, bad echoes, then a non-finite batch;
+ *           periods out of order (stale, repeated, a jump); with L = 1 two new periods queued
+ *           together (beamctl stopped meanwhile): both answered
  *   forge_period, forge_start, sample_forge   a forger beside the genuine plant (issue 13): lone
  *           periods 2^62 / INT64_MAX, jumps and old counts, a restarted count; start requests
  *           mid-run; forged and duplicated samples and one incomplete period (forge_scenario).
@@ -737,12 +739,41 @@ static int garbage_scenario(sb_tp_t *l, pid_t ctl) {
   printf("  out of order: stale period %lld dropped, period %lld repeated answered identically%s, a lone jump to %lld "
          "held, answered when %lld continued it\n", (long long)(newest - 1 - L), (long long)newest,
          L ? " (and the one before it, alone and back to back)" : "", (long long)(newest + 3), (long long)(newest + 4));
+  int64_t last = newest + 4; /* the period answered last */
+  if (L) {
+    /* latched one period later a lockstep plant publishes period k right after k - 1 when it holds
+       the command for k already (beamsim does): two new periods queued together, here while
+       beamctl is stopped, are both answered, in order (the answer to the first is for the period
+       after the second's, the one the plant latches next), as the run's steps: nothing missed,
+       nothing dropped */
+    const int64_t dropped_before = last_status.backlog_dropped;
+    kill(ctl, SIGSTOP);
+    since = cs_seq;
+    publish_batch(l, last + 1, y, G.Np);
+    publish_batch(l, last + 2, y, G.Np);
+    const struct timespec ts = {0, 20000000};
+    nanosleep(&ts, NULL);
+    kill(ctl, SIGCONT);
+    for (int64_t j = last + 1; j <= last + 2; ++j) {
+      c = wait_answer(l, j + 1 + L, j, since, 1000);
+      CHECK(c && !(c->flags & SMARTBEAM_ACTUATOR_CMD_T_FLAG_SAFE), "periods %lld and %lld queued together: no "
+            "control for %lld", (long long)(last + 1), (long long)(last + 2), (long long)j);
+    }
+    CHECK(wait_status(l, last + 3 + L, 1000), "no status for command %lld", (long long)(last + 3 + L));
+    CHECK(last_status.missed == missed_before && last_status.backlog_dropped == dropped_before,
+          "periods %lld and %lld queued together: missed rose by %lld, backlog dropped by %lld", (long long)(last + 1),
+          (long long)(last + 2), (long long)(last_status.missed - missed_before),
+          (long long)(last_status.backlog_dropped - dropped_before));
+    printf("  periods %lld and %lld queued together (beamctl stopped meanwhile)\n", (long long)(last + 1),
+           (long long)(last + 2));
+    last += 2;
+  }
   printf("  garbage: %d bad messages sent; status counts %lld rejected (messages + law), %lld lost in transport\n", sent,
          (long long)last_status.rejected, (long long)last_status.lost_messages);
   CHECK(have_status && last_status.lost_messages == 0 && last_status.rejected == sent + 1,
         "rejected %lld + lost %lld, expected %d", (long long)last_status.rejected,
         (long long)last_status.lost_messages, sent + 1);
-  CHECK(stop_with_shutdown(l, ctl, newest + 6 + L), "no SHUTDOWN command after SIGTERM");
+  CHECK(stop_with_shutdown(l, ctl, last + 2 + L), "no SHUTDOWN command after SIGTERM");
   return 0;
 }
 
