@@ -317,8 +317,8 @@ static void handle_timeout(int64_t now) {
 }
 
 /* Pops every input queued; the supervisor keeps the last start request and the newest period
- * after it (ctl_sup_queue_add: the older ones are counted in backlog), and a repeat of the period
- * before the newest apart (latched one period later). */
+ * after it (ctl_sup_queue_add: the older ones are counted in backlog), and latched one period later
+ * the period before the newest (a repeat of it, or in lockstep its data). */
 static void take_queued(ctl_sup_queue_t *q) {
   ctl_in_t in;
   ctl_sup_queue_clear(q);
@@ -336,7 +336,7 @@ static void run_lockstep(void) {
     }
     take_queued(&q);
     if (q.start) handle_input(&q.req, sb_rt_now_ns()); /* u(0) */
-    if (q.again) handle_input(&q.rep, sb_rt_now_ns()); /* its command again, before the newest */
+    if (q.have_prev) handle_input(&q.prev, sb_rt_now_ns()); /* the period before the newest, first */
     if (q.have && !done()) {
       const int64_t now = sb_rt_now_ns();
       lat_record(&g_lat_data, now - q.data.arrival_ns);
@@ -370,7 +370,7 @@ static void run_realtime(void) {
       /* u(0) for the plant to latch at its period 0; the law, the I/O and the publish path are
          then warm for u(1). The deadline moves past the plant's start lead. */
       if (q.start) handle_input(&q.req, sb_rt_now_ns());
-      if (q.again) (void)handle_input(&q.rep, sb_rt_now_ns()); /* a repeat: nothing new (or stale) */
+      if (q.have_prev) (void)handle_input(&q.prev, sb_rt_now_ns()); /* a repeat: nothing new (or stale) */
       if (!q.have) continue;
       const int64_t now = sb_rt_now_ns();
       const ctl_sup_verdict_t v = handle_input(&q.data, now);

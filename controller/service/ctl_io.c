@@ -45,6 +45,8 @@ struct ctl_io {
   ctl_age_t age;              /* realtime: the age of each period's data */
   ctl_in_t stash;             /* the newest complete period of what the transport had queued */
   bool stashed;
+  ctl_in_t stash_prev;        /* lockstep, latched one period later: the period before it, queued with it */
+  bool stashed_prev;
   _Atomic int64_t rejected_msgs, dropped_samples, duplicate_samples, stale_samples, input_overflow,
       output_overflow, echo_rejected, late, slack_count, stale_periods, start_ignored, backlog_dropped,
       conflict_rejected, cmd_expired, contract_rejected;
@@ -150,10 +152,31 @@ static void deliver(ctl_io_t *io, const ctl_in_t *in) {
   sb_tp_io_inbox_commit(&io->base);
 }
 
+/* Lockstep, latched one period later: the answer to the period before the newest is for the period
+ * after the newest's, the one the source latches next (a lockstep source publishes k right after
+ * k - 1 when it holds the command for k already): that period is kept with the newest. */
+static bool keeps_prev(const ctl_io_t *io) { return io->cfg.latch_periods > 0 && !io->cfg.realtime; }
+
+/* Drops what the stash holds, counted (a newer period that does not continue it, a start request). */
+static void drop_stash(ctl_io_t *io) {
+  if (io->stashed) count(&io->backlog_dropped, 1);
+  if (io->stashed_prev) count(&io->backlog_dropped, 1);
+  io->stashed = io->stashed_prev = false;
+}
+
 /* A complete period: kept until the transport has nothing more queued (flush), so that only the
- * newest of a backlog is handed over; the one it supersedes is counted. */
+ * newest of a backlog is handed over (keeps_prev: and the one before it); what it supersedes is
+ * counted. */
 static void stash(ctl_io_t *io, const ctl_in_t *in) {
-  if (io->stashed && io->stash.period != in->period) count(&io->backlog_dropped, 1);
+  if (io->stashed && io->stash.period != in->period) {
+    if (keeps_prev(io) && in->period == io->stash.period + 1 && in->seq != CTL_SEQ_RESTART) {
+      if (io->stashed_prev) count(&io->backlog_dropped, 1);
+      ctl_in_copy(&io->stash_prev, &io->stash);
+      io->stashed_prev = true;
+    } else {
+      drop_stash(io);
+    }
+  }
   ctl_in_copy(&io->stash, in);
   io->stashed = true;
 }
@@ -161,6 +184,10 @@ static void stash(ctl_io_t *io, const ctl_in_t *in) {
 /* After each read of the transport: hands the stashed period over, unless (realtime) its data is
  * older than 2 tau by its arrival. */
 static void flush(ctl_io_t *io) {
+  if (io->stashed_prev) { /* lockstep only: no age */
+    io->stashed_prev = false;
+    deliver(io, &io->stash_prev);
+  }
   if (!io->stashed) return;
   io->stashed = false;
   if (io->cfg.realtime && ctl_age_old(&io->age, io->stash.period, io->stash.arrival_ns)) {
@@ -180,8 +207,7 @@ static void offer_batch(ctl_io_t *io, ctl_in_t *in) {
     }
     ctl_seq_reset(&io->seq);
     ctl_age_reset(&io->age);
-    if (io->stashed) count(&io->backlog_dropped, 1); /* data of the run before it */
-    io->stashed = false;
+    drop_stash(io); /* data of the run before it */
     in->seq = CTL_SEQ_RESTART;
     deliver(io, in);
     return;
@@ -490,7 +516,7 @@ static void init_input(ctl_io_t *io) {
   const int64_t behind = io->cfg.per_sample ? 2 * (int64_t)io->cfg.N : io->cfg.latch_periods;
   ctl_seq_init(&io->seq, 0, behind, io->cfg.silence_ns > 0 ? io->cfg.silence_ns : INT64_MAX);
   ctl_age_init(&io->age, io->tau_ns, 2 * io->tau_ns);
-  io->stashed = false;
+  io->stashed = io->stashed_prev = false;
   io->restarting = false;
   io->conflict = false;
 }

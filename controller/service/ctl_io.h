@@ -25,7 +25,10 @@
  * the newest complete period of it goes to the loop (the older ones are counted in
  * backlog_dropped); on the realtime clock a period whose data is older than 2 tau by its arrival
  * (ctl_age_old: the backlog of a stopped beamctl, a queue that keeps the oldest) is dropped too.
- * A command is never computed from data its period has left behind.
+ * A command is never computed from data its period has left behind. In lockstep latched one
+ * period later (latch_periods 1) the period before the newest, when it was queued with it, is
+ * handed over too, before it: its answer is for the period after the newest's, the one the source
+ * latches next (a lockstep source publishes k right after k - 1 when it holds the command for k).
  *
  * Duplicated samples (per-sample input): a copy identical to the sample received (values, echo,
  * time) is harmless, counted in duplicate_samples; a copy that differs makes the period unusable

@@ -308,19 +308,32 @@ bool ctl_sup_pending(ctl_sup_t *sup, ctl_out_t *o) {
   return true;
 }
 
+/* in becomes the period before the newest (what was kept there, another period, is superseded: counted). */
+static void queue_prev(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {
+  if (q->have_prev && q->prev.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
+  ctl_in_copy(&q->prev, in);
+  q->have_prev = true;
+}
+
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {
   if (in->period == -1) {
     if (q->have) sup->backlog = ctl_sat_add(sup->backlog, 1);
-    if (q->again) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    if (q->have_prev) sup->backlog = ctl_sat_add(sup->backlog, 1);
     ctl_in_copy(&q->req, in);
     q->start = true;
-    q->have = q->again = false;
-  } else if (in->seq == CTL_SEQ_BEHIND) { /* a repeat: beside the data, the newest of them */
-    if (q->again && q->rep.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
-    ctl_in_copy(&q->rep, in);
-    q->again = true;
+    q->have = q->have_prev = false;
+  } else if (in->seq == CTL_SEQ_BEHIND) { /* a repeat of the period before the newest */
+    queue_prev(sup, q, in);
   } else {
-    if (q->have && q->data.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    if (q->have && q->data.period != in->period) {
+      /* lockstep, latched one period later: the period before is answered too */
+      if (sup->latch && !sup->opt.realtime && in->period == q->data.period + 1 && in->seq != CTL_SEQ_RESTART) {
+        queue_prev(sup, q, &q->data);
+      } else { /* superseded, and what was before it */
+        sup->backlog = ctl_sat_add(sup->backlog, 1 + q->have_prev);
+        q->have_prev = false;
+      }
+    }
     ctl_in_copy(&q->data, in);
     q->have = true;
   }

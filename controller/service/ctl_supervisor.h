@@ -165,16 +165,17 @@ void ctl_sup_shutdown(ctl_sup_t *sup, ctl_out_t *out);
  * Sorting what the I/O thread has queued (the backlog): of the inputs added in order, the last
  * start request (handed over only between runs) and the newest period after it are kept; an older
  * period with a newer one behind it, or one before a start request, would answer the past or the
- * run before: dropped, counted in sup->backlog (a period queued twice counts once). A repeat of a
- * period answered already that is not the newest (in->seq == CTL_SEQ_BEHIND: latched one period
- * later, the one before the newest asked again) supersedes nothing and is kept apart, the newest of
- * them, to be handed to ctl_sup_on_input before the data (a start request drops it too).
+ * run before: dropped, counted in sup->backlog (a period queued twice counts once). Latched one
+ * period later the period before the newest is answered too, before it (prev: its answer is for the
+ * period after the newest's, the one the source latches next): a repeat of it (in->seq ==
+ * CTL_SEQ_BEHIND, the newest of them), and in lockstep its data queued with the newest's; a start
+ * request drops it too.
  */
 typedef struct ctl_sup_queue {
-  bool start, have, again; /* req holds a start request; data a period; rep a repeat behind it */
-  ctl_in_t req, data, rep;
+  bool start, have, have_prev; /* req holds a start request; data a period; prev the one before it */
+  ctl_in_t req, data, prev;
 } ctl_sup_queue_t;
-static inline void ctl_sup_queue_clear(ctl_sup_queue_t *q) { q->start = q->have = q->again = false; }
+static inline void ctl_sup_queue_clear(ctl_sup_queue_t *q) { q->start = q->have = q->have_prev = false; }
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in);
 
 #endif /* SMARTBEAM_CTL_SUPERVISOR_H */

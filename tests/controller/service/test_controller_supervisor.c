@@ -716,7 +716,9 @@ static void test_start_mid_run(void **state) {
  * older period, or one before a start request, is dropped and counted (a period queued twice
  * once). A repeat of a period answered already (the I/O thread's CTL_SEQ_BEHIND: latched one
  * period later, the period before the newest again) supersedes nothing and is kept apart, the
- * newest of them, to be answered before the data; a start request drops it too. */
+ * newest of them, to be answered before the data; a start request drops it too. Latched one
+ * period later, in lockstep, the period before the newest queued with it is kept there too (its
+ * answer is for the period after the newest's); not after a gap, a new count, or realtime. */
 static void test_backlog(void **state) {
   (void)state;
   L = 0;
@@ -726,7 +728,7 @@ static void test_backlog(void **state) {
   for (int k = 3; k <= 5; ++k) ctl_sup_queue_add(&sup, &q, batch(k, 100 * k, k, 0, CTL_SEQ_NEXT));
   assert_true(q.have);
   assert_false(q.start);
-  assert_false(q.again);
+  assert_false(q.have_prev);
   assert_int_equal(q.data.period, 5);
   assert_int_equal(q.data.arrival_ns, 500);
   ASSERT_SAME(q.data.y[1], batch(5, 0, 0, 0, 0)->y[1]);
@@ -736,14 +738,14 @@ static void test_backlog(void **state) {
   ctl_sup_queue_add(&sup, &q, batch(3, 610, 3, 0, CTL_SEQ_BEHIND));
   ctl_sup_queue_add(&sup, &q, batch(4, 620, 4, 0, CTL_SEQ_BEHIND));
   ctl_sup_queue_add(&sup, &q, batch(4, 630, 4, 0, CTL_SEQ_BEHIND));
-  assert_true(q.again && q.have);
-  assert_int_equal(q.rep.period, 4);
-  assert_int_equal(q.rep.arrival_ns, 630);
+  assert_true(q.have_prev && q.have);
+  assert_int_equal(q.prev.period, 4);
+  assert_int_equal(q.prev.arrival_ns, 630);
   assert_int_equal(q.data.period, 5);
   assert_int_equal(sup.backlog, 3);
   ctl_sup_queue_add(&sup, &q, start_request(700, false));
   assert_true(q.start);
-  assert_false(q.have || q.again);
+  assert_false(q.have || q.have_prev);
   assert_int_equal(sup.backlog, 5);
   ctl_sup_queue_add(&sup, &q, start_request(800, true));
   ctl_sup_queue_add(&sup, &q, batch(0, 900, -1, 0, CTL_SEQ_NEXT));
@@ -756,7 +758,31 @@ static void test_backlog(void **state) {
   assert_int_equal(feed(&q.req, 1000), CTL_SUP_START);
   assert_int_equal(out.backlog_dropped, 5);
   ctl_sup_queue_clear(&q);
-  assert_false(q.start || q.have || q.again);
+  assert_false(q.start || q.have || q.have_prev);
+
+  L = 1;
+  for (int realtime = 0; realtime <= 1; ++realtime) {
+    setup_sup(realtime, 3, 1.0, 0.0, 0);
+    ctl_sup_queue_clear(&q);
+    for (int k = 3; k <= 5; ++k) ctl_sup_queue_add(&sup, &q, batch(k, 100 * k, k, 0, CTL_SEQ_NEXT));
+    assert_int_equal(q.data.period, 5);
+    if (realtime) { /* the newest only */
+      assert_false(q.have_prev);
+      assert_int_equal(sup.backlog, 2);
+      continue;
+    }
+    assert_true(q.have_prev); /* the one before it; 3 superseded */
+    assert_int_equal(q.prev.period, 4);
+    assert_int_equal(q.prev.arrival_ns, 400);
+    assert_int_equal(sup.backlog, 1);
+    ctl_sup_queue_add(&sup, &q, batch(7, 700, 7, 0, CTL_SEQ_NEXT)); /* after a gap: 4 and 5 superseded */
+    assert_false(q.have_prev);
+    assert_int_equal(sup.backlog, 3);
+    ctl_sup_queue_add(&sup, &q, batch(8, 800, 8, 0, CTL_SEQ_RESTART)); /* a new count: 7 superseded */
+    assert_false(q.have_prev);
+    assert_int_equal(q.data.period, 8);
+    assert_int_equal(sup.backlog, 4);
+  }
 }
 
 /* Realtime: the deadline follows the data (start lead, then each period's arrival + the realtime
