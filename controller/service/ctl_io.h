@@ -16,13 +16,19 @@
  * Which periods (ctl_seq.h): a batch's period, a sample's index must continue the sequence; an
  * index off it (a jump ahead, a lower count) is held, unused, until the next message confirms it
  * (then a new count, handed over with seq = CTL_SEQ_RESTART), or taken at once after silence_ns
- * without data. Held and stale indices are counted (stale_periods, stale_samples).
+ * without data. Held and stale indices are counted (stale_periods, stale_samples). The newest
+ * batch again is a repeat (CTL_SEQ_REPEAT), and with latch_periods 1 so is the one before it (a
+ * plant asking again for the command for the period after the newest's data): handed over at
+ * once with seq = CTL_SEQ_BEHIND, beside the backlog rule below (it supersedes nothing).
  *
  * Backlog: everything the transport has queued is read before anything is handed over, and only
  * the newest complete period of it goes to the loop (the older ones are counted in
  * backlog_dropped); on the realtime clock a period whose data is older than 2 tau by its arrival
  * (ctl_age_old: the backlog of a stopped beamctl, a queue that keeps the oldest) is dropped too.
- * A command is never computed from data its period has left behind.
+ * A command is never computed from data its period has left behind. In lockstep latched one
+ * period later (latch_periods 1) the period before the newest, when it was queued with it, is
+ * handed over too, before it: its answer is for the period after the newest's, the one the source
+ * latches next (a lockstep source publishes k right after k - 1 when it holds the command for k).
  *
  * Duplicated samples (per-sample input): a copy identical to the sample received (values, echo,
  * time) is harmless, counted in duplicate_samples; a copy that differs makes the period unusable

@@ -47,6 +47,18 @@ int ctl_sup_init(ctl_sup_t *sup, const mrof_gains_t *g, const mrof_law_options_t
   return 0;
 }
 
+/* The counters every output reports, as they are now. */
+static void fill_counts(const ctl_sup_t *sup, ctl_out_t *o) {
+  o->periods = sup->periods;
+  o->rejected = (int64_t)sup->law.rejected_count;
+  o->missed = sup->missed;
+  o->saturated = (int64_t)sup->law.saturated_count;
+  o->faults = sup->faults;
+  o->echo_mismatch = sup->echo_mismatch;
+  o->stale = sup->stale;
+  o->backlog_dropped = sup->backlog;
+}
+
 static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st, int64_t period, int64_t answers,
                      int32_t extra_flags, int32_t latency, int32_t compute) {
   const int m = sup->m;
@@ -72,14 +84,7 @@ static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st
     o->n_star[i] = st ? st->n_star[i] : 0;
     o->out_volts[i] = sup->opt.out_gain * o->u[i];
   }
-  o->periods = sup->periods;
-  o->rejected = (int64_t)sup->law.rejected_count;
-  o->missed = sup->missed;
-  o->saturated = (int64_t)sup->law.saturated_count;
-  o->faults = sup->faults;
-  o->echo_mismatch = sup->echo_mismatch;
-  o->stale = sup->stale;
-  o->backlog_dropped = sup->backlog;
+  fill_counts(sup, o);
   o->wake_latency_ns = latency;
   o->compute_ns = compute;
   o->deadline_ns = 0;
@@ -92,6 +97,7 @@ static void fill_out(const ctl_sup_t *sup, ctl_out_t *o, const mrof_status_t *st
 static void record(ctl_sup_t *sup, const ctl_out_t *o) {
   struct ctl_sup_sent *e = &sup->sent[(uint64_t)o->period & (CTL_SUP_SENT_RING - 1)];
   e->period = o->period;
+  e->count = sup->count;
   memcpy(e->v, o->out_volts, sizeof e->v);
   memcpy(e->u, o->u, sizeof e->u);
   if (o->answers < 0) return;
@@ -100,19 +106,29 @@ static void record(ctl_sup_t *sup, const ctl_out_t *o) {
   if (sup->have_last < 2) sup->have_last++;
 }
 
-/* The command produced for data period j, if it is one of the last two answered. */
+/* The command produced for data period j, when j is one of the periods a repeat may ask for again:
+ * the one answered last (expect - 1) and, latched one period later, the one before it (expect - 2),
+ * each only if it was answered (not an answer from before a gap or a restart). */
 static const ctl_out_t *answer_of(const ctl_sup_t *sup, int64_t j) {
-  for (int i = 0; i < sup->have_last; ++i)
+  if (j < sup->expect - 1 - sup->latch) return NULL;
+  for (int i = 0; i < sup->have_last && i <= sup->latch; ++i)
     if (sup->last[i].answers == j) return &sup->last[i];
   return NULL;
+}
+
+/* What was sent for period j of the count the data are numbered by, NULL when nothing was (a ring
+ * slot holds another period, or the same number of a count before). */
+static const struct ctl_sup_sent *sent_for(const ctl_sup_t *sup, int64_t j) {
+  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)j & (CTL_SUP_SENT_RING - 1)];
+  return e->period == j && e->count == sup->count ? e : NULL;
 }
 
 /* L = 1: the voltages over period j + 1, ahead of the command computed from period j's data: the
  * command sent for it (actuator volts) or, when none was, what the plant held over j (it holds
  * when nothing comes). */
 static const double *sent_ahead(const ctl_sup_t *sup, int64_t j, const double *u_held) {
-  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)(j + 1) & (CTL_SUP_SENT_RING - 1)];
-  return e->period == j + 1 ? e->u : u_held;
+  const struct ctl_sup_sent *e = sent_for(sup, j + 1);
+  return e ? e->u : u_held;
 }
 
 /* A safe output without a deadline: for a period whose data never came (it is due at a period
@@ -125,8 +141,8 @@ static void safe_output(ctl_sup_t *sup, ctl_out_t *o, int64_t period, int32_t ex
 /* The echo of period j (held over it) against the command sent for period j, if any. Compared
  * in command-channel units, as sent and as echoed. */
 static void check_echo(ctl_sup_t *sup, const ctl_in_t *in) {
-  const struct ctl_sup_sent *e = &sup->sent[(uint64_t)in->period & (CTL_SUP_SENT_RING - 1)];
-  if (e->period != in->period) return; /* nothing sent for it (start, restart, a long gap) */
+  const struct ctl_sup_sent *e = sent_for(sup, in->period);
+  if (!e) return; /* nothing sent for it (start, restart, a long gap, a lower count) */
   bool same = in->applied_period == in->period;
   for (int i = 0; i < sup->m; ++i) same = same && in->applied[i] == e->v[i];
   if (!same) sup->echo_mismatch++;
@@ -161,18 +177,21 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   sup->have_pending = false;
   if (in->period == -1) { /* start request (taken by the I/O thread only between runs): u(0), beam at rest */
     mrof_law_start(&sup->law, NULL, 0, &st);
+    sup->count++; /* a new run: what was sent before is for none of its periods */
     sup->state = RUNNING;
     sup->misses_in_row = 0;
     sup->timed_out = 0;
     sup->expect = 0;
     sup->periods++;
     sup->have_last = 0;
-    fill_out(sup, o, &st, 0, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
+    const int64_t t1 = clock_read(sup);
+    fill_out(sup, o, &st, 0, -1, 0, latency, (int32_t)(t1 - t0));
     o->deadline_ns = in->arrival_ns + sup->delta_ns; /* no samples, no source time: the estimate */
     record(sup, o);
-    if (sup->latch) { /* u(1), latched at the source's period 1: predicted from x0 and u(0) */
+    if (sup->latch) { /* u(1), latched at the source's period 1: predicted from x0 and u(0); its own
+                         computation's time */
       mrof_law_start_next(&sup->law, &st);
-      fill_out(sup, &sup->pending, &st, 1, -1, 0, latency, (int32_t)(clock_read(sup) - t0));
+      fill_out(sup, &sup->pending, &st, 1, -1, 0, latency, (int32_t)(clock_read(sup) - t1));
       sup->pending.deadline_ns = in->arrival_ns + sup->delta_ns + sup->tau_ns;
       record(sup, &sup->pending);
       sup->have_pending = true;
@@ -188,7 +207,9 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
   const ctl_out_t *prev = !restart && sup->state == RUNNING && in->period < sup->expect ? answer_of(sup, in->period) : NULL;
   if (prev) {
     if (sup->opt.realtime) return CTL_SUP_DUPLICATE; /* the source latches on its own clock: nothing new */
-    *o = *prev; /* the same period asked again: same answer */
+    *o = *prev; /* the same period asked again: same answer, with the counters of now (its status
+                   follows the ones published since) */
+    fill_counts(sup, o);
     o->deadline_ns = deadline_of(sup, in);
     o->arrival_ns = in->arrival_ns;
     return CTL_SUP_REPEAT;
@@ -200,6 +221,9 @@ ctl_sup_verdict_t ctl_sup_on_input(ctl_sup_t *sup, const ctl_in_t *in, int64_t n
     sup->stale++;
     return CTL_SUP_STALE;
   }
+  /* a lower new count (a restarted source) numbers its periods as the old count did: nothing sent
+     for the old count's periods is for the new count's */
+  if (restart && in->period < sup->expect) sup->count++;
   check_echo(sup, in);
   /* u(k-1) is what the plant says it held over the samples' period (the echo; checked for count
    * and finiteness by the decoder), in actuator volts */
@@ -284,14 +308,32 @@ bool ctl_sup_pending(ctl_sup_t *sup, ctl_out_t *o) {
   return true;
 }
 
+/* in becomes the period before the newest (what was kept there, another period, is superseded: counted). */
+static void queue_prev(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {
+  if (q->have_prev && q->prev.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
+  ctl_in_copy(&q->prev, in);
+  q->have_prev = true;
+}
+
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in) {
   if (in->period == -1) {
     if (q->have) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    if (q->have_prev) sup->backlog = ctl_sat_add(sup->backlog, 1);
     ctl_in_copy(&q->req, in);
     q->start = true;
-    q->have = false;
+    q->have = q->have_prev = false;
+  } else if (in->seq == CTL_SEQ_BEHIND) { /* a repeat of the period before the newest */
+    queue_prev(sup, q, in);
   } else {
-    if (q->have && q->data.period != in->period) sup->backlog = ctl_sat_add(sup->backlog, 1);
+    if (q->have && q->data.period != in->period) {
+      /* lockstep, latched one period later: the period before is answered too */
+      if (sup->latch && !sup->opt.realtime && in->period == q->data.period + 1 && in->seq != CTL_SEQ_RESTART) {
+        queue_prev(sup, q, &q->data);
+      } else { /* superseded, and what was before it */
+        sup->backlog = ctl_sat_add(sup->backlog, 1 + q->have_prev);
+        q->have_prev = false;
+      }
+    }
     ctl_in_copy(&q->data, in);
     q->have = true;
   }

@@ -21,29 +21,37 @@
  *   - a start request (period -1; the I/O thread hands one over only between runs): u(0) from
  *     the beam at rest, RUNNING, period 0 expected; after a realtime plant's warm-up request
  *     (in->warmup) WAITING again, so that its first data starts the law afresh;
- *   - the period expected, RUNNING: the law's step with u(k-1) = the echo / out_gain;
- *   - the period answered last again, RUNNING, not a new count: lockstep, the same command again
- *     (UDP may drop one); realtime, nothing (the source latches on its own clock);
- *   - a period below that, not a new count: stale, dropped (counted);
+ *   - the period expected, RUNNING: the law's step with u(k-1) = the echo / out_gain
+ *     (mrof_law_step_ahead: with L = 1 the command sent for the period after it ahead);
+ *   - the period answered last again, and with L = 1 the one before it (its command, for the
+ *     period after the last one's data, may be the one lost), RUNNING, not a new count and
+ *     answered since the last gap or restart: lockstep, the same command again (UDP may drop
+ *     one), with the counters of now; realtime, nothing (the source latches on its own clock);
+ *   - a period below those, not a new count: stale, dropped (counted);
  *   - anything else (a period after a gap, data after WAITING or FAULT, a new count: in->seq ==
  *     CTL_SEQ_RESTART): a fresh start from the state the period's samples reconstruct with the
- *     echoed voltages (mrof_law_restart_from), a fresh reaching phase; the periods of the gap are
- *     counted missed, less those a timeout counted already (a new count adds none).
+ *     echoed voltages (mrof_law_restart_ahead: with L = 1 predicted over the period after it), a
+ *     fresh reaching phase; the periods of the gap are counted missed, less those a timeout
+ *     counted already (a new count adds none).
  *   A period the law rejects is answered with the safe output (flags REJECTED and SAFE) and counts
  *   toward FAULT. Before computing, the echo is compared with the command sent for that period
  *   (command-channel volts and period) and a difference counted in echo_mismatch.
+ *   What was sent for a period is what the echo check and the step ahead take; a start request
+ *   and a lower new count (a restarted source, whose periods reuse the numbers of the count
+ *   before) begin a new count (ctl_sup_t.count): nothing sent before is for its periods.
  * Timeouts (ctl_sup_on_timeout): lockstep, the caller's wait for data timed out (beamctl
- * --timeout): the safe output for the period awaited (expect + 1), one missed period. Realtime,
+ * --timeout): the safe output for the period awaited (expect + 1 + L), one missed period. Realtime,
  * the deadline (ctl_sup_t.deadline_ns) passed: the awaited periods are answered with the safe
- * output, one per tau, numbered expect + 1, expect + 2, ...; a timeout two periods or more late skips the
+ * output, one per tau, numbered expect + 1 + L, expect + 2 + L, ...; a timeout two periods or more late skips the
  * deadlines already past (counted missed and in skipped) and numbers its safe output for the
  * period now due; the next deadline is one tau on. The realtime deadline follows the data: one
  * tau after ctl_sup_rt_begin, the start request's arrival + CTL_SUP_START_LEAD_NS, each answered
  * period's arrival + the realtime timeout.
  * Each command carries its deadline (deadline_ns, for the slack): the source's period boundary
  * (in->deadline_ns) with opt.source_monotonic when it is within 1 s of the arrival, else the
- * arrival + Delta (counted in clock_implausible with source_monotonic); none (0) for a safe output
- * for missing data and for the last word.
+ * arrival + Delta (counted in clock_implausible with source_monotonic), L tau later; none (0) for a
+ * safe output for missing data and for the last word. Each output's compute_ns is its own law
+ * call's (u(0) and u(1) of a start request each theirs).
  *
  * Ownership and threads: ctl_sup_t is a plain struct owned by the caller, with no pointers but
  * the optional clock; it can be static (about 155 kB, the law inside). One thread at a time.
@@ -108,8 +116,11 @@ typedef struct ctl_sup {
   int have_last;             /* how many of them hold one */
   ctl_out_t pending;         /* a second output of the last input (u(1) of a start with L = 1) */
   bool have_pending;
+  uint32_t count;            /* the count the data are numbered by: a new one at each start request and
+                                each lower new count, whose periods reuse the numbers of the one before */
   struct ctl_sup_sent {
     int64_t period;
+    uint32_t count;       /* the count it was sent in (ctl_sup_t.count) */
     double v[MROF_MAX_M]; /* command-channel volts, as published (the echo check) */
     double u[MROF_MAX_M]; /* actuator volts (L = 1: the command sent ahead, which the next step predicts with) */
   } sent[CTL_SUP_SENT_RING];
@@ -154,13 +165,17 @@ void ctl_sup_shutdown(ctl_sup_t *sup, ctl_out_t *out);
  * Sorting what the I/O thread has queued (the backlog): of the inputs added in order, the last
  * start request (handed over only between runs) and the newest period after it are kept; an older
  * period with a newer one behind it, or one before a start request, would answer the past or the
- * run before: dropped, counted in sup->backlog (a period queued twice counts once).
+ * run before: dropped, counted in sup->backlog (a period queued twice counts once). Latched one
+ * period later the period before the newest is answered too, before it (prev: its answer is for the
+ * period after the newest's, the one the source latches next): a repeat of it (in->seq ==
+ * CTL_SEQ_BEHIND, the newest of them), and in lockstep its data queued with the newest's; a start
+ * request drops it too.
  */
 typedef struct ctl_sup_queue {
-  bool start, have;   /* req holds a start request; data holds a period */
-  ctl_in_t req, data;
+  bool start, have, have_prev; /* req holds a start request; data a period; prev the one before it */
+  ctl_in_t req, data, prev;
 } ctl_sup_queue_t;
-static inline void ctl_sup_queue_clear(ctl_sup_queue_t *q) { q->start = q->have = false; }
+static inline void ctl_sup_queue_clear(ctl_sup_queue_t *q) { q->start = q->have = q->have_prev = false; }
 void ctl_sup_queue_add(ctl_sup_t *sup, ctl_sup_queue_t *q, const ctl_in_t *in);
 
 #endif /* SMARTBEAM_CTL_SUPERVISOR_H */

@@ -1,6 +1,8 @@
 # Controller tests (cmocka). Gain tables made by beamgen at test time (fixture controller_tables)
 # so that the tests always see what the current generator writes: default and nolimit from the
-# shipped (verified) configuration; siso, siso_nolimit and paper from the paper's design
+# shipped (verified) configuration (latched one period later, latch_periods 1), default_latch0 the
+# same design latched at the boundary (latch_periods 0); siso, siso_nolimit and paper from the
+# paper's design (latch_periods 0)
 # (tools/config/beam-paper.toml, written with --allow-unverified: these tables test the law and the
 # loader, not a deployment; no SISO design of the shipped beam passes verification, and with its 6
 # modes one sensor does not even observe the state). paper has the fixed shape (n 6, N 10, p 2)
