@@ -25,8 +25,8 @@
 #   deadline slack of the realtime pair at 1 kHz, shm and udpm: p50, p99, p99.9, misses
 #     [Delta, the slack the timing contract leaves; the periods]
 #   the DAQ case, the shipped table (latched one period later), realtime pair on the full beam, over
-#     udpm, shm and udpm beside stress-ng --cpu 2: periods latched on time, slack, the acceptance
-#     [the goals 99.5 / 99.9 / 99 %; tau]
+#     udpm, shm, udpm beside stress-ng --cpu 2 and udpm across two hosts with a 1 ms round trip
+#     (root): periods latched on time, slack, the acceptance [the goals 99.5 / 99.9 / 99 / 99 %; tau]
 #   closed-loop lockstep throughput, shm                 [the plant alone, open loop, bench_plant]
 #   generator wall time, 10 / 1,000 / 10,000 / 100,000 elements, whole pipeline
 #                                                        [model stage / dense eigensolver / 1,000 / 10,000]
@@ -253,14 +253,19 @@ log "the DAQ case: $R x (udpm, shm, udpm + stress-ng --cpu 2) realtime pairs wit
 tools/run_one.sh --out "$work/rt-open" --build "$build" --duration "$rt_dur" --model full --integrator zoh --open-loop \
   > "$work/rt-open.log" 2>&1 || warn "the DAQ case: the open loop failed ($(tail -1 "$work/rt-open.log"))"
 for r in $(seq "$R"); do
-  for t in udpm shm udpm-load; do
-    tp=${t%-load} spid=""
+  for t in udpm shm udpm-load link; do
+    tp=${t%-load} spid="" linkopt=(-- --slack-report)
+    # two hosts, 1 ms round trip (root; run_one.sh asks beamsim for the slack report itself)
+    [ "$t" = link ] && tp=udpm linkopt=(--link-delay-us 500 --link-jitter-us 200)
     if [ "$t" = udpm-load ]; then stress-ng --cpu 2 --quiet > /dev/null 2>&1 & spid=$!; pids+=("$spid"); sleep 0.5; fi
     d=$work/rt-$t-$r
+    lrc=0
     tools/run_one.sh --out "$d" --build "$build" --duration "$rt_dur" --model full --integrator zoh --clock realtime \
-      --transport "$tp" --rt-priority "$prio" -- --slack-report > "$d.log" 2>&1 || warn "the DAQ case over $t: run $r failed"
+      --transport "$tp" --rt-priority "$prio" "${linkopt[@]}" > "$d.log" 2>&1 || lrc=$?
+    if [ "$lrc" -eq 77 ]; then warn "the DAQ case over two hosts skipped: $(tail -1 "$d.log")"; continue; fi
+    [ "$lrc" -eq 0 ] || warn "the DAQ case over $t: run $r failed"
     [ -n "$spid" ] && { kill -TERM "$spid" 2>/dev/null || true; wait "$spid" 2>/dev/null || true; }
-    line=$(grep -h -m1 '^deadline slack' "$d.log" "$d/beamsim.log" 2>/dev/null | head -1) || true
+    line=$(grep -h -m1 '^deadline slack' "$d.log" "$d/beamsim.log" "$d/slack.txt" 2>/dev/null | head -1) || true
     if [ -n "$line" ]; then
       miss=$(sed -E 's/.*misses ([0-9]+) of.*/\1/' <<< "$line") of=$(sed -E 's/.*misses [0-9]+ of ([0-9]+) periods.*/\1/' <<< "$line")
       awk -v m="$miss" -v n="$of" 'BEGIN {printf "%.3f\n", n > 0 ? 100 * (n - m) / n : 0}' >> "$(v rt.$t.latched)"
@@ -278,8 +283,9 @@ for r in $(seq "$R"); do
     case $t in udpm) echo 99.5 ;; shm) echo 99.9 ;; *) echo 99 ;; esac >> "$(v rt.$t.goal)"
   done
 done
-for t in udpm shm udpm-load; do
+for t in udpm shm udpm-load link; do
   what=$t; [ "$t" = udpm-load ] && what="udpm beside stress-ng --cpu 2"
+  [ "$t" = link ] && what="udpm across two hosts (network namespaces, 500 +- 200 us each way)"
   row "rt.$t.latched" "the DAQ case (shipped table, realtime pair, full beam, exact ZOH) over $what: periods latched on time" \
     "$(v rt.$t.latched)" "the goal" "$(v rt.$t.goal)" "%" "$rt_dur s per run (beamsim --slack-report misses)"
   row "rt.$t.p50" "the DAQ case over $what: slack p50 (the boundary minus the command's arrival)" "$(v rt.$t.p50)" \
