@@ -253,11 +253,17 @@ log "the DAQ case: $R x (udpm, shm, udpm + stress-ng --cpu 2) realtime pairs wit
 tools/run_one.sh --out "$work/rt-open" --build "$build" --duration "$rt_dur" --model full --integrator zoh --open-loop \
   > "$work/rt-open.log" 2>&1 || warn "the DAQ case: the open loop failed ($(tail -1 "$work/rt-open.log"))"
 for r in $(seq "$R"); do
-  for t in udpm shm udpm-load link; do
-    tp=${t%-load} spid="" linkopt=(-- --slack-report)
+  for t in udpm shm udpm-load udpm-load-softirq link; do
+    tp=${t%%-*} spid="" linkopt=(-- --slack-report) softirq=()
     # two hosts, 1 ms round trip (root; run_one.sh asks beamsim for the slack report itself)
     [ "$t" = link ] && tp=udpm linkopt=(--link-delay-us 500 --link-jitter-us 200)
-    if [ "$t" = udpm-load ]; then stress-ng --cpu 2 --quiet > /dev/null 2>&1 & spid=$!; pids+=("$spid"); sleep 0.5; fi
+    if [ "${t#udpm-load}" != "$t" ]; then stress-ng --cpu 2 --quiet > /dev/null 2>&1 & spid=$!; pids+=("$spid"); sleep 0.5; fi
+    # the kernel's deferred network processing (ksoftirqd, SCHED_OTHER) competes with the load for
+    # the CPU: the same run with it at SCHED_FIFO above the loops (root; restored after)
+    if [ "$t" = udpm-load-softirq ]; then
+      for p in $(pgrep -x 'ksoftirqd/[0-9]*'); do chrt -f -p "$((prio + 1))" "$p" 2>/dev/null && softirq+=("$p"); done
+      [ "${#softirq[@]}" -gt 0 ] || warn "the DAQ case: ksoftirqd's priority could not be raised (root?)"
+    fi
     d=$work/rt-$t-$r
     lrc=0
     tools/run_one.sh --out "$d" --build "$build" --duration "$rt_dur" --model full --integrator zoh --clock realtime \
@@ -265,6 +271,7 @@ for r in $(seq "$R"); do
     if [ "$lrc" -eq 77 ]; then warn "the DAQ case over two hosts skipped: $(tail -1 "$d.log")"; continue; fi
     [ "$lrc" -eq 0 ] || warn "the DAQ case over $t: run $r failed"
     [ -n "$spid" ] && { kill -TERM "$spid" 2>/dev/null || true; wait "$spid" 2>/dev/null || true; }
+    for p in "${softirq[@]}"; do chrt -o -p 0 "$p" 2>/dev/null || true; done
     line=$(grep -h -m1 '^deadline slack' "$d.log" "$d/beamsim.log" "$d/slack.txt" 2>/dev/null | head -1) || true
     if [ -n "$line" ]; then
       miss=$(sed -E 's/.*misses ([0-9]+) of.*/\1/' <<< "$line") of=$(sed -E 's/.*misses [0-9]+ of ([0-9]+) periods.*/\1/' <<< "$line")
@@ -283,8 +290,9 @@ for r in $(seq "$R"); do
     case $t in udpm) echo 99.5 ;; shm) echo 99.9 ;; *) echo 99 ;; esac >> "$(v rt.$t.goal)"
   done
 done
-for t in udpm shm udpm-load link; do
+for t in udpm shm udpm-load udpm-load-softirq link; do
   what=$t; [ "$t" = udpm-load ] && what="udpm beside stress-ng --cpu 2"
+  [ "$t" = udpm-load-softirq ] && what="udpm beside stress-ng --cpu 2, ksoftirqd at SCHED_FIFO above the loops"
   [ "$t" = link ] && what="udpm across two hosts (network namespaces, 500 +- 200 us each way)"
   row "rt.$t.latched" "the DAQ case (shipped table, realtime pair, full beam, exact ZOH) over $what: periods latched on time" \
     "$(v rt.$t.latched)" "the goal" "$(v rt.$t.goal)" "%" "$rt_dur s per run (beamsim --slack-report misses)"
