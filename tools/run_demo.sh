@@ -48,8 +48,8 @@ runs=(
   "verified:open_loop:--model full --open-loop"
   "verified:mimo:--model full --structure mimo"
   "verified:mimo_unlimited:--model full --structure mimo --limit inf"
-  "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport udpm --integrator zoh"
-  "verified:mimo_realtime_shm:--model full --structure mimo --clock realtime --transport shm --integrator zoh"
+  "verified:mimo_realtime:--model full --structure mimo --clock realtime --transport udpm --integrator zoh --rt-priority 80"
+  "verified:mimo_realtime_shm:--model full --structure mimo --clock realtime --transport shm --integrator zoh --rt-priority 80"
   "verified:mimo_two_hosts:--model full --structure mimo --clock realtime --integrator zoh --link-delay-us 500 --link-jitter-us 200 --rt-priority 80"
 )
 i=0
