@@ -20,8 +20,8 @@ endforeach()
 # configure time.
 set(_libs smartbeam_lcmtypes smartbeam_transport smartbeam_wire smartbeam_io smartbeam_rt smartbeam_runtime
           smartbeam_canon controller_law controller_gains_load controller_io controller_seq controller_supervisor
-          controller_notify plant_sim beamsim_io beamlog_conv beamlog_tap beamgen_core)
-set(_progs beamctl beamsim beamlog beamrec beambridge beamgen beamgen_bench)
+          controller_notify plant_sim beamsim_io beamlog_conv beamlog_tap beamgen_core cloop)
+set(_progs beamctl beamsim beamlog beamrec beambridge beamgen beamgen_bench beamloop)
 set(_lib_specs "")
 set(_prog_specs "")
 foreach(kind IN ITEMS lib prog)

@@ -9,7 +9,9 @@
  * answers, flags, source: the publisher's id, unsigned decimal, u0..); controller status (log_utime, period, state, flags, S, Sd, band,
  * demanded, counters, wake_latency_ns, compute_ns, slack_ns, late, echo_mismatch); plant truth
  * (log_utime, period, t_s, tip_w_m, tip_v_m_s, force_n, flags, u0.., applied_period,
- * cmd_margin_ns, x0..: the plant's state at the period's end).
+ * cmd_margin_ns, x0..: the plant's state at the period's end), and the truth's tip at every sample
+ * instant (SCHEMA 3) into CHANNEL_tip.csv (log_utime, period, tip_sample: the index on that grid,
+ * t_s, tip_w_m, tip_v_m_s), listed under "fine_tip" in summary.json.
  *
  * usage: beamlog LOGFILE --out DIR
  * Exit status: 0 converted, 1 unreadable or damaged log (the whole events before the damage are
@@ -38,7 +40,9 @@ int main(int argc, char **argv) {
     else if (c == 'h') {
       printf("Usage: beamlog LOGFILE --out DIR\n"
              "Writes DIR/<channel>.csv for every channel of a smartbeam LCM log (types recognised by\n"
-             "fingerprint) and DIR/summary.json (messages, undecodable, period gaps and repeats).\n\n"
+             "fingerprint), DIR/<channel>_tip.csv for a plant truth channel whose messages carry the\n"
+             "tip at every sample instant, and DIR/summary.json (messages, undecodable, period gaps and\n"
+             "repeats; the fine-grid tip's rows and spacing).\n\n"
              "  -o, --out DIR     output directory (created if missing); required\n"
              "  -h, --help        this text\n"
              "      --version     the version (smartbeam's, with the git commit)\n\n"
@@ -102,6 +106,14 @@ int main(int argc, char **argv) {
     fprintf(s, "%s\n    \"%s\": {\"type\": \"%s\", \"messages\": %" PRId64 ", \"undecodable\": %" PRId64
                ", \"period_gaps\": %" PRId64 ", \"period_repeats\": %" PRId64 "}",
             i ? "," : "", ch.name, ch.type, ch.messages, ch.undecodable, ch.gaps, ch.repeats);
+  }
+  fprintf(s, "\n  },\n  \"fine_tip\": {");
+  for (int i = 0, n = 0; i < nchans; ++i) {
+    beamlog_channel_t ch;
+    beamlog_channel(i, &ch);
+    if (ch.tip_rows <= 0) continue;
+    fprintf(s, "%s\n    \"%s\": {\"rows\": %" PRId64 ", \"dt_ns\": %" PRId64 "}", n++ ? "," : "", ch.name, ch.tip_rows,
+            ch.tip_dt_ns);
   }
   fprintf(s, "\n  }\n}\n");
   fclose(s);

@@ -80,6 +80,9 @@ typedef struct chan {
   int64_t last_period;
   int have_period;
   int nstates; /* truth: the state columns of the header */
+  FILE *tip_csv; /* truth: the tip at every sample instant (CHANNEL_tip.csv), opened at the first
+                    message that carries it */
+  int64_t tip_rows, tip_dt_ns;
 } chan_t;
 static chan_t chans[MAX_CH];
 static int nchans;
@@ -109,13 +112,13 @@ static chan_t *channel(const char *name) {
   return c;
 }
 
-static FILE *open_csv(chan_t *c) {
+static FILE *open_csv(chan_t *c, const char *suffix) {
   char path[4096], safe[128];
   snprintf(safe, sizeof safe, "%s", c->name);
   for (char *p = safe; *p; ++p)
     if (!((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '_' || *p == '-'))
       *p = '_';
-  snprintf(path, sizeof path, "%s/%s.csv", outdir, safe);
+  snprintf(path, sizeof path, "%s/%s%s.csv", outdir, safe, suffix);
   FILE *f = fopen(path, "w");
   if (!f) {
     fprintf(stderr, "beamlog: %s: %s\n", path, strerror(errno));
@@ -148,6 +151,25 @@ static void track_period(chan_t *c, int64_t period) {
   }
   c->last_period = period;
   c->have_period = 1;
+}
+
+/* The fine-grid tip of a truth message (SCHEMA 3: the tip at k tau + j tip_dt_ns, j < ntip), one row
+ * per instant into CHANNEL_tip.csv: log_utime, period, tip_sample (k ntip + j: the index on the
+ * fine grid), t_s (tip_sample tip_dt_ns), tip_w_m, tip_v_m_s. The plant's closing message (FLAG_STOPPED,
+ * not a period) and one without the fine tip add none. */
+static void write_tip(chan_t *c, int64_t ts, const smartbeam_plant_truth_t *m) {
+  if (m->ntip <= 0 || m->tip_dt_ns <= 0 || (m->flags & SMARTBEAM_PLANT_TRUTH_T_FLAG_STOPPED)) return;
+  if (!c->tip_csv) {
+    c->tip_csv = open_csv(c, "_tip");
+    fprintf(c->tip_csv, "log_utime,period,tip_sample,t_s,tip_w_m,tip_v_m_s\n");
+    c->tip_dt_ns = m->tip_dt_ns;
+  }
+  for (int j = 0; j < m->ntip; ++j) {
+    const int64_t i = (int64_t)((uint64_t)m->period * (uint64_t)m->ntip + (uint64_t)j);
+    fprintf(c->tip_csv, "%" PRId64 ",%" PRId64 ",%" PRId64 ",%.9f,%.17g,%.17g\n", ts, m->period, i,
+            (double)i * (double)m->tip_dt_ns * 1e-9, m->tip_w_fine[j], m->tip_v_fine[j]);
+  }
+  c->tip_rows += m->ntip;
 }
 
 /* 1 if the sensor_batch_t in data can hold the nvalues it announces. The generated decoder
@@ -186,7 +208,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
       }
       if (!c->csv) {
         c->kind = k;
-        c->csv = open_csv(c);
+        c->csv = open_csv(c, "");
         fprintf(c->csv, "log_utime,period,sample,t_s");
         cols(c->csv, "y", m.nchannels);
         echo_cols(c->csv, m.nactuators);
@@ -212,7 +234,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
       }
       if (!c->csv) {
         c->kind = k;
-        c->csv = open_csv(c);
+        c->csv = open_csv(c, "");
         fprintf(c->csv, "log_utime,sample,t_s");
         cols(c->csv, "y", m.nchannels);
         echo_cols(c->csv, m.nactuators);
@@ -234,7 +256,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
       }
       if (!c->csv) {
         c->kind = k;
-        c->csv = open_csv(c);
+        c->csv = open_csv(c, "");
         fprintf(c->csv, "log_utime,utime,period,answers,flags,source");
         cols(c->csv, "u", m.nchannels);
         fprintf(c->csv, "\n");
@@ -256,7 +278,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
       }
       if (!c->csv) {
         c->kind = k;
-        c->csv = open_csv(c);
+        c->csv = open_csv(c, "");
         fprintf(c->csv, "log_utime,period,state,flags");
         cols(c->csv, "S", m.m);
         cols(c->csv, "Sd", m.m);
@@ -287,7 +309,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
       }
       if (!c->csv) {
         c->kind = k;
-        c->csv = open_csv(c);
+        c->csv = open_csv(c, "");
         fprintf(c->csv, "log_utime,period,t_s,tip_w_m,tip_v_m_s,force_n,flags");
         cols(c->csv, "u", m.m);
         fprintf(c->csv, ",applied_period,cmd_margin_ns");
@@ -306,6 +328,7 @@ void beamlog_handle(const lcm_eventlog_event_t *ev) {
         if (i < m.nstates) fprintf(c->csv, ",%.17g", m.state[i]);
         else fputc(',', c->csv);
       fputc('\n', c->csv);
+      write_tip(c, ts, &m);
       smartbeam_plant_truth_t_decode_cleanup(&m);
       break;
     }
@@ -320,16 +343,21 @@ void beamlog_channel(int i, beamlog_channel_t *out) {
   const chan_t *ch = &chans[i];
   *out = (beamlog_channel_t){.name = ch->name, .type = kind_name[ch->kind], .messages = ch->messages,
                              .undecodable = ch->undecodable, .gaps = ch->gaps, .repeats = ch->repeats,
-                             .has_csv = ch->csv != NULL};
+                             .has_csv = ch->csv != NULL, .tip_rows = ch->tip_rows, .tip_dt_ns = ch->tip_dt_ns};
 }
 
 int beamlog_close(void) {
   int rc = 0;
-  for (int i = 0; i < nchans; ++i)
+  for (int i = 0; i < nchans; ++i) {
     if (chans[i].csv) {
       if (fclose(chans[i].csv) != 0) rc = -1;
       chans[i].csv = NULL;
     }
+    if (chans[i].tip_csv) {
+      if (fclose(chans[i].tip_csv) != 0) rc = -1;
+      chans[i].tip_csv = NULL;
+    }
+  }
   return rc;
 }
 

@@ -1,6 +1,7 @@
 /*
  * beamlog_conv - beamlog's conversion of an LCM log, event by event, into one CSV file per
- * channel (the columns: beamlog.c), with per-channel counts. One conversion at a time (the
+ * channel (the columns: beamlog.c; a truth channel's fine-grid tip into a second file,
+ * CHANNEL_tip.csv), with per-channel counts. One conversion at a time (the
  * channels are this module's state); beamlog.c is its command line, tests/fuzz/fuzz_beamlog.c
  * its fuzz harness.
  */
@@ -30,6 +31,8 @@ typedef struct beamlog_channel {
   const char *name, *type; /* borrowed until beamlog_reset */
   int64_t messages, undecodable, gaps, repeats;
   int has_csv;
+  int64_t tip_rows, tip_dt_ns; /* truth: rows of CHANNEL_tip.csv (the tip at every sample instant) and
+                                  their spacing [ns]; 0 when the messages carry none */
 } beamlog_channel_t;
 int beamlog_nchannels(void);
 void beamlog_channel(int i, beamlog_channel_t *out);
