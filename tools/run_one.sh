@@ -20,8 +20,9 @@
 #   --allow-unverified    generate and run a table whose verification fails (e.g. the paper's design,
 #                         tools/config/beam-paper.toml): for comparison, not for deployment
 #   --build DIR           build folder with the programs (default build-release)
-# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each;
-# bridge.log: what beambridge forwarded and dropped per channel).
+# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv (BEAM_TRUTH_tip.csv: the tip at
+# every sample instant), DIR/csv/run.json (the plant's options, for the report's bound), DIR/*.log
+# (stderr of each; bridge.log: what beambridge forwarded and dropped per channel).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 args=("$@")
@@ -43,7 +44,7 @@ while [ $# -gt 0 ]; do
     --rt-priority) prio=(--rt-priority "$2" --io-priority "$2"); shift 2 ;;
     --allow-unverified) allow=(--allow-unverified); shift ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -135,4 +136,13 @@ if [ -n "$published" ] && [ "$plant_logged" != "$published" ]; then
   fi
 fi
 cp "$out/gen/gains.json" "$out/gen/model.json" "$out/csv/"  # the report reads them beside the CSVs
+# how the plant ran (run.json), for the report's bound: the same plant and disturbance again in beamloop
+/usr/bin/python3 - "$out/csv/run.json" "$model" "$integ" "$clock" "$transport" "$duration" "${limit:-}" "$open" \
+  "$structure" "${extra[@]}" <<'PY'
+import json, sys
+a = sys.argv
+json.dump({"format": "smartbeam-run", "version": 1, "model": a[2], "integrator": a[3], "clock": a[4],
+           "transport": a[5], "duration_s": float(a[6]), "limit": a[7] or None, "open_loop": a[8] == "1",
+           "structure": a[9], "beamsim_args": a[10:]}, open(a[1], "w"), indent=1)
+PY
 tail -1 "$out/beamsim.log" | sed 's/^/  /'

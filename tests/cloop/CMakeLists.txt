@@ -12,3 +12,12 @@ if(TARGET beamloop AND TARGET beamsim AND TARGET beamctl AND TARGET beamrec AND 
     set_tests_properties(cloop.lockstep.${c} PROPERTIES TIMEOUT 300 LABELS cloop)
   endforeach()
 endif()
+if(TARGET beamloop AND TARGET beamgen)
+  add_test(NAME cloop.reference COMMAND ${SMARTBEAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_reference.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(cloop.reference PROPERTIES TIMEOUT 300 LABELS cloop)
+endif()
+# cloop.report: the report of real runs (run_one.sh) on the fine grid, with the bound and the realised fractions.
+if(TARGET beamloop AND TARGET beamsim AND TARGET beamctl AND TARGET beamlog AND TARGET beambridge)
+  add_test(NAME cloop.report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+  set_tests_properties(cloop.report PROPERTIES TIMEOUT 300 LABELS cloop)
+endif()

@@ -3,8 +3,10 @@
 
     check_lockstep.py CSV_DIR LOOP.json LOOP.f64
 
-Checks: the plant latched every command in time (no NO_COMMAND, LATE, WATCHDOG period: another
-experiment otherwise); every command beamctl sent (but its closing SHUTDOWN) is beamloop's for the
+Checks: the plant latched every command in time (no NO_COMMAND, LATE, WATCHDOG period) and beamctl
+answered every period from its law's running state (no period missed, no safe output, so no restart
+from a reconstructed state): otherwise the pair ran another experiment, and the exit status is 2 (the
+caller runs the pair again). Then every command beamctl sent (but its closing SHUTDOWN) is beamloop's for the
 same period, answering the same data, equal to the last bit (%.17g round-trips a double); beamloop
 sent no command beamctl did not; the plant's tip at every sample instant (BEAM_TRUTH_tip.csv) and
 its sensor samples (BEAM_SENSORS.csv) are beamloop's, bit for bit. Prints what it compared."""
@@ -14,7 +16,7 @@ import sys
 
 import numpy as np
 
-FLAG_SHUTDOWN = 16    # actuator_cmd_t.FLAG_SHUTDOWN
+FLAG_SAFE, FLAG_SHUTDOWN = 1, 16  # actuator_cmd_t.FLAG_SAFE, FLAG_SHUTDOWN
 TRUTH_BAD = 1 | 8 | 16  # plant_truth_t NO_COMMAND | WATCHDOG | LATE
 
 
@@ -36,9 +38,14 @@ def main(csv_dir, loop_json, loop_f64):
     fails = []
     truth = rows(csv_dir + "/BEAM_TRUTH.csv")
     bad = [r["period"] for r in truth if int(r["flags"]) & TRUTH_BAD]
-    if bad:
-        fails.append("the pair held commands over (NO_COMMAND/LATE/WATCHDOG in periods %s): not the same experiment"
-                     % ", ".join(bad[:10]))
+    status = rows(csv_dir + "/BEAM_CTRL_STATUS.csv")
+    missed = int(status[-1]["missed"]) if status else -1
+    safe = [r["period"] for r in rows(csv_dir + "/BEAM_CMD.csv") if int(r["flags"]) & FLAG_SAFE
+            and not int(r["flags"]) & FLAG_SHUTDOWN]
+    if bad or missed != 0 or safe:
+        print("the pair ran another experiment: held periods (NO_COMMAND/LATE/WATCHDOG) %s, periods beamctl missed "
+              "%d, safe outputs for periods %s (a loaded host: the pair is run again)" % (bad[:10], missed, safe[:10]))
+        return 2
     mine = {int(k): (int(a), A["mrof.cmd"][i]) for i, (k, a) in
             enumerate(zip(A["mrof.cmd_period"][:, 0], A["mrof.cmd_answers"][:, 0]))}
     sent, same = set(), 0
@@ -71,9 +78,9 @@ def main(csv_dir, loop_json, loop_f64):
     elif not (np.array_equal(w, lw) and np.array_equal(v, lv)):
         i = int(np.flatnonzero((w != lw) | (v != lv))[0])
         fails.append("fine-grid tip differs first at sample %d: %r against %r" % (i, w[i], lw[i]))
-    sens = rows(csv_dir + "/BEAM_SENSORS.csv")
-    y = np.array([[float(r["y%d" % i]) for i in range(p)] for r in sens])
-    si = np.array([int(r["sample"]) for r in sens])
+    sens = {int(r["sample"]): r for r in rows(csv_dir + "/BEAM_SENSORS.csv")}  # a re-published batch: the last copy
+    si = np.array(sorted(sens))
+    y = np.array([[float(sens[k]["y%d" % i]) for i in range(p)] for k in si])
     ly = A["mrof.y"]
     if si.size != ly.shape[0] or not np.array_equal(si, np.arange(ly.shape[0])) or not np.array_equal(y, ly):
         fails.append("sensor samples differ (%d in the log, %d in beamloop's run)" % (si.size, ly.shape[0]))

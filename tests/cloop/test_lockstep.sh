@@ -2,9 +2,11 @@
 # cloop.lockstep.*: the closed loop in one process (beamloop) against the two real processes in
 # lockstep (beamctl + beamsim over shm://, recorded by beamrec, converted by beamlog), on the same
 # table and plant options: every command (volts, period, the data it answers) bit for bit, and the
-# plant's fine-grid tip and sensor samples bit for bit (check_lockstep.py). The pair runs with a long
-# --cmd-timeout so that a loaded host makes the plant wait rather than hold a command over (a held
-# period is another experiment: the check refuses a run with NO_COMMAND or LATE periods).
+# plant's fine-grid tip and sensor samples bit for bit (check_lockstep.py). The pair runs with a
+# --cmd-timeout of 2 s so that a loaded host makes the plant wait rather than hold a command over. A
+# run in which the plant held a period over or beamctl missed one (and restarted its law from a
+# reconstructed state: measured once in about ten runs beside two other builds, a batch whose
+# answer never came until the plant re-published it) is another experiment: it is run again.
 # usage: test_lockstep.sh SOURCE_DIR BUILD_DIR CASE
 #   CASE default: the shipped table (latched one period later), full model, exact ZOH, +-200 V;
 #        latch0:  the table latched at the boundary (control.latch_periods = 0), reduced model,
@@ -33,24 +35,41 @@ case "$case" in
 esac
 "$bin/beamgen" --out "$work/gen" -q "${allow[@]}" "${gen[@]}" || { echo "FAIL: beamgen"; exit 1; }
 url="shm://$name"
-"$bin/beamrec" --url "$url" --out "$work/run.lcmlog" --quiet 2> "$work/rec.log" & pids+=($!)
-rec=$!
-sleep 0.3
-"$bin/beamctl" --gains "$work/gen/gains.json" --url "$url" --timeout 20 "${allow[@]}" 2> "$work/ctl.log" & pids+=($!)
-ctl=$!
-sleep 0.3
-timeout 300 "$bin/beamsim" -f "$work/gen/model.json" --integrator zoh --duration 0.5 --url "$url" --cmd-timeout 20 \
-  "${plant[@]}" 2> "$work/sim.log"
-src_rc=$?
-kill -TERM "$ctl"; wait "$ctl"; ctl_rc=$?
-sleep 0.2
-kill -INT "$rec"; wait "$rec"; rec_rc=$?
-pids=()
-tail -2 "$work/sim.log"
-[ "$src_rc" -eq 0 ] || { echo "FAIL: beamsim exit status $src_rc"; cat "$work/sim.log"; exit 1; }
-[ "$ctl_rc" -eq 0 ] || { echo "FAIL: beamctl exit status $ctl_rc"; cat "$work/ctl.log"; exit 1; }
-[ "$rec_rc" -eq 0 ] || { echo "FAIL: beamrec exit status $rec_rc"; cat "$work/rec.log"; exit 1; }
-"$bin/beamlog" "$work/run.lcmlog" --out "$work/csv" > /dev/null || { echo "FAIL: beamlog"; exit 1; }
+# One run of the pair and the comparison: 0 same, 1 differ, 2 the pair ran another experiment (a
+# loaded host: a period missed or held over), which is run again, up to 3 times.
+pair() {
+  rm -rf "$work/csv" "$work/run.lcmlog"
+  "$bin/beamrec" --url "$url" --out "$work/run.lcmlog" --quiet 2> "$work/rec.log" & pids+=($!)
+  local rec=$!
+  sleep 0.3
+  "$bin/beamctl" --gains "$work/gen/gains.json" --url "$url" --timeout 20 "${allow[@]}" 2> "$work/ctl.log" & pids+=($!)
+  local ctl=$!
+  sleep 0.3
+  timeout 300 "$bin/beamsim" -f "$work/gen/model.json" --integrator zoh --duration 0.5 --url "$url" --cmd-timeout 2 \
+    "${plant[@]}" 2> "$work/sim.log"
+  local src_rc=$?
+  kill -TERM "$ctl"; wait "$ctl"; local ctl_rc=$?
+  sleep 0.2
+  kill -INT "$rec"; wait "$rec"; local rec_rc=$?
+  pids=()
+  rm -f "/dev/shm/smartbeam.$name"
+  tail -2 "$work/sim.log"
+  [ "$src_rc" -eq 0 ] || { echo "FAIL: beamsim exit status $src_rc"; cat "$work/sim.log"; return 1; }
+  [ "$ctl_rc" -eq 0 ] || { echo "FAIL: beamctl exit status $ctl_rc"; cat "$work/ctl.log"; return 1; }
+  [ "$rec_rc" -eq 0 ] || { echo "FAIL: beamrec exit status $rec_rc"; cat "$work/rec.log"; return 1; }
+  "$bin/beamlog" "$work/run.lcmlog" --out "$work/csv" > /dev/null || { echo "FAIL: beamlog"; return 1; }
+  /usr/bin/python3 "$src/tests/cloop/check_lockstep.py" "$work/csv" "$work/loop.json" "$work/loop.f64"
+}
 "$bin/beamloop" -f "$work/gen/model.json" --integrator zoh --duration 0.5 --run mrof=mrof "${plant[@]}" "${allow[@]}" \
   --arrays "$work/loop.f64" -q > "$work/loop.json" || { echo "FAIL: beamloop"; exit 1; }
-/usr/bin/python3 "$src/tests/cloop/check_lockstep.py" "$work/csv" "$work/loop.json" "$work/loop.f64"
+for attempt in 1 2 3; do
+  pair; rc=$?
+  [ "$rc" -eq 2 ] || break
+  echo "attempt $attempt: the pair ran another experiment; again"
+  tail -3 "$work/ctl.log"
+done
+if [ "$rc" -ne 0 ]; then
+  echo "--- beamsim:"; cat "$work/sim.log"; echo "--- beamctl:"; cat "$work/ctl.log"
+  [ "$rc" -eq 2 ] && echo "FAIL: the pair ran another experiment three times in a row"
+  exit 1
+fi

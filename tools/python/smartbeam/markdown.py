@@ -70,6 +70,72 @@ def _metrics_section(summary, runs):
     return L
 
 
+def _grid_section(summary, runs):
+    """Which grid the tip metrics use, per run, and the period grid's figures beside the fine ones."""
+    have = [(n, m) for n, m in runs.items() if m["tip"].get("grid")]
+    if not have:
+        return []
+    grids = {m["tip"]["grid"] for _, m in have}
+    L = ["", "Tip metrics on the %s (%s)." % (
+        "fine grid" if grids == {"fine"} else "period grid" if grids == {"period"} else "grid each run has",
+        ", ".join("%s: %s, every %s us" % (n, "the tip at every sample instant" if m["tip"]["grid"] == "fine"
+                                            else "once per period", fnum(1e6 * (m["tip"]["grid_dt_s"] or 0)))
+                  for n, m in have))]
+    fine = [(n, m) for n, m in have if m["tip"]["grid"] == "fine" and m["tip"].get("period_grid")]
+    mo = runs.get(summary.get("open_loop_run") or "")
+    if fine:
+        L += ["", "The same runs on the period grid (BEAM_TRUTH, the state at the end of each period), for comparison:", "",
+              "| run | settling fine [s] | settling period grid [s] | RMS tip fine [m] | RMS tip period grid [m] | "
+              "settling / open loop, fine | settling / open loop, period grid |", "|---|---|---|---|---|---|---|"]
+        for n, m in fine:
+            t, pg = m["tip"], m["tip"]["period_grid"]
+            po = (mo or {}).get("tip", {}).get("period_grid") or {}
+            rf = (m.get("ratios_to_open_loop") or {}).get("settling_time")
+            rp = None if not po.get("settling_time_s") or pg["settling_time_s"] is None else (
+                pg["settling_time_s"] / po["settling_time_s"])
+            is_open = m["structure"] == "open loop"
+            L.append("| %s | %s | %s | %s | %s | %s | %s |" % (n, fnum(t["settling_time_s"]), fnum(pg["settling_time_s"]),
+                                                          fnum(t["rms_m"]), fnum(pg["rms_m"]), "-" if is_open else fnum(rf),
+                                                          "-" if is_open else fnum(rp)))
+    return L
+
+
+def _bound_section(runs):
+    """## What the actuators allow: the bang-bang reference and the realised fractions (empty without one)."""
+    bs = [(n, m["bound"]) for n, m in runs.items() if m.get("bound")]
+    if not bs:
+        return []
+    L = ["", "## What the actuators allow: the full-state bang-bang reference", "",
+         "For each run with a voltage limit: each actuator at +-limit against the sign of the rate it excites on the "
+         "lowest one (K = 1) and two (K = 2) retained modes, from the plant's true state, updated every sample "
+         "interval, on the same plant and disturbance (beamloop, exact ZOH, fine grid), each against its own open "
+         "loop; the better K per metric. It needs no model, no delay, no observer: a bound on what this structure "
+         "and this voltage allow (greedy, not proven optimal). Realised = (1 - run/open) / (1 - reference/open).", "",
+         "| run | limit [V] | plant | reference RMS tip / open | reference settling / open | run RMS tip / open | "
+         "run settling / open | realised, RMS tip | realised, settling |", "|---|---|---|---|---|---|---|---|---|"]
+    notes = []
+    for n, b in bs:
+        if not b.get("computed"):
+            L.append("| %s | | | not computed: %s | | | | | |" % (n, b.get("why")))
+            continue
+        r = runs[n].get("ratios_to_open_loop") or {}
+        f = b["realised_fraction"]
+        L.append("| %s | %s | %s | %s (K = %s) | %s (K = %s) | %s | %s | %s | %s |" % (
+            n, fnum(b["limit_v"]), b["plant"], fnum(b["rms_tip_ratio"]), (b["rms_from"] or "-")[-1:],
+            fnum(b["settling_ratio"]), (b["settling_from"] or "-")[-1:], fnum(r.get("rms_tip")),
+            fnum(r.get("settling_time")), fpct(f["rms_tip"]), fpct(f["settling_time"])))
+        if b.get("source") != "run.json":
+            notes.append("%s: %s." % (n, b.get("source")))
+    for x in notes:
+        L += ["", "- " + x]
+    L.append("")
+    return L
+
+
+def fpct(x):
+    return "n/a" if x is None else "%.0f %%" % (100 * x)
+
+
 def _verification_section(runs):
     """## Verification of the gain table: each distinct table's spectral radii (empty without one)."""
     vers, seen = [], set()
@@ -203,7 +269,7 @@ def write_report(path, summary, plots, args_text):
     """Writes report.md: its sections in order, from the summary (and the figures written)."""
     runs = summary["runs"]
     L = (_header(summary, args_text) + _runs_section(runs) + _metrics_section(summary, runs)
-         + _verification_section(runs) + _acceptance_section(summary) + _timing_section(runs)
+         + _grid_section(summary, runs) + _bound_section(runs) + _verification_section(runs) + _acceptance_section(summary) + _timing_section(runs)
          + _true_band_section(runs) + _claims_section(summary) + _figures_section(plots)
          + _definitions_section(summary))
     with open(path, "w") as f:

@@ -163,14 +163,28 @@ def ratio(a, b):
     return float(a) / float(b)
 
 
+def tip_figures(t, w, pulse_end, settle_tail):
+    """Peak, RMS and 2 % settling time of a tip record w(t) (any grid): the definitions of the
+    report (DEFINITIONS), for a run's truth and for the bound's reference alike."""
+    ts, note = settling_time(t, w, pulse_end, SETTLE_FRACTION, settle_tail)
+    return {"peak_m": peak_abs(w), "rms_m": rms(w), "settling_time_s": ts, "settled": ts is not None,
+            "settling_note": note}
+
+
 def tip_metrics(run, pulse_end, settle_tail):
-    """Peak, RMS and 2 % settling time of the tip displacement (BEAM_TRUTH)."""
-    tip = {"peak_m": None, "rms_m": None, "settling_time_s": None, "settled": False, "settling_note": "no truth data"}
-    if run.truth is not None:
-        t, w = run.truth["t_s"], run.truth["tip_w_m"]
-        tip["peak_m"], tip["rms_m"] = peak_abs(w), rms(w)
-        ts, note = settling_time(t, w, pulse_end, SETTLE_FRACTION, settle_tail)
-        tip.update(settling_time_s=ts, settled=ts is not None, settling_note=note)
+    """Peak, RMS and 2 % settling time of the tip displacement: on the fine grid (the plant's tip at
+    every sample instant, BEAM_TRUTH_tip.csv) when the log has it, else on the period grid
+    (BEAM_TRUTH, once per period); `grid` says which, `period_grid` keeps the period grid's figures
+    beside the fine ones."""
+    tip = {"peak_m": None, "rms_m": None, "settling_time_s": None, "settled": False, "settling_note": "no truth data",
+           "grid": None, "grid_dt_s": None, "period_grid": None}
+    period = tip_figures(run.truth["t_s"], run.truth["tip_w_m"], pulse_end, settle_tail) if run.truth is not None else None
+    if run.tip is not None and run.tip.n > 1:
+        tip.update(tip_figures(run.tip["t_s"], run.tip["tip_w_m"], pulse_end, settle_tail))
+        tip.update(grid="fine", grid_dt_s=float(np.median(np.diff(run.tip["t_s"]))), period_grid=period)
+    elif period is not None:
+        tip.update(period)
+        tip.update(grid="period", grid_dt_s=run.tau)
     return tip
 
 
@@ -329,9 +343,13 @@ def ratios_to_open(m, mo):
 
 
 DEFINITIONS = {
-    "tip peak / RMS": "max |tip_w| and sqrt(mean tip_w^2) over every period of BEAM_TRUTH (the whole run) [m].",
+    "tip grid": "the tip metrics use the plant's tip at every sample instant t = i Delta (BEAM_TRUTH_tip.csv, "
+                "the truth's fine grid) when the log carries it, else the state at the end of each period "
+                "(BEAM_TRUTH, t = (k+1) tau: 3 samples per cycle of a 110 Hz mode at tau = 2.96 ms); each run "
+                "says which (tip.grid), and keeps the period grid's figures beside the fine ones (tip.period_grid).",
+    "tip peak / RMS": "max |tip_w| and sqrt(mean tip_w^2) over every sample of the tip grid (the whole run) [m].",
     "sensor RMS after the pulse": "sqrt(mean y_i^2) over the sensor samples with t_s > pulse_end, per channel [V].",
-    "settling time": "envelope e(t) = max |tip_w(t')| for t' >= t; the smallest truth time t >= pulse_end with "
+    "settling time": "envelope e(t) = max |tip_w(t')| for t' >= t on the tip grid; the smallest time t >= pulse_end with "
                      "e(t) <= 2% of the run's own peak |tip_w| [s]; null when never reached within the run, or "
                      "reached less than settle_min_tail_s before the end of the record.",
     "actuator peak / RMS": "max |u_i| and sqrt(mean u_i^2) over the commanded periods of BEAM_CMD (held one period "
@@ -346,4 +364,11 @@ DEFINITIONS = {
                  "(plant held 0 V) and gaps in the periods of BEAM_TRUTH.",
     "ratios": "closed / open loop: peak tip, RMS tip, settling time, RMS sensor voltage after the pulse (by "
               "sensor name).",
+    "bound": "for a run with a voltage limit U: the full-state bang-bang reference on the same plant, disturbance "
+             "and duration (beamloop, exact ZOH): before every sample interval each actuator at -U sign(s_q), "
+             "s_q = sum_i Bq[i][q] a'_i over the lowest K retained modes' true modal rates, K = 1 and 2; its "
+             "tip figures on the fine grid against its own open loop, the better K per metric.",
+    "realised fraction": "(1 - r_run) / (1 - r_ref), r = metric / its open loop, for RMS tip and settling time: "
+                         "the share of the reference's reduction that the run achieved (1 = all of it; above 1: "
+                         "the run beat the greedy reference on that metric).",
 }

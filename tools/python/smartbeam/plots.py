@@ -275,7 +275,7 @@ def plot_tip_displacement(path, with_truth, order, pulse_end, dpi, summary):
     _pulse(axl, pulse_end)
     floor = None
     for r in with_truth:
-        t, w = r.truth["t_s"], r.truth["tip_w_m"]
+        t, w = r.tip_series()
         col = color_of(r.name, order)
         ax.plot(t, w * 1e6, lw=0.7, color=col, label=_label(r))
         e = envelope(w)
@@ -316,7 +316,7 @@ def plot_zoom(path, good, closed, with_truth, a0, s0, order, pulse_end, dpi, zoo
         _pulse(ax, pulse_end)
         ax.grid(True, alpha=0.4)
     for r in with_truth:
-        t, w = r.truth["t_s"], r.truth["tip_w_m"]
+        t, w = r.tip_series()
         s = t <= zoom
         axs[0].plot(t[s], w[s] * 1e6, lw=0.9, color=color_of(r.name, order), label=_label(r))
     for r in closed:

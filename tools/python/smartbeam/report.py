@@ -15,7 +15,9 @@ missing or empty is reported as failed (with what is missing); whatever can be m
 files it has is still measured. Progress goes to stderr.
 
 Metric definitions (also written into summary.json under "definitions"):
-  tip peak / RMS      max |tip_w| and sqrt(mean tip_w^2) over every period of BEAM_TRUTH (whole run).
+  tip grid            the plant's tip at every sample instant (BEAM_TRUTH_tip.csv) when the log has
+                      it, else once per period (BEAM_TRUTH); the report says which.
+  tip peak / RMS      max |tip_w| and sqrt(mean tip_w^2) over every sample of the tip grid (whole run).
   sensor RMS          sqrt(mean y_i^2) over the sensor samples with t_s > pulse_end, per channel.
   settling time       envelope e(t) = max |tip_w(t')| over t' >= t (running max to the end of the
                       record); settling time = the smallest truth time t >= pulse_end with
@@ -35,6 +37,10 @@ Metric definitions (also written into summary.json under "definitions"):
   deadlines           final `missed`, `rejected`, `faults`, `dropped_samples`, `duplicate_samples`
                       of the status; NO_COMMAND and CLAMPED periods of the truth; gaps in its periods.
   ratios              closed / open loop of tip peak, tip RMS, settling time, sensor RMS (by sensor).
+  bound               for every run with a voltage limit: the full-state bang-bang reference at that
+                      limit on the same plant and disturbance (smartbeam.bound, beamloop), on the
+                      lowest one and two retained modes, the better per metric; the fraction of its
+                      reduction (against open loop) that the run realised, for RMS tip and settling.
 
 Exit status: 0 report written (even when runs failed); 1 output not writable; 2 bad command line.
 """
@@ -47,6 +53,7 @@ import sys
 
 import numpy as np
 
+from . import bound as bound_mod
 from .claims import acceptance, claims
 from .markdown import write_report
 from .metrics import DEFINITIONS, SETTLE_FRACTION, compute_metrics, ratios_to_open
@@ -87,6 +94,9 @@ def parse_args(argv):
     ap.add_argument("--n-star", type=int, default=None, help="override n* of every run")
     ap.add_argument("--dpi", type=int, default=120)
     ap.add_argument("--no-plots", action="store_true", help="metrics and report only")
+    ap.add_argument("--no-bound", action="store_true",
+                    help="no full-state bang-bang reference for the limited runs (it needs beamloop)")
+    ap.add_argument("--beamloop", metavar="PATH", help="the beamloop program (default: the build's or the PATH's)")
     a = ap.parse_args(argv)
     runs = []
     for spec in a.run:
@@ -106,7 +116,52 @@ def parse_args(argv):
     return a
 
 
-def summarize(runs, pulse_end=0.06, settle_tail=0.05):
+# beamsim's options that shape the disturbance: what the bound's reference is given of a run's options
+DIST_OPTIONS = ("--disturbance", "--dist-amplitude", "--dist-start", "--dist-duration", "--dist-frequency",
+                "--dist-bandwidth", "--seed")
+
+
+def plant_of(run):
+    """(plant model, disturbance options, where they came from) of a run: its run.json (tools/run_one.sh),
+    else the plant's state size and beamsim's default pulse (said)."""
+    if run.plant:
+        args, a = [], list(run.plant.get("beamsim_args") or [])
+        for i, x in enumerate(a):
+            opt, eq, val = x.partition("=")
+            if opt in DIST_OPTIONS:
+                args += [opt, val] if eq else [opt] + a[i + 1:i + 2]
+        return run.plant.get("model") or "full", args, "run.json"
+    nx = run.truth.indexed("x").shape[1] if run.truth is not None else 0
+    n = ((run.gains or {}).get("dims") or {}).get("n")
+    kind = "reduced" if n and nx == n else "full"
+    return kind, [], "no run.json: the %s plant (its state size) and beamsim's default pulse assumed" % kind
+
+
+def run_bound(run, m, cache, pulse_end, settle_tail, beamloop):
+    """The bound of one limited run (summary.json runs.NAME.bound), or None for a run without a limit."""
+    if run.is_open or m["voltage_limit_v"] is None or m["tip"]["rms_m"] is None:
+        return None
+    if run.model_path is None or not run.gains:
+        return {"computed": False, "why": "no model.json and gains.json beside the run"}
+    plant, args, source = plant_of(run)
+    key = (os.path.abspath(run.model_path), plant, float(m["voltage_limit_v"]), tuple(args), m.get("duration_s"))
+    if key not in cache:
+        try:
+            cache[key] = bound_mod.reference(run.model_path, m["voltage_limit_v"], run.gains["dims"]["n"] // 2,
+                                             plant=plant, plant_args=args, duration=m.get("duration_s") or 1.0,
+                                             pulse_end=pulse_end, settle_tail=settle_tail, beamloop=beamloop)
+            log("bound: the bang-bang reference of %s at +-%g V on the %s plant" % (run.name, m["voltage_limit_v"], plant))
+        except (bound_mod.LoopError, OSError, ValueError, KeyError) as e:
+            cache[key] = {"computed": False, "why": str(e)}
+    ref = cache[key]
+    if ref.get("computed") is False:
+        return dict(ref)
+    out = dict(ref, computed=True, source=source)
+    out["realised_fraction"] = bound_mod.realised(m.get("ratios_to_open_loop") or {}, ref)
+    return out
+
+
+def summarize(runs, pulse_end=0.06, settle_tail=0.05, with_bound=True, beamloop=None):
     """summary.json's content for runs (smartbeam.runs.Run; the open loop is the one whose
     is_open is set): every run's metrics, the ratios to the open loop, the claims and the
     acceptance, as JSON-ready values."""
@@ -126,6 +181,10 @@ def summarize(runs, pulse_end=0.06, settle_tail=0.05):
         summary["warning"] = "runs of different lengths (%s): whole-run RMS values compare unequal windows" % (
             ", ".join("%s %.3g s" % kv for kv in durations.items()))
         log("warning: " + summary["warning"])
+    cache = {}
+    for r in runs:
+        m = summary["runs"][r.name]
+        m["bound"] = run_bound(r, m, cache, pulse_end, settle_tail, beamloop) if with_bound else None
     summary["claims"] = claims(summary, open_name)
     summary["acceptance"] = acceptance(summary, open_name)
     summary["claims_leave_out"] = [n for n, m in summary["runs"].items() if m["status"] != "ok"]
@@ -147,7 +206,7 @@ def main(argv=None):
     names = [n for n, _ in a.runs]
     open_name = a.open_loop if a.open_loop in names else next((n for n in names if is_open_name(n)), None)
     runs = [load_run(n, d, open_name, gg, a.gains, a.n_star) for n, d in a.runs]
-    summary = summarize(runs, a.pulse_end, a.settle_tail)
+    summary = summarize(runs, a.pulse_end, a.settle_tail, not a.no_bound, a.beamloop)
     plots = []
     if not a.no_plots:
         import matplotlib

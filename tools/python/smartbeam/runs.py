@@ -14,6 +14,7 @@ from .progress import log
 
 FILES = {  # key: (standard file names, header prefix that identifies the type)
     "truth": (["BEAM_TRUTH.csv"], "log_utime,period,t_s,tip_w_m"),
+    "tip": (["BEAM_TRUTH_tip.csv"], "log_utime,period,tip_sample,t_s,tip_w_m"),
     "sensors": (["BEAM_SENSORS.csv", "BEAM_SAMPLES.csv"], None),
     "cmd": (["BEAM_CMD.csv"], "log_utime,utime,period,answers,flags"),
     "status": (["BEAM_CTRL_STATUS.csv"], "log_utime,period,state,flags"),
@@ -125,6 +126,9 @@ class Run:
         self.problems = []
         self.files = {}
         self.truth = self.sensors = self.cmd = self.status = None
+        self.tip = None  # the truth's tip at every sample instant (BEAM_TRUTH_tip.csv), when the log has it
+        self.plant = None  # run.json beside the CSVs (tools/run_one.sh): the plant's options, or None
+        self.model_path = None
         self.gains = None
         self.gains_path = None
         self.model = None  # model.json beside the gains (full matrices, mode shapes)
@@ -139,6 +143,14 @@ class Run:
     @property
     def failed(self):
         return bool(self.problems)
+
+    def tip_series(self):
+        """(t, tip_w) on the finest grid the log has: every sample instant, else every period; None."""
+        if self.tip is not None and self.tip.n > 1:
+            return self.tip["t_s"], self.tip["tip_w_m"]
+        if self.truth is not None:
+            return self.truth["t_s"], self.truth["tip_w_m"]
+        return None
 
 
 def is_open_name(name):
@@ -160,7 +172,7 @@ def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_ov
     if not os.path.isdir(folder):
         run.problems.append("run folder %s does not exist" % folder)
     expected = ("truth", "sensors") if run.is_open else ("truth", "sensors", "cmd", "status")
-    for key in ("truth", "sensors", "cmd", "status"):
+    for key in ("truth", "tip", "sensors", "cmd", "status"):
         path = find_file(folders, key)
         tab = read_csv(path) if path else None
         if tab is None:
@@ -178,6 +190,8 @@ def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_ov
                                                             if tab.skipped else "")
         if key == "sensors":
             idx = unique_last(tab["sample"]) if "sample" in tab else np.arange(tab.n)
+        elif key == "tip":
+            idx = unique_last(tab["tip_sample"])
         elif "period" in tab:
             idx = unique_last(tab["period"])
             if key == "truth" and "flags" in tab:  # the plant's closing message is not a period
@@ -198,6 +212,12 @@ def load_run(name, folder, open_name, global_gains, global_gains_path, n_star_ov
     if run.gains_path:
         mp = os.path.join(os.path.dirname(run.gains_path), "model.json")
         run.model = load_json(mp) if os.path.isfile(mp) else None
+        run.model_path = mp if run.model is not None else None
+    for d in folders:  # how the plant ran (tools/run_one.sh writes it beside the CSVs)
+        pj = load_json(os.path.join(d, "run.json")) if os.path.isfile(os.path.join(d, "run.json")) else None
+        if isinstance(pj, dict) and pj.get("format") == "smartbeam-run":
+            run.plant = pj
+            break
     g = run.gains or {}
     n_u = run.cmd.indexed("u").shape[1] if run.cmd is not None else None
     n_y = run.sensors.indexed("y").shape[1] if run.sensors is not None else None
