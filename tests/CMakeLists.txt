@@ -4,6 +4,7 @@ add_subdirectory(beamgen)
 add_subdirectory(arch)
 # the closed loop in one process (tools/cloop): its targets exist when the controller and the plant are built
 add_subdirectory(cloop)
+add_subdirectory(study)
 foreach(part IN ITEMS controller plant lcmtypes wire report python spy demo faults fuzz install)
   if((part IN_LIST SMARTBEAM_PARTS OR part MATCHES "lcmtypes|wire|report|python|spy|demo|faults|fuzz|install") AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})

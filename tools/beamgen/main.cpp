@@ -18,7 +18,7 @@ int main(int argc, char **argv) {
       "DIR/gains.json (what the controller loads). Exit status: 0 done, 1 bad configuration\n"
       "(nothing written), 2 bad command line, 3 numerical or I/O failure (nothing written: the\n"
       "two files are replaced together or not at all)."};
-  std::string config, out;
+  std::string config, out, write_config;
   std::vector<std::string> sets;
   bool quiet = false, progress = false, print_default = false, allow_unverified = false;
   app.add_option("-c,--config", config, "configuration file (TOML); default: the shipped beam.toml")
@@ -32,6 +32,9 @@ int main(int argc, char **argv) {
   app.add_flag("--allow-unverified", allow_unverified,
                "write the table even when its verification against the truth plants of [verify] fails "
                "(for comparison, e.g. the paper's design; marked not deployable)");
+  app.add_option("--write-config", write_config,
+                 "also write the configuration as generated (the file with every --set applied, in canonical "
+                 "TOML without comments; its config_sha256 is the table's) to FILE: a ready configuration");
   app.add_flag("--print-default-config", print_default, "print the path of the default configuration and exit");
   app.set_version_flag("--version", std::string("beamgen (smartbeam) ") + SMARTBEAM_VERSION + "\n" +
                                          SMARTBEAM_VERSION_COMMIT_LINE,
@@ -55,8 +58,10 @@ int main(int argc, char **argv) {
     return 2;
   }
   beam::Result r;
+  std::string canonical;
   try {
     const beam::Config cfg = beam::load_config(config, sets);
+    canonical = cfg.canonical;
     r = beam::generate(cfg, progress ? &std::cerr : nullptr);
     beam::run_verification(r, allow_unverified, progress ? &std::cerr : nullptr);
   } catch (const beam::ConfigError &e) {
@@ -71,6 +76,16 @@ int main(int argc, char **argv) {
   } catch (const std::exception &e) {
     std::cerr << "beamgen: error: " << e.what() << "\n";
     return 3;
+  }
+  if (!write_config.empty()) {
+    std::ofstream f(write_config, std::ios::binary | std::ios::trunc);
+    f << "# beamgen configuration written by --write-config (every --set applied; config_sha256 " << r.config_sha256
+      << ")\n" << canonical;
+    f.close();
+    if (!f) {
+      std::cerr << "beamgen: error: " << write_config << ": cannot write the configuration\n";
+      return 3;
+    }
   }
   if (!quiet) {
     beam::print_summary(r, std::cout);

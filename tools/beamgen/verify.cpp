@@ -25,6 +25,66 @@ void zoh(const TruthPlant &t, double dt, Eigen::MatrixXd &Phi, Eigen::MatrixXd &
   Gam = X.topRightCorner(n, m);  // scaled states per volt
 }
 
+// A truth plant of retained modes (every one beamgen builds: reduce()): x = [a; a'], A = [0 I; -W -C]
+// with W, C diagonal, B = [0; Bq]. Its exact ZOH is then one 2x2 block per mode (the mode's
+// coordinate and rate, rows i and r + i), each the exponential of that mode's (2 + m) x (2 + m)
+// augmented matrix: the same numbers as the dense exponential to rounding, for O(r m^3) instead of
+// O(n^3), and each period's propagation is O(n^2) instead of O(n^3) (the 80-DOF truth took most of
+// the verification's time).
+bool is_modal(const TruthPlant &t) {
+  const Eigen::MatrixXd &A = t.A, &B = t.B;
+  const int n = static_cast<int>(A.rows()), r = n / 2;
+  if (n % 2 || A.cols() != n) return false;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) {
+      const bool pair = (a % r == b % r);
+      if (!pair && A(a, b) != 0) return false;
+    }
+  for (int i = 0; i < r; ++i)
+    if (A(i, i) != 0 || A(i, r + i) != 1) return false;
+  return B.topRows(r).isZero(0);
+}
+
+struct ModalZoh {
+  int r = 0;
+  std::vector<Eigen::Matrix2d> P;  // per mode, on the scaled (a_i, a'_i)
+  Eigen::MatrixXd G;               // n x m, scaled states per volt
+};
+
+ModalZoh modal_zoh(const TruthPlant &t, double dt) {
+  const int n = static_cast<int>(t.A.rows()), r = n / 2, m = static_cast<int>(t.B.cols());
+  const Eigen::VectorXd &s = t.scale;
+  ModalZoh z;
+  z.r = r;
+  z.P.resize(r);
+  z.G = Eigen::MatrixXd::Zero(n, m);
+  Eigen::MatrixXd Z(2 + m, 2 + m);
+  for (int i = 0; i < r; ++i) {
+    const int idx[2] = {i, r + i};
+    Z.setZero();
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) Z(a, b) = s(idx[a]) * t.A(idx[a], idx[b]) / s(idx[b]) * dt;
+      for (int k = 0; k < m; ++k) Z(a, 2 + k) = s(idx[a]) * t.B(idx[a], k) * dt;
+    }
+    const Eigen::MatrixXd X = Z.exp();
+    z.P[i] = X.topLeftCorner(2, 2);
+    z.G.row(i) = X.block(0, 2, 1, m);
+    z.G.row(r + i) = X.block(1, 2, 1, m);
+  }
+  return z;
+}
+
+// Phi X for the modal Phi of z.
+Eigen::MatrixXd apply(const ModalZoh &z, const Eigen::MatrixXd &X) {
+  Eigen::MatrixXd Y(X.rows(), X.cols());
+  for (int i = 0; i < z.r; ++i) {
+    const Eigen::Matrix2d &P = z.P[i];
+    Y.row(i) = P(0, 0) * X.row(i) + P(0, 1) * X.row(z.r + i);
+    Y.row(z.r + i) = P(1, 0) * X.row(i) + P(1, 1) * X.row(z.r + i);
+  }
+  return Y;
+}
+
 std::string fmt(double v, int prec = 3) {
   std::ostringstream os;
   os << std::setprecision(prec) << v;
@@ -40,18 +100,34 @@ Eigen::MatrixXd closed_loop_matrix(const TruthPlant &t, double tau, int N, int l
   if (!(t.delay_s >= 0 && t.delay_s < tau)) throw std::runtime_error("command delay outside [0, tau)");
   const double dl = tau / N;
   Eigen::MatrixXd Phi, Gam;
-  zoh(t, dl, Phi, Gam);
+  if (!is_modal(t)) zoh(t, dl, Phi, Gam);
   const Eigen::MatrixXd Cs = t.C * t.scale.cwiseInverse().asDiagonal();  // y from scaled states
   // x_j = X x0 + Uo u(k-2) + Un u(k-1), all in scaled states; y_j = Cs x_j.
   Eigen::MatrixXd X = Eigen::MatrixXd::Identity(n, n), Uo = Eigen::MatrixXd::Zero(n, m),
                   Un = Eigen::MatrixXd::Zero(n, m);
   Eigen::MatrixXd Yx(N * p, n), Yo(N * p, m), Yn(N * p, m);
   const double d = t.delay_s;
+  const bool modal = is_modal(t);
+  ModalZoh mz;
+  if (modal) mz = modal_zoh(t, dl);
   for (int j = 0; j < N; ++j) {
     Yx.middleRows(j * p, p) = Cs * X;
     Yo.middleRows(j * p, p) = Cs * Uo;
     Yn.middleRows(j * p, p) = Cs * Un;
     const double t0 = j * dl, t1 = (j + 1) * dl;
+    if (modal) {  // the same steps with the modal blocks
+      if (d >= t1) {
+        X = apply(mz, X); Uo = apply(mz, Uo) + mz.G; Un = apply(mz, Un);
+      } else if (d <= t0) {
+        X = apply(mz, X); Uo = apply(mz, Uo); Un = apply(mz, Un) + mz.G;
+      } else {
+        const ModalZoh z1 = modal_zoh(t, d - t0), z2 = modal_zoh(t, t1 - d);
+        X = apply(z2, apply(z1, X));
+        Uo = apply(z2, apply(z1, Uo) + z1.G);
+        Un = apply(z2, apply(z1, Un)) + z2.G;
+      }
+      continue;
+    }
     if (d >= t1) {  // the old command holds over the whole sub-interval
       X = Phi * X; Uo = Phi * Uo + Gam; Un = Phi * Un;
     } else if (d <= t0) {  // the new one
