@@ -28,6 +28,8 @@
 #   generator peak memory, 100,000 elements              [10,000 elements]
 #   peak resident memory of each process                 [/bin/true]
 #   realtime wake-up latency at 1 and 10 kHz             [cyclictest, same period, priority, CPU]
+#   design study: candidates per second on one core (generate, verify, simulate 1 s), and per core
+#     on a Dask local cluster of every core            [beamgen alone, one core; the serial rate]
 # Progress goes to stderr, the table to stdout. Timing-sensitive: run it on a quiet machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -75,7 +77,7 @@ log "Release build in $build"
 t0=$(date +%s.%N)
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog controller_bench_step bench_plant \
-  fake_plant bench_ipc > /dev/null
+  fake_plant bench_ipc beamloop smartbeam_python > /dev/null
 build_s=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
 log "build done in $build_s s"
 GEN=$build/bin/beamgen GENB=$build/bin/beamgen_bench CTL=$build/bin/beamctl
@@ -295,6 +297,41 @@ row gen.$4 "generator, $(fmt "$4") elements ($((2 * $4)) DOF), whole pipeline" "
 row gen.$4.rss "generator peak resident memory, $(fmt "$4") elements, whole pipeline" "$(v gen.$4.full.peak_rss_mib)" \
   "the same at $(fmt "$3") elements" "$(v gen.$3.full.peak_rss_mib)" "MiB" "one fresh process (beamgen_bench --peak-of)" "1" "1"
 
+# 6. The design study (smartbeam.study, docs/study.md): the first candidates of the example study
+# (tools/config/study-example.toml: two patches at +-200 V, three LQR weights per placement), each
+# generated and verified by beamgen and its verified law run for 1 s on the full plant by beamloop
+# (the open loop and the bound once per placement and limit, shared by its design variants), serially
+# on one core and on a Dask local cluster of every core (the project's .venv; the cluster's start-up
+# left out). Anchor: beamgen alone on the default table, one core.
+if [ "$quick" -eq 1 ]; then ncand=12; else ncand=60; fi
+study_py=/usr/bin/python3
+[ -x .venv/bin/python3 ] && .venv/bin/python3 -c 'import dask.distributed' 2> /dev/null && study_py=.venv/bin/python3
+log "design study: the first $ncand candidates of tools/config/study-example.toml, $R runs serial and on a local cluster"
+study() {  # ENGINE-OPTIONS... -> prints "rate per_worker workers"
+  rm -rf "$work/study"
+  PYTHONPATH="$build/python" SMARTBEAM_BEAMGEN="$build/bin/beamgen" SMARTBEAM_BEAMLOOP="$build/bin/beamloop" \
+    "$study_py" -m smartbeam.study tools/config/study-example.toml --out "$work/study" --max-candidates "$ncand" \
+    --no-progress "$@" 2> "$work/study.log" || { warn "smartbeam.study $* failed: $(tail -1 "$work/study.log")"; return 0; }
+  python3 -c 'import json, sys; m = json.load(open(sys.argv[1]))["meta"]; print(m["rate"], m["per_worker_rate"], m["workers"])' \
+    "$work/study/study.json"
+}
+for i in $(seq "$R"); do
+  study --serial | awk '{print $1}' >> "$(v study.serial)"
+  if [ "$study_py" != /usr/bin/python3 ]; then
+    study | tee -a "$work/study.cluster.txt" | awk '{print $2}' >> "$(v study.cluster)"
+  fi
+  t0=$(date +%s.%N)
+  for j in $(seq 10); do "$GEN" -q --out "$work/g-study" || true; done
+  awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.6g\n", 10 / (b - a)}' >> "$(v study.beamgen)"
+done
+[ "$study_py" = /usr/bin/python3 ] && warn "no .venv with dask.distributed (tools/install_deps.sh): no cluster row"
+ncores=$(awk 'END {print $3}' "$work/study.cluster.txt" 2> /dev/null || echo "?")
+row study.serial "design study, one core (serial): candidates per second (generate, verify, simulate 1 s)" \
+  "$(v study.serial)" "beamgen alone (generate and verify the default table), one core" "$(v study.beamgen)" "1/s" \
+  "$ncand candidates of study-example.toml"
+row study.cluster "design study, Dask local cluster of ${ncores:-?} workers: candidates per second per core" \
+  "$(v study.cluster)" "the same serially, one core" "$(v study.serial)" "1/s" "start-up left out"
+
 # 5. Peak resident memory (VmHWM): a logged closed-loop run over udpm as tools/run_one.sh runs it
 # (beamgen, lcm-logger, beamctl, beamsim on the full model with the exact ZOH for 1 s, beamlog).
 # GNU time for the processes that end by themselves, /proc/PID/status before the signal for the
@@ -393,7 +430,7 @@ def num(s):
         return None if math.isnan(x) else x
     except ValueError:
         return None
-order = ["step.", "latency.", "rtt.", "ipc.", "slack.", "throughput.", "gen.", "rss."]  # the order of the issue
+order = ["step.", "latency.", "rtt.", "ipc.", "slack.", "throughput.", "gen.", "study.", "rss."]  # the order of the issue
 rows = []
 for line in open(rows_tsv):
     f = line.rstrip("\n").split("\t")

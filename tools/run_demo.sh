@@ -83,9 +83,13 @@ def f(x, d=3):
     return "n/a" if x is None else ("%.*g" % (d, x))
 print("# MROF-DSMC demo run (%s, %s s per run)\n" % (time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), dur))
 print("Three stories side by side; each has its report (plots, metrics, the verification table of its gains).\n")
+print("Tip metrics on the fine grid (the plant's tip at every sample instant). The bound: the full-state bang-bang")
+print("reference at the run's voltage limit on the same plant (the report's section \"What the actuators allow\"),")
+print("and the share of its reduction the run realised (RMS tip / settling).\n")
 print("| story | run | worst spectral radius (truth plants) | RMS tip / open loop | settling / open loop | "
-      "sensor RMS after the pulse / open loop | saturated [s] | late / NO_COMMAND periods | acceptance |")
-print("|---|---|---|---|---|---|---|---|---|")
+      "sensor RMS after the pulse / open loop | saturated [s] | late / NO_COMMAND periods | bound: RMS / settling | "
+      "realised: RMS / settling | acceptance |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
 for key, what in stories:
     try:
         s = json.load(open(os.path.join(out, "report-" + key, "summary.json")))
@@ -101,10 +105,16 @@ for key, what in stories:
                                                     "deployable" if v.get("passed") else "NOT deployable")
         sens = ", ".join("%s %s" % (k, f(x)) for k, x in (r.get("rms_sensor_after_pulse") or {}).items())
         a = acc.get(n)
-        print("| [%s](report-%s/report.md) | %s%s | %s | %s | %s | %s | %s | %s / %s | %s |" % (
+        b = m.get("bound") or {}
+        bnd = ("%s / %s" % (f(b.get("rms_tip_ratio")), f(b.get("settling_ratio"))) if b.get("computed")
+               else "-" if not b else "n/a")
+        fr = b.get("realised_fraction") or {}
+        pct = lambda x: "n/a" if x is None else "%.0f %%" % (100 * x)
+        rea = "%s / %s" % (pct(fr.get("rms_tip")), pct(fr.get("settling_time"))) if b.get("computed") else "-"
+        print("| [%s](report-%s/report.md) | %s%s | %s | %s | %s | %s | %s | %s / %s | %s | %s | %s |" % (
             key, key, n, "" if m["status"] == "ok" else " (FAILED)", rad, f(r.get("rms_tip")), f(r.get("settling_time")),
             sens, f(m["actuators"]["saturation_time_s"]), d.get("late_periods", "n/a"), d.get("no_command_periods", "n/a"),
-            "-" if a is None else ("PASS" if a["passed"] else "FAIL")))
+            bnd, rea, "-" if a is None else ("PASS" if a["passed"] else "FAIL")))
 print()
 for key, what in stories:
     print("- [report-%s/report.md](report-%s/report.md): %s." % (key, key, what))

@@ -180,39 +180,36 @@ static int parse_options(int argc, char **argv, opts_t *o) {
         o->nruns++;
         break;
       case O_MODEL:
-        if (!strcmp(optarg, "full")) o->cfg.sim.kind = PLANT_FULL;
-        else if (!strcmp(optarg, "reduced")) o->cfg.sim.kind = PLANT_REDUCED;
-        else {
-          fprintf(stderr, "beamloop: --model %s: expected reduced or full\n", optarg);
-          return EXIT_USAGE;
-        }
-        break;
       case O_INTEG:
-        if (!strcmp(optarg, "zoh")) o->cfg.sim.integrator = PLANT_ZOH;
-        else if (!strcmp(optarg, "cvode")) o->cfg.sim.integrator = PLANT_CVODE;
-        else {
-          fprintf(stderr, "beamloop: --integrator %s: expected zoh or cvode\n", optarg);
-          return EXIT_USAGE;
-        }
-        break;
       case O_DIST: {
-        const int k = plant_dist_kind_parse(optarg);
+        static const char *const kinds[] = {"reduced", "full"}, *const integs[] = {"cvode", "zoh"},
+                                 *const dists[] = {"none", "pulse", "step", "impulse", "sine", "noise"};
+        /* the words in the order of their enums (plant_kind_t, plant_integrator_t, plant_dist_kind_t) */
+        const char *const *words = c == O_MODEL ? kinds : c == O_INTEG ? integs : dists;
+        const int n = c == O_MODEL ? 2 : c == O_INTEG ? 2 : 6;
+        int k = -1;
+        for (int i = 0; i < n; ++i)
+          if (!strcmp(optarg, words[i])) k = i;
         if (k < 0) {
-          fprintf(stderr, "beamloop: --disturbance %s: expected pulse, step, impulse, sine, noise or none\n", optarg);
+          fprintf(stderr, "beamloop: --%s %s: expected one of", lo[idx].name, optarg);
+          for (int i = 0; i < n; ++i) fprintf(stderr, " %s", words[i]);
+          fputc('\n', stderr);
           return EXIT_USAGE;
         }
-        o->cfg.dist.kind = (plant_dist_kind_t)k;
+        if (c == O_MODEL) o->cfg.sim.kind = (plant_kind_t)k;
+        else if (c == O_INTEG) o->cfg.sim.integrator = (plant_integrator_t)k;
+        else o->cfg.dist.kind = (plant_dist_kind_t)k;
         break;
       }
       case O_SEED: {
-        char *end;
+        char *end = NULL;
         errno = 0;
-        const unsigned long long s = strtoull(optarg, &end, 10);
-        if (errno || end == optarg || *end || optarg[0] == '-') {
+        const unsigned long long seed = optarg[0] == '-' ? 0 : strtoull(optarg, &end, 10);
+        if (!end || end == optarg || *end || errno) {
           fprintf(stderr, "beamloop: --seed %s: expected a non-negative integer\n", optarg);
           return EXIT_USAGE;
         }
-        o->cfg.dist.seed = o->cfg.daq.seed = s;
+        o->cfg.dist.seed = o->cfg.daq.seed = seed;
         break;
       }
       case O_BITS:
@@ -227,12 +224,9 @@ static int parse_options(int argc, char **argv, opts_t *o) {
       default: fprintf(stderr, "beamloop: see --help\n"); return EXIT_USAGE;
     }
   }
-  if (optind < argc) {
-    fprintf(stderr, "beamloop: unexpected argument \"%s\" (see --help)\n", argv[optind]);
-    return EXIT_USAGE;
-  }
-  if (!o->model_file) {
-    fprintf(stderr, "beamloop: --model-file MODEL.json is required (see --help)\n");
+  if (optind < argc || !o->model_file) {
+    if (optind < argc) fprintf(stderr, "beamloop: unexpected argument \"%s\" (see --help)\n", argv[optind]);
+    else fprintf(stderr, "beamloop: --model-file MODEL.json is required (see --help)\n");
     return EXIT_USAGE;
   }
   if (o->nruns == 0) (void)parse_run("mrof=mrof", &o->runs[o->nruns++]);
