@@ -5,7 +5,13 @@ Modules (one concern each):
                        report of a set of runs, from beamlog's CSV files (summarize: its summary)
   smartbeam.runs       reading a run folder (the CSV files, gains.json and model.json beside them:
                        smartbeam.runs.read_run)
-  smartbeam.metrics    the metrics of a run (pure functions, and their definitions)
+  smartbeam.metrics    the metrics of a run (pure functions, and their definitions); the tip on the
+                       fine grid (every sample instant) when the log has it
+  smartbeam.loop       the closed loop in one process: runs beamloop (tools/cloop), its runs as arrays
+  smartbeam.bound      what the actuators allow: the full-state bang-bang reference at a voltage limit
+                       and the fraction of its improvement a run realised (docs/bound.md)
+  smartbeam.study      the command `python3 -m smartbeam.study SPEC --out DIR`: a design study over
+                       the geometry and the hardware, on a Dask cluster (docs/study.md)
   smartbeam.claims     the verdicts: the paper's claims and the design's acceptance
   smartbeam.plots      the figures (matplotlib): each function returns its Figure
   smartbeam.markdown   report.md
