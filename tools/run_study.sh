@@ -3,8 +3,9 @@
 # with Dask distributed), builds (Release), then runs with smartbeam.study on a Dask local cluster of
 # every core:
 #  1. tools/config/study-example.toml: where to put two actuator patches (at most four elements in
-#     all) and which LQR weight to design with, at +-200 V, for the soonest settling on the fine grid
-#     (the goal: at most 0.62 of the candidate's own open loop; the paper's placement for comparison);
+#     all) and which LQR weight to design with, at +-100, 200 and 400 V, for the soonest settling on
+#     the fine grid (the goal at +-200 V: at most 0.62 of the candidate's own open loop; the paper's
+#     placement for comparison);
 #  2. tools/config/study-voltage.toml: the paper's placement with the verified design from 100 to
 #     1000 V, the settling of the law and of the bang-bang bound against the voltage limit.
 #   tools/run_study.sh [--out DIR] [--build DIR] [--serial-check] [--scheduler ADDRESS] [--workers N]
@@ -23,7 +24,7 @@ while [ $# -gt 0 ]; do
     --serial-check) check=1; shift ;;
     --scheduler) engine=(--scheduler "$2"); shift 2 ;;
     --workers) engine=(--workers "$2"); shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "run_study.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done

@@ -47,7 +47,7 @@ add_dependencies(smartbeam_python smartbeam_version_h) # smartbeam/_version.py (
 # whether or not that folder is on the interpreter's path).
 install(FILES ${PY_SOURCES} ${py_out}/smartbeam/_version.py DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam)
 install(FILES ${PY_TYPE_SOURCES} DESTINATION ${SMARTBEAM_PYTHON_INSTALL_DIR}/smartbeam/lcmtypes)
-foreach(cmd IN ITEMS report:report lcmlog:log)
+foreach(cmd IN ITEMS report:report lcmlog:log study:study)
   string(REPLACE ":" ";" _pair ${cmd})
   list(GET _pair 0 _mod)
   list(GET _pair 1 _name)
@@ -66,3 +66,5 @@ smartbeam_script_man(smartbeam-report "the smartbeam report: plots, summary.json
                      DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.report)
 smartbeam_script_man(smartbeam-log "list or dump the messages of a smartbeam LCM log"
                      DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.lcmlog)
+smartbeam_script_man(smartbeam-study "a design study of the smart beam: patches, sensors, voltage, design knobs"
+                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.study)

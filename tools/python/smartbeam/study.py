@@ -298,8 +298,7 @@ def evaluate(cand, ctx):
         row["status"] = "verified" if verified else "unverifiable"
         model = os.path.join(work, "model.json")
         t0 = time.perf_counter()
-        key = json.dumps([cand["actuators"], cand["sensors"], cand["limit_v"], spec["plant"], spec["duration_s"],
-                          {k: v for k, v in cand["design"].items() if not k.startswith(LAW_ONLY_PREFIXES)}])
+        key = reference_key(spec, cand)
         runs = {} if key in _REFERENCE_CACHE else dict(bound_mod.reference_runs(nmodes))
         if verified:
             runs["mrof"] = "mrof"
@@ -392,6 +391,18 @@ def run_serial(cands, ctx, progress):
     return out
 
 
+def reference_key(spec, cand):
+    """What a candidate's open loop and bound depend on: the plant (geometry and the keys that change
+    it) and the limit, not the law's design keys (LAW_ONLY_PREFIXES)."""
+    return json.dumps([cand["actuators"], cand["sensors"], cand["limit_v"], spec["plant"], spec["duration_s"],
+                       {k: v for k, v in cand["design"].items() if not k.startswith(LAW_ONLY_PREFIXES)}])
+
+
+def evaluate_group(cands, ctx):
+    """Candidates that share a plant and a limit, on one worker (their open loop and bound once)."""
+    return [evaluate(c, ctx) for c in cands]
+
+
 def run_dask(cands, ctx, progress, scheduler=None, workers=None):
     """The candidates on a Dask cluster: an existing one (scheduler ADDRESS) or a local one of
     `workers` single-threaded processes (default: every core)."""
@@ -411,12 +422,18 @@ def run_dask(cands, ctx, progress, scheduler=None, workers=None):
         client = Client(cluster)
     try:
         progress.t0 = t0 = time.perf_counter()  # the cluster's start-up is not the candidates' time
-        futs = client.map(evaluate, cands, ctx=ctx, pure=False)
-        index = {f.key: i for i, f in enumerate(futs)}
+        # one task per plant and limit: its design variants share the open loop and the bound
+        groups = {}
+        for i, c in enumerate(cands):
+            groups.setdefault(reference_key(ctx["spec"], c), []).append(i)
+        idx = list(groups.values())
+        futs = client.map(evaluate_group, [[cands[i] for i in g] for g in idx], ctx=ctx, pure=False)
+        where = {f.key: g for f, g in zip(futs, idx)}
         out = [None] * len(cands)
         for fut in as_completed(futs):
-            out[index[fut.key]] = fut.result()
-            progress.step()
+            for i, res in zip(where[fut.key], fut.result()):
+                out[i] = res
+            progress.step(len(where[fut.key]))
         return out, {"engine": "dask", "scheduler": scheduler or "local", "workers": len(client.scheduler_info()["workers"]),
                      "compute_s": time.perf_counter() - t0}
     finally:
@@ -509,29 +526,35 @@ def voltage_curves(rows, spec):
     return {k: sorted(v) for k, v in groups.items() if len(v) > 1}
 
 
-def plot_voltage(path, curves, spec):
+def plot_voltage(path, curves, spec, labels=()):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for (name, _), pts in sorted(curves.items()):
+    fig, ax = plt.subplots(figsize=(8, 5))
+    # the comparison designs, then the geometries that settle soonest: at most six curves
+    order = sorted(curves.items(), key=lambda kv: (not kv[0][0] in labels,
+                                                    min((p[1] for p in kv[1] if p[1] is not None), default=9)))
+    for (name, design), pts in order[:6]:
+        d = ", ".join("%s %s" % (k[7:], _f(v)) for k, v in sorted(json.loads(design).items()) if v is not None)
+        name = "%s (%s)" % (name, d) if d else name
         v = [p[0] for p in pts]
-        line, = ax.plot(v, [p[1] for p in pts], "o-", ms=4, label="%s: the verified design's law" % name)
+        line, = ax.plot(v, [p[1] for p in pts], "o-", ms=4, label="%s: the law" % name)
         ax.plot(v, [p[2] for p in pts], "s--", ms=3, color=line.get_color(), alpha=0.6,
                 label="%s: bang-bang reference" % name)
     ax.set_xlabel("voltage limit [V]")
     ax.set_ylabel("2 % settling / open loop (fine grid)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     ax.set_title(spec["title"], fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def write_best(out, best, spec, ctx):
-    """best/NN-ID.toml: each a ready beamgen configuration (beamgen --write-config)."""
-    d = os.path.join(out, "best")
+def write_best(out, best, spec, ctx, folder="best", numbered=True):
+    """FOLDER/NN-ID.toml (or ID.toml): each a ready beamgen configuration (beamgen --write-config),
+    and the row's verification radii."""
+    d = os.path.join(out, folder)
     os.makedirs(d, exist_ok=True)
     written = []
     bg, _ = _tools(ctx)
@@ -540,7 +563,7 @@ def write_best(out, best, spec, ctx):
         with open(base, "w") as f:
             f.write(spec["base_text"])
         for i, (row, cand) in enumerate(best):
-            path = os.path.join(d, "%02d-%s.toml" % (i + 1, row["id"]))
+            path = os.path.join(d, ("%02d-%s.toml" % (i + 1, row["id"])) if numbered else row["id"] + ".toml")
             cmd = [bg, "--config", base, "--out", os.path.join(work, row["id"]), "--quiet", "--write-config", path]
             for s in beamgen_sets(spec, cand):
                 cmd += ["--set", s]
@@ -620,8 +643,10 @@ def write_report(path, spec, rows, front, best, configs, meta, has_voltage):
             r["status"], _f(r["worst_radius"], 4), _f(r.get("settling_ratio")), _f(r.get("rms_ratio")),
             _f(r.get("ref_settling_ratio")), _pct(r.get("realised_settling")), _pct(r.get("realised_rms")),
             _f(r.get("saturated_s")), _f(r.get("peak_demand_v"), 5))
-    L += ["## The best candidates", "", "Ready configurations: %s." % (", ".join("`%s`" % c for c in configs) or "none"),
-          "", hdr, sep] + [line(r) for r, _ in best]
+    bc = [c for c in configs if c.startswith("best")]
+    L += ["## The best candidates", "", "%s Ready configurations: %s (the Pareto front's in `pareto/`)." % (
+        "Those that meet the goal, by settling." if any(r.get("meets_goal") for r, _ in best) else "By settling.",
+        ", ".join("`%s`" % c for c in bc) or "none"), "", hdr, sep] + [line(r) for r, _ in best]
     if cmp_rows:
         L += ["", "For comparison:", "", hdr, sep] + [line(r) for r in cmp_rows]
     if top_cases:
@@ -681,13 +706,18 @@ def run_study(spec_path, out, scheduler=None, workers=None, serial=False, max_ca
     front = pareto(rows)
     ok = sorted([(r, c) for r, c in zip(rows, cands) if r["status"] == "verified" and r.get("settling_ratio") is not None],
                 key=lambda rc: (rc[0]["settling_ratio"], rc[0]["voltage_limit_v"], rc[0]["actuator_elements"], rc[0]["id"]))
-    best = ok[:spec["best"]]
+    # the best: those that meet the goal when some do (the goal fixes the voltage and patch length they
+    # may use), else every verified one, by settling; the Pareto front's get ready configurations too
+    won = [rc for rc in ok if rc[0]["meets_goal"]]
+    best = (won or ok)[:spec["best"]]
     configs = write_best(out, best, spec, ctx)
+    ids = {r["id"] for r in front}
+    configs += write_best(out, [rc for rc in ok if rc[0]["id"] in ids], spec, ctx, "pareto", numbered=False)
     if any(r["status"] == "verified" for r in rows):
         plot_pareto(os.path.join(out, "pareto.png"), rows, front, spec)
     curves = voltage_curves(rows, spec)
     if curves:
-        plot_voltage(os.path.join(out, "voltage.png"), curves, spec)
+        plot_voltage(os.path.join(out, "voltage.png"), curves, spec, {r["label"] for r in rows if r["label"]})
     write_report(os.path.join(out, "report.md"), spec, rows, front, best, configs, meta, bool(curves))
     summary = {"format": "smartbeam-study", "version": 1, "spec": {k: v for k, v in spec.items() if k != "base_text"},
                "meta": meta, "counts": {s: sum(r["status"] == s for r in rows) for s in sorted({r["status"] for r in rows})},
