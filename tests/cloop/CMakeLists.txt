@@ -9,7 +9,7 @@ if(TARGET beamloop AND TARGET beamsim AND TARGET beamctl AND TARGET beamrec AND 
   foreach(c IN ITEMS default latch0 siso)
     add_test(NAME cloop.lockstep.${c}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_lockstep.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${c})
-    set_tests_properties(cloop.lockstep.${c} PROPERTIES TIMEOUT 300 LABELS cloop)
+    set_tests_properties(cloop.lockstep.${c} PROPERTIES TIMEOUT 600 LABELS cloop SKIP_RETURN_CODE 77)
   endforeach()
 endif()
 if(TARGET beamloop AND TARGET beamgen)

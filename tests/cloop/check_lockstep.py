@@ -5,7 +5,8 @@
 
 Checks: the plant latched every command in time (no NO_COMMAND, LATE, WATCHDOG period) and beamctl
 answered every period from its law's running state (no period missed, no safe output, so no restart
-from a reconstructed state): otherwise the pair ran another experiment, and the exit status is 2 (the
+from a reconstructed state). Otherwise the pair ran another experiment from the first such period on:
+what came before it is compared as below, and the exit status is 2 when that part is the same (the
 caller runs the pair again). Then every command beamctl sent (but its closing SHUTDOWN) is beamloop's for the
 same period, answering the same data, equal to the last bit (%.17g round-trips a double); beamloop
 sent no command beamctl did not; the plant's tip at every sample instant (BEAM_TRUTH_tip.csv) and
@@ -40,17 +41,22 @@ def main(csv_dir, loop_json, loop_f64):
     bad = [r["period"] for r in truth if int(r["flags"]) & TRUTH_BAD]
     status = rows(csv_dir + "/BEAM_CTRL_STATUS.csv")
     missed = int(status[-1]["missed"]) if status else -1
-    safe = [r["period"] for r in rows(csv_dir + "/BEAM_CMD.csv") if int(r["flags"]) & FLAG_SAFE
+    safe = [int(r["period"]) for r in rows(csv_dir + "/BEAM_CMD.csv") if int(r["flags"]) & FLAG_SAFE
             and not int(r["flags"]) & FLAG_SHUTDOWN]
-    if bad or missed != 0 or safe:
+    other = bool(bad or missed != 0 or safe)
+    # where the pair left the experiment: the first period held over, answered with a safe output, or
+    # after which beamctl counted a period missed (it restarts its law there); before it, the same
+    cut = min([int(b) for b in bad] + safe + [int(r["period"]) - 1 for r in status if int(r["missed"]) > 0]
+              + [1 << 62])
+    if other:
         print("the pair ran another experiment: held periods (NO_COMMAND/LATE/WATCHDOG) %s, periods beamctl missed "
-              "%d, safe outputs for periods %s (a loaded host: the pair is run again)" % (bad[:10], missed, safe[:10]))
-        return 2
+              "%d, safe outputs for periods %s (a loaded host); compared before period %d only" % (bad[:10], missed,
+                                                                                                    safe[:10], cut))
     mine = {int(k): (int(a), A["mrof.cmd"][i]) for i, (k, a) in
             enumerate(zip(A["mrof.cmd_period"][:, 0], A["mrof.cmd_answers"][:, 0]))}
     sent, same = set(), 0
     for r in rows(csv_dir + "/BEAM_CMD.csv"):
-        if int(r["flags"]) & FLAG_SHUTDOWN:
+        if int(r["flags"]) & FLAG_SHUTDOWN or (other and (int(r["period"]) >= cut or int(r["answers"]) >= cut - 1)):
             continue
         k = int(r["period"])
         sent.add(k)
@@ -64,7 +70,7 @@ def main(csv_dir, loop_json, loop_f64):
                 k, u.tolist(), r["answers"], v.tolist(), a, (u - v).tolist()))
         else:
             same += 1
-    extra = sorted(set(mine) - sent)
+    extra = sorted(k for k in set(mine) - sent if not other or k < cut)
     # beamloop answers every period's samples; the pair's last answers may be cut by the stop
     if extra and extra[0] < max(sent, default=-1):
         fails.append("beamloop sent commands beamctl did not: periods %s" % extra[:10])
@@ -73,6 +79,10 @@ def main(csv_dir, loop_json, loop_f64):
     w = np.array([float(r["tip_w_m"]) for r in tip])
     v = np.array([float(r["tip_v_m_s"]) for r in tip])
     lw, lv = A["mrof.tip_w"][:, 0], A["mrof.tip_v"][:, 0]
+    N = lw.size // max(1, s["periods"])
+    if other:  # the samples of the periods before the cut
+        n = max(0, min(cut - 1, s["periods"])) * N
+        idx, w, v, lw, lv = idx[:n], w[:n], v[:n], lw[:n], lv[:n]
     if idx.size != lw.size or not np.array_equal(idx, np.arange(lw.size)):
         fails.append("fine-grid tip: %d rows in the log, %d samples in beamloop's run" % (idx.size, lw.size))
     elif not (np.array_equal(w, lw) and np.array_equal(v, lv)):
@@ -82,6 +92,9 @@ def main(csv_dir, loop_json, loop_f64):
     si = np.array(sorted(sens))
     y = np.array([[float(sens[k]["y%d" % i]) for i in range(p)] for k in si])
     ly = A["mrof.y"]
+    if other:
+        n = max(0, min(cut - 1, s["periods"])) * N
+        si, y, ly = si[:n], y[:n], ly[:n]
     if si.size != ly.shape[0] or not np.array_equal(si, np.arange(ly.shape[0])) or not np.array_equal(y, ly):
         fails.append("sensor samples differ (%d in the log, %d in beamloop's run)" % (si.size, ly.shape[0]))
     print("compared %d commands (%d of beamloop's not sent by the stopped pair), %d tip samples, %d sensor samples"
@@ -89,7 +102,7 @@ def main(csv_dir, loop_json, loop_f64):
     for f in fails:
         print("FAIL " + f)
     print("%d passed, %d failed" % (0 if fails else 1, 1 if fails else 0))
-    return 1 if fails else 0
+    return 1 if fails else 2 if other else 0
 
 
 if __name__ == "__main__":
