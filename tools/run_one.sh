@@ -30,8 +30,9 @@
 #   --link-jitter-us J    with --link-delay-us: each delay drawn uniformly in [D - J, D + J] (default 0)
 #   --link auto|netem|relay  how the link is delayed (default auto: netem, else the relay)
 #   --link-seed N         the relay's seed for its draws (default 1)
-# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv, DIR/*.log (stderr of each;
-# bridge.log: what beambridge forwarded and dropped per channel). With a link: DIR/link.json and
+# Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv (BEAM_TRUTH_tip.csv: the tip at
+# every sample instant), DIR/csv/run.json (the plant's options, for the report's bound), DIR/*.log
+# (stderr of each; bridge.log: what beambridge forwarded and dropped per channel). With a link: DIR/link.json and
 # link.txt (the link, the latched periods, the commands' slack, the round trip from the batch to its
 # command at the plant, the relay's measured added latency per direction), slack.txt (beamsim
 # --slack-report, realtime), relay.txt (the relay's figures). Exit status 77: the link cannot be
@@ -63,7 +64,7 @@ while [ $# -gt 0 ]; do
     --link) link_mode=$2; shift 2 ;;
     --link-seed) link_seed=$2; shift 2 ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,35p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,39p' "$0"; exit 0 ;;
     *) echo "run_one.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -202,6 +203,15 @@ if [ -n "$published" ] && [ "$plant_logged" != "$published" ]; then
 fi
 cp "$out/gen/gains.json" "$out/csv/"  # the report reads them beside the CSVs: the controller's table
 cp "$plant_model" "$out/csv/model.json"  # and the beam the plant was
+# how the plant ran (run.json), for the report's bound: the same plant and disturbance again in beamloop
+/usr/bin/python3 - "$out/csv/run.json" "$model" "$integ" "$clock" "$transport" "$duration" "${limit:-}" "$open" \
+  "$structure" "${extra[@]}" <<'PY'
+import json, sys
+a = sys.argv
+json.dump({"format": "smartbeam-run", "version": 1, "model": a[2], "integrator": a[3], "clock": a[4],
+           "transport": a[5], "duration_s": float(a[6]), "limit": a[7] or None, "open_loop": a[8] == "1",
+           "structure": a[9], "beamsim_args": a[10:]}, open(a[1], "w"), indent=1)
+PY
 tail -1 "$out/beamsim.log" | sed 's/^/  /'
 if [ -n "$link_d" ]; then  # the link's figures: link.json, link.txt
   /usr/bin/python3 tools/link_summary.py "$out" "$LINK_MODE" "$link_d" "$link_j" | tee "$out/link.txt" | sed 's/^/  /'
