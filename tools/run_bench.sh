@@ -84,7 +84,7 @@ tools/install_deps.sh --bench >&2
 log "Release build in $build"
 t0=$(date +%s.%N)
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
-cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog beambridge controller_bench_step bench_plant \
+cmake --build "$build" --target beamgen beamgen_bench beamctl beamsim beamlog beambridge beamrec controller_bench_step bench_plant \
   fake_plant bench_ipc beamloop smartbeam_python > /dev/null
 build_s=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}')
 log "build done in $build_s s"

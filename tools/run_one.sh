@@ -7,9 +7,9 @@
 #   --structure mimo|siso (default mimo)
 #   --limit V|inf         actuator limit for the controller and the plant (default: the config's)
 #   --duration S          simulated seconds (default 1.0)
-#   --transport udpm|shm  udpm (default) or shm://, both logged with lcm-logger on a private udpm
-#                         port (shm: mirrored there by beambridge, since lcm-logger reaches only
-#                         LCM's own transports; the bridge is one more reader of the segment)
+#   --transport udpm|shm  udpm (default, on a private port, logged with lcm-logger) or shm:// (logged
+#                         with beamrec, which reads the segment: lcm-logger reaches only LCM's own
+#                         transports); both logs are LCM logs (lcm-logplayer replays them)
 #   --rt-priority P       SCHED_FIFO priority P for both processes' loops and I/O threads (root)
 #   --open-loop           no controller
 #   --model reduced|full  what the plant integrates (default full: shows spillover)
@@ -32,7 +32,7 @@
 #   --link-seed N         the relay's seed for its draws (default 1)
 # Writes DIR/gen/{model,gains}.json, DIR/run.lcmlog, DIR/csv/*.csv (BEAM_TRUTH_tip.csv: the tip at
 # every sample instant), DIR/csv/run.json (the plant's options, for the report's bound), DIR/*.log
-# (stderr of each; bridge.log: what beambridge forwarded and dropped per channel). With a link: DIR/link.json and
+# (stderr of each; recorder.log: what beamrec recorded of a shm run). With a link: DIR/link.json and
 # link.txt (the link, the latched periods, the commands' slack, the round trip from the batch to its
 # command at the plant, the relay's measured added latency per direction), slack.txt (beamsim
 # --slack-report, realtime), relay.txt (the relay's figures). Exit status 77: the link cannot be
@@ -72,7 +72,7 @@ done
 case "$structure" in mimo|siso) ;; *) echo "run_one.sh: --structure $structure: expected mimo or siso" >&2; exit 2 ;; esac
 case "$clock" in lockstep|realtime) ;; *) echo "run_one.sh: --clock $clock: expected lockstep or realtime" >&2; exit 2 ;; esac
 case "$transport" in udpm|shm) ;; *) echo "run_one.sh: --transport $transport: expected udpm or shm" >&2; exit 2 ;; esac
-need=(beamgen beamctl beamsim beamlog beambridge)
+need=(beamgen beamctl beamsim beamlog beamrec)
 if [ -n "$link_d" ]; then
   [[ "$link_d" =~ ^[0-9]+$ && "$link_j" =~ ^[0-9]+$ && "$link_seed" =~ ^[0-9]+$ ]] && [ "$link_j" -le "$link_d" ] ||
     { echo "run_one.sh: --link-delay-us D --link-jitter-us J --link-seed N: whole numbers, J <= D" >&2; exit 2; }
@@ -110,7 +110,7 @@ if [ "${#plant_sets[@]}" -gt 0 ]; then  # the same design, a perturbed beam for 
 fi
 
 lcm_url="udpm://239.255.76.67:$((20000 + $$ % 20000))?ttl=0"  # a private port: runs never cross-talk
-url=$lcm_url bridge="" in_plant=() in_ctl=() relay=""
+url=$lcm_url in_plant=() in_ctl=() relay=""
 [ "$transport" = shm ] && url="shm://$name"
 if [ -n "$link_d" ]; then  # two hosts: the plant's side and the controller's, a delayed link between
   . tools/netns_link.sh
@@ -137,18 +137,23 @@ if [ -n "$link_d" ]; then  # two hosts: the plant's side and the controller's, a
     grep -q "forwarding" "$out/relay.log" || { echo "run_one.sh: delay_relay did not start:" >&2; cat "$out/relay.log" >&2; exit 1; }
   fi
 fi
-# a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message
-"${in_plant[@]}" lcm-logger -q -f --lcm-url="$lcm_url&recv_buf_size=4194304" "$out/run.lcmlog" 2> "$out/logger.log" & pids+=($!)
-logger=$!
 if [ "$transport" = shm ]; then
-  # the segment's channels to the logger's port (it creates the segment; the loop attaches it).
-  # Realtime: under SCHED_IDLE (--idle), or its wake-ups at each message cost the loop about 25 us
-  # of its 185 us deadline slack (README: recording a shm run); lockstep: at normal priority, so
-  # that it keeps up with a loop that keeps both CPUs busy
+  # lcm-logger reaches only LCM's own transports: beamrec records the segment itself, one more reader
+  # that no writer waits for, with no queue to overflow (a bridge to lcm-logger lost messages on a
+  # loaded host: docs/logging.md). It creates the segment; the loop attaches it. Realtime: under
+  # SCHED_IDLE (--idle), so that its wake-ups never take the CPU from the loop.
   idle=(); [ "$clock" = realtime ] && idle=(--idle)
-  "$build/bin/beambridge" --from "$url" --to "$lcm_url" "${idle[@]}" 2> "$out/bridge.log" & pids+=($!)
-  bridge=$!
-  for _ in $(seq 100); do grep -q "reading .* channels" "$out/bridge.log" && break; sleep 0.05; done
+  "$build/bin/beamrec" --url "$url" --out "$out/run.lcmlog" "${idle[@]}" 2> "$out/recorder.log" & pids+=($!)
+  logger=$!
+  for _ in $(seq 100); do grep -q "reading .* channels" "$out/recorder.log" && break; sleep 0.05; done
+else
+  # a 4 MiB socket buffer (as far as net.core.rmem_max allows): a busy machine loses no message; with
+  # the loops at SCHED_FIFO the logger at SCHED_FIFO 1, above everything else and below them (its
+  # queue of 30 messages overflows when a busier process takes its CPU)
+  logcmd=(lcm-logger -q -f --lcm-url="$lcm_url&recv_buf_size=4194304" "$out/run.lcmlog")
+  [ "${#prio[@]}" -gt 0 ] && chrt -f 1 true 2> /dev/null && logcmd=(chrt -f 1 "${logcmd[@]}")
+  "${in_plant[@]}" "${logcmd[@]}" 2> "$out/logger.log" & pids+=($!)
+  logger=$!
 fi
 sleep 0.3
 if [ "$open" -eq 0 ]; then
@@ -171,24 +176,14 @@ if [ "$open" -eq 0 ]; then
   wait "$ctl" || { echo "run_one.sh: beamctl exit status $?" >&2; tail -3 "$out/beamctl.log" >&2; }
 fi
 sleep 0.3
-if [ -n "$bridge" ]; then
-  kill -INT "$bridge"; wait "$bridge" || { echo "run_one.sh: beambridge exit status $?" >&2; tail -3 "$out/bridge.log" >&2; }
-  sleep 0.3
-fi
 if [ -n "$relay" ]; then
   kill -INT "$relay"; wait "$relay" || { echo "run_one.sh: delay_relay exit status $?" >&2; tail -3 "$out/relay.log" >&2; }
 fi
 kill -INT "$logger"; wait "$logger" || true
 "$build/bin/beamlog" "$out/run.lcmlog" --out "$out/csv" > /dev/null
-if [ -n "$bridge" ]; then  # the log against what the bridge sent: lcm-logger loses what it cannot queue
-  fwd=$(sed -nE 's/^beambridge: total: ([0-9]+) forwarded, ([0-9]+) dropped.*/\1 \2/p' "$out/bridge.log")
-  logged=$(/usr/bin/python3 -c "import json,sys; print(sum(c['messages'] for n, c in json.load(open(sys.argv[1]))['channels'].items() if n.startswith('BEAM_')))" "$out/csv/summary.json")
-  read -r nf nd <<< "${fwd:-? ?}"
-  [ "$nf" = "$logged" ] && [ "$nd" = 0 ] || echo "run_one.sh: warning: the log holds $logged of the $nf messages beambridge forwarded, which dropped $nd (bridge.log; README: recording a shm run)" >&2
-fi
 # The log against what beamsim published (sensor batches or samples, truth): lcm-logger (LCM 1.3.1)
 # queues at most 30 messages and drops the rest without a word when its thread is descheduled on
-# a loaded machine. A lockstep run is deterministic: it is run again (at most twice more); a
+# a loaded machine (beamrec counts its own losses, none measured). A lockstep run is deterministic: it is run again (at most twice more); a
 # realtime run is what it was, and the shortfall is said.
 published=$(sed -nE 's/.*messages published ([0-9]+),.*/\1/p' "$out/beamsim.log" | tail -1)
 plant_logged=$(/usr/bin/python3 -c "import json,sys; c=json.load(open(sys.argv[1]))['channels']; print(sum(v['messages'] for n, v in c.items() if v['type'] in ('sensor_batch_t', 'sensor_sample_t', 'plant_truth_t')))" "$out/csv/summary.json")
