@@ -62,9 +62,10 @@ sys.exit(main())
 ")
   install(PROGRAMS ${_script} DESTINATION ${CMAKE_INSTALL_BINDIR})
 endforeach()
+# the pages depend on the sources too: the target alone orders them, and a new option would not reach them
 smartbeam_script_man(smartbeam-report "the smartbeam report: plots, summary.json and report.md of runs"
-                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.report)
+                     DEPENDS smartbeam_python ${PY_SOURCES} COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.report)
 smartbeam_script_man(smartbeam-log "list or dump the messages of a smartbeam LCM log"
-                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.lcmlog)
+                     DEPENDS smartbeam_python ${PY_SOURCES} COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.lcmlog)
 smartbeam_script_man(smartbeam-study "a design study of the smart beam: patches, sensors, voltage, design knobs"
-                     DEPENDS smartbeam_python COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.study)
+                     DEPENDS smartbeam_python ${PY_SOURCES} COMMAND env PYTHONPATH=${py_out} ${SMARTBEAM_PYTHON} -m smartbeam.study)
